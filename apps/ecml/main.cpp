@@ -1,0 +1,32 @@
+/// ecml: cross-modal (lidar <-> satellite) localization. Subcommands register themselves.
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <exception>
+#include <string>
+
+#include "command.h"
+#include "ecml/core/error.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "ecml: localize a ground vehicle without GPS by matching its lidar scan against a "
+      "satellite image (energy-based models, ICRA 2023 ECML).\n"
+      "Conventions: headings in degrees counter-clockwise from east (KITTI OXTS yaw); map pixels "
+      "with (0, 0) at the top-left corner; distances in metres."};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "ecml 0.1.0");
+  for (auto setup : ecml::app::CommandRegistry()) setup(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const ecml::Error& e) {
+    std::fprintf(stderr, "ecml: error: %s\n", e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "ecml: internal error: %s\n", e.what());
+    return 2;
+  }
+  return 0;
+}

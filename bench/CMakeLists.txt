@@ -1,0 +1,1 @@
+# Benchmarks: Google Benchmark executables, one per concern (no timed unit tests).

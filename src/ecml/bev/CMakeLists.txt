@@ -1,0 +1,1 @@
+ecml_module(bev DEPS ecml_core)

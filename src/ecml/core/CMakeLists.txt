@@ -1,0 +1,1 @@
+ecml_module(core DEPS Threads::Threads)

@@ -1,0 +1,1 @@
+ecml_module(geo DEPS ecml_core GDAL::GDAL)

@@ -1,0 +1,79 @@
+#pragma once
+/// SatelliteMap: an RGB image on a north-up metric grid at the working resolution (default
+/// 1.83 m/px), with conversions between its pixels, its metric CRS, WGS84 lat/lon and the
+/// pixel grid of the source raster it was loaded from.
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "ecml/core/image.h"
+#include "ecml/core/pose.h"
+#include "ecml/geo/geo_transform.h"
+
+namespace ecml::geo {
+
+struct MapLoadOptions {
+  double mpp = 1.83;                 ///< working resolution, metres per pixel
+  std::optional<double> source_mpp;  ///< --map-mpp: metres per pixel of a plain image (no georeference)
+};
+
+class SatelliteMap {
+ public:
+  /// Loads any raster GDAL opens. Georeferenced rasters are warped (area-average when
+  /// shrinking) to a metric CRS: their own if projected in metres, else the UTM zone of their
+  /// centre (Web Mercator included: its nominal metres are scaled correctly by the warp).
+  /// Plain images need options.source_mpp. Throws ecml::Error naming the file and the problem.
+  static SatelliteMap Load(const std::string& path, const MapLoadOptions& options = {});
+
+  /// A map from an image already on a metric grid (simulator, tests). Empty crs_wkt means a
+  /// pixel-only map; `transform` maps pixels to that CRS.
+  static SatelliteMap FromImage(Image rgb, double mpp, const GeoTransform& transform,
+                                const std::string& crs_wkt);
+
+  SatelliteMap();
+  ~SatelliteMap();
+  SatelliteMap(SatelliteMap&&) noexcept;
+  SatelliteMap& operator=(SatelliteMap&&) noexcept;
+  SatelliteMap(const SatelliteMap&);
+  SatelliteMap& operator=(const SatelliteMap&);
+
+  const Image& rgb() const { return rgb_; }  ///< 3 x H x W, values in [0, 1]
+  int width() const { return rgb_.width; }
+  int height() const { return rgb_.height; }
+  double mpp() const { return mpp_; }
+  bool georeferenced() const { return !crs_wkt_.empty(); }
+  const std::string& crs_wkt() const { return crs_wkt_; }
+  /// "EPSG:26910" when the CRS has an EPSG code, else the WKT.
+  std::string crs_name() const;
+  const GeoTransform& transform() const { return transform_; }
+  const std::string& source_path() const { return source_path_; }
+
+  EastNorth PixelToCrs(PixelXY p) const;
+  PixelXY CrsToPixel(EastNorth en) const;
+  LatLon PixelToLatLon(PixelXY p) const;  ///< throws when not georeferenced
+  PixelXY LatLonToPixel(LatLon ll) const;  ///< throws when not georeferenced
+  /// Working pixel -> pixel of the source raster's own grid (identity for FromImage maps).
+  PixelXY PixelToSource(PixelXY p) const;
+  PixelXY SourceToPixel(PixelXY p) const;
+
+  /// The d x d tile whose centre is the pixel corner (cx, cy): rows cy-d/2 .. cy-d/2+d-1.
+  /// Throws ecml::Error when the tile does not lie inside the map.
+  Image Crop(int cx, int cy, int d) const;
+  /// True when Crop(cx, cy, d) is inside the map.
+  bool TileFits(int cx, int cy, int d) const;
+
+ private:
+  struct Projections;  // PROJ/OGR transforms, created lazily
+  Image rgb_;
+  double mpp_ = 1.83;
+  GeoTransform transform_;
+  std::string crs_wkt_;
+  std::string source_path_;
+  GeoTransform source_transform_;  // source raster pixel -> source CRS
+  std::string source_crs_wkt_;
+  bool source_is_identity_ = true;
+  double source_scale_ = 1.0;  // plain images: working px = source px / source_scale_
+  mutable std::shared_ptr<Projections> proj_;
+};
+
+}  // namespace ecml::geo

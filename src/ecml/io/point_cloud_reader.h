@@ -1,0 +1,28 @@
+#pragma once
+/// One entry point for every point-cloud format ecml reads. The format is chosen by the file's
+/// magic bytes first, then by its extension. Every reader drops non-finite points (counted in
+/// PointCloud::dropped_nonfinite) and throws ecml::Error naming the file and the problem for an
+/// empty, truncated or malformed file; a cloud is never returned partially.
+#include <string>
+
+#include "ecml/core/point_cloud.h"
+
+namespace ecml::io {
+
+enum class CloudFormat { kKittiBin, kPcd, kNpy, kLas };
+
+/// Detects the format of `path` (magic, then extension); throws for unknown/LAZ files.
+CloudFormat DetectCloudFormat(const std::string& path);
+
+/// Reads any supported point cloud.
+PointCloud ReadPointCloud(const std::string& path);
+
+PointCloud ReadKittiBin(const std::string& path);  ///< float32 x, y, z, reflectance
+PointCloud ReadPcd(const std::string& path);       ///< PCD v0.7 ascii/binary/binary_compressed
+PointCloud ReadNpy(const std::string& path);       ///< NumPy v1/v2, plain or structured
+PointCloud ReadLas(const std::string& path);       ///< LAS 1.2-1.4, formats 0-10, uncompressed
+
+/// Writes a KITTI Velodyne .bin (float32 x, y, z, intensity); atomically (temp + rename).
+void WriteKittiBin(const std::string& path, const PointCloud& cloud);
+
+}  // namespace ecml::io

@@ -1,0 +1,1 @@
+ecml_module(model DEPS ecml_core ecml_torch nlohmann_json::nlohmann_json)
