@@ -1,0 +1,32 @@
+#pragma once
+/// The learned energy E(I_L, I_S) = -score(I_L ⊕ I_S) (paper Eq. 1-2) behind one interface that
+/// scores pairs in batches, so that search, training, evaluation and faster backends (shared
+/// first conv, bf16, proposal energies) all plug in the same way.
+#include <torch/torch.h>
+
+#include <memory>
+#include <string>
+
+namespace ecml::model {
+
+class EnergyModel {
+ public:
+  virtual ~EnergyModel() = default;
+
+  /// lidar [B, Cl, d, d] (BEV as rendered, values in [0, 1]), sat [B, 3, d, d] (RGB in [0, 1])
+  /// -> scores [B]; higher = better match; energy = -score. Normalisation happens inside.
+  virtual torch::Tensor Score(const torch::Tensor& lidar, const torch::Tensor& sat) = 0;
+
+  /// One BEV against many tiles of one satellite window: lidar [Cl, d, d], window [3, H, W],
+  /// top_left [N, 2] (int64 x, y of each tile's top-left pixel in the window) -> scores [N].
+  /// The default crops and calls Score in chunks of `batch`; models may override it to share
+  /// work between overlapping tiles (the first conv is linear over the channel concatenation).
+  virtual torch::Tensor ScoreWindow(const torch::Tensor& lidar, const torch::Tensor& window,
+                                    const torch::Tensor& top_left, int batch = 256);
+
+  virtual int tile_px() const = 0;         ///< d
+  virtual int lidar_channels() const = 0;  ///< Cl
+  virtual torch::Device device() const = 0;
+};
+
+}  // namespace ecml::model
