@@ -2,6 +2,7 @@
 /// BevRenderer: a lidar scan -> a d x d birds-eye-view image centred on the vehicle and aligned
 /// with the map (+x of the image east, +y south) for a given heading. Rotation is exact: points
 /// are rotated, not pixels. Paper Sec. III-A: occupancy of points above the sensor (z > 0).
+#include <string>
 #include <vector>
 
 #include "ecml/core/image.h"
@@ -20,6 +21,13 @@ enum class HeightReference {
   kSensor,       ///< threshold on z in the sensor frame (paper: z > 0)
   kGroundPlane,  ///< threshold on height above a ground plane fitted to the scan
 };
+
+/// "occupancy" | "max_height" | "intensity" | "density"; throws ecml::Error for other names.
+BevChannel ParseBevChannel(const std::string& name);
+std::string BevChannelName(BevChannel channel);
+/// "sensor" | "ground"; throws ecml::Error for other names.
+HeightReference ParseHeightReference(const std::string& name);
+std::string HeightReferenceName(HeightReference reference);
 
 struct BevOptions {
   int size_px = 64;                 ///< d: output is d x d
