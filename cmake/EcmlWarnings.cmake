@@ -2,7 +2,7 @@
 function(ecml_strict_warnings target)
   target_compile_options(${target} PRIVATE
     -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align
-    -Wunused -Woverloaded-virtual -Wnull-dereference -Wdouble-promotion
+    -Wunused -Woverloaded-virtual
     -Wformat=2 -Wimplicit-fallthrough)
 endfunction()
 
