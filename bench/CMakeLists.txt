@@ -1,1 +1,10 @@
 # Benchmarks: Google Benchmark executables, one per concern (no timed unit tests).
+# Run them all with `make bench`; each prints its own table.
+function(ecml_bench name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(ecml_bench_${name} ${ARG_SOURCES})
+  target_link_libraries(ecml_bench_${name} PRIVATE ${ARG_DEPS} benchmark::benchmark)
+  ecml_strict_warnings(ecml_bench_${name})
+endfunction()
+
+ecml_bench(bev SOURCES bev_bench.cpp DEPS ecml_bev)

@@ -1,0 +1,44 @@
+/// BEV rendering throughput: one HDL-64E-sized scan (120k points) per iteration.
+#include <benchmark/benchmark.h>
+
+#include <random>
+
+#include "ecml/bev/bev_renderer.h"
+
+namespace {
+
+ecml::PointCloud RandomScan(std::size_t n) {
+  std::mt19937 rng(42);
+  std::uniform_real_distribution<float> xy(-80.f, 80.f), z(-2.f, 3.f), in(0.f, 1.f);
+  ecml::PointCloud c;
+  for (std::size_t i = 0; i < n; ++i) c.points.push_back({xy(rng), xy(rng), z(rng), in(rng)});
+  return c;
+}
+
+void BM_RenderOccupancy(benchmark::State& state) {
+  const auto scan = RandomScan(120000);
+  const ecml::bev::BevRenderer r;
+  double heading = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(r.Render(scan, heading));
+    heading += 0.01;
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_RenderOccupancy)->Unit(benchmark::kMillisecond);
+
+void BM_RenderFourChannelsGroundPlane(benchmark::State& state) {
+  const auto scan = RandomScan(120000);
+  ecml::bev::BevOptions o;
+  o.channels = {ecml::bev::BevChannel::kOccupancy, ecml::bev::BevChannel::kMaxHeight,
+                ecml::bev::BevChannel::kIntensity, ecml::bev::BevChannel::kDensity};
+  o.height_reference = ecml::bev::HeightReference::kGroundPlane;
+  const ecml::bev::BevRenderer r(o);
+  for (auto _ : state) benchmark::DoNotOptimize(r.Render(scan, 0.3));
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_RenderFourChannelsGroundPlane)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();

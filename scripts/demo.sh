@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# The main job on the bundled defaults: localize the bundled scan in the bundled map with the
+# shipped model (models/ecml-ct.ecml), and draw the result. Called by `make demo`.
+set -euo pipefail
+build=${1:-build}
+root=$(cd "$(dirname "$0")/.." && pwd)
+demo="$root/data/demo"
+out="$root/out/demo"
+mkdir -p "$out"
+ecml="$root/$build/ecml"
+
+scan="$demo/scan.bin"
+[ -f "$scan" ] || { echo "demo: bundled scan $scan is missing" >&2; exit 1; }
+
+"$ecml" bev --scan "$scan" --heading "$(cat "$demo/heading_deg.txt")" --out "$out/bev.png" --scale 4
+if [ ! -f "$root/models/ecml-ct.ecml" ]; then
+  echo "demo: no model yet (models/ecml-ct.ecml is not shipped); rendered the bundled scan's BEV to $out/bev.png"
+  exit 0
+fi
+"$ecml" localize --map "$demo/map.tif" --scan "$scan" \
+  --heading "$(cat "$demo/compass_deg.txt")" --truth "$(cat "$demo/truth_en.txt")" \
+  --heatmap "$out/heatmap.png" --overlay "$out/overlay.png" --json | tee "$out/result.json"
+echo "demo: result in $out/result.json, pictures in $out/{bev,heatmap,overlay}.png"
