@@ -14,7 +14,9 @@ namespace ecml::geo {
 
 struct MapLoadOptions {
   double mpp = 1.83;                 ///< working resolution, metres per pixel
-  std::optional<double> source_mpp;  ///< --map-mpp: metres per pixel of a plain image (no georeference)
+  std::optional<double> source_mpp;  ///< --map-mpp: metres per pixel of a plain image (no georeference);
+                                     ///< ignored for georeferenced rasters
+  bool progress = true;              ///< show a progress bar while warping large rasters
 };
 
 class SatelliteMap {
@@ -23,10 +25,15 @@ class SatelliteMap {
   /// shrinking) to a metric CRS: their own if projected in metres, else the UTM zone of their
   /// centre (Web Mercator included: its nominal metres are scaled correctly by the warp).
   /// Plain images need options.source_mpp. Throws ecml::Error naming the file and the problem.
+  /// Colour: bands 1-3 (or the bands tagged red/green/blue), 1 band = grey replicated,
+  /// palettes expanded, alpha/nodata/mask pixels become 0. Byte values are divided by 255,
+  /// UInt16 by 2^NBITS - 1 (65535 by default); other types are stretched from their 0.1st to
+  /// 99.9th percentile onto [0, 1] unless they already lie in [0, 1].
   static SatelliteMap Load(const std::string& path, const MapLoadOptions& options = {});
 
   /// A map from an image already on a metric grid (simulator, tests). Empty crs_wkt means a
-  /// pixel-only map; `transform` maps pixels to that CRS.
+  /// pixel-only map; `transform` maps pixels to that CRS (WKT or "EPSG:NNNN"). Its source grid
+  /// is its own (PixelToSource is the identity).
   static SatelliteMap FromImage(Image rgb, double mpp, const GeoTransform& transform,
                                 const std::string& crs_wkt);
 
@@ -44,10 +51,11 @@ class SatelliteMap {
   bool georeferenced() const { return !crs_wkt_.empty(); }
   const std::string& crs_wkt() const { return crs_wkt_; }
   /// "EPSG:26910" when the CRS has an EPSG code, else the WKT.
-  std::string crs_name() const;
+  std::string crs_name() const;  ///< "" for pixel-only maps
   const GeoTransform& transform() const { return transform_; }
   const std::string& source_path() const { return source_path_; }
 
+  /// Map pixel <-> map CRS; for pixel-only maps a local metric frame (origin top-left, north up).
   EastNorth PixelToCrs(PixelXY p) const;
   PixelXY CrsToPixel(EastNorth en) const;
   LatLon PixelToLatLon(PixelXY p) const;  ///< throws when not georeferenced
@@ -61,9 +69,11 @@ class SatelliteMap {
   Image Crop(int cx, int cy, int d) const;
   /// True when Crop(cx, cy, d) is inside the map.
   bool TileFits(int cx, int cy, int d) const;
+  /// Throws ecml::Error naming the map when it is smaller than one d x d tile.
+  void RequireTile(int d) const;
 
  private:
-  struct Projections;  // PROJ/OGR transforms, created lazily
+  struct Projections;  // PROJ/OGR transforms (created once per map, shared by copies)
   Image rgb_;
   double mpp_ = 1.83;
   GeoTransform transform_;
