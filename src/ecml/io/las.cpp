@@ -156,7 +156,10 @@ PointCloud ReadLas(const std::string& path) {
                 detail::LoadLE<std::int32_t>(p + 8) * scale[2] + offset[2], detail::LoadLE<std::uint16_t>(p + 12));
   }
   PointCloud cloud = builder.Take();
-  if (!crs.wkt.empty()) cloud.crs_wkt = crs.wkt;
+  // LAS 1.4 formats 6-10 (or the global-encoding WKT bit) make the WKT record authoritative;
+  // older files state their CRS in GeoTIFF keys and may carry an informal WKT beside them.
+  const bool wkt_first = format >= 6 || (detail::LoadLE<std::uint16_t>(b + 6) & 0x10) != 0;
+  if (!crs.wkt.empty() && (wkt_first || crs.epsg == 0)) cloud.crs_wkt = crs.wkt;
   else if (crs.epsg != 0) cloud.crs_wkt = "EPSG:" + std::to_string(crs.epsg);
   return cloud;
 }

@@ -187,6 +187,11 @@ XyziFields RequireXyz(const std::string& path, const PcdHeader& h) {
 
 PointCloud ReadAscii(const std::string& path, const std::vector<std::uint8_t>& bytes, const PcdHeader& h,
                      const XyziFields& f) {
+  // Each point needs at least one character and one separator per value.
+  const std::uint64_t have = bytes.size() - h.data_start;
+  if (h.points > 0 && have + 1 < h.points * 2 * h.values_per_point)
+    Fail("file ", path, ": PCD header promises ", h.points, " points but the ", have,
+         " bytes of ascii data cannot hold them (truncated)");
   detail::CloudBuilder builder(h.points, f.i != nullptr);
   std::vector<double> values(h.values_per_point);
   std::uint64_t lines = 0;
