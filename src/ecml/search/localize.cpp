@@ -1,0 +1,102 @@
+#include "ecml/search/localize.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "ecml/core/error.h"
+#include "ecml/search/pose_grid.h"
+
+namespace ecml::search {
+
+torch::Tensor ImageToTensor(const Image& image) {
+  return torch::from_blob(const_cast<float*>(image.data.data()),
+                          {image.channels, image.height, image.width}, torch::kFloat32)
+      .clone();
+}
+
+ModelPoseEnergy::ModelPoseEnergy(model::EnergyModel& model, const bev::BevRenderer& renderer,
+                                 const PointCloud& cloud, const geo::SatelliteMap& map, int batch_size)
+    : model_(model), renderer_(renderer), cloud_(cloud), batch_size_(batch_size) {
+  const double mpp = renderer.options().mpp;
+  if (std::abs(map.mpp() - mpp) > 1e-6 * mpp)
+    Fail("map ", map.source_path().empty() ? std::string("(in memory)") : map.source_path(), ": ",
+         map.mpp(), " m/px, but the model works at ", mpp, " m/px");
+  if (renderer.options().size_px != model.tile_px() || renderer.channels() != model.lidar_channels())
+    Fail("the BEV (", renderer.channels(), " x ", renderer.options().size_px, " x ",
+         renderer.options().size_px, ") is not the model's input (", model.lidar_channels(), " x ",
+         model.tile_px(), " x ", model.tile_px(), ")");
+  ECML_CHECK(batch_size > 0, "batch size ", batch_size);
+  map_ = ImageToTensor(map.rgb()).to(model.device());
+  Bev(0.0);  // fails early (ecml::Error) when no point passes the height threshold
+}
+
+const torch::Tensor& ModelPoseEnergy::Bev(double heading_deg) {
+  auto it = bevs_.find(heading_deg);
+  if (it == bevs_.end())
+    it = bevs_.emplace(heading_deg,
+                       ImageToTensor(renderer_.Render(cloud_, DegToRad(heading_deg))).to(model_.device()))
+             .first;
+  return it->second;
+}
+
+std::vector<float> ModelPoseEnergy::operator()(const std::vector<GridPose>& poses) {
+  torch::NoGradGuard no_grad;
+  const int d = model_.tile_px(), half = d / 2;
+  std::vector<float> energies(poses.size());
+  // Poses of one heading share the BEV and one window.
+  std::vector<std::size_t> order(poses.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&poses](std::size_t a, std::size_t b) {
+    return poses[a].heading_index < poses[b].heading_index;
+  });
+  for (std::size_t begin = 0; begin < order.size();) {
+    std::size_t end = begin;
+    const int heading = poses[order[begin]].heading_index;
+    int x0 = poses[order[begin]].x_px, x1 = x0, y0 = poses[order[begin]].y_px, y1 = y0;
+    while (end < order.size() && poses[order[end]].heading_index == heading) {
+      const GridPose& p = poses[order[end++]];
+      x0 = std::min(x0, p.x_px), x1 = std::max(x1, p.x_px);
+      y0 = std::min(y0, p.y_px), y1 = std::max(y1, p.y_px);
+    }
+    // The window holding every tile of the group: top-left corners (x - d/2, y - d/2).
+    const int wx = x0 - half, wy = y0 - half;
+    const torch::Tensor window =
+        map_.narrow(1, wy, y1 - y0 + d).narrow(2, wx, x1 - x0 + d).contiguous();
+    auto top_left = torch::empty({static_cast<int64_t>(end - begin), 2}, torch::kInt64);
+    auto acc = top_left.accessor<int64_t, 2>();
+    for (std::size_t i = begin; i < end; ++i) {
+      acc[static_cast<int64_t>(i - begin)][0] = poses[order[i]].x_px - half - wx;
+      acc[static_cast<int64_t>(i - begin)][1] = poses[order[i]].y_px - half - wy;
+    }
+    const torch::Tensor scores =
+        model_.ScoreWindow(Bev(poses[order[begin]].heading_deg), window, top_left, batch_size_)
+            .to(torch::kCPU, torch::kFloat32)
+            .contiguous();
+    ECML_CHECK(scores.numel() == static_cast<int64_t>(end - begin), "ScoreWindow returned ",
+               scores.numel(), " scores for ", end - begin, " tiles");
+    const float* s = scores.data_ptr<float>();
+    for (std::size_t i = begin; i < end; ++i) energies[order[i]] = -s[i - begin];
+    begin = end;
+  }
+  return energies;
+}
+
+SearchResult Localize(model::EnergyModel& model, const bev::BevRenderer& renderer, const PointCloud& cloud,
+                      const geo::SatelliteMap& map, const SearchOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  ValidateSearchOptions(options);
+  const int d = model.tile_px();
+  if (map.width() < d || map.height() < d)
+    Fail("map ", map.source_path().empty() ? std::string("(in memory)") : map.source_path(), ": ",
+         map.width(), " x ", map.height(), " px at ", map.mpp(), " m/px is smaller than one ", d,
+         " x ", d, " px tile (", d * map.mpp(), " m)");
+  const PoseGrid grid(map.width(), map.height(), model.tile_px(), options.headings, options.roi);
+  ModelPoseEnergy energy(model, renderer, cloud, map, options.batch_size);
+  SearchResult result = SearchEnergies(
+      [&energy](const std::vector<GridPose>& poses) { return energy(poses); }, grid, options);
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+}  // namespace ecml::search

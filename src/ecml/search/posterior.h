@@ -1,0 +1,52 @@
+#pragma once
+/// The posterior over poses: the Boltzmann distribution of paper Eq. 3 over the scored poses,
+///   p(pose) = w exp(-E(pose) / T) / sum_i w_i exp(-E_i / T),
+/// where w is the number of grid candidates a score stands for (ScoredPose::weight: 1 for
+/// every pose of an exhaustive search; with the two-stage search an unrefined coarse pose stands
+/// for its whole coarse cell, i.e. the unscored candidates are taken to have the energy of the
+/// nearest coarse pose). T comes from the model file (fitted on validation data, FitTemperature).
+#include <array>
+#include <vector>
+
+#include "ecml/search/search.h"
+
+namespace ecml::search {
+
+struct PosteriorOptions {
+  double confidence_radius_m = 5.0;     ///< confidence: mass within this distance of the optimum
+  double confidence_heading_deg = 3.0;  ///< ... and within this heading difference
+  double mode_radius_m = 10.0;          ///< hypotheses: poses this close belong to one mode
+  double mode_heading_deg = 20.0;       ///< ... when their headings are this close too
+  int max_hypotheses = 5;               ///< modes reported at most
+  double min_hypothesis_mass = 0.01;    ///< modes with less probability are not reported
+};
+
+/// One distinct mode: its lowest-energy pose and the probability mass around it.
+struct Hypothesis {
+  double x_px = 0;  ///< map pixel corner (working grid)
+  double y_px = 0;
+  double heading_deg = 0;
+  float energy = 0;
+  double probability = 0;  ///< mass of the poses assigned to the mode
+};
+
+struct Posterior {
+  double temperature = 1;
+  double confidence = 0;  ///< mass within confidence_radius_m and confidence_heading_deg of the optimum
+  /// Covariance of the position, map metres, x east / y north: {ee, en, ne, nn} (row-major).
+  std::array<double, 4> covariance_m2{0, 0, 0, 0};
+  double mean_x_px = 0, mean_y_px = 0;  ///< posterior mean position (working pixels)
+  double heading_std_deg = 0;  ///< circular standard deviation sqrt(-2 ln R) of the heading
+  double entropy = 0;          ///< nats, of the distribution over grid candidates (uniform: ln N)
+  /// Distinct modes by non-maximum suppression (lowest energy first), sorted by probability.
+  std::vector<Hypothesis> hypotheses;
+};
+
+/// The posterior of `result` on a map of `mpp` metres per pixel at `temperature` (> 0).
+Posterior ComputePosterior(const SearchResult& result, double mpp, double temperature,
+                           const PosteriorOptions& options = {});
+
+/// Normalised probabilities p_i of Eq. 3 over `scored` (weights included), summing to 1.
+std::vector<double> BoltzmannProbabilities(const std::vector<ScoredPose>& scored, double temperature);
+
+}  // namespace ecml::search

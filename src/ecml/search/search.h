@@ -1,0 +1,74 @@
+#pragma once
+/// Pose search over a PoseGrid with any energy (paper Sec. III-D). Exhaustive: every candidate.
+/// Two-stage: a coarse stage at stride m px and n deg over all positions, keep the top k, then
+/// fill the gaps at 1 px and 1 deg around them (+-(m-1) px, +-(n-1) deg); no pose is scored
+/// twice. The search only sees a PoseEnergyFn, so the learned model, a cheap proposal energy or
+/// a synthetic test energy plug in the same way.
+#include <cstddef>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "ecml/core/pose.h"
+#include "ecml/search/pose_grid.h"
+
+namespace ecml::search {
+
+enum class SearchMethod { kExhaustive, kTwoStage };
+
+/// "exhaustive" | "two-stage" -> SearchMethod; throws ecml::Error for anything else.
+SearchMethod ParseSearchMethod(const std::string& name);
+std::string SearchMethodName(SearchMethod method);
+
+struct SearchOptions {
+  SearchMethod method = SearchMethod::kTwoStage;
+  // Candidates.
+  HeadingRange headings;          ///< heading prior and tolerance (default +-10 deg)
+  std::optional<RegionPx> roi;    ///< tile centres searched (map pixel corners); none: all
+  // Two-stage (paper Sec. III-D).
+  int stride_px = 3;    ///< m: coarse stride over positions, pixels
+  int stride_deg = 2;   ///< n: coarse stride over headings, degrees
+  int top_k = 10;       ///< k: coarse poses whose neighbourhoods are refined
+  int refine_px = -1;   ///< refinement radius, pixels (at 1 px); -1: m - 1
+  int refine_deg = -1;  ///< refinement radius, degrees (at 1 deg); -1: n - 1
+  // Scoring.
+  int batch_size = 256;        ///< poses per energy call (and per model batch)
+  bool show_progress = false;  ///< a progress bar on stderr
+};
+
+/// One scored candidate. `weight` is how many candidates of the grid the score stands for:
+/// 1, except for coarse poses of the two-stage search whose cell (the candidates nearer to
+/// them than to any other coarse pose) was not refined; those unscored candidates are taken
+/// to have the coarse pose's energy. The weights of a search sum to the grid size.
+struct ScoredPose {
+  int x_px = 0;  ///< tile centre, map pixel corner
+  int y_px = 0;
+  double heading_deg = 0;
+  float energy = 0;
+  float weight = 1;
+};
+
+struct SearchResult {
+  MapPose best;                     ///< the lowest-energy pose (pixel corner, heading)
+  float energy = 0;                 ///< its energy
+  std::size_t best_index = 0;       ///< its index in `scored`
+  std::vector<ScoredPose> scored;   ///< every pose scored
+  std::size_t pairs_scored = 0;     ///< energy evaluations (= scored.size())
+  std::size_t grid_size = 0;        ///< candidates in the grid
+  double seconds = 0;               ///< wall time of the search
+};
+
+/// Energies of a batch of poses (same order). Batches never mix neighbourhoods of different
+/// two-stage seeds and come sorted by heading, then row, then column.
+using PoseEnergyFn = std::function<std::vector<float>(const std::vector<GridPose>& poses)>;
+
+/// Runs the search of `options.method` over `grid`. Throws ecml::Error for invalid options or
+/// a non-finite energy.
+SearchResult SearchEnergies(const PoseEnergyFn& energy, const PoseGrid& grid,
+                            const SearchOptions& options);
+
+/// Throws ecml::Error naming the option when `options` is invalid.
+void ValidateSearchOptions(const SearchOptions& options);
+
+}  // namespace ecml::search
