@@ -220,6 +220,56 @@ TEST(SatelliteMapLoad, PngWithWorldFileAndAuxXml) {
   EXPECT_PATTERN(map, fixtures::ViaUtm33(map), 0.003, 0.015);
 }
 
+TEST(SatelliteMapLoad, RotatedGeoTransformIsWarpedNorthUp) {
+  ecml::testing::TempDir dir;
+  const double a = DegToRad(20.0), px = 0.6;  // pixel axes rotated 20 degrees from east/south
+  const GeoTransform gt{{kUtmEast0, px * std::cos(a), px * std::sin(a), kUtmNorth0, px * std::sin(a), -px * std::cos(a)}};
+  const auto bytes = fixtures::PatternRaster(300, 300, gt, "EPSG:32633");
+  const std::string path = dir.file("rotated.tif");
+  fixtures::CopyTo(fixtures::MemDataset(bytes, &gt, "EPSG:32633").get(), path, "GTiff");
+  const SatelliteMap map = SatelliteMap::Load(path, Options(1.83));
+  EXPECT_EQ(map.crs_name(), "EPSG:32633");
+  EXPECT_DOUBLE_EQ(map.transform().gt[2], 0.0);
+  EXPECT_DOUBLE_EQ(map.transform().gt[4], 0.0);
+  EXPECT_PATTERN(map, fixtures::ViaUtm33(map), 0.003, 0.015);
+  // Source pixel (0, 0) is the corner of the rotated grid.
+  const PixelXY corner = map.PixelToSource(map.CrsToPixel({kUtmEast0, kUtmNorth0}));
+  EXPECT_NEAR(corner.x, 0.0, 1e-6);
+  EXPECT_NEAR(corner.y, 0.0, 1e-6);
+  ExpectRoundTrips(map);
+}
+
+TEST(SatelliteMapLoad, JpegWithWorldFileAndPrj) {
+  ecml::testing::TempDir dir;
+  const GeoTransform gt = GeoTransform::NorthUp(kUtmEast0 - 5000.0, kUtmNorth0 + 700.0, 0.5);
+  const auto bytes = fixtures::PatternRaster(320, 240, gt, "EPSG:32633");
+  const std::string path = dir.file("aerial.jpg");
+  fixtures::CopyTo(fixtures::MemDataset(bytes, nullptr, "").get(), path, "JPEG", {"QUALITY=95"});
+  std::filesystem::remove(path + ".aux.xml");
+  fixtures::WriteWorldFile(dir.file("aerial.jgw"), gt);
+  fixtures::WriteText(dir.file("aerial.prj"), ToWkt(fixtures::Srs("EPSG:32633")));
+  const SatelliteMap map = SatelliteMap::Load(path, Options(1.83));
+  EXPECT_EQ(map.crs_name(), "EPSG:32633");
+  EXPECT_EQ(map.width(), 87);  // 160 m / 1.83
+  EXPECT_PATTERN(map, fixtures::ViaUtm33(map), 0.01, 0.05);  // JPEG's own loss on top
+}
+
+TEST(SatelliteMapLoad, VrtOverAGeoTiff) {
+  ecml::testing::TempDir dir;
+  const GeoTransform gt = GeoTransform::NorthUp(kUtmEast0, kUtmNorth0, 0.5);
+  const auto bytes = fixtures::PatternRaster(200, 200, gt, "EPSG:32633");
+  const std::string tif = dir.file("tile.tif"), vrt = dir.file("mosaic.vrt");
+  fixtures::CopyTo(fixtures::MemDataset(bytes, &gt, "EPSG:32633").get(), tif, "GTiff");
+  {
+    DatasetPtr source(GDALOpen(tif.c_str(), GA_ReadOnly));
+    fixtures::CopyTo(source.get(), vrt, "VRT");
+  }
+  const SatelliteMap map = SatelliteMap::Load(vrt, Options(1.83));
+  EXPECT_EQ(map.crs_name(), "EPSG:32633");
+  EXPECT_EQ(map.width(), 55);
+  EXPECT_PATTERN(map, fixtures::ViaUtm33(map), 0.003, 0.015);
+}
+
 TEST(SatelliteMapLoad, MbTiles) {
   EnsureGdalRegistered();
   if (!GDALGetDriverByName("MBTiles")) GTEST_SKIP() << "GDAL has no MBTiles driver here";

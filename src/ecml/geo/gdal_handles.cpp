@@ -14,6 +14,7 @@ void EnsureGdalRegistered() {
 }
 
 OGRSpatialReference ParseSrs(const std::string& definition, const std::string& what) {
+  QuietGdalErrors quiet;
   OGRSpatialReference srs;
   if (definition.empty() || srs.SetFromUserInput(definition.c_str()) != OGRERR_NONE)
     Fail(what, ": coordinate reference system not understood: '", definition.substr(0, 200), "'");

@@ -120,7 +120,7 @@ DatasetPtr OpenRaster(const std::string& path) {
   if (!gdal_syntax && !std::filesystem::exists(path, ec)) Fail("map ", path, ": file not found");
   if (std::filesystem::is_directory(path, ec)) Fail("map ", path, ": is a folder, not a raster file");
   QuietGdalErrors quiet;
-  DatasetPtr ds(GDALOpenEx(path.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY, nullptr, nullptr, nullptr));
+  DatasetPtr ds(GDALOpenEx(path.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY | GDAL_OF_VERBOSE_ERROR, nullptr, nullptr, nullptr));
   if (!ds) Fail("map ", path, ": not a raster GDAL can read (", LastGdalError(), ")");
   if (GDALGetRasterCount(ds.get()) < 1) Fail("map ", path, ": has no raster bands");
   if (GDALGetRasterXSize(ds.get()) < 1 || GDALGetRasterYSize(ds.get()) < 1)
@@ -232,7 +232,7 @@ WorkingGrid PlanGrid(GDALDatasetH rgb, const std::string& dst_wkt, double mpp, c
     Fail("map ", path, ": covers only ", width_m, " m x ", height_m, " m, less than one pixel at ", mpp, " m/px");
   if (width * height > kMaxWorkingPixels || width > 1e6 || height > 1e6)
     Fail("map ", path, ": would be ", width, " x ", height, " px at ", mpp, " m/px (", width_m / 1000.0, " km x ",
-         height_m / 1000.0, " km), more than ", kMaxWorkingPixels, " px: crop the raster or use a coarser resolution");
+         height_m / 1000.0, " km), more than ", static_cast<long long>(kMaxWorkingPixels), " px: crop the raster or use a coarser resolution");
   WorkingGrid grid;
   grid.east0 = extent[0];
   grid.north0 = extent[3];

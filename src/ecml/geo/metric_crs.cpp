@@ -62,7 +62,8 @@ int UtmEpsg(LatLon ll, const std::string& what) {
   if (!(ll.lat >= -80.0 && ll.lat <= 84.0))
     Fail(what, ": latitude ", ll.lat, " is outside the UTM band (80 S .. 84 N); reproject the raster to a "
          "metric CRS first (e.g. gdalwarp -t_srs EPSG:3413)");
-  const double lon = WrapDeg(ll.lon);
+  double lon = WrapDeg(ll.lon);  // (-180, 180]
+  if (lon >= 180.0) lon = -180.0;  // the antimeridian starts zone 1
   const int zone = std::min(60, std::max(1, static_cast<int>(std::floor((lon + 180.0) / 6.0)) + 1));
   return (ll.lat >= 0 ? 32600 : 32700) + zone;
 }
