@@ -1,0 +1,296 @@
+#include "ecml/model/energy_net.h"
+
+#include <ATen/autocast_mode.h>
+
+#include <algorithm>
+
+#include "ecml/core/error.h"
+#include "ecml/model/window_tiles.h"
+
+namespace ecml::model {
+
+namespace F = torch::nn::functional;
+using torch::indexing::Slice;
+
+// ---------------------------------------------------------------------------------------------
+// Architecture options from the spec.
+namespace {
+
+template <typename T>
+T OptionValue(const nlohmann::json& j, const std::string& key, const std::string& arch) {
+  try {
+    return j.get<T>();
+  } catch (const nlohmann::json::exception&) {
+    Fail("arch_options of '", arch, "': '", key, "' has the wrong type");
+  }
+}
+
+bool IsCctName(const std::string& arch) { return arch == "ecml-ct" || arch.rfind("cct-", 0) == 0; }
+
+}  // namespace
+
+bool IsKnownArch(const std::string& arch) {
+  if (arch == "ecml-cnn") return true;
+  if (!IsCctName(arch)) return false;
+  try {
+    CctOptionsFor(arch);
+    return true;
+  } catch (const Error&) {
+    return false;
+  }
+}
+
+CctOptions CctOptionsForSpec(const ModelSpec& spec) {
+  CctOptions o = CctOptionsFor(spec.arch, spec.input_channels(), spec.tile_px);
+  for (const auto& [key, value] : spec.arch_options.items()) {
+    auto i64 = [&] { return OptionValue<int64_t>(value, key, spec.arch); };
+    auto f64 = [&] { return OptionValue<double>(value, key, spec.arch); };
+    if (key == "embed_dim") o.embed_dim(i64());
+    else if (key == "conv_layers") o.conv_layers(i64());
+    else if (key == "conv_channels") o.conv_channels(i64());
+    else if (key == "kernel_size") o.kernel_size(i64());
+    else if (key == "num_layers") o.num_layers(i64());
+    else if (key == "num_heads") o.num_heads(i64());
+    else if (key == "mlp_ratio") o.mlp_ratio(f64());
+    else if (key == "attention_dropout") o.attention_dropout(f64());
+    else if (key == "dropout") o.dropout(f64());
+    else if (key == "stochastic_depth") o.stochastic_depth(f64());
+    else if (key == "learnable_positional_embedding") o.learnable_positional_embedding(OptionValue<bool>(value, key, spec.arch));
+    else Fail("arch_options of '", spec.arch, "': unknown option '", key, "'");
+  }
+  if (o.embed_dim() % o.num_heads() != 0)
+    Fail("arch_options of '", spec.arch, "': embed_dim ", o.embed_dim(), " not divisible by num_heads ", o.num_heads());
+  if (o.kernel_size() % 2 == 0 || o.conv_layers() < 1 || o.num_layers() < 1)
+    Fail("arch_options of '", spec.arch, "': kernel_size must be odd, conv_layers and num_layers >= 1");
+  return o;
+}
+
+CnnEnergyOptions CnnOptionsForSpec(const ModelSpec& spec) {
+  CnnEnergyOptions o;
+  o.in_channels(spec.input_channels()).image_size(spec.tile_px);
+  for (const auto& [key, value] : spec.arch_options.items()) {
+    auto i64 = [&] { return OptionValue<int64_t>(value, key, spec.arch); };
+    if (key == "base_channels") o.base_channels(i64());
+    else if (key == "num_down") o.num_down(i64());
+    else if (key == "num_blocks") o.num_blocks(i64());
+    else Fail("arch_options of '", spec.arch, "': unknown option '", key, "'");
+  }
+  if (o.num_down() < 1 || o.base_channels() < 1 || o.num_blocks() < 0)
+    Fail("arch_options of '", spec.arch, "': need num_down >= 1, base_channels >= 1, num_blocks >= 0");
+  if ((spec.tile_px >> o.num_down()) < 1)
+    Fail("arch_options of '", spec.arch, "': ", o.num_down(), " down-convs do not fit a ", spec.tile_px, "-px tile");
+  return o;
+}
+
+// ---------------------------------------------------------------------------------------------
+namespace {
+
+/// Enables bf16 autocast for the scope on the device's backend; restores the previous state.
+class Bf16Autocast {
+ public:
+  Bf16Autocast(bool on, torch::Device device) : on_(on), cuda_(device.is_cuda()) {
+    if (!on_) return;
+    if (cuda_) {
+      was_enabled_ = at::autocast::is_enabled();
+      was_dtype_ = at::autocast::get_autocast_gpu_dtype();
+      at::autocast::set_enabled(true);
+      at::autocast::set_autocast_gpu_dtype(torch::kBFloat16);
+    } else {
+      was_enabled_ = at::autocast::is_cpu_enabled();
+      was_dtype_ = at::autocast::get_autocast_cpu_dtype();
+      at::autocast::set_cpu_enabled(true);
+      at::autocast::set_autocast_cpu_dtype(torch::kBFloat16);
+    }
+    at::autocast::increment_nesting();
+  }
+  ~Bf16Autocast() {
+    if (!on_) return;
+    if (at::autocast::decrement_nesting() == 0) at::autocast::clear_cache();
+    if (cuda_) {
+      at::autocast::set_enabled(was_enabled_);
+      at::autocast::set_autocast_gpu_dtype(was_dtype_);
+    } else {
+      at::autocast::set_cpu_enabled(was_enabled_);
+      at::autocast::set_autocast_cpu_dtype(was_dtype_);
+    }
+  }
+  Bf16Autocast(const Bf16Autocast&) = delete;
+  Bf16Autocast& operator=(const Bf16Autocast&) = delete;
+
+ private:
+  bool on_, cuda_, was_enabled_ = false;
+  at::ScalarType was_dtype_ = torch::kBFloat16;
+};
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+EnergyNet::EnergyNet(ModelSpec spec, torch::Device device) : spec_(std::move(spec)), device_(device) {
+  ValidateModelSpec(spec_);
+  if (spec_.arch == "ecml-cnn") {
+    cnn_ = CnnEnergy(CnnOptionsForSpec(spec_));
+    module_ = cnn_.ptr();
+  } else if (IsCctName(spec_.arch)) {
+    cct_ = Cct(CctOptionsForSpec(spec_));
+    module_ = cct_.ptr();
+  } else {
+    Fail("unknown model architecture '", spec_.arch, "' (ecml-ct, cct-4, cct-7, ecml-cnn)");
+  }
+  module_->to(device_);
+}
+
+std::shared_ptr<EnergyNet> CreateEnergyNet(const ModelSpec& spec, torch::Device device) {
+  return std::make_shared<EnergyNet>(spec, device);
+}
+
+int64_t EnergyNet::parameter_count() const {
+  int64_t n = 0;
+  for (const auto& p : module_->parameters()) n += p.numel();
+  return n;
+}
+
+void EnergyNet::to(torch::Device device) {
+  device_ = device;
+  module_->to(device_);
+}
+
+torch::nn::Conv2d& EnergyNet::FirstConv() { return cct_ ? cct_->first_conv() : cnn_->first_conv(); }
+
+torch::Tensor EnergyNet::ForwardFromFirstConv(const torch::Tensor& conv1_out) {
+  return cct_ ? cct_->forward_from_first_conv(conv1_out) : cnn_->forward_from_first_conv(conv1_out);
+}
+
+torch::Tensor EnergyNet::Forward(const torch::Tensor& input) {
+  Bf16Autocast autocast(precision_ == Precision::kBFloat16, device_);
+  auto out = cct_ ? cct_->forward(input) : cnn_->forward(input);
+  return out.to(torch::kFloat);
+}
+
+torch::Tensor EnergyNet::Normalize(const torch::Tensor& lidar, const torch::Tensor& sat) const {
+  TORCH_CHECK(lidar.dim() == 4 && sat.dim() == 4 && lidar.size(0) == sat.size(0) &&
+                  lidar.size(1) == lidar_channels() && sat.size(1) == 3,
+              "Score: lidar [B, ", lidar_channels(), ", d, d] and sat [B, 3, d, d] expected, got ",
+              lidar.sizes(), " and ", sat.sizes());
+  auto x = torch::cat({lidar.to(device_, torch::kFloat), sat.to(device_, torch::kFloat)}, 1);
+  if (spec_.mean.empty()) return x;
+  const auto c = static_cast<int64_t>(spec_.mean.size());
+  auto opts = torch::TensorOptions().dtype(torch::kFloat).device(device_);
+  auto mean = torch::tensor(spec_.mean, opts).view({1, c, 1, 1});
+  auto stdev = torch::tensor(spec_.stdev, opts).view({1, c, 1, 1});
+  return (x - mean) / stdev;
+}
+
+torch::Tensor EnergyNet::Score(const torch::Tensor& lidar, const torch::Tensor& sat) {
+  return Forward(Normalize(lidar, sat));
+}
+
+torch::Tensor EnergyNet::ScoreWindowJoint(const torch::Tensor& lidar, const torch::Tensor& window,
+                                          const torch::Tensor& top_left, int batch) {
+  return EnergyModel::ScoreWindow(lidar, window, top_left, batch);
+}
+
+torch::Tensor EnergyNet::ScoreWindow(const torch::Tensor& lidar, const torch::Tensor& window,
+                                     const torch::Tensor& top_left, int batch) {
+  TORCH_CHECK(lidar.dim() == 3 && lidar.size(0) == lidar_channels() && window.dim() == 3 &&
+                  window.size(0) == 3,
+              "ScoreWindow: lidar [", lidar_channels(), ", d, d] and window [3, H, W] expected, got ",
+              lidar.sizes(), " and ", window.sizes());
+  TORCH_CHECK(batch > 0, "ScoreWindow: batch must be > 0");
+  Bf16Autocast autocast(precision_ == Precision::kBFloat16, device_);
+  return ScoreWindowSplit(lidar, window, top_left, batch).to(torch::kFloat);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The split first conv. For a conv of kernel k, stride s, zero padding p on a d x d tile with
+// Ho = (d + 2p - k) / s + 1 outputs per side, output (i, j) of the tile at (x0, y0) reads tile
+// pixels s*i - p ... s*i - p + k - 1. Where they all lie inside the tile ("interior") it equals
+// output (y0 + s*i, x0 + s*j) of the stride-1 conv over the whole window; the first `lo` and last
+// `hi` rows/cols touch the tile's zero padding and are recomputed from the padded tile itself.
+namespace {
+
+struct Border {
+  int64_t out, lo, hi;  // outputs per side; border outputs at the start and at the end
+};
+
+Border BorderOf(int64_t d, int64_t k, int64_t s, int64_t p) {
+  Border b;
+  b.out = (d + 2 * p - k) / s + 1;
+  b.lo = (p + s - 1) / s;                  // s*i - p < 0
+  const int64_t last_interior = (d + p - k) / s;  // s*i - p + k - 1 <= d - 1
+  b.hi = std::max<int64_t>(0, b.out - 1 - last_interior);
+  if (b.lo + b.hi > b.out) b.lo = b.out, b.hi = 0;
+  return b;
+}
+
+/// The sat half of the first conv for each tile: [N, Co, Ho, Ho].
+torch::Tensor SatHalfPerTile(const torch::Tensor& window_conv, const torch::Tensor& window,
+                             const torch::Tensor& top_left, const torch::Tensor& weight, int64_t d,
+                             int64_t s, int64_t p) {
+  const int64_t k = weight.size(2);
+  const Border b = BorderOf(d, k, s, p);
+  const int64_t inner = b.out - b.lo - b.hi;
+  // Interior: gathered from the window-wide conv.
+  torch::Tensor interior;
+  if (inner > 0) {
+    auto tl = top_left + s * b.lo;  // first interior output sits at window pixel y0 + s*lo
+    interior = CropTiles(window_conv, tl, inner, s);  // [N, Co, inner, inner]
+  }
+  if (b.lo == 0 && b.hi == 0) return interior;
+  // Border: the zero-padded tiles, convolved only where needed.
+  auto tiles = F::pad(CropTiles(window, top_left, d), F::PadFuncOptions({p, p, p, p}));
+  auto conv = [&](const torch::Tensor& x) { return F::conv2d(x, weight, F::Conv2dFuncOptions().stride(s)); };
+  auto rows = [&](int64_t first, int64_t count) {  // output rows [first, first+count), all cols
+    return conv(tiles.narrow(2, s * first, s * (count - 1) + k));
+  };
+  auto cols = [&](int64_t first, int64_t count, int64_t row0, int64_t nrows) {
+    return conv(tiles.narrow(3, s * first, s * (count - 1) + k).narrow(2, s * row0, s * (nrows - 1) + k));
+  };
+  std::vector<torch::Tensor> bands;
+  if (b.lo > 0) bands.push_back(rows(0, b.lo));
+  if (inner > 0) {
+    std::vector<torch::Tensor> middle;
+    if (b.lo > 0) middle.push_back(cols(0, b.lo, b.lo, inner));
+    middle.push_back(interior);
+    if (b.hi > 0) middle.push_back(cols(b.out - b.hi, b.hi, b.lo, inner));
+    bands.push_back(torch::cat(middle, 3));
+  }
+  if (b.hi > 0) bands.push_back(rows(b.out - b.hi, b.hi));
+  return torch::cat(bands, 2);
+}
+
+}  // namespace
+
+torch::Tensor EnergyNet::ScoreWindowSplit(const torch::Tensor& lidar, const torch::Tensor& window,
+                                          const torch::Tensor& top_left, int batch) {
+  const int64_t n = top_left.size(0), d = tile_px(), cl = lidar_channels();
+  auto& conv = FirstConv();
+  const auto& copts = conv->options;
+  const int64_t s = (*copts.stride())[0];
+  const auto* pad = c10::get_if<torch::ExpandingArray<2>>(&copts.padding());
+  TORCH_CHECK(pad && (*copts.stride())[1] == s && (**pad)[0] == (**pad)[1] &&
+                  (*copts.dilation())[0] == 1 && copts.groups() == 1,
+              "ScoreWindow: the split first conv needs symmetric stride and padding");
+  const int64_t p = (**pad)[0];
+  auto lidar_n = Normalize(lidar.unsqueeze(0), torch::zeros({1, 3, d, d}, lidar.options()))
+                     .narrow(1, 0, cl);                       // [1, Cl, d, d]
+  auto window_n = Normalize(torch::zeros({1, cl, window.size(1), window.size(2)}, window.options()),
+                            window.unsqueeze(0))
+                      .narrow(1, cl, 3)[0];                   // [3, H, W]
+  auto w_lidar = conv->weight.narrow(1, 0, cl), w_sat = conv->weight.narrow(1, cl, 3);
+  auto bias = conv->options.bias() ? conv->bias : torch::Tensor();
+  // Lidar half: once, on the tile with the tile's own padding (bias added here, once).
+  auto lidar_half = F::conv2d(lidar_n, w_lidar, F::Conv2dFuncOptions().bias(bias).stride(s).padding(p));
+  // Sat half: once over the whole window at stride 1; each tile samples it at stride s.
+  auto window_conv = F::conv2d(window_n.unsqueeze(0), w_sat, F::Conv2dFuncOptions().padding(p))[0];
+  std::vector<torch::Tensor> scores;
+  for (int64_t begin = 0; begin < n; begin += batch) {
+    const int64_t count = std::min<int64_t>(batch, n - begin);
+    auto tl = TopLeftChunk(top_left, begin, count, device_);
+    auto sat_half = SatHalfPerTile(window_conv, window_n, tl, w_sat, d, s, p);
+    scores.push_back(ForwardFromFirstConv(lidar_half + sat_half));
+  }
+  if (scores.empty()) return torch::empty({0}, window_n.options());
+  return torch::cat(scores);
+}
+
+}  // namespace ecml::model

@@ -1,0 +1,86 @@
+#pragma once
+/// EnergyNet: the trained energy model behind EnergyModel — a ModelSpec plus its torch module
+/// (ECML-CT/CCT or ECML-CNN), with the input normalisation inside Score and two fast paths:
+/// the split first conv in ScoreWindow and optional bf16 autocast.
+#include <torch/torch.h>
+
+#include <memory>
+#include <vector>
+
+#include "ecml/model/cct.h"
+#include "ecml/model/cnn_energy.h"
+#include "ecml/model/energy_model.h"
+#include "ecml/model/model_spec.h"
+
+namespace ecml::model {
+
+/// Numeric precision of Score/ScoreWindow. kBFloat16 runs under autocast (weights stay fp32,
+/// convs and matmuls run in bf16; oneDNN uses AVX512-BF16/AMX where the CPU has them).
+enum class Precision { kFloat32, kBFloat16 };
+
+class EnergyNet : public EnergyModel {
+ public:
+  /// Builds the module named by spec.arch ("ecml-ct", "cct-4", "cct-7", ..., "ecml-cnn") with
+  /// spec.arch_options applied; throws ecml::Error for an unknown arch or option.
+  EnergyNet(ModelSpec spec, torch::Device device);
+
+  /// lidar [B, Cl, d, d], sat [B, 3, d, d] in [0, 1] -> [B] scores (differentiable).
+  torch::Tensor Score(const torch::Tensor& lidar, const torch::Tensor& sat) override;
+  /// Split first conv: conv(L ⊕ S) = conv_L(L) + conv_S(S); conv_S runs once over the window,
+  /// the 1-px tile borders are recomputed with the tile's own zero padding. Differentiable.
+  torch::Tensor ScoreWindow(const torch::Tensor& lidar, const torch::Tensor& window,
+                            const torch::Tensor& top_left, int batch = 256) override;
+  /// The plain path of EnergyModel (crop each tile, Score in chunks), for tests and benchmarks.
+  torch::Tensor ScoreWindowJoint(const torch::Tensor& lidar, const torch::Tensor& window,
+                                 const torch::Tensor& top_left, int batch = 256);
+
+  /// Normalised network input: [B, Cl + 3, d, d] = ((L ⊕ S) - mean) / stdev.
+  torch::Tensor Normalize(const torch::Tensor& lidar, const torch::Tensor& sat) const;
+  /// The module's forward on an already normalised input [B, Cl + 3, d, d] -> [B].
+  torch::Tensor Forward(const torch::Tensor& input);
+
+  int tile_px() const override { return spec_.tile_px; }
+  int lidar_channels() const override { return spec_.lidar_channels(); }
+  torch::Device device() const override { return device_; }
+
+  torch::nn::Module& module() { return *module_; }
+  std::shared_ptr<torch::nn::Module> module_ptr() { return module_; }
+  std::vector<torch::Tensor> parameters() const { return module_->parameters(); }
+  int64_t parameter_count() const;
+  void train(bool on = true) { module_->train(on); }
+  bool is_training() const { return module_->is_training(); }
+  void to(torch::Device device);
+
+  void set_precision(Precision precision) { precision_ = precision; }
+  Precision precision() const { return precision_; }
+
+  const ModelSpec& spec() const { return spec_; }
+  /// Changes to mean/stdev take effect at the next Score; arch/tile changes need a new net.
+  ModelSpec& mutable_spec() { return spec_; }
+
+  Cct cct() const { return cct_; }        ///< null unless a CCT
+  CnnEnergy cnn() const { return cnn_; }  ///< null unless ECML-CNN
+
+ private:
+  torch::nn::Conv2d& FirstConv();
+  torch::Tensor ForwardFromFirstConv(const torch::Tensor& conv1_out);
+  torch::Tensor ScoreWindowSplit(const torch::Tensor& lidar, const torch::Tensor& window,
+                                 const torch::Tensor& top_left, int batch);
+
+  ModelSpec spec_;
+  torch::Device device_;
+  Precision precision_ = Precision::kFloat32;
+  Cct cct_{nullptr};
+  CnnEnergy cnn_{nullptr};
+  std::shared_ptr<torch::nn::Module> module_;
+};
+
+std::shared_ptr<EnergyNet> CreateEnergyNet(const ModelSpec& spec, torch::Device device);
+
+/// The options of spec.arch with spec.arch_options applied (ecml::Error for unknown keys).
+CctOptions CctOptionsForSpec(const ModelSpec& spec);
+CnnEnergyOptions CnnOptionsForSpec(const ModelSpec& spec);
+/// True for the architecture names EnergyNet knows.
+bool IsKnownArch(const std::string& arch);
+
+}  // namespace ecml::model

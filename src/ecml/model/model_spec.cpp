@@ -1,0 +1,92 @@
+#include "ecml/model/model_spec.h"
+
+#include "ecml/core/error.h"
+
+namespace ecml::model {
+
+using nlohmann::json;
+
+json ToJson(const ModelSpec& s) {
+  return json{{"arch", s.arch},
+              {"arch_options", s.arch_options},
+              {"tile_px", s.tile_px},
+              {"mpp", s.mpp},
+              {"bev_channels", s.bev_channels},
+              {"height_reference", s.height_reference},
+              {"min_height_m", s.min_height_m},
+              {"mean", s.mean},
+              {"stdev", s.stdev},
+              {"temperature", s.temperature},
+              {"info", s.info}};
+}
+
+namespace {
+
+template <typename T>
+void Read(const json& j, const char* key, T& out, const std::string& source) {
+  if (!j.contains(key)) return;  // missing fields keep their defaults (older files)
+  try {
+    out = j.at(key).get<T>();
+  } catch (const json::exception& e) {
+    Fail(source, ": field '", key, "' has the wrong type (", e.what(), ")");
+  }
+}
+
+}  // namespace
+
+ModelSpec ModelSpecFromJson(const json& j, const std::string& source) {
+  if (!j.is_object()) Fail(source, ": model spec is not a JSON object");
+  if (!j.contains("arch")) Fail(source, ": model spec has no 'arch'");
+  ModelSpec s;
+  Read(j, "arch", s.arch, source);
+  Read(j, "arch_options", s.arch_options, source);
+  Read(j, "tile_px", s.tile_px, source);
+  Read(j, "mpp", s.mpp, source);
+  Read(j, "bev_channels", s.bev_channels, source);
+  Read(j, "height_reference", s.height_reference, source);
+  Read(j, "min_height_m", s.min_height_m, source);
+  Read(j, "mean", s.mean, source);
+  Read(j, "stdev", s.stdev, source);
+  Read(j, "temperature", s.temperature, source);
+  Read(j, "info", s.info, source);
+  if (s.arch_options.is_null()) s.arch_options = json::object();
+  ValidateModelSpec(s, source);
+  return s;
+}
+
+void ValidateModelSpec(const ModelSpec& s, const std::string& source) {
+  if (s.tile_px < 8) Fail(source, ": tile_px ", s.tile_px, " is too small (>= 8)");
+  if (!(s.mpp > 0)) Fail(source, ": mpp must be > 0, got ", s.mpp);
+  if (s.bev_channels.empty()) Fail(source, ": bev_channels is empty");
+  for (const auto& name : s.bev_channels) {
+    try {
+      bev::ParseBevChannel(name);
+    } catch (const Error& e) {
+      Fail(source, ": ", e.what());
+    }
+  }
+  if (s.height_reference != "sensor" && s.height_reference != "ground")
+    Fail(source, ": height_reference must be 'sensor' or 'ground', got '", s.height_reference, "'");
+  const size_t c = static_cast<size_t>(s.input_channels());
+  if (s.mean.size() != s.stdev.size() || (!s.mean.empty() && s.mean.size() != c))
+    Fail(source, ": mean/stdev must be empty or hold ", c, " values (lidar channels, R, G, B), got ",
+         s.mean.size(), "/", s.stdev.size());
+  for (float sd : s.stdev)
+    if (!(sd > 0)) Fail(source, ": stdev values must be > 0, got ", sd);
+  if (!(s.temperature > 0)) Fail(source, ": temperature must be > 0, got ", s.temperature);
+  if (!s.arch_options.is_object()) Fail(source, ": arch_options must be a JSON object");
+}
+
+bev::BevOptions BevOptionsFor(const ModelSpec& s) {
+  ValidateModelSpec(s);
+  bev::BevOptions o;
+  o.size_px = s.tile_px;
+  o.mpp = s.mpp;
+  o.channels.clear();
+  for (const auto& name : s.bev_channels) o.channels.push_back(bev::ParseBevChannel(name));
+  o.height_reference = bev::ParseHeightReference(s.height_reference);
+  o.min_height_m = s.min_height_m;
+  return o;
+}
+
+}  // namespace ecml::model

@@ -1,0 +1,40 @@
+#pragma once
+/// ModelSpec: everything besides the weights that a model file must carry so that `ecml localize`
+/// needs nothing else: the architecture, the input (tile size, resolution, BEV channels) and the
+/// normalisation and temperature fitted by training.
+#include <nlohmann/json.hpp>
+
+#include <string>
+#include <vector>
+
+#include "ecml/bev/bev_renderer.h"
+
+namespace ecml::model {
+
+struct ModelSpec {
+  std::string arch = "ecml-ct";  ///< "ecml-ct" (= cct-2/3x2), "cct-4", "cct-7", ..., "ecml-cnn"
+  nlohmann::json arch_options = nlohmann::json::object();  ///< overrides of the arch's options
+  int tile_px = 64;              ///< d: BEV and satellite tiles are d x d
+  double mpp = 1.83;             ///< metres per pixel of both
+  std::vector<std::string> bev_channels{"occupancy"};  ///< occupancy, max_height, intensity, density
+  std::string height_reference = "sensor";             ///< "sensor" (paper: z > 0) or "ground"
+  double min_height_m = 0.0;     ///< BEV keeps points strictly above this height
+  /// Per input channel (lidar channels, then R, G, B): x' = (x - mean) / stdev. Empty = identity.
+  std::vector<float> mean, stdev;
+  double temperature = 1.0;      ///< Boltzmann temperature: beta = softmax(score / temperature)
+  nlohmann::json info = nlohmann::json::object();  ///< provenance: data, command, metrics
+
+  int lidar_channels() const { return static_cast<int>(bev_channels.size()); }
+  int input_channels() const { return lidar_channels() + 3; }
+};
+
+nlohmann::json ToJson(const ModelSpec& spec);
+/// Throws ecml::Error naming `source` for a missing or ill-typed field or an unknown value.
+ModelSpec ModelSpecFromJson(const nlohmann::json& json, const std::string& source = "model spec");
+/// Checks names, sizes and values; throws ecml::Error naming `source`.
+void ValidateModelSpec(const ModelSpec& spec, const std::string& source = "model spec");
+
+/// The BEV the model was trained on: size, resolution, channels, height threshold.
+bev::BevOptions BevOptionsFor(const ModelSpec& spec);
+
+}  // namespace ecml::model
