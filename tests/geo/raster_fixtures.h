@@ -91,6 +91,7 @@ inline DatasetPtr MemDataset(const Bytes& bytes, const GeoTransform* gt, const s
 /// Copies `ds` to `path` with `driver` ("GTiff", "PNG", "MBTiles", ...).
 inline void CopyTo(GDALDatasetH ds, const std::string& path, const char* driver,
                    const std::vector<std::string>& options = {}) {
+  EnsureGdalRegistered();
   CPLStringList opts;
   for (const auto& o : options) opts.AddString(o.c_str());
   DatasetPtr out(GDALCreateCopy(GDALGetDriverByName(driver), path.c_str(), ds, FALSE, opts.List(), nullptr, nullptr));

@@ -34,6 +34,7 @@ TEST(SatelliteMapErrors, NotARaster) {
 TEST(SatelliteMapErrors, TwoBandsWithoutAlpha) {
   ecml::testing::TempDir dir;
   const GeoTransform gt = GeoTransform::NorthUp(500000, 4700000, 1.0);
+  EnsureGdalRegistered();
   DatasetPtr mem(GDALCreate(GDALGetDriverByName("MEM"), "", 8, 8, 2, GDT_Byte, nullptr));
   std::array<double, 6> g = gt.gt;
   GDALSetGeoTransform(mem.get(), g.data());
