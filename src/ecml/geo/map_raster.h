@@ -1,7 +1,7 @@
 #pragma once
 /// The raster stages of SatelliteMap::Load (internal to geo; map_source.cpp, map_warp.cpp):
-/// open the file, select its colour
-/// bands, read its georeference, warp it onto the working grid, read the result as RGB.
+/// open the file, select its colour bands, read its georeference, warp it onto the working
+/// grid, read the result as RGB.
 #include <array>
 #include <optional>
 #include <string>
