@@ -110,6 +110,18 @@ TEST(GeoTiffWriter, ByteAndUInt16ScaleUnitRange) {
   }
 }
 
+TEST(GeoTiffWriter, FourByteBandsAreRgba) {
+  ecml::testing::TempDir dir;
+  const std::string path = dir.file("rgba.tif");
+  WriteGeoTiff(path, Image(4, 6, 7, 1.0f), GeoTransform::NorthUp(0, 0, 1), "EPSG:32633", GeoTiffType::kByte);
+  EnsureGdalRegistered();
+  DatasetPtr ds(GDALOpen(path.c_str(), GA_ReadOnly));
+  ASSERT_TRUE(ds);
+  const GDALColorInterp expected[] = {GCI_RedBand, GCI_GreenBand, GCI_BlueBand, GCI_AlphaBand};
+  for (int b = 0; b < 4; ++b)
+    EXPECT_EQ(GDALGetRasterColorInterpretation(GDALGetRasterBand(ds.get(), b + 1)), expected[b]) << b;
+}
+
 TEST(GeoTiffWriter, OverwritesAnExistingFile) {
   testing::TempDir dir;
   const std::string path = dir.file("map.tif");

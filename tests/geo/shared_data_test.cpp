@@ -2,6 +2,7 @@
 #include <filesystem>
 
 #include "ecml/geo/satellite_map.h"
+#include "ecml/geo/web_mercator.h"
 #include "map_test_util.h"
 
 namespace ecml::geo {
@@ -40,6 +41,37 @@ TEST(SharedData, AutzenOrthoAtWorkingResolution) {
   EXPECT_LT(mean, 0.9);
   EXPECT_GT(stddev, 0.03);
   EXPECT_TRUE(map.TileFits(172, 373, 64));
+}
+
+TEST(SharedData, EcmlSampleMapIsWebMercatorZoom18ShrunkFourTimes) {
+  ECML_REQUIRE_SHARED(shared);
+  const std::string route = shared + "/fixtures/ecml-sample/2_2024-02-15-14-03-43_0";
+  const std::string path = route + "/sat_images/processed_maps64/map_79178_96864.png";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not found";
+  // First GPS record of the route (from *_gps_synced.txt) and its labelled zoom-18 pixel
+  // (sat_images/pixel_gps.txt, on the 2304 px grid the 576 px map was shrunk from).
+  const LatLon gps{42.455524725698886, -71.26531635005034};
+  const PixelXY label{1082, 1121};
+  // The map is named after the zoom-18 tile holding the vehicle, the centre of 9 x 9 tiles.
+  const TileXY tile = LatLonToTile(gps, 18);
+  EXPECT_EQ(static_cast<int>(tile.x), 79178);
+  EXPECT_EQ(static_cast<int>(tile.y), 96864);
+  const PixelXY arithmetic{(tile.x - (79178 - 4)) * 256.0, (tile.y - (96864 - 4)) * 256.0};
+  // The authors' label sits 12 px (5 m) east and 5 px south of the plain tile arithmetic.
+  EXPECT_NEAR(arithmetic.x, label.x, 16.0);
+  EXPECT_NEAR(arithmetic.y, label.y, 16.0);
+
+  const double source_mpp = 4.0 * GroundMetresPerPixel(18, gps.lat);  // ~1.762 m/px
+  EXPECT_NEAR(source_mpp, 1.7624, 1e-3);
+  EXPECT_EQ(fixtures::ErrorOf([&] { SatelliteMap::Load(path, fixtures::Options(1.83)); }),
+            path + " has no georeference; pass --map-mpp (metres per pixel)");
+  const SatelliteMap map = SatelliteMap::Load(path, fixtures::Options(1.83, source_mpp));
+  EXPECT_FALSE(map.georeferenced());
+  EXPECT_EQ(map.width(), 555);  // 576 * 1.7624 / 1.83
+  EXPECT_EQ(map.height(), 555);
+  const PixelXY vehicle = map.SourceToPixel({label.x / 4.0, label.y / 4.0});
+  EXPECT_NEAR(vehicle.x, label.x / 4.0 * source_mpp / 1.83, 1e-9);
+  EXPECT_TRUE(map.TileFits(static_cast<int>(vehicle.x), static_cast<int>(vehicle.y), 64));
 }
 
 }  // namespace

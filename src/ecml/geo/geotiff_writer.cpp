@@ -64,7 +64,8 @@ void WriteDataset(const std::string& file, const std::string& path, const Image&
   create_options.SetNameValue("PREDICTOR", type == GeoTiffType::kFloat32 ? "3" : "2");
   create_options.SetNameValue("TILED", "YES");
   create_options.SetNameValue("BIGTIFF", "IF_SAFER");
-  if (type == GeoTiffType::kByte && image.channels == 3) create_options.SetNameValue("PHOTOMETRIC", "RGB");
+  if (type == GeoTiffType::kByte && (image.channels == 3 || image.channels == 4))
+    create_options.SetNameValue("PHOTOMETRIC", "RGB");
   if (type == GeoTiffType::kByte && image.channels >= 4) create_options.SetNameValue("ALPHA", "UNASSOCIATED");
   DatasetPtr ds(GDALCreate(driver, file.c_str(), image.width, image.height, image.channels,
                            ToGdal(type), create_options.List()));
@@ -98,11 +99,17 @@ void WriteGeoTiff(const std::string& path, const Image& image, const GeoTransfor
     WriteDataset(tmp, path, image, transform, crs_wkt_or_epsg, type);
   } catch (...) {
     std::filesystem::remove(tmp, ec);
+    std::filesystem::remove(tmp + ".aux.xml", ec);
     throw;
   }
+  // What GeoTIFF tags cannot hold (some CRSs) GDAL keeps in a .aux.xml beside the file.
+  const std::string tmp_aux = tmp + ".aux.xml", aux = path + ".aux.xml";
+  std::filesystem::remove(aux, ec);
+  if (std::filesystem::exists(tmp_aux, ec)) std::filesystem::rename(tmp_aux, aux, ec);
   std::filesystem::rename(tmp, path, ec);
   if (ec) {
     std::filesystem::remove(tmp, ec);
+    std::filesystem::remove(aux, ec);
     Fail("GeoTIFF ", path, ": cannot move the finished file into place: ", ec.message());
   }
 }
