@@ -1,0 +1,151 @@
+#include "ecml/sim/raster_world.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "ecml/sim/lidar_raycaster.h"
+#include "ecml/sim/raster_io.h"
+#include "ecml/sim/route_planner.h"
+#include "sim_worlds.h"
+#include "testing.h"
+
+namespace ecml::sim {
+namespace {
+
+namespace fs = std::filesystem;
+
+/// A 120 x 80 cell folder: a 6 m building, a black no-data strip, a pond without returns.
+World WriteFolder(const std::string& dir) {
+  World w = testing::FlatWorld(120, 80);
+  const EastNorth o = w.ToCrs({0, 80});  // south-west corner
+  testing::AddBox(w, o.easting + 20, o.northing + 10, o.easting + 30, o.northing + 20, 6.0);
+  w.density = Image(1, 80, 120, 4.0f);
+  for (int r = 0; r < 80; ++r) {
+    for (int c = 0; c < 5; ++c)
+      for (int k = 0; k < 3; ++k) w.rgb.at(k, r, c) = 0;
+    for (int c = 100; c < 110; ++c) w.density.at(0, r, c) = 0;
+  }
+  WriteWorldRasters(w, dir, "ortho.tif");
+  return w;
+}
+
+TEST(RasterWorld, LoadsAFolderAndFindsDrivableGround) {
+  ecml::testing::TempDir tmp;
+  const World src = WriteFolder(tmp.path().string());
+  const World w = LoadRasterWorld(tmp.path().string());
+  ASSERT_EQ(w.width(), 120);
+  ASSERT_EQ(w.height(), 80);
+  EXPECT_DOUBLE_EQ(w.mpp, 0.5);
+  EXPECT_EQ(w.transform.gt, src.transform.gt);
+  EXPECT_FALSE(w.crs_wkt.empty());
+  for (std::size_t i = 0; i < src.dsm.data.size(); ++i) ASSERT_FLOAT_EQ(w.dsm.data[i], src.dsm.data[i]);
+  EXPECT_NEAR(w.rgb.at(0, 40, 60), 0.4f, 1.0f / 255);
+  EXPECT_NEAR(w.intensity.at(0, 40, 60), 0.2f, 1e-5);
+  // building, image no-data and water are not drivable; the open ground is
+  const PixelXY roof = w.ToCell({src.ToCrs({0, 80}).easting + 25, src.ToCrs({0, 80}).northing + 15});
+  EXPECT_FALSE(w.drivable[w.Index(static_cast<int>(roof.x), static_cast<int>(roof.y))]);
+  EXPECT_FALSE(w.drivable[w.Index(2, 40)]);
+  EXPECT_FALSE(w.drivable[w.Index(105, 40)]);
+  EXPECT_TRUE(w.drivable[w.Index(70, 40)]);
+  EXPECT_GT(w.road[w.Index(70, 40)], 0.9f);  // grey and smooth
+  // the lidar gets no return from the pond
+  const PointCloud cloud = LidarRaycaster().Scan(w, SensorOnGround(w, w.ToCrs({90, 40}), 0.0), 1);
+  ASSERT_GT(cloud.size(), 1000u);
+  for (const Point& p : cloud.points) EXPECT_FALSE(p.x > 5.1 && p.x < 9.9 && std::abs(p.y) < 3) << p.x;
+}
+
+TEST(RasterWorld, RegionOfInterestInMetresAndPixels) {
+  ecml::testing::TempDir tmp;
+  const World src = WriteFolder(tmp.path().string());
+  RasterWorldOptions o;
+  o.roi = std::array<double, 4>{10, 20, 60, 70};
+  o.roi_in_pixels = true;
+  const World px = LoadRasterWorld(tmp.path().string(), o);
+  EXPECT_EQ(px.width(), 50);
+  EXPECT_EQ(px.height(), 50);
+  EXPECT_DOUBLE_EQ(px.transform.gt[0], src.transform.gt[0] + 10 * 0.5);
+  EXPECT_DOUBLE_EQ(px.transform.gt[3], src.transform.gt[3] - 20 * 0.5);
+  EXPECT_FLOAT_EQ(px.dsm.at(0, 0, 0), src.dsm.at(0, 20, 10));
+  const EastNorth a = src.ToCrs({10, 70}), b = src.ToCrs({60, 20});
+  o.roi = std::array<double, 4>{a.easting, a.northing, b.easting, b.northing};
+  o.roi_in_pixels = false;
+  const World m = LoadRasterWorld(tmp.path().string(), o);
+  EXPECT_EQ(m.transform.gt, px.transform.gt);
+  EXPECT_EQ(m.width(), 50);
+  o.roi = std::array<double, 4>{0, 0, 5, 5};
+  o.roi_in_pixels = true;
+  try {
+    LoadRasterWorld(tmp.path().string(), o);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("leaves less than 16 x 16 cells"), std::string::npos) << e.what();
+  }
+}
+
+TEST(RasterWorld, ExcludedRegionKeepsRoutesOut) {
+  ecml::testing::TempDir tmp;
+  WriteFolder(tmp.path().string());
+  World w = LoadRasterWorld(tmp.path().string());
+  const EastNorth west = w.ToCrs({0, 80}), mid = w.ToCrs({60, 0});
+  ExcludeRegion(w, west.easting, west.northing, mid.easting, mid.northing, 0);
+  RouteOptions ro;
+  ro.min_leg_m = 10;
+  ro.grid_m = 1;
+  ro.smoothing_m = 2;
+  ro.spacing_m = 1;
+  const auto route = RoutePlanner(ro).Plan(w, 20, 3);
+  for (const auto& p : route) EXPECT_GT(p.position.easting, mid.easting);
+}
+
+TEST(RasterWorld, MissingOrMismatchedFilesAreNamed) {
+  ecml::testing::TempDir tmp;
+  WriteFolder(tmp.path().string());
+  const World other = testing::FlatWorld(60, 80);
+  WriteRaster(tmp.file("dtm.tif"), other.dtm, other.transform, other.crs_wkt, RasterType::kFloat32);
+  try {
+    LoadRasterWorld(tmp.path().string());
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("dtm.tif: is 60 x 80 cells, but the DSM is 120 x 80"), std::string::npos) << e.what();
+  }
+  fs::remove(tmp.file("dtm.tif"));
+  try {
+    LoadRasterWorld(tmp.path().string());
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("dtm.tif is missing"), std::string::npos) << e.what();
+  }
+}
+
+TEST(RasterWorld, AutzenWestGivesPlausibleScans) {
+  ECML_REQUIRE_SHARED(shared);
+  const std::string dir = shared + "/data/autzen-west";
+  if (!fs::exists(dir + "/dsm.tif")) GTEST_SKIP() << dir << " not found";
+  RasterWorldOptions o;
+  o.roi = std::array<double, 4>{200, 900, 1200, 1900};  // a 500 m x 500 m block, pixels
+  o.roi_in_pixels = true;
+  const World w = LoadRasterWorld(dir, o);
+  EXPECT_EQ(w.crs_wkt.find("UTM zone 10N") != std::string::npos, true);
+  RouteOptions ro;
+  ro.spacing_m = 30;
+  const auto route = RoutePlanner(ro).Plan(w, 4, 7);
+  const LidarRaycaster lidar;
+  for (const auto& pose : route) {
+    const SensorPose s = SensorOnGround(w, pose.position, pose.heading_rad);
+    const PointCloud cloud = lidar.Scan(w, s, 1);
+    int above = 0;
+    for (const Point& p : cloud.points) above += p.z > 0;
+    std::printf("autzen frame at E %.1f N %.1f: %zu points, %d above the sensor\n", pose.position.easting,
+                pose.position.northing, cloud.size(), above);
+    // A real HDL-64E gives ~120k points; most beams point down and hit the ground.
+    EXPECT_GT(cloud.size(), 40000u);
+    EXPECT_LT(cloud.size(), static_cast<std::size_t>(lidar.RaysPerScan()));
+    const PixelXY c = w.ToCell(pose.position);
+    EXPECT_LT(w.dsm.at(0, static_cast<int>(c.y), static_cast<int>(c.x)) - w.dtm.at(0, static_cast<int>(c.y), static_cast<int>(c.x)), 0.5);
+  }
+}
+
+}  // namespace
+}  // namespace ecml::sim
