@@ -14,16 +14,18 @@ namespace ecml::geo {
 
 struct MapLoadOptions {
   double mpp = 1.83;                 ///< working resolution, metres per pixel
-  std::optional<double> source_mpp;  ///< --map-mpp: metres per pixel of a plain image (no georeference);
-                                     ///< ignored for georeferenced rasters
+  std::optional<double> source_mpp;  ///< --map-mpp: metres per pixel of a plain image (no CRS; a world
+                                     ///< file without CRS is then ignored); unused when georeferenced
   bool progress = true;              ///< show a progress bar while warping large rasters
 };
 
 class SatelliteMap {
  public:
-  /// Loads any raster GDAL opens. Georeferenced rasters are warped (area-average when
-  /// shrinking) to a metric CRS: their own if projected in metres, else the UTM zone of their
-  /// centre (Web Mercator included: its nominal metres are scaled correctly by the warp).
+  /// Loads any raster GDAL opens. Georeferenced rasters (CRS from the raster, its .aux.xml or a
+  /// .prj beside it) are warped (area average when shrinking, bilinear when enlarging) to a
+  /// north-up grid in a metric CRS: their own if projected in metres with ground-true scale
+  /// (within 1 %), else the WGS84 UTM zone of their centre (always for Web Mercator: its
+  /// nominal metres are 1/cos(lat) ground metres).
   /// Plain images need options.source_mpp. Throws ecml::Error naming the file and the problem.
   /// Colour: bands 1-3 (or the bands tagged red/green/blue), 1 band = grey replicated,
   /// palettes expanded, alpha/nodata/mask pixels become 0. Byte values are divided by 255,
