@@ -1,4 +1,6 @@
 // SatelliteMap on the real Autzen orthophoto in ../shared (skipped when absent).
+#include <gdal_utils.h>
+
 #include <filesystem>
 
 #include "ecml/geo/satellite_map.h"
@@ -41,6 +43,56 @@ TEST(SharedData, AutzenOrthoAtWorkingResolution) {
   EXPECT_LT(mean, 0.9);
   EXPECT_GT(stddev, 0.03);
   EXPECT_TRUE(map.TileFits(172, 373, 64));
+}
+
+/// Bilinear sample of channel c at continuous pixel q (GDAL convention), or -1 outside.
+double Bilinear(const Image& image, int c, PixelXY q) {
+  const double x = q.x - 0.5, y = q.y - 0.5;
+  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+  if (x0 < 0 || y0 < 0 || x0 + 1 >= image.width || y0 + 1 >= image.height) return -1;
+  const double fx = x - x0, fy = y - y0;
+  return (1 - fy) * ((1 - fx) * image.at(c, y0, x0) + fx * image.at(c, y0, x0 + 1)) +
+         fy * ((1 - fx) * image.at(c, y0 + 1, x0) + fx * image.at(c, y0 + 1, x0 + 1));
+}
+
+TEST(SharedData, AutzenOrthoThroughWebMercatorLandsOnTheSameGround) {
+  ECML_REQUIRE_SHARED(shared);
+  const std::string path = shared + "/data/autzen-west/ortho.tif";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not found";
+  ecml::testing::TempDir dir;
+  // The orthophoto as a Web Mercator GeoTIFF (what tile servers hand out), made with GDAL.
+  const std::string mercator = dir.file("ortho_3857.tif");
+  {
+    EnsureGdalRegistered();
+    DatasetPtr source(GDALOpen(path.c_str(), GA_ReadOnly));
+    ASSERT_TRUE(source);
+    CPLStringList args;
+    for (const char* a : {"-t_srs", "EPSG:3857", "-r", "bilinear", "-of", "GTiff"}) args.AddString(a);
+    GDALWarpAppOptions* options = GDALWarpAppOptionsNew(args.List(), nullptr);
+    GDALDatasetH sources[] = {source.get()};
+    DatasetPtr out(GDALWarp(mercator.c_str(), nullptr, 1, sources, options, nullptr));
+    GDALWarpAppOptionsFree(options);
+    ASSERT_TRUE(out);
+  }
+  const SatelliteMap reference = SatelliteMap::Load(path, fixtures::Options(1.83));
+  const SatelliteMap map = SatelliteMap::Load(mercator, fixtures::Options(1.83));
+  EXPECT_EQ(map.crs_name(), "EPSG:32610");
+  // Same ground, same size (nominal 3857 metres would make it 1/cos(44.06) = 1.39 times larger).
+  EXPECT_NEAR(map.width(), reference.width(), 4);
+  EXPECT_NEAR(map.height(), reference.height(), 4);
+  // Pixel by pixel through lat/lon: the same colours at the same places.
+  double diff = 0;
+  int count = 0;
+  for (int y = 0; y < map.height(); y += 3)
+    for (int x = 0; x < map.width(); x += 3) {
+      const PixelXY q = reference.LatLonToPixel(map.PixelToLatLon({x + 0.5, y + 0.5}));
+      const double r = Bilinear(reference.rgb(), 0, q);
+      if (r <= 0.02 || map.rgb().at(0, y, x) <= 0.02f) continue;  // outside or no-data black
+      for (int c = 0; c < 3; ++c) diff += std::abs(Bilinear(reference.rgb(), c, q) - map.rgb().at(c, y, x));
+      count += 3;
+    }
+  ASSERT_GT(count, 3 * map.width() * map.height() / 9 / 2);
+  EXPECT_LT(diff / count, 0.015);  // measured 0.007; a 1 px misregistration gives 0.024
 }
 
 TEST(SharedData, EcmlSampleMapIsWebMercatorZoom18ShrunkFourTimes) {
