@@ -270,6 +270,22 @@ TEST(SatelliteMapLoad, VrtOverAGeoTiff) {
   EXPECT_PATTERN(map, fixtures::ViaUtm33(map), 0.003, 0.015);
 }
 
+TEST(SatelliteMapLoad, CloudOptimizedGeoTiff) {
+  EnsureGdalRegistered();
+  if (!GDALGetDriverByName("COG")) GTEST_SKIP() << "GDAL has no COG driver here";
+  ecml::testing::TempDir dir;
+  const GeoTransform gt = GeoTransform::NorthUp(kUtmEast0, kUtmNorth0, 0.3);
+  const auto bytes = fixtures::PatternRaster(700, 600, gt, "EPSG:32633");
+  const std::string path = dir.file("cog.tif");
+  fixtures::CopyTo(fixtures::MemDataset(bytes, &gt, "EPSG:32633").get(), path, "COG",
+                   {"COMPRESS=DEFLATE", "BLOCKSIZE=256", "OVERVIEWS=AUTO"});
+  const SatelliteMap map = SatelliteMap::Load(path, Options(1.83));
+  EXPECT_EQ(map.crs_name(), "EPSG:32633");
+  EXPECT_EQ(map.width(), 115);  // 210 m / 1.83
+  EXPECT_EQ(map.height(), 98);  // 180 m / 1.83
+  EXPECT_PATTERN(map, fixtures::ViaUtm33(map), 0.003, 0.015);
+}
+
 TEST(SatelliteMapLoad, MbTiles) {
   EnsureGdalRegistered();
   if (!GDALGetDriverByName("MBTiles")) GTEST_SKIP() << "GDAL has no MBTiles driver here";

@@ -30,6 +30,27 @@ TEST(SatelliteMapPixels, CheckerboardAveragesToGrey) {
       for (int x = 0; x < 20; ++x) EXPECT_NEAR(map.rgb().at(c, y, x), 0.5f, 1e-4) << c << " " << y << " " << x;
 }
 
+TEST(SatelliteMapPixels, NearestNeighbourOverviewsAreNotUsed) {
+  EnsureGdalRegistered();
+  if (!GDALGetDriverByName("COG")) GTEST_SKIP() << "GDAL has no COG driver here";
+  ecml::testing::TempDir dir;
+  fixtures::Bytes bytes(1, 512, 512);
+  for (int y = 0; y < 512; ++y)
+    for (int x = 0; x < 512; ++x) bytes.at(0, y, x) = (x + y) % 2 ? 255 : 0;
+  const GeoTransform gt = GeoTransform::NorthUp(kE0, kN0, 0.25);
+  const std::string path = dir.file("checker_cog.tif");
+  fixtures::CopyTo(fixtures::MemDataset(bytes, &gt, "EPSG:32633").get(), path, "COG",
+                   {"BLOCKSIZE=128", "OVERVIEWS=AUTO", "OVERVIEW_RESAMPLING=NEAREST"});
+  {
+    // Nearest-neighbour overviews of a 1-px checkerboard are flat black: using them would show.
+    DatasetPtr check(GDALOpen(path.c_str(), GA_ReadOnly));
+    ASSERT_GT(GDALGetOverviewCount(GDALGetRasterBand(check.get(), 1)), 0) << "no overviews were built";
+  }
+  const SatelliteMap map = SatelliteMap::Load(path, Options(2.0));
+  ASSERT_EQ(map.width(), 64);
+  for (float v : map.rgb().data) ASSERT_NEAR(v, 0.5f, 1e-4);
+}
+
 TEST(SatelliteMapPixels, ShrinkingIsAreaAveragingAtFractionalRatios) {
   ecml::testing::TempDir dir;
   const int w = 50, h = 40;

@@ -122,7 +122,9 @@ Image WarpToGrid(const RgbRaster& rgb, const std::string& dst_wkt, const Working
        {std::string("-of"), std::string("MEM"), std::string("-ot"), std::string("Float32"), std::string("-te"),
         Num(grid.east0), Num(south), Num(east1), Num(grid.north0), std::string("-ts"), std::to_string(grid.width),
         std::to_string(grid.height), std::string("-r"), std::string(average ? "average" : "bilinear"),
-        std::string("-dstalpha"), std::string("-et"), std::string("0.01"), std::string("-wm"), std::string("256")})
+        std::string("-dstalpha"), std::string("-et"), std::string("0.01"), std::string("-wm"), std::string("256"),
+        // Full resolution: overviews are often built by nearest neighbour (gdaladdo default).
+        std::string("-ovr"), std::string("NONE")})
     args.AddString(a.c_str());
   if (rgb.has_alpha) args.AddString("-srcalpha");
   if (!dst_wkt.empty()) {
