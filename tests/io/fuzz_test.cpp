@@ -1,6 +1,8 @@
 /// Seeded mutation of valid files: every reader either returns a cloud or throws ecml::Error.
 #include <liblzf/lzf.h>
 
+#include <algorithm>
+#include <cstdlib>
 #include <random>
 
 #include "cloud_files.h"
@@ -73,10 +75,13 @@ TEST(Fuzz, MutatedFilesNeverCrashTheReaders) {
     testing::WriteBytes(dir.file(name), seed);
     ASSERT_NO_THROW(ReadPointCloud(dir.file(name))) << name << " (the unmutated seed must read)";
   }
+  // ECML_FUZZ_TRIALS=N runs N mutations per seed (default 400, a few seconds).
+  const char* env = std::getenv("ECML_FUZZ_TRIALS");
+  const int trials = env ? std::max(1, std::atoi(env)) : 400;
   std::mt19937 rng(77);
   int clouds = 0, errors = 0;
   for (const auto& [name, seed] : seeds) {
-    for (int trial = 0; trial < 400; ++trial) {
+    for (int trial = 0; trial < trials; ++trial) {
       std::string bytes = seed;
       switch (trial % 3) {
         case 0: bytes.resize(rng() % bytes.size()); break;  // truncation
@@ -104,8 +109,8 @@ TEST(Fuzz, MutatedFilesNeverCrashTheReaders) {
       }
     }
   }
-  EXPECT_GT(errors, 100);
-  EXPECT_GT(clouds, 10);
+  EXPECT_GT(errors, trials / 4);
+  EXPECT_GT(clouds, trials / 40);
 }
 
 }  // namespace

@@ -46,7 +46,7 @@ Image ReadImage(const std::string& path) {
   const std::vector<std::uint8_t> bytes = detail::ReadFileBytes(path);
   cv::Mat mat;
   try {
-    mat = cv::imdecode(bytes, cv::IMREAD_UNCHANGED | cv::IMREAD_ANYDEPTH);
+    mat = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception& e) {
     Fail("file ", path, ": is not a readable image (", e.what(), ")");
   }
