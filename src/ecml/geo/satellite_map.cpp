@@ -71,6 +71,45 @@ void CheckOptions(const std::string& path, const MapLoadOptions& options) {
     Fail("map ", path, ": --map-mpp must be a positive number of metres per pixel, got ", *options.source_mpp);
 }
 
+/// The metric CRS of a georeferenced raster and the CRS its warp targets ("" = its own).
+struct Placement {
+  std::string crs_wkt;
+  std::string warp_crs;
+};
+
+Placement PlaceGeoreferenced(GDALDatasetH source, GDALDatasetH vrt, const Georeference& georef,
+                             const std::string& what) {
+  OGRSpatialReference source_crs = ParseSrs(georef.crs_wkt, what);
+  // The CRS may come from a sidecar .prj GDAL does not read, or have lost its vertical part.
+  GDALSetSpatialRef(vrt, OGRSpatialReference::ToHandle(&source_crs));
+  const EastNorth centre =
+      georef.transform->PixelToCrs({0.5 * GDALGetRasterXSize(source), 0.5 * GDALGetRasterYSize(source)});
+  const MetricCrs metric = ChooseMetricCrs(source_crs, centre, what);
+  if (metric.is_source) return {georef.crs_wkt, ""};
+  const std::string wkt = ToWkt(metric.srs);
+  return {wkt, wkt};
+}
+
+/// Gives a plain image the metric pixel grid of --map-mpp; returns that resolution.
+double PlacePlain(GDALDatasetH vrt, const Georeference& georef, const MapLoadOptions& options,
+                  const std::string& path) {
+  if (georef.has_gcps_only)
+    Fail("map ", path, " is georeferenced by ground control points only; rectify it first "
+         "(gdalwarp -t_srs <metric CRS> in out.tif) or pass a plain image with --map-mpp");
+  if (!options.source_mpp) {
+    if (georef.transform)
+      Fail(path, " has no georeference (a geotransform but no CRS: add a .prj or .aux.xml); "
+           "pass --map-mpp (metres per pixel)");
+    Fail(path, " has no georeference; pass --map-mpp (metres per pixel)");
+  }
+  const double s = *options.source_mpp;
+  std::array<double, 6> gt{0.0, s, 0.0, 0.0, 0.0, -s};
+  GDALSetSpatialRef(vrt, nullptr);
+  if (GDALSetGeoTransform(vrt, gt.data()) != CE_None)
+    Fail("map ", path, ": cannot set up its pixel grid (", LastGdalError(), ")");
+  return s;
+}
+
 }  // namespace
 
 SatelliteMap::SatelliteMap() = default;
@@ -94,33 +133,13 @@ SatelliteMap SatelliteMap::Load(const std::string& path, const MapLoadOptions& o
   map.source_is_identity_ = false;
   std::string warp_crs;  // "" = warp within the source's own CRS (or pixel grid)
   if (georef.transform && !georef.crs_wkt.empty()) {
-    OGRSpatialReference source_crs = ParseSrs(georef.crs_wkt, what);
-    // The CRS may come from a sidecar .prj GDAL does not read, or have lost its vertical part.
-    GDALSetSpatialRef(rgb.vrt.get(), OGRSpatialReference::ToHandle(&source_crs));
-    const EastNorth centre = georef.transform->PixelToCrs(
-        {0.5 * GDALGetRasterXSize(source.get()), 0.5 * GDALGetRasterYSize(source.get())});
-    const MetricCrs metric = ChooseMetricCrs(source_crs, centre, what);
-    map.crs_wkt_ = metric.is_source ? georef.crs_wkt : ToWkt(metric.srs);
-    if (!metric.is_source) warp_crs = map.crs_wkt_;
+    const Placement placement = PlaceGeoreferenced(source.get(), rgb.vrt.get(), georef, what);
+    map.crs_wkt_ = placement.crs_wkt;
+    warp_crs = placement.warp_crs;
     map.source_transform_ = *georef.transform;
     map.source_crs_wkt_ = georef.crs_wkt;
   } else {
-    if (georef.has_gcps_only)
-      Fail(what, ": is georeferenced by ground control points only; rectify it first "
-           "(gdalwarp -t_srs <metric CRS> in out.tif) or pass a plain image with --map-mpp");
-    if (!options.source_mpp) {
-      if (georef.transform)
-        Fail(path, " has no georeference (a geotransform but no CRS: add a .prj or .aux.xml); "
-             "pass --map-mpp (metres per pixel)");
-      Fail(path, " has no georeference; pass --map-mpp (metres per pixel)");
-    }
-    // A plain image: give it a metric pixel grid of source_mpp and resample that.
-    const double s = *options.source_mpp;
-    std::array<double, 6> gt{0.0, s, 0.0, 0.0, 0.0, -s};
-    GDALSetSpatialRef(rgb.vrt.get(), nullptr);
-    if (GDALSetGeoTransform(rgb.vrt.get(), gt.data()) != CE_None)
-      Fail(what, ": cannot set up its pixel grid (", LastGdalError(), ")");
-    map.source_scale_ = options.mpp / s;
+    map.source_scale_ = options.mpp / PlacePlain(rgb.vrt.get(), georef, options, path);
   }
 
   double source_ground_mpp = 0;
