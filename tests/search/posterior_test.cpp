@@ -1,0 +1,162 @@
+#include "ecml/search/posterior.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numeric>
+
+#include "ecml/core/error.h"
+#include "synthetic_energy.h"
+
+namespace ecml::search {
+namespace {
+
+using testing::SyntheticEnergy;
+using testing::Well;
+
+constexpr double kMpp = 1.83;
+
+SearchResult Exhaustive(SyntheticEnergy* e, const PoseGrid& grid) {
+  SearchOptions o;
+  o.method = SearchMethod::kExhaustive;
+  return SearchEnergies(e->Fn(), grid, o);
+}
+
+TEST(Posterior, ProbabilitiesSumToOne) {
+  SyntheticEnergy e;
+  e.wells = std::vector<Well>{Well{20, 20, 5}};
+  e.noise = 0.2;
+  const PoseGrid grid(48, 48, 16, HeadingRange{0.0, 10.0});
+  for (SearchMethod method : {SearchMethod::kExhaustive, SearchMethod::kTwoStage}) {
+    SearchOptions o;
+    o.method = method;
+    const SearchResult r = SearchEnergies(e.Fn(), grid, o);
+    const std::vector<double> p = BoltzmannProbabilities(r.scored, 0.3);
+    EXPECT_NEAR(std::accumulate(p.begin(), p.end(), 0.0), 1.0, 1e-9);
+  }
+}
+
+TEST(Posterior, SharpPeakIsConfident) {
+  SyntheticEnergy e;
+  e.wells = std::vector<Well>{Well{25, 22, 3, 200.0, 2.0, 2.0}};  // deep and narrow against T = 1
+  const PoseGrid grid(48, 48, 16, HeadingRange{0.0, 10.0});
+  const SearchResult r = Exhaustive(&e, grid);
+  const Posterior post = ComputePosterior(r, kMpp, 1.0);
+  EXPECT_GT(post.confidence, 0.999);
+  EXPECT_LT(post.entropy, 0.05);
+  EXPECT_LT(post.covariance_m2[0], 0.05);
+  EXPECT_LT(post.covariance_m2[3], 0.05);
+  EXPECT_LT(post.heading_std_deg, 0.5);
+  ASSERT_EQ(post.hypotheses.size(), 1u);
+  EXPECT_GT(post.hypotheses[0].probability, 0.999);
+  EXPECT_EQ(post.hypotheses[0].x_px, 25);
+  EXPECT_EQ(post.hypotheses[0].y_px, 22);
+  EXPECT_DOUBLE_EQ(post.hypotheses[0].heading_deg, 3.0);
+}
+
+TEST(Posterior, FlatEnergyIsUniformWithTheCovarianceOfTheGrid) {
+  SyntheticEnergy e;  // no wells, no noise: E = 0 everywhere
+  const PoseGrid grid(60, 40, 16, HeadingRange{0.0, 10.0});
+  for (SearchMethod method : {SearchMethod::kExhaustive, SearchMethod::kTwoStage}) {
+    SearchOptions o;
+    o.method = method;
+    const SearchResult r = SearchEnergies(e.Fn(), grid, o);
+    const Posterior post = ComputePosterior(r, kMpp, 1.0);
+    // Uniform over N candidates: entropy ln N, exact with the coarse-cell weights too.
+    EXPECT_NEAR(post.entropy, std::log(static_cast<double>(grid.size())), 1e-6);
+    if (method == SearchMethod::kExhaustive) {
+      // Variance of a discrete uniform over n values: (n^2 - 1) / 12.
+      const double nx = grid.num_x(), ny = grid.num_y();
+      EXPECT_NEAR(post.covariance_m2[0], (nx * nx - 1) / 12 * kMpp * kMpp, 1e-6);
+      EXPECT_NEAR(post.covariance_m2[3], (ny * ny - 1) / 12 * kMpp * kMpp, 1e-6);
+      EXPECT_NEAR(post.covariance_m2[1], 0.0, 1e-6);
+      // Confidence = the fraction of candidates within 5 m and 3 deg of the (first) optimum.
+      EXPECT_LT(post.confidence, 0.2);
+      EXPECT_NEAR(post.mean_x_px, grid.x_min() + (nx - 1) / 2, 1e-9);
+    } else {
+      EXPECT_GT(post.covariance_m2[0], 0.8 * (grid.num_x() * grid.num_x() - 1) / 12.0 * kMpp * kMpp);
+    }
+    EXPECT_GT(post.heading_std_deg, 5.0);
+  }
+}
+
+TEST(Posterior, TwoEqualWellsGiveTwoHypothesesOfAboutHalf) {
+  SyntheticEnergy e;
+  e.wells = std::vector<Well>{Well{20, 20, -5, 20.0, 1.5, 2.0}, Well{50, 44, 5, 20.0, 1.5, 2.0}};
+  const PoseGrid grid(72, 64, 16, HeadingRange{0.0, 10.0});
+  const SearchResult r = Exhaustive(&e, grid);
+  const Posterior post = ComputePosterior(r, kMpp, 1.0);
+  ASSERT_EQ(post.hypotheses.size(), 2u);
+  EXPECT_NEAR(post.hypotheses[0].probability, 0.5, 0.02);
+  EXPECT_NEAR(post.hypotheses[1].probability, 0.5, 0.02);
+  EXPECT_NEAR(post.confidence, 0.5, 0.02);
+  // Covariance: the two modes are 30 px east and 24 px south apart: an east-vs-north
+  // correlation of the opposite sign (south = -north).
+  EXPECT_NEAR(post.covariance_m2[0], 15.0 * 15.0 * kMpp * kMpp, 2.0 * kMpp * kMpp * 10);
+  EXPECT_NEAR(post.covariance_m2[1], -(15.0 * 12.0) * kMpp * kMpp, 2.0 * kMpp * kMpp * 10);
+  EXPECT_DOUBLE_EQ(post.covariance_m2[1], post.covariance_m2[2]);
+  const double xs = post.hypotheses[0].x_px + post.hypotheses[1].x_px;
+  EXPECT_DOUBLE_EQ(xs, 70.0);
+}
+
+TEST(Posterior, GaussianEnergyGivesItsVariance) {
+  // E = r^2 / (2 sigma^2) at T = 1 is a Gaussian posterior of standard deviation sigma.
+  const double sigma_px = 3.0, sigma_deg = 4.0;
+  std::vector<ScoredPose> scored;
+  for (int y = 0; y <= 60; ++y)
+    for (int x = 0; x <= 60; ++x)
+      for (int h = -30; h <= 30; ++h) {
+        // Elongated along north-east: u = (x - 30) - (y - 30) is east + north.
+        const double u = ((x - 30) - (y - 30)) / std::sqrt(2.0), v = ((x - 30) + (y - 30)) / std::sqrt(2.0);
+        const double e = 0.5 * (u * u / (2 * sigma_px * 2 * sigma_px) + v * v / (sigma_px * sigma_px) +
+                                h * h / (sigma_deg * sigma_deg));
+        scored.push_back(ScoredPose{x, y, static_cast<double>(h), static_cast<float>(e), 1.0f});
+      }
+  SearchResult r;
+  r.scored = scored;
+  r.best_index = 0;
+  for (std::size_t i = 0; i < scored.size(); ++i)
+    if (scored[i].energy < scored[r.best_index].energy) r.best_index = i;
+  const Posterior post = ComputePosterior(r, kMpp, 1.0);
+  const double su2 = 4 * sigma_px * sigma_px * kMpp * kMpp, sv2 = sigma_px * sigma_px * kMpp * kMpp;
+  // In (east, north): u = (e + n) / sqrt 2 with variance su2, v = (e - n) / sqrt 2 with sv2.
+  EXPECT_NEAR(post.covariance_m2[0], (su2 + sv2) / 2, 0.02 * su2);
+  EXPECT_NEAR(post.covariance_m2[3], (su2 + sv2) / 2, 0.02 * su2);
+  EXPECT_NEAR(post.covariance_m2[1], (su2 - sv2) / 2, 0.02 * su2);
+  EXPECT_GT(post.covariance_m2[1], 0.0);  // north-east elongation: positive east-north covariance
+  EXPECT_NEAR(post.heading_std_deg, sigma_deg, 0.1);
+  // Entropy of a discretised Gaussian with unit cells: 0.5 ln((2 pi e)^3 |Sigma|) in px, px, deg.
+  const double det = (2 * sigma_px) * (2 * sigma_px) * sigma_px * sigma_px * sigma_deg * sigma_deg;
+  EXPECT_NEAR(post.entropy, 0.5 * std::log(std::pow(2 * kPi * std::exp(1.0), 3) * det), 0.02);
+}
+
+TEST(Posterior, HigherTemperatureIsLessConfident) {
+  SyntheticEnergy e;
+  e.wells = std::vector<Well>{Well{24, 24, 0, 1.0, 3.0, 3.0}};
+  e.noise = 0.05;
+  const PoseGrid grid(48, 48, 16, HeadingRange{0.0, 10.0});
+  const SearchResult r = Exhaustive(&e, grid);
+  double last_confidence = 2, last_entropy = -1;
+  for (double t : {0.01, 0.03, 0.1, 0.3, 1.0}) {
+    const Posterior post = ComputePosterior(r, kMpp, t);
+    EXPECT_LE(post.confidence, last_confidence);
+    EXPECT_GT(post.entropy, last_entropy);
+    last_confidence = post.confidence;
+    last_entropy = post.entropy;
+  }
+}
+
+TEST(Posterior, BadTemperatureIsAnError) {
+  SyntheticEnergy e;
+  const PoseGrid grid(20, 20, 16, HeadingRange{0.0, 0.0});
+  const SearchResult r = Exhaustive(&e, grid);
+  try {
+    ComputePosterior(r, kMpp, 0.0);
+    FAIL() << "no error";
+  } catch (const Error& err) {
+    EXPECT_STREQ(err.what(), "posterior temperature 0: must be a positive number");
+  }
+}
+
+}  // namespace
+}  // namespace ecml::search
