@@ -1,5 +1,6 @@
 // SatelliteMap::FromImage, Crop and TileFits semantics, copies.
 #include <random>
+#include <thread>
 
 #include "ecml/geo/satellite_map.h"
 #include "map_test_util.h"
@@ -98,6 +99,26 @@ TEST(SatelliteMapCrop, CopiesAndMovesKeepWorking) {
   EXPECT_DOUBLE_EQ(a.lat, b.lat);
   EXPECT_DOUBLE_EQ(a.lon, b.lon);
   EXPECT_EQ(copy.Crop(15, 15, 8).data, moved.Crop(15, 15, 8).data);
+}
+
+TEST(SatelliteMapCrop, ConversionsFromSeveralThreadsAgreeWithSerial) {
+  const SatelliteMap map = SatelliteMap::FromImage(Image(3, 50, 50), 1.0, GeoTransform::NorthUp(500000, 4700000, 1.0),
+                                                   "EPSG:32633");
+  std::vector<PixelXY> points;
+  std::mt19937 rng(42);
+  std::uniform_real_distribution<double> u(0.0, 50.0);
+  for (int i = 0; i < 2000; ++i) points.push_back({u(rng), u(rng)});
+  std::vector<LatLon> serial;
+  for (const PixelXY& p : points) serial.push_back(map.PixelToLatLon(p));
+  std::vector<LatLon> a(points.size()), b(points.size());
+  std::thread ta([&] { for (std::size_t i = 0; i < points.size(); ++i) a[i] = map.PixelToLatLon(points[i]); });
+  std::thread tb([&] { for (std::size_t i = 0; i < points.size(); ++i) b[i] = map.PixelToLatLon(points[i]); });
+  ta.join();
+  tb.join();
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    ASSERT_EQ(a[i].lat, serial[i].lat);
+    ASSERT_EQ(b[i].lon, serial[i].lon);
+  }
 }
 
 TEST(SatelliteMapCrop, FromImageErrors) {
