@@ -1,5 +1,7 @@
 /// The real files in ../shared/fixtures (skipped when ../shared is absent).
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 
 #include "cloud_files.h"
@@ -41,13 +43,28 @@ TEST(Fixtures, AutzenLas) {
                            "\"false_easting\",1312335.958005249]", "UNIT[\"foot\",0.3048"})
     EXPECT_NE(c.crs_wkt.find(part), std::string::npos) << part << " not in " << c.crs_wkt;
   EXPECT_NEAR(400000.0 / 0.3048, 1312335.958005249, 1e-6);
-  // Oregon Lambert feet: the Autzen survey lies near E 636000-639000 ft, N 849000-854000 ft.
+  // The header's bounding box (max x, min x, max y, min y, max z, min z at byte 179) is reached
+  // by the scaled and offset points: float storage costs at most 1/16 ft at 850,000 ft.
+  const std::string bytes = testing::ReadBytes(path);
+  double box[6];
+  std::memcpy(box, bytes.data() + 179, sizeof box);
+  float lo[3] = {1e30f, 1e30f, 1e30f}, hi[3] = {-1e30f, -1e30f, -1e30f};
   for (const Point& p : c.points) {
-    ASSERT_GT(p.x, 630000.0f);
-    ASSERT_LT(p.x, 645000.0f);
-    ASSERT_GT(p.y, 845000.0f);
-    ASSERT_LT(p.y, 860000.0f);
+    const float v[3] = {p.x, p.y, p.z};
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = std::min(lo[k], v[k]);
+      hi[k] = std::max(hi[k], v[k]);
+    }
   }
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(hi[k], box[2 * k], 0.07) << "axis " << k;
+    EXPECT_NEAR(lo[k], box[2 * k + 1], 0.07) << "axis " << k;
+  }
+  // Oregon Lambert feet: the Autzen survey lies near E 636000-639000 ft, N 849000-854000 ft.
+  EXPECT_GT(lo[0], 630000.0f);
+  EXPECT_LT(hi[0], 645000.0f);
+  EXPECT_GT(lo[1], 845000.0f);
+  EXPECT_LT(hi[1], 860000.0f);
 }
 
 TEST(Fixtures, EcmlSampleStructuredNpy) {
