@@ -1,0 +1,205 @@
+/// `ecml train`: self-supervised training of an energy model on KITTI raw drives and their
+/// satellite maps (paper Sec. III-C); `--evaluate-only` measures a model under the paper protocol.
+#include <algorithm>
+#include <cstdio>
+#include <functional>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <sstream>
+
+#include "command.h"
+#include "ecml/core/checked_file.h"
+#include "ecml/core/error.h"
+#include "ecml/train/evaluate.h"
+#include "ecml/train/trainer.h"
+
+namespace ecml::app {
+namespace {
+namespace fs = std::filesystem;
+
+struct TrainArgs {
+  std::vector<std::string> drives, data_dirs;
+  std::string map, out, config_file, evaluate_model, evaluate_json;
+  bool resume = false, no_progress = false;
+  int waypoints = 100;
+  train::TrainConfig flags;  // holds the flag values; only flags given on the command line are applied
+  std::vector<std::pair<CLI::Option*, std::function<void(train::TrainConfig&)>>> overrides;
+  std::string command_line;
+};
+
+/// DRIVE, DRIVE@MAP and SIMOUT folders -> (drive, map) sources.
+std::vector<train::DriveSource> Sources(const TrainArgs& a) {
+  std::vector<train::DriveSource> out;
+  for (const auto& d : a.drives) {
+    const auto at = d.rfind('@');
+    if (at != std::string::npos) {
+      out.push_back({d.substr(0, at), d.substr(at + 1)});
+    } else {
+      if (a.map.empty()) Fail("--drive ", d, ": no map for it (give --map MAP or --drive DRIVE@MAP)");
+      out.push_back({d, a.map});
+    }
+  }
+  for (const auto& dir : a.data_dirs) {
+    const fs::path map = fs::path(dir) / "map.tif";
+    if (!fs::exists(map)) Fail("--data ", dir, ": no map.tif in it (is it an `ecml simulate` output folder?)");
+    std::vector<std::string> drives;
+    for (const auto& e : fs::directory_iterator(dir))
+      if (e.is_directory() && e.path().filename().string().rfind("drive_", 0) == 0) drives.push_back(e.path().string());
+    if (drives.empty()) Fail("--data ", dir, ": no drive_* folders in it");
+    std::sort(drives.begin(), drives.end());
+    for (const auto& d : drives) out.push_back({d, map.string()});
+  }
+  return out;
+}
+
+void Run(TrainArgs& a) {
+  train::TrainConfig config;
+  if (!a.config_file.empty()) config = train::LoadTrainConfig(a.config_file, config);
+  for (auto& [option, apply] : a.overrides)
+    if (option->count() > 0) apply(config);
+  const auto sources = Sources(a);
+  if (!sources.empty()) config.data.sources = sources;
+  if (!a.out.empty()) config.out_dir = a.out;
+  train::ValidateTrainConfig(config);
+
+  if (!a.evaluate_model.empty()) {
+    train::EvaluateOptions options{a.evaluate_model, a.waypoints, !a.no_progress};
+    const nlohmann::json result = train::EvaluateModel(config, options);
+    std::printf("%s: %d waypoints, %d-px maps, heading noise ±%.0f deg: mean error %.2f px (%.1f m), median %.2f px, "
+                "heading %.2f deg; random %.2f px\n",
+                a.evaluate_model.c_str(), result["waypoints"].get<int>(), config.validation.map_px,
+                config.validation.heading_noise_deg, result["mean_error_px"].get<double>(),
+                result["mean_error_m"].get<double>(), result["median_error_px"].get<double>(),
+                result["mean_error_deg"].get<double>(), result["mean_random_error_px"].get<double>());
+    if (!a.evaluate_json.empty()) WriteFileAtomic(a.evaluate_json, result.dump(2) + "\n");
+    return;
+  }
+  if (config.out_dir.empty()) Fail("--out is required");
+  train::TrainRunOptions options;
+  options.resume = a.resume;
+  options.progress = !a.no_progress;
+  options.command_line = a.command_line;
+  const train::TrainSummary s = train::Train(config, options);
+  std::printf("trained steps %lld..%lld of %lld (%lld per epoch) on %d frames, %d held out: %.1f s, "
+              "%.1f pairs/s, %.1f s per epoch%s\n",
+              static_cast<long long>(s.start_step), static_cast<long long>(s.start_step + s.steps_done),
+              static_cast<long long>(s.total_steps), static_cast<long long>(s.steps_per_epoch), s.train_frames,
+              s.val_frames, s.seconds, s.pairs_per_second, s.seconds_per_epoch,
+              s.stopped_by_time_limit ? " (stopped by --time-limit-min; continue with --resume)" : "");
+  if (s.final_validation.frames > 0)
+    std::printf("validation: mean error %.2f px, median %.2f px, heading %.2f deg (random %.2f px); "
+                "SSIM %.3f, PSNR %.2f dB; temperature %.4g\n",
+                s.final_validation.mean_error_px, s.final_validation.median_error_px, s.final_validation.mean_error_deg,
+                s.final_validation.mean_random_error_px, s.final_validation.ssim, s.final_validation.psnr_db,
+                s.temperature);
+  std::printf("model: %s\n", s.model_path.c_str());
+}
+
+/// Registers a flag that, when given, overrides one config field.
+template <typename T>
+void Flag(CLI::App& cmd, TrainArgs& a, const std::string& name, T& holder, const std::string& help,
+          std::function<void(train::TrainConfig&, const T&)> apply) {
+  CLI::Option* o = cmd.add_option(name, holder, help);
+  a.overrides.emplace_back(o, [&holder, apply](train::TrainConfig& c) { apply(c, holder); });
+}
+
+void Setup(CLI::App& root) {
+  auto a = std::make_shared<TrainArgs>();
+  CLI::App* cmd = root.add_subcommand(
+      "train",
+      "Train an energy model (ECML-CT, ECML-CNN) on KITTI raw drives and georeferenced satellite maps "
+      "(self-supervised, paper Sec. III-C). Data: --drive DRIVE with --map MAP, --drive DRIVE@MAP for "
+      "several maps, or --data SIMOUT for an `ecml simulate` output folder (all drive_* in it, with its "
+      "map.tif); all may repeat. Writes OUT/model.ecml, OUT/best.ecml, OUT/ckpt_*.ckpt, OUT/config.yaml "
+      "and OUT/train_log.jsonl. Defaults come from --config FILE (YAML, groups data/model/candidates/"
+      "augment/optim/schedule/validation as in OUT/config.yaml); flags override it.");
+  auto& f = a->flags;
+  cmd->add_option("--drive", a->drives, "KITTI raw drive folder, or DRIVE@MAP (repeatable)");
+  cmd->add_option("--map", a->map, "georeferenced satellite map for --drive values without @MAP");
+  cmd->add_option("--data", a->data_dirs, "`ecml simulate` output folder: its drive_* with its map.tif (repeatable)");
+  cmd->add_option("--out", a->out, "output folder (model, checkpoints, log)");
+  cmd->add_option("--config", a->config_file, "YAML config with any hyper-parameters (flags override it)")
+      ->check(CLI::ExistingFile);
+  cmd->add_flag("--resume", a->resume, "continue from the newest OUT/ckpt_*.ckpt (same result as an uninterrupted run)");
+  cmd->add_flag("--no-progress", a->no_progress, "no progress bar");
+  Flag<std::string>(*cmd, *a, "--model", f.model.arch, "architecture: ecml-ct (CCT-2/3x2), cct-4, cct-7, ecml-cnn",
+                    [](auto& c, auto& v) { c.model.arch = v; });
+  Flag<std::string>(*cmd, *a, "--arch-options", f.model.arch_options,
+                    "JSON object of architecture options, e.g. '{\"embed_dim\": 32}'",
+                    [](auto& c, auto& v) { c.model.arch_options = v; });
+  Flag<int>(*cmd, *a, "--tile-px", f.model.tile_px, "tile and BEV side d, pixels (default 64)",
+            [](auto& c, auto& v) { c.model.tile_px = v; });
+  Flag<std::vector<std::string>>(*cmd, *a, "--bev-channels", f.model.bev_channels,
+                                 "BEV channels: occupancy max_height intensity density (default occupancy)",
+                                 [](auto& c, auto& v) { c.model.bev_channels = v; });
+  Flag<int>(*cmd, *a, "--epochs", f.schedule.epochs, "passes over the training frames (default 10)",
+            [](auto& c, auto& v) { c.schedule.epochs = v; });
+  Flag<std::int64_t>(*cmd, *a, "--steps", f.schedule.steps, "optimiser steps in total (overrides --epochs)",
+                     [](auto& c, auto& v) { c.schedule.steps = v; });
+  Flag<int>(*cmd, *a, "--candidates-dense-radius", f.candidates.dense_radius_px,
+            "dense 1-px candidate grid of (2r+1)^2 tiles around the truth, r in pixels (default 16)",
+            [](auto& c, auto& v) { c.candidates.dense_radius_px = v; });
+  Flag<int>(*cmd, *a, "--candidates-random", f.candidates.random, "random distant candidate tiles per frame (default 330)",
+            [](auto& c, auto& v) { c.candidates.random = v; });
+  Flag<int>(*cmd, *a, "--batch-frames", f.optim.batch_frames, "frames per optimiser step (default 2)",
+            [](auto& c, auto& v) { c.optim.batch_frames = v; });
+  Flag<double>(*cmd, *a, "--lr", f.optim.lr, "Adam learning rate (default 5e-4)", [](auto& c, auto& v) { c.optim.lr = v; });
+  Flag<std::string>(*cmd, *a, "--loss", f.optim.loss, "l1 (paper, default) or smoothl1 (authors' code)",
+                    [](auto& c, auto& v) { c.optim.loss = v; });
+  Flag<int>(*cmd, *a, "--score-chunk", f.optim.score_chunk, "candidates per forward/backward pass (memory; default 128)",
+            [](auto& c, auto& v) { c.optim.score_chunk = v; });
+  Flag<bool>(*cmd, *a, "--bf16", f.optim.bf16, "bf16 autocast for the candidate passes (true/false)",
+             [](auto& c, auto& v) { c.optim.bf16 = v; });
+  Flag<double>(*cmd, *a, "--val-fraction", f.data.val_fraction,
+               "share of each drive held out for validation, its last frames (default 0.1)",
+               [](auto& c, auto& v) { c.data.val_fraction = v; });
+  Flag<int>(*cmd, *a, "--val-frames", f.validation.frames, "validation frames per evaluation, 0 = all held out (default 0)",
+            [](auto& c, auto& v) { c.validation.frames = v; });
+  Flag<int>(*cmd, *a, "--frame-stride", f.data.frame_stride, "use every n-th frame of each drive (default 1)",
+            [](auto& c, auto& v) { c.data.frame_stride = v; });
+  Flag<int>(*cmd, *a, "--val-map-px", f.validation.map_px,
+            "side of the validation map cropped around the truth, pixels (paper 192; default 192)",
+            [](auto& c, auto& v) { c.validation.map_px = v; });
+  Flag<double>(*cmd, *a, "--val-heading-noise-deg", f.validation.heading_noise_deg,
+               "validation heading prior noise, ±degrees (paper 10)",
+               [](auto& c, auto& v) { c.validation.heading_noise_deg = v; });
+  Flag<std::string>(*cmd, *a, "--val-search", f.validation.search, "validation search: two-stage (default) or exhaustive",
+                    [](auto& c, auto& v) { c.validation.search = v; });
+  Flag<double>(*cmd, *a, "--heading-noise-deg", f.data.heading_noise_deg,
+               "uniform ±noise added to the OXTS yaw of training BEVs, degrees (default 0)",
+               [](auto& c, auto& v) { c.data.heading_noise_deg = v; });
+  Flag<std::uint64_t>(*cmd, *a, "--seed", f.schedule.seed, "seed of data order, candidates, augmentation, init (default 1)",
+                      [](auto& c, auto& v) { c.schedule.seed = v; });
+  Flag<double>(*cmd, *a, "--time-limit-min", f.schedule.time_limit_min,
+               "stop after this many minutes with a checkpoint, 0 = none (continue with --resume)",
+               [](auto& c, auto& v) { c.schedule.time_limit_min = v; });
+  Flag<int>(*cmd, *a, "--checkpoint-every", f.schedule.checkpoint_every, "steps between checkpoints (default 50)",
+            [](auto& c, auto& v) { c.schedule.checkpoint_every = v; });
+  Flag<int>(*cmd, *a, "--val-every", f.schedule.val_every, "steps between validations, 0 = each epoch (default 0)",
+            [](auto& c, auto& v) { c.schedule.val_every = v; });
+  Flag<int>(*cmd, *a, "--threads", f.schedule.threads, "torch CPU threads (default 2)",
+            [](auto& c, auto& v) { c.schedule.threads = v; });
+  Flag<std::string>(*cmd, *a, "--device", f.schedule.device, "cpu (default), cuda or cuda:N",
+                    [](auto& c, auto& v) { c.schedule.device = v; });
+  cmd->add_option("--evaluate-only", a->evaluate_model,
+                  "evaluate this model file on the drives under the paper protocol (no training)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--waypoints", a->waypoints, "--evaluate-only: frames evaluated, spread over the drives (paper 100)")
+      ->capture_default_str();
+  cmd->add_option("--evaluate-json", a->evaluate_json, "--evaluate-only: write the errors (per frame too) to this JSON file");
+  cmd->callback([a, cmd] {
+    std::ostringstream line;
+    line << "ecml train";
+    for (const auto* o : cmd->get_options())
+      for (const auto& r : o->results()) line << " " << o->get_name() << " " << r;
+    a->command_line = line.str();
+    Run(*a);
+  });
+}
+
+}  // namespace
+
+ECML_COMMAND(Setup);
+
+}  // namespace ecml::app

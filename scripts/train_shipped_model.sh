@@ -1,0 +1,72 @@
+#!/usr/bin/env bash
+# Trains the shipped ECML-CT model (models/ecml-ct.ecml) with one command, in three stages:
+#   1. simulate KITTI raw drives with `ecml simulate`: three procedural worlds (suburb, town,
+#      industrial) and the real autzen-west rasters ($ECML_SHARED/data/autzen-west) with the
+#      development test region kept out (routes never enter it);
+#   2. train ECML-CT with `ecml train` (configs/ecml-ct-cpu-budget.yaml) for TIME_LIMIT_MIN
+#      minutes (re-running the script continues the run with --resume);
+#   3. evaluate on drives simulated inside the development region under the paper protocol
+#      (100 waypoints, 192-px map around each at a random offset, heading noise ±10 deg,
+#      two-stage search) and write models/ecml-ct.dev-eval.json.
+#
+# The development test region (EPSG:26910, metres): E 493962..494342, N 4878364..4878744
+# (380 x 380 m, the north-west of autzen-west: the buildings, parking lots and trees west of the
+# stadium, the main road and the field south of it).
+#
+# Usage: scripts/train_shipped_model.sh            (from the repository root, after `make build`)
+# Environment: ECML (binary, default build/ecml), ECML_SHARED (default ../shared), DATA (simulated
+# drives, default /tmp/ecml-shipped-data: large, kept out of the repository), RUN (training output,
+# default models/run-ecml-ct), TIME_LIMIT_MIN (default 50), THREADS (default 2).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+ECML=${ECML:-build/ecml}
+SHARED=${ECML_SHARED:-../shared}
+DATA=${DATA:-/tmp/ecml-shipped-data}
+RUN=${RUN:-models/run-ecml-ct}
+TIME_LIMIT_MIN=${TIME_LIMIT_MIN:-50}
+THREADS=${THREADS:-2}
+AUTZEN="$SHARED/data/autzen-west"
+# Development region and its complement in the autzen-west world (E 493961.8..494591.8, N 4877427.6..4878793.6).
+DEV_ROI="493962,4878364,494342,4878744"
+OUTSIDE_DEV=(--exclude-roi 494342,4877400,494600,4878800 --exclude-roi 493950,4877400,494342,4878364
+             --exclude-roi 493950,4878744,494342,4878800)
+LIDAR=(--beams 32 --azimuth-step-deg 0.35 --spacing-m 3 --quiet)
+
+[ -x "$ECML" ] || { echo "error: $ECML not found; build it first (make build)"; exit 1; }
+[ -d "$AUTZEN" ] || { echo "error: $AUTZEN not found (set ECML_SHARED)"; exit 1; }
+mkdir -p "$DATA" "$RUN"
+
+simulate() {  # simulate NAME ARGS...: skipped when DATA/NAME is complete
+  local name=$1; shift
+  if [ ! -f "$DATA/$name/simulation.json" ]; then
+    echo "== simulate $name"
+    "$ECML" simulate --out "$DATA/$name" "${LIDAR[@]}" "$@"
+  fi
+}
+
+# 1. Data.
+simulate suburb --world procedural:suburb --seed 11 --drives 2 --frames 90
+simulate town --world procedural:town --seed 12 --drives 2 --frames 90
+simulate industrial --world procedural:industrial --seed 13 --drives 2 --frames 90
+simulate autzen-train --world "raster:$AUTZEN" --seed 14 --drives 4 --frames 90 --exclude-roi "$DEV_ROI" --exclude-margin-m 10
+simulate autzen-dev --world "raster:$AUTZEN" --seed 15 --drives 3 --frames 60 "${OUTSIDE_DEV[@]}"
+
+# 2. Training (continues when a checkpoint exists).
+RESUME=()
+ls "$RUN"/ckpt_*.ckpt >/dev/null 2>&1 && RESUME=(--resume)
+echo "== train into $RUN (${TIME_LIMIT_MIN} min)"
+"$ECML" train --config configs/ecml-ct-cpu-budget.yaml \
+  --data "$DATA/suburb" --data "$DATA/town" --data "$DATA/industrial" --data "$DATA/autzen-train" \
+  --out "$RUN" --model ecml-ct --threads "$THREADS" --time-limit-min "$TIME_LIMIT_MIN" "${RESUME[@]}" --no-progress
+MODEL="$RUN/best.ecml"
+[ -f "$MODEL" ] || MODEL="$RUN/model.ecml"
+cp "$MODEL" models/ecml-ct.ecml
+cp "$RUN/train_log.jsonl" models/ecml-ct.train_log.jsonl
+
+# 3. Development-region evaluation, paper protocol.
+echo "== evaluate models/ecml-ct.ecml on the development region"
+"$ECML" train --evaluate-only models/ecml-ct.ecml --data "$DATA/autzen-dev" --waypoints 100 \
+  --val-map-px 192 --val-heading-noise-deg 10 --val-search two-stage --threads "$THREADS" --no-progress \
+  --evaluate-json models/ecml-ct.dev-eval.json
+echo "== done: models/ecml-ct.ecml, models/ecml-ct.dev-eval.json"

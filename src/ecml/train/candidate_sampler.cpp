@@ -1,0 +1,50 @@
+#include "ecml/train/candidate_sampler.h"
+
+#include <algorithm>
+#include <cstdlib>
+
+#include "ecml/core/error.h"
+
+namespace ecml::train {
+
+CandidateSet::Centre CandidateSet::dense(int i) const {
+  const int side = 2 * dense_radius_px + 1;
+  return {truth_cx + (i % side) - dense_radius_px, truth_cy + (i / side) - dense_radius_px};
+}
+
+CandidateSampler::CandidateSampler(CandidateOptions options) : options_(options) {
+  if (options_.tile_px < 2 || options_.tile_px % 2 != 0) Fail("candidates: tile size must be even, got ", options_.tile_px);
+  if (options_.dense_radius_px < 0 || options_.random < 0) Fail("candidates: counts must be >= 0");
+}
+
+CandidateSet CandidateSampler::Sample(const geo::SatelliteMap& map, int cx, int cy, std::mt19937_64& rng) const {
+  const int d = options_.tile_px;
+  CandidateSet set;
+  set.truth_cx = cx;
+  set.truth_cy = cy;
+  set.dense_radius_px = options_.dense_radius_px;
+  set.window_px = d + 2 * options_.dense_radius_px;
+  if (!map.TileFits(cx, cy, set.window_px))
+    Fail("candidates: the ", set.window_px, "-px window around pixel (", cx, ", ", cy, ") leaves the ",
+         map.width(), " x ", map.height(), " map");
+  // Tile centres that fit: cx in [d/2, W - d/2], cy likewise.
+  const int lo_x = d / 2, hi_x = map.width() - d / 2, lo_y = d / 2, hi_y = map.height() - d / 2;
+  std::uniform_int_distribution<int> ux(lo_x, hi_x), uy(lo_y, hi_y);
+  const int min_dist = std::max(options_.random_min_distance_px, options_.dense_radius_px + 1);
+  set.random.reserve(static_cast<std::size_t>(options_.random));
+  for (int i = 0; i < options_.random; ++i) {
+    bool placed = false;
+    for (int attempt = 0; attempt < 1000 && !placed; ++attempt) {
+      const int x = ux(rng), y = uy(rng);
+      if (std::max(std::abs(x - cx), std::abs(y - cy)) < min_dist) continue;
+      set.random.push_back({x, y});
+      placed = true;
+    }
+    if (!placed)
+      Fail("candidates: the ", map.width(), " x ", map.height(), " map has no room for random tiles ", min_dist,
+           " px away from (", cx, ", ", cy, ")");
+  }
+  return set;
+}
+
+}  // namespace ecml::train

@@ -1,0 +1,47 @@
+#pragma once
+/// CandidateSampler: the N_S candidate tiles of one training frame (paper Sec. III-B, as the
+/// authors' code): a dense 1-px grid of (2r+1)^2 tiles around the truth, all inside one window
+/// of side d + 2r centred on the truth, plus random tiles elsewhere on the map.
+#include <random>
+#include <vector>
+
+#include "ecml/geo/satellite_map.h"
+
+namespace ecml::train {
+
+struct CandidateOptions {
+  int tile_px = 64;                 ///< d
+  int dense_radius_px = 16;         ///< r
+  int random = 330;                 ///< random distant tiles
+  int random_min_distance_px = 32;  ///< Chebyshev distance of a random tile centre from the truth, at least
+};
+
+/// Candidate tiles as tile-centre pixel corners on the map.
+struct CandidateSet {
+  int truth_cx = 0, truth_cy = 0;   ///< centre of the true tile (= centre of the window)
+  int window_px = 0;                ///< d + 2r
+  int dense_radius_px = 0;          ///< r
+  struct Centre {
+    int cx = 0, cy = 0;
+  };
+  std::vector<Centre> random;       ///< centres of the random tiles
+
+  int dense_count() const { return (2 * dense_radius_px + 1) * (2 * dense_radius_px + 1); }
+  /// Centre of dense tile i (row-major over dy, then dx, both from -r to r).
+  Centre dense(int i) const;
+};
+
+class CandidateSampler {
+ public:
+  explicit CandidateSampler(CandidateOptions options);
+  const CandidateOptions& options() const { return options_; }
+
+  /// Candidates around the truth tile centred at (cx, cy). Throws ecml::Error when the window
+  /// does not fit the map or no random tile can be placed far enough away.
+  CandidateSet Sample(const geo::SatelliteMap& map, int cx, int cy, std::mt19937_64& rng) const;
+
+ private:
+  const CandidateOptions options_;
+};
+
+}  // namespace ecml::train

@@ -1,0 +1,97 @@
+#include "ecml/train/dataset.h"
+
+#include <cmath>
+#include <algorithm>
+#include <map>
+
+#include "ecml/core/error.h"
+#include "ecml/io/kitti_drive.h"
+#include "ecml/io/point_cloud_reader.h"
+
+namespace ecml::train {
+
+bev::BevOptions BevOptionsFromConfig(const TrainConfig& config) {
+  bev::BevOptions o;
+  o.size_px = config.model.tile_px;
+  o.mpp = config.model.mpp;
+  o.channels.clear();
+  for (const auto& name : config.model.bev_channels) o.channels.push_back(bev::ParseBevChannel(name));
+  o.height_reference = bev::ParseHeightReference(config.model.height_reference);
+  o.min_height_m = config.model.min_height_m;
+  return o;
+}
+
+TrainingData LoadTrainingData(const TrainConfig& config, int margin_px) {
+  if (config.data.sources.empty()) Fail("train: no training drives given (--drive / --data)");
+  TrainingData data;
+  std::map<std::string, int> map_index;
+  const int window = config.model.tile_px + 2 * margin_px;
+  for (const auto& source : config.data.sources) {
+    auto found = map_index.find(source.map);
+    if (found == map_index.end()) {
+      geo::MapLoadOptions options;
+      options.mpp = config.model.mpp;
+      auto map = std::make_shared<geo::SatelliteMap>(geo::SatelliteMap::Load(source.map, options));
+      if (!map->georeferenced())
+        Fail("map ", source.map, ": not georeferenced; training needs the OXTS lat/lon of each frame on it");
+      found = map_index.emplace(source.map, static_cast<int>(data.maps.size())).first;
+      data.maps.push_back(std::move(map));
+    }
+    const geo::SatelliteMap& map = *data.maps[static_cast<std::size_t>(found->second)];
+    const io::KittiDrive drive = io::ReadKittiDrive(source.drive);
+    std::vector<TrainFrame> frames;
+    for (std::size_t i = 0; i < drive.frames.size(); i += static_cast<std::size_t>(config.data.frame_stride)) {
+      const auto& f = drive.frames[i];
+      TrainFrame frame;
+      frame.map_index = found->second;
+      frame.scan_path = f.scan_path;
+      frame.truth_px = map.LatLonToPixel({f.oxts.lat, f.oxts.lon});
+      frame.cx = static_cast<int>(std::lround(frame.truth_px.x));
+      frame.cy = static_cast<int>(std::lround(frame.truth_px.y));
+      frame.yaw_rad = f.oxts.yaw;
+      if (!map.TileFits(frame.cx, frame.cy, window)) {
+        ++data.skipped_near_border;
+        continue;
+      }
+      frames.push_back(std::move(frame));
+    }
+    if (frames.empty())
+      Fail("drive ", source.drive, ": no frame lies inside map ", source.map, " with a margin of ", margin_px,
+           " px (is it the right map?)");
+    // The held-out block is the end of the drive: places the training frames did not see.
+    const std::size_t n_val = static_cast<std::size_t>(std::floor(config.data.val_fraction * static_cast<double>(frames.size())));
+    const std::size_t n_train = frames.size() - n_val;
+    data.train.insert(data.train.end(), frames.begin(), frames.begin() + static_cast<std::ptrdiff_t>(n_train));
+    data.val.insert(data.val.end(), frames.begin() + static_cast<std::ptrdiff_t>(n_train), frames.end());
+  }
+  if (data.train.empty()) Fail("train: no training frames left after holding out validation frames");
+  // Spread the validation frames over all sources when they must be thinned.
+  if (config.data.max_val_frames >= 0 && data.val.size() > static_cast<std::size_t>(config.data.max_val_frames)) {
+    std::vector<TrainFrame> thinned;
+    const double step = static_cast<double>(data.val.size()) / std::max(1, config.data.max_val_frames);
+    for (int i = 0; i < config.data.max_val_frames; ++i)
+      thinned.push_back(data.val[static_cast<std::size_t>(std::floor(i * step))]);
+    data.val = std::move(thinned);
+  }
+  return data;
+}
+
+Image RenderFrameBev(const TrainFrame& frame, const bev::BevRenderer& renderer, double heading_noise_rad) {
+  PointCloud cloud = io::ReadPointCloud(frame.scan_path);
+  const double heading = frame.yaw_rad + heading_noise_rad;
+  const double mpp = renderer.options().mpp;
+  // Map-frame offset of the vehicle from the pixel corner the BEV is centred on, expressed in
+  // the frame the renderer rotates from (so it lands exactly east/south after rotation).
+  const double de = (frame.truth_px.x - frame.cx) * mpp;
+  const double dn = -(frame.truth_px.y - frame.cy) * mpp;
+  const double c = std::cos(heading), s = std::sin(heading);
+  const auto dx = static_cast<float>(c * de + s * dn);
+  const auto dy = static_cast<float>(-s * de + c * dn);
+  for (auto& p : cloud.points) {
+    p.x += dx;
+    p.y += dy;
+  }
+  return renderer.Render(cloud, heading);
+}
+
+}  // namespace ecml::train

@@ -1,0 +1,46 @@
+#pragma once
+/// Training frames: KITTI raw drives on georeferenced satellite maps. The ground truth of each
+/// frame is the map pixel of its OXTS lat/lon and its OXTS yaw (GPS is used for training only).
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "ecml/bev/bev_renderer.h"
+#include "ecml/core/image.h"
+#include "ecml/geo/satellite_map.h"
+#include "ecml/train/train_config.h"
+
+namespace ecml::train {
+
+/// One lidar frame with its ground truth on one of the maps.
+struct TrainFrame {
+  int map_index = 0;        ///< into TrainingData::maps
+  std::string scan_path;    ///< velodyne .bin
+  PixelXY truth_px;         ///< continuous map pixel of the vehicle (OXTS lat/lon)
+  int cx = 0, cy = 0;       ///< nearest pixel corner: the tile of the truth is centred there
+  double yaw_rad = 0;       ///< OXTS yaw (counter-clockwise from east)
+};
+
+struct TrainingData {
+  std::vector<std::shared_ptr<const geo::SatelliteMap>> maps;
+  std::vector<TrainFrame> train;
+  std::vector<TrainFrame> val;
+  int skipped_near_border = 0;  ///< frames dropped because their candidate window left the map
+};
+
+/// Loads every source (one map per distinct map path). A frame is kept only when the window
+/// of side tile_px + 2 * margin_px around its truth lies inside its map. The last val_fraction
+/// of each drive (a contiguous block: new places, not neighbours of training frames) is held
+/// out. Throws ecml::Error naming the drive or map that cannot be used.
+TrainingData LoadTrainingData(const TrainConfig& config, int margin_px);
+
+/// The BEV options the config describes (channels, height reference, tile, resolution).
+bev::BevOptions BevOptionsFromConfig(const TrainConfig& config);
+
+/// Renders the frame's BEV aligned with the map, its centre on the pixel corner (cx, cy):
+/// the points are shifted by the sub-pixel offset of the truth and rotated by yaw + noise.
+/// [Cl, d, d].
+Image RenderFrameBev(const TrainFrame& frame, const bev::BevRenderer& renderer, double heading_noise_rad);
+
+}  // namespace ecml::train

@@ -1,0 +1,49 @@
+#include "ecml/train/evaluate.h"
+
+#include <algorithm>
+
+#include "ecml/core/error.h"
+#include "ecml/model/model_file.h"
+
+namespace ecml::train {
+
+nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions& options, ValidationReport* out) {
+  torch::set_num_threads(config_in.schedule.threads);
+  auto net = model::LoadModelFile(options.model_path, torch::Device(config_in.schedule.device));
+  TrainConfig config = config_in;
+  // The data must be read as the model sees it.
+  config.model.tile_px = net->spec().tile_px;
+  config.model.mpp = net->spec().mpp;
+  config.model.bev_channels = net->spec().bev_channels;
+  config.model.height_reference = net->spec().height_reference;
+  config.model.min_height_m = net->spec().min_height_m;
+  config.data.val_fraction = 0;
+  // Frames must fit a whole validation map around them.
+  const int margin = std::max(config.candidates.dense_radius_px, (config.validation.map_px - config.model.tile_px) / 2);
+  TrainingData data = LoadTrainingData(config, margin);
+  std::vector<TrainFrame> frames;
+  const std::size_t n = std::min<std::size_t>(data.train.size(), static_cast<std::size_t>(std::max(1, options.waypoints)));
+  for (std::size_t k = 0; k < n; ++k) frames.push_back(data.train[k * data.train.size() / n]);
+  ValidationReport report = Validate(*net, data, frames, config, false, options.progress, /*with_objective=*/false);
+  nlohmann::json j = {{"model", options.model_path},
+                      {"waypoints", report.frames},
+                      {"map_px", config.validation.map_px},
+                      {"heading_noise_deg", config.validation.heading_noise_deg},
+                      {"search", config.validation.search},
+                      {"mean_error_px", report.mean_error_px},
+                      {"median_error_px", report.median_error_px},
+                      {"mean_error_m", report.mean_error_px * config.model.mpp},
+                      {"mean_error_deg", report.mean_error_deg},
+                      {"mean_random_error_px", report.mean_random_error_px},
+                      {"seconds", report.seconds}};
+  nlohmann::json per = nlohmann::json::array();
+  for (std::size_t i = 0; i < report.outcomes.size(); ++i)
+    per.push_back({{"scan", frames[i].scan_path},
+                   {"error_px", report.outcomes[i].error_px},
+                   {"error_deg", report.outcomes[i].error_deg}});
+  j["frames"] = per;
+  if (out) *out = std::move(report);
+  return j;
+}
+
+}  // namespace ecml::train

@@ -1,0 +1,24 @@
+#pragma once
+/// Evaluation of a trained model on drives it has not seen, under the paper protocol
+/// (Sec. IV: waypoints spread over the drives, a map of map_px around each at a random offset,
+/// heading prior with uniform ±noise, two-stage search): `ecml train --evaluate-only`.
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "ecml/train/train_config.h"
+#include "ecml/train/validation.h"
+
+namespace ecml::train {
+
+struct EvaluateOptions {
+  std::string model_path;  ///< model file (.ecml)
+  int waypoints = 100;     ///< frames evaluated, spread evenly over all drives' frames
+  bool progress = true;
+};
+
+/// Localizes `waypoints` frames of config.data.sources with the model; config.validation sets
+/// the protocol (map_px, heading_noise_deg, search). Returns the report and its JSON.
+nlohmann::json EvaluateModel(const TrainConfig& config, const EvaluateOptions& options, ValidationReport* report = nullptr);
+
+}  // namespace ecml::train

@@ -1,0 +1,83 @@
+#include "ecml/train/example.h"
+
+#include <algorithm>
+#include <numeric>
+
+#include "ecml/core/pose.h"
+#include "ecml/train/augment.h"
+
+namespace ecml::train {
+
+std::uint64_t MixSeed(std::uint64_t seed, std::uint64_t a, std::uint64_t b) {
+  auto splitmix = [](std::uint64_t x) {
+    x += 0x9E3779B97F4A7C15ull;
+    x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+    x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+    return x ^ (x >> 31);
+  };
+  return splitmix(splitmix(splitmix(seed) ^ a) ^ (b * 0xD6E8FEB86659FD93ull));
+}
+
+torch::Tensor ImageToTensor(const Image& image) {
+  return torch::from_blob(const_cast<float*>(image.data.data()), {image.channels, image.height, image.width},
+                          torch::kFloat32)
+      .clone();
+}
+
+torch::Tensor Example::true_tile() const {
+  const int64_t r = dense_radius_px, d = tile_px();
+  return window.slice(1, r, r + d).slice(2, r, r + d);
+}
+
+ExampleFactory::ExampleFactory(const TrainingData& data, const TrainConfig& config)
+    : data_(data),
+      config_(config),
+      renderer_(BevOptionsFromConfig(config)),
+      sampler_(CandidateOptions{config.model.tile_px, config.candidates.dense_radius_px, config.candidates.random,
+                                config.candidates.random_min_distance_px}) {}
+
+std::int64_t ExampleFactory::steps_per_epoch() const {
+  return std::max<std::int64_t>(1, static_cast<std::int64_t>(data_.train.size()) / config_.optim.batch_frames);
+}
+
+Batch ExampleFactory::MakeBatch(std::int64_t step) const {
+  const std::int64_t per_epoch = steps_per_epoch();
+  const std::int64_t epoch = step / per_epoch, within = step % per_epoch;
+  std::vector<std::size_t> order(data_.train.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::mt19937_64 shuffle_rng(MixSeed(config_.schedule.seed, 1, static_cast<std::uint64_t>(epoch)));
+  std::shuffle(order.begin(), order.end(), shuffle_rng);
+  std::mt19937_64 rng(MixSeed(config_.schedule.seed, 2, static_cast<std::uint64_t>(step)));
+  Batch batch;
+  batch.step = step;
+  for (int i = 0; i < config_.optim.batch_frames; ++i) {
+    const std::size_t k = static_cast<std::size_t>(within * config_.optim.batch_frames + i) % order.size();
+    batch.examples.push_back(MakeExample(data_.train[order[k]], rng));
+  }
+  return batch;
+}
+
+Example ExampleFactory::MakeExample(const TrainFrame& frame, std::mt19937_64& rng) const {
+  const geo::SatelliteMap& map = *data_.maps[static_cast<std::size_t>(frame.map_index)];
+  const double noise_deg = config_.data.heading_noise_deg;
+  const double noise = std::uniform_real_distribution<double>(-1.0, 1.0)(rng) * noise_deg;
+  const CandidateSet set = sampler_.Sample(map, frame.cx, frame.cy, rng);
+  const JointTransform transform = JointTransform::Random(config_.augment, rng);
+  const ColourJitter jitter = ColourJitter::Random(config_.augment, rng);
+
+  Example ex;
+  ex.dense_radius_px = set.dense_radius_px;
+  ex.lidar = transform.Apply(ImageToTensor(RenderFrameBev(frame, renderer_, DegToRad(noise))));
+  torch::Tensor window = ImageToTensor(map.Crop(set.truth_cx, set.truth_cy, set.window_px));
+  const int d = config_.model.tile_px;
+  std::vector<torch::Tensor> tiles;
+  tiles.reserve(set.random.size());
+  for (const auto& c : set.random) tiles.push_back(ImageToTensor(map.Crop(c.cx, c.cy, d)));
+  torch::Tensor random = tiles.empty() ? torch::zeros({0, 3, d, d}) : torch::stack(tiles);
+  const double pivot = window.mean().item<double>();
+  ex.window = transform.Apply(jitter.Apply(window, pivot));
+  ex.random_tiles = transform.Apply(jitter.Apply(random, pivot));
+  return ex;
+}
+
+}  // namespace ecml::train

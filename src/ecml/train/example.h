@@ -1,0 +1,60 @@
+#pragma once
+/// Training examples: one frame's BEV, its candidate window (the dense grid) and its random
+/// tiles, augmented; and the deterministic batch of any optimiser step (seed, step) -> batch,
+/// which is what makes --resume reproduce an uninterrupted run.
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <random>
+#include <vector>
+
+#include "ecml/bev/bev_renderer.h"
+#include "ecml/train/candidate_sampler.h"
+#include "ecml/train/dataset.h"
+#include "ecml/train/train_config.h"
+
+namespace ecml::train {
+
+struct Example {
+  torch::Tensor lidar;         ///< [Cl, d, d] BEV in [0, 1]
+  torch::Tensor window;        ///< [3, d + 2r, d + 2r]: the dense candidates; the truth is at offset (r, r)
+  torch::Tensor random_tiles;  ///< [M, 3, d, d] random distant tiles
+  int dense_radius_px = 0;     ///< r
+
+  int tile_px() const { return static_cast<int>(lidar.size(-1)); }
+  int candidates() const { return (2 * dense_radius_px + 1) * (2 * dense_radius_px + 1) + static_cast<int>(random_tiles.size(0)); }
+  /// The true tile [3, d, d] (the centre of the window).
+  torch::Tensor true_tile() const;
+};
+
+struct Batch {
+  std::int64_t step = 0;
+  std::vector<Example> examples;
+};
+
+/// Image [C, H, W] -> float tensor [C, H, W] (a copy).
+torch::Tensor ImageToTensor(const Image& image);
+
+/// Builds the batches of a training run.
+class ExampleFactory {
+ public:
+  ExampleFactory(const TrainingData& data, const TrainConfig& config);
+
+  std::int64_t steps_per_epoch() const;
+  /// The batch of optimiser step `step`: frames in a per-epoch permutation, candidates and
+  /// augmentation from an RNG seeded by (seed, step) alone.
+  Batch MakeBatch(std::int64_t step) const;
+  /// One augmented example of `frame`.
+  Example MakeExample(const TrainFrame& frame, std::mt19937_64& rng) const;
+
+ private:
+  const TrainingData& data_;
+  const TrainConfig config_;
+  bev::BevRenderer renderer_;
+  CandidateSampler sampler_;
+};
+
+/// A 64-bit seed mixing a run seed with stream/index numbers (SplitMix64).
+std::uint64_t MixSeed(std::uint64_t seed, std::uint64_t a, std::uint64_t b = 0);
+
+}  // namespace ecml::train

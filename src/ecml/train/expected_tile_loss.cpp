@@ -1,0 +1,129 @@
+#include "ecml/train/expected_tile_loss.h"
+
+#include <ATen/autocast_mode.h>
+
+#include <cmath>
+#include <vector>
+
+#include "ecml/core/error.h"
+
+namespace ecml::train {
+namespace {
+
+/// Top-left pixels [N, 2] (x, y) of the dense tiles in the window, row-major over (dy, dx).
+torch::Tensor DenseTopLeft(int radius) {
+  const int side = 2 * radius + 1;
+  auto xs = torch::arange(side, torch::kInt64).repeat({side});
+  auto ys = torch::arange(side, torch::kInt64).repeat_interleave(side);
+  return torch::stack({xs, ys}, 1);
+}
+
+/// One contiguous range of candidates [begin, end): dense ones via the window, random ones as tiles.
+torch::Tensor ScoreRange(model::EnergyNet& net, const Example& ex, const torch::Tensor& top_left, int64_t begin,
+                         int64_t end) {
+  const int64_t n_dense = top_left.size(0);
+  std::vector<torch::Tensor> parts;
+  if (begin < n_dense) {
+    const int64_t e = std::min(end, n_dense);
+    parts.push_back(net.ScoreWindow(ex.lidar, ex.window, top_left.slice(0, begin, e), static_cast<int>(e - begin)));
+  }
+  if (end > n_dense) {
+    const int64_t b = std::max(begin, n_dense) - n_dense, e = end - n_dense;
+    auto tiles = ex.random_tiles.slice(0, b, e).to(net.device());
+    auto lidar = ex.lidar.to(net.device()).unsqueeze(0).expand({e - b, -1, -1, -1});
+    parts.push_back(net.Score(lidar, tiles));
+  }
+  return parts.size() == 1 ? parts[0] : torch::cat(parts);
+}
+
+/// Runs `fn` with bf16 CPU autocast on or off (restoring the previous state).
+template <typename Fn>
+auto WithAutocast(bool bf16, Fn&& fn) {
+  const bool was = at::autocast::is_cpu_enabled();
+  at::autocast::set_cpu_enabled(bf16);
+  if (bf16) at::autocast::set_autocast_cpu_dtype(at::kBFloat16);
+  struct Restore {
+    bool was;
+    ~Restore() {
+      at::autocast::set_cpu_enabled(was);
+      at::autocast::clear_cache();
+    }
+  } restore{was};
+  return fn();
+}
+
+}  // namespace
+
+torch::Tensor ScoreCandidates(model::EnergyNet& net, const Example& example, int chunk) {
+  torch::NoGradGuard no_grad;
+  const auto top_left = DenseTopLeft(example.dense_radius_px);
+  const int64_t n = example.candidates();
+  std::vector<torch::Tensor> scores;
+  for (int64_t b = 0; b < n; b += chunk) scores.push_back(ScoreRange(net, example, top_left, b, std::min<int64_t>(n, b + chunk)));
+  return torch::cat(scores).to(torch::kFloat32).cpu();
+}
+
+torch::Tensor PredictedTile(const Example& ex, const torch::Tensor& beta) {
+  const int64_t r = ex.dense_radius_px, side = 2 * r + 1, n_dense = side * side;
+  // Dense part: a correlation of the window with the beta grid, per colour channel.
+  auto kernel = beta.slice(0, 0, n_dense).reshape({1, 1, side, side});
+  auto dense = torch::conv2d(ex.window.unsqueeze(1), kernel).squeeze(1);  // [3, d, d]
+  if (beta.size(0) == n_dense) return dense;
+  auto w = beta.slice(0, n_dense).reshape({-1, 1, 1, 1});
+  return dense + (w * ex.random_tiles).sum(0);
+}
+
+torch::Tensor TileLoss(const torch::Tensor& predicted, const torch::Tensor& truth, const std::string& loss) {
+  if (loss == "l1") return torch::l1_loss(predicted, truth);
+  if (loss == "smoothl1") return torch::smooth_l1_loss(predicted, truth);
+  Fail("train: unknown loss '", loss, "' (l1 | smoothl1)");
+}
+
+ExampleLoss AccumulateExampleGradient(model::EnergyNet& net, const Example& example, const LossOptions& options,
+                                      double scale) {
+  const auto top_left = DenseTopLeft(example.dense_radius_px);
+  const int64_t n = example.candidates();
+  const bool cpu_rng = true;
+  auto generator = at::detail::getDefaultCPUGenerator();
+  // Pass 1: scores without a graph, remembering the RNG state before each chunk.
+  std::vector<torch::Tensor> states, scores;
+  {
+    torch::NoGradGuard no_grad;
+    for (int64_t b = 0; b < n; b += options.chunk) {
+      if (cpu_rng) states.push_back(generator.get_state());
+      scores.push_back(WithAutocast(options.bf16, [&] {
+        return ScoreRange(net, example, top_left, b, std::min<int64_t>(n, b + options.chunk));
+      }).to(torch::kFloat32).cpu());
+    }
+  }
+  torch::Tensor end_state = generator.get_state();
+  // dLoss/dscores through the softmax and the blend of tiles.
+  auto s = torch::cat(scores).requires_grad_(true);
+  auto predicted = PredictedTile(example, torch::softmax(s, 0));
+  auto loss = TileLoss(predicted, example.true_tile(), options.loss);
+  const double loss_value = loss.item<double>();
+  if (!std::isfinite(loss_value)) Fail("train: the loss is not finite (", loss_value, "); lower --lr?");
+  auto grad = torch::autograd::grad({loss}, {s})[0] * scale;
+  // Pass 2: recompute each chunk with its graph (same dropout masks) and back-propagate.
+  std::size_t k = 0;
+  for (int64_t b = 0; b < n; b += options.chunk, ++k) {
+    const int64_t e = std::min<int64_t>(n, b + options.chunk);
+    generator.set_state(states[k]);
+    auto chunk_scores = WithAutocast(options.bf16, [&] { return ScoreRange(net, example, top_left, b, e); });
+    auto g = grad.slice(0, b, e).to(chunk_scores.device(), chunk_scores.scalar_type());
+    chunk_scores.backward(g);
+  }
+  generator.set_state(end_state);
+  return {loss_value, static_cast<int>(n)};
+}
+
+double ExampleLossValue(model::EnergyNet& net, const Example& example, const LossOptions& options,
+                        torch::Tensor* predicted_tile) {
+  torch::NoGradGuard no_grad;
+  auto s = WithAutocast(options.bf16, [&] { return ScoreCandidates(net, example, options.chunk); });
+  auto predicted = PredictedTile(example, torch::softmax(s, 0));
+  if (predicted_tile) *predicted_tile = predicted;
+  return TileLoss(predicted, example.true_tile(), options.loss).item<double>();
+}
+
+}  // namespace ecml::train

@@ -1,0 +1,48 @@
+#pragma once
+/// The self-supervised objective (paper Sec. III-C): the scores of the N_S candidates become a
+/// Boltzmann distribution beta = softmax(scores); the predicted tile is sum_i beta_i * tile_i and
+/// the loss is its L1 (or SmoothL1) distance to the true tile.
+///
+/// Memory: autograd over all 1,419 candidates at once would hold every activation. Instead the
+/// scores are computed chunk by chunk without a graph, dL/dscore is taken through the cheap
+/// softmax-and-blend, and each chunk is recomputed with its graph and back-propagated with
+/// that gradient. The RNG state (dropout, stochastic depth) is restored per chunk, so both
+/// passes see identical masks and the gradient equals full autograd.
+#include <torch/torch.h>
+
+#include <string>
+
+#include "ecml/model/energy_net.h"
+#include "ecml/train/example.h"
+
+namespace ecml::train {
+
+struct LossOptions {
+  std::string loss = "l1";  ///< l1 | smoothl1
+  int chunk = 128;          ///< candidates per forward/backward pass
+  bool bf16 = false;        ///< bf16 autocast for the candidate passes
+};
+
+/// Scores of all candidates of `example` [N]: dense grid (row-major, dy then dx) then random.
+torch::Tensor ScoreCandidates(model::EnergyNet& net, const Example& example, int chunk);
+
+/// sum_i beta_i * tile_i [3, d, d] for beta over (dense grid, random tiles); differentiable in beta.
+torch::Tensor PredictedTile(const Example& example, const torch::Tensor& beta);
+
+/// Tile distance of the objective (mean over pixels and channels).
+torch::Tensor TileLoss(const torch::Tensor& predicted, const torch::Tensor& truth, const std::string& loss);
+
+struct ExampleLoss {
+  double loss = 0;
+  int pairs = 0;  ///< candidate pairs scored (forward + backward)
+};
+
+/// Loss of one example; adds scale * dLoss/dθ to the parameters' gradients.
+ExampleLoss AccumulateExampleGradient(model::EnergyNet& net, const Example& example, const LossOptions& options,
+                                      double scale);
+
+/// Loss of one example without gradients (validation).
+double ExampleLossValue(model::EnergyNet& net, const Example& example, const LossOptions& options,
+                        torch::Tensor* predicted_tile = nullptr);
+
+}  // namespace ecml::train

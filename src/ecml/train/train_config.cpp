@@ -1,0 +1,203 @@
+#include "ecml/train/train_config.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "ecml/core/error.h"
+
+namespace ecml::train {
+namespace {
+
+/// Calls visit(group, key, field) for every scalar or list field of the config: one list of
+/// fields serves the YAML reader, the YAML writer and the JSON writer.
+template <typename Config, typename Visitor>
+void VisitFields(Config& c, Visitor&& v) {
+  v("data", "frame_stride", c.data.frame_stride);
+  v("data", "val_fraction", c.data.val_fraction);
+  v("data", "max_val_frames", c.data.max_val_frames);
+  v("data", "heading_noise_deg", c.data.heading_noise_deg);
+  v("model", "arch", c.model.arch);
+  v("model", "arch_options", c.model.arch_options);
+  v("model", "tile_px", c.model.tile_px);
+  v("model", "mpp", c.model.mpp);
+  v("model", "bev_channels", c.model.bev_channels);
+  v("model", "height_reference", c.model.height_reference);
+  v("model", "min_height_m", c.model.min_height_m);
+  v("model", "norm_frames", c.model.norm_frames);
+  v("candidates", "dense_radius_px", c.candidates.dense_radius_px);
+  v("candidates", "random", c.candidates.random);
+  v("candidates", "random_min_distance_px", c.candidates.random_min_distance_px);
+  v("augment", "rotate90", c.augment.rotate90);
+  v("augment", "flip", c.augment.flip);
+  v("augment", "brightness", c.augment.brightness);
+  v("augment", "contrast", c.augment.contrast);
+  v("augment", "saturation", c.augment.saturation);
+  v("optim", "lr", c.optim.lr);
+  v("optim", "weight_decay", c.optim.weight_decay);
+  v("optim", "loss", c.optim.loss);
+  v("optim", "batch_frames", c.optim.batch_frames);
+  v("optim", "score_chunk", c.optim.score_chunk);
+  v("optim", "bf16", c.optim.bf16);
+  v("schedule", "epochs", c.schedule.epochs);
+  v("schedule", "steps", c.schedule.steps);
+  v("schedule", "time_limit_min", c.schedule.time_limit_min);
+  v("schedule", "checkpoint_every", c.schedule.checkpoint_every);
+  v("schedule", "keep_checkpoints", c.schedule.keep_checkpoints);
+  v("schedule", "log_every", c.schedule.log_every);
+  v("schedule", "val_every", c.schedule.val_every);
+  v("schedule", "seed", c.schedule.seed);
+  v("schedule", "threads", c.schedule.threads);
+  v("schedule", "device", c.schedule.device);
+  v("validation", "map_px", c.validation.map_px);
+  v("validation", "heading_noise_deg", c.validation.heading_noise_deg);
+  v("validation", "search", c.validation.search);
+  v("validation", "stride_px", c.validation.stride_px);
+  v("validation", "stride_deg", c.validation.stride_deg);
+  v("validation", "top_k", c.validation.top_k);
+  v("validation", "frames", c.validation.frames);
+}
+
+struct Reader {
+  const YAML::Node& root;
+  const std::string& source;
+  std::set<std::string>& seen;
+  template <typename T>
+  void operator()(const char* group, const char* key, T& field) {
+    const YAML::Node g = root[group];
+    if (!g) return;
+    const YAML::Node n = g[key];
+    if (!n) return;
+    seen.insert(std::string(group) + "." + key);
+    try {
+      field = n.as<T>();
+    } catch (const YAML::Exception& e) {
+      Fail("config ", source, ": ", group, ".", key, ": cannot read the value (", e.what(), ")");
+    }
+  }
+};
+
+struct Writer {
+  YAML::Node& root;
+  template <typename T>
+  void operator()(const char* group, const char* key, const T& field) {
+    root[group][key] = field;
+  }
+};
+
+struct JsonWriter {
+  nlohmann::json& root;
+  template <typename T>
+  void operator()(const char* group, const char* key, const T& field) {
+    root[group][key] = field;
+  }
+};
+
+}  // namespace
+
+TrainConfig ParseTrainConfig(const std::string& yaml, const std::string& source, const TrainConfig& base) {
+  TrainConfig config = base;
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml);
+  } catch (const YAML::Exception& e) {
+    Fail("config ", source, ": not valid YAML (", e.what(), ")");
+  }
+  if (root.IsNull()) return config;
+  if (!root.IsMap()) Fail("config ", source, ": expected a mapping of groups (data, model, ...)");
+  std::set<std::string> seen;
+  VisitFields(config, Reader{root, source, seen});
+  if (root["data"] && root["data"]["sources"]) {
+    seen.insert("data.sources");
+    config.data.sources.clear();
+    for (const auto& s : root["data"]["sources"]) {
+      if (!s["drive"] || !s["map"]) Fail("config ", source, ": data.sources entries need 'drive' and 'map'");
+      config.data.sources.push_back({s["drive"].as<std::string>(), s["map"].as<std::string>()});
+    }
+  }
+  if (root["out_dir"]) {
+    seen.insert("out_dir");
+    config.out_dir = root["out_dir"].as<std::string>();
+  }
+  // Unknown keys are errors: a misspelt hyper-parameter must not silently keep its default.
+  for (const auto& g : root) {
+    const std::string group = g.first.as<std::string>();
+    if (group == "out_dir") continue;
+    if (!g.second.IsMap()) Fail("config ", source, ": '", group, "' is not a group of settings");
+    for (const auto& k : g.second) {
+      const std::string name = group + "." + k.first.as<std::string>();
+      if (!seen.count(name)) Fail("config ", source, ": unknown setting '", name, "'");
+    }
+  }
+  return config;
+}
+
+TrainConfig LoadTrainConfig(const std::string& path, const TrainConfig& base) {
+  std::ifstream in(path);
+  if (!in) Fail("config ", path, ": cannot open the file");
+  std::stringstream text;
+  text << in.rdbuf();
+  return ParseTrainConfig(text.str(), path, base);
+}
+
+std::string TrainConfigToYaml(const TrainConfig& config) {
+  YAML::Node root;
+  TrainConfig copy = config;
+  VisitFields(copy, Writer{root});
+  for (const auto& s : config.data.sources) {
+    YAML::Node n;
+    n["drive"] = s.drive;
+    n["map"] = s.map;
+    root["data"]["sources"].push_back(n);
+  }
+  if (!config.out_dir.empty()) root["out_dir"] = config.out_dir;
+  YAML::Emitter out;
+  out << root;
+  return std::string(out.c_str()) + "\n";
+}
+
+nlohmann::json TrainConfigToJson(const TrainConfig& config) {
+  nlohmann::json root;
+  TrainConfig copy = config;
+  VisitFields(copy, JsonWriter{root});
+  root["data"]["sources"] = nlohmann::json::array();
+  for (const auto& s : config.data.sources) root["data"]["sources"].push_back({{"drive", s.drive}, {"map", s.map}});
+  root["out_dir"] = config.out_dir;
+  return root;
+}
+
+void ValidateTrainConfig(const TrainConfig& c) {
+  auto need = [](bool ok, const char* field, const std::string& what) {
+    if (!ok) Fail("train config: ", field, " ", what);
+  };
+  need(c.data.frame_stride >= 1, "data.frame_stride", "must be >= 1");
+  need(c.data.val_fraction >= 0 && c.data.val_fraction < 1, "data.val_fraction", "must be in [0, 1)");
+  need(c.data.heading_noise_deg >= 0, "data.heading_noise_deg", "must be >= 0");
+  need(c.model.tile_px >= 8 && c.model.tile_px % 4 == 0, "model.tile_px", "must be a multiple of 4, >= 8");
+  need(c.model.mpp > 0, "model.mpp", "must be > 0 metres per pixel");
+  need(!c.model.bev_channels.empty(), "model.bev_channels", "must name at least one channel");
+  need(c.model.height_reference == "sensor" || c.model.height_reference == "ground", "model.height_reference",
+       "must be 'sensor' or 'ground'");
+  need(c.candidates.dense_radius_px >= 0, "candidates.dense_radius_px", "must be >= 0");
+  need(c.candidates.random >= 0, "candidates.random", "must be >= 0");
+  need(c.candidates.dense_radius_px > 0 || c.candidates.random > 0, "candidates", "need at least two candidates");
+  need(c.optim.lr > 0, "optim.lr", "must be > 0");
+  need(c.optim.loss == "l1" || c.optim.loss == "smoothl1", "optim.loss", "must be 'l1' or 'smoothl1'");
+  need(c.optim.batch_frames >= 1, "optim.batch_frames", "must be >= 1");
+  need(c.optim.score_chunk >= 1, "optim.score_chunk", "must be >= 1");
+  need(c.schedule.epochs >= 1 || c.schedule.steps > 0, "schedule.epochs", "must be >= 1 (or set steps)");
+  need(c.schedule.checkpoint_every >= 1, "schedule.checkpoint_every", "must be >= 1");
+  need(c.schedule.keep_checkpoints >= 1, "schedule.keep_checkpoints", "must be >= 1");
+  need(c.schedule.val_every >= 0, "schedule.val_every", "must be >= 0");
+  need(c.schedule.log_every >= 1, "schedule.log_every", "must be >= 1");
+  need(c.schedule.threads >= 1, "schedule.threads", "must be >= 1");
+  need(c.validation.map_px >= c.model.tile_px, "validation.map_px", "must be >= model.tile_px");
+  need(c.validation.search == "exhaustive" || c.validation.search == "two-stage", "validation.search",
+       "must be 'exhaustive' or 'two-stage'");
+  need(c.validation.stride_px >= 1 && c.validation.stride_deg >= 1 && c.validation.top_k >= 1, "validation",
+       "stride_px, stride_deg and top_k must be >= 1");
+}
+
+}  // namespace ecml::train

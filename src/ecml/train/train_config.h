@@ -1,0 +1,107 @@
+#pragma once
+/// TrainConfig: every hyper-parameter of `ecml train`, with defaults and units, grouped by stage.
+/// A YAML file may set any subset (same names, same groups); CLI flags override it; the
+/// effective config is written beside every checkpoint and inside it.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace ecml::train {
+
+/// One source of training frames: a KITTI raw drive and the georeferenced map it drives on.
+struct DriveSource {
+  std::string drive;  ///< KITTI raw drive folder (velodyne_points/, oxts/)
+  std::string map;    ///< satellite map (any raster GDAL opens, georeferenced)
+};
+
+struct TrainConfig {
+  /// Data: which frames, how they are rendered.
+  struct Data {
+    std::vector<DriveSource> sources;
+    int frame_stride = 1;            ///< use every n-th frame of each drive
+    double val_fraction = 0.1;       ///< share of each drive's frames held out (contiguous block at the end)
+    int max_val_frames = 20;         ///< at most this many validation frames in total
+    double heading_noise_deg = 0.0;  ///< uniform ±noise added to the OXTS yaw when rendering training BEVs
+  } data;
+
+  /// Model: architecture and input layout (written into the model spec).
+  struct Model {
+    std::string arch = "ecml-ct";    ///< ecml-ct | ecml-cnn | any arch CreateEnergyNet knows
+    std::string arch_options = "{}"; ///< JSON object of architecture options (e.g. {"embed_dim": 32})
+    int tile_px = 64;                ///< d: BEV and tile side, pixels
+    double mpp = 1.83;               ///< metres per pixel of BEV and map
+    std::vector<std::string> bev_channels{"occupancy"};  ///< occupancy | max_height | intensity | density
+    std::string height_reference = "sensor";  ///< sensor | ground
+    double min_height_m = 0.0;       ///< points above this height are rendered
+    int norm_frames = 64;            ///< training frames used for the normalisation statistics
+  } model;
+
+  /// Candidates: the N_S tiles scored per frame (paper Sec. III-B).
+  struct Candidates {
+    int dense_radius_px = 16;        ///< dense 1-px grid of (2r+1)^2 tiles around the truth
+    int random = 330;                ///< plus this many random tiles elsewhere on the map
+    int random_min_distance_px = 32; ///< random tiles are at least this far (Chebyshev) from the truth
+  } candidates;
+
+  /// Augmentation of the lidar-satellite pair (all seeded).
+  struct Augment {
+    bool rotate90 = true;            ///< joint rotation of BEV and window by k * 90 deg
+    bool flip = true;                ///< joint horizontal flip of BEV and window
+    double brightness = 0.1;         ///< colour jitter on tiles: ±brightness added
+    double contrast = 0.1;           ///< ±contrast relative scale about the tile mean
+    double saturation = 0.1;         ///< ±saturation relative scale about the grey value
+  } augment;
+
+  /// Optimisation.
+  struct Optim {
+    double lr = 5e-4;                ///< Adam learning rate
+    double weight_decay = 0.0;       ///< Adam weight decay
+    std::string loss = "l1";         ///< l1 (paper) | smoothl1 (authors' code)
+    int batch_frames = 2;            ///< frames per optimiser step
+    int score_chunk = 128;           ///< candidates per forward/backward chunk (memory bound)
+    bool bf16 = false;               ///< bf16 autocast (oneDNN) for the candidate passes
+  } optim;
+
+  /// Schedule: how long, how often.
+  struct Schedule {
+    int epochs = 10;                 ///< passes over the training frames (unless steps > 0)
+    std::int64_t steps = 0;          ///< optimiser steps in total; > 0 overrides epochs
+    double time_limit_min = 0.0;     ///< stop (with a checkpoint) after this many minutes; 0 = none
+    int checkpoint_every = 50;       ///< steps between checkpoints (and one at every epoch end)
+    int keep_checkpoints = 3;        ///< most recent checkpoints kept
+    int log_every = 1;               ///< steps between train_log.jsonl lines
+    int val_every = 0;               ///< steps between validations; 0 = at the end of each epoch
+    std::uint64_t seed = 1;          ///< seeds data order, candidates, augmentation, init, dropout
+    int threads = 2;                 ///< torch intra-op threads
+    std::string device = "cpu";      ///< cpu | cuda | cuda:N
+  } schedule;
+
+  /// Validation: one-shot localization on held-out frames (paper protocol, small maps allowed).
+  struct Validation {
+    int map_px = 192;                ///< side of the map cropped around the truth at a random offset
+    double heading_noise_deg = 10.0; ///< uniform ±noise on the prior heading
+    std::string search = "two-stage"; ///< exhaustive | two-stage (search module, paper Sec. III-D)
+    int stride_px = 3;               ///< two-stage: coarse stride over positions, pixels
+    int stride_deg = 2;              ///< two-stage: coarse stride over headings, degrees
+    int top_k = 10;                  ///< two-stage: coarse poses refined
+    int frames = 0;                  ///< validation frames used per evaluation; 0 = all held out
+  } validation;
+
+  /// Output.
+  std::string out_dir;
+};
+
+/// Reads a YAML config; keys not present keep `base`'s values. Unknown keys are errors (they
+/// are usually typos). Throws ecml::Error naming the file and the key.
+TrainConfig LoadTrainConfig(const std::string& path, const TrainConfig& base = {});
+/// Parses YAML text (same rules; `source` names it in errors).
+TrainConfig ParseTrainConfig(const std::string& yaml, const std::string& source, const TrainConfig& base = {});
+/// The config as YAML text that LoadTrainConfig reads back to an equal config.
+std::string TrainConfigToYaml(const TrainConfig& config);
+nlohmann::json TrainConfigToJson(const TrainConfig& config);
+/// Checks ranges and choices; throws ecml::Error naming the bad field.
+void ValidateTrainConfig(const TrainConfig& config);
+
+}  // namespace ecml::train

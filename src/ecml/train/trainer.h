@@ -1,0 +1,45 @@
+#pragma once
+/// Trainer: the self-supervised training loop of `ecml train` (paper Sec. III-C) — data,
+/// normalisation, Adam over the expected-tile loss, a background batch loader, checkpoints
+/// (last few + best, atomic, checksummed), exact --resume, validation each epoch, the
+/// posterior temperature fit, and the final model file.
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "ecml/model/energy_net.h"
+#include "ecml/model/model_spec.h"
+#include "ecml/train/train_config.h"
+#include "ecml/train/validation.h"
+
+namespace ecml::train {
+
+struct TrainRunOptions {
+  bool resume = false;         ///< continue from the newest OUT/ckpt_*.ckpt
+  bool progress = true;        ///< progress bar on stderr
+  bool final_validation = true;  ///< validate + fit the temperature after the last step
+  std::string command_line;    ///< recorded in the model spec's info
+};
+
+struct TrainSummary {
+  std::int64_t start_step = 0, steps_done = 0, total_steps = 0, steps_per_epoch = 0;
+  double seconds = 0;          ///< wall time of this session's steps
+  double pairs_per_second = 0; ///< candidate pairs (forward + backward) per second
+  double seconds_per_epoch = 0;
+  bool stopped_by_time_limit = false;
+  int train_frames = 0, val_frames = 0;
+  ValidationReport final_validation;
+  double temperature = 1.0;
+  std::string model_path;      ///< OUT/model.ecml
+};
+
+/// The spec of a new model for `config` (no normalisation yet).
+model::ModelSpec SpecFromConfig(const TrainConfig& config);
+
+/// Trains as configured into config.out_dir. Throws ecml::Error for bad data or options.
+TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options);
+
+/// Newest checkpoint in `dir` ("" when none).
+std::string LatestCheckpoint(const std::string& dir);
+
+}  // namespace ecml::train

@@ -1,0 +1,49 @@
+#pragma once
+/// Validation on held-out frames (paper Sec. IV protocol, small maps allowed for speed):
+/// one-shot localization on a map cropped around the truth at a random offset with a noisy
+/// heading prior, and the SSIM/PSNR of the predicted tile of the training objective.
+#include <cstdint>
+#include <vector>
+
+#include "ecml/model/energy_net.h"
+#include "ecml/train/dataset.h"
+#include "ecml/train/train_config.h"
+
+namespace ecml::train {
+
+/// One frame's one-shot localization.
+struct LocalizationOutcome {
+  double error_px = 0;         ///< position error of the best pose, pixels
+  double error_deg = 0;        ///< |heading error|, degrees
+  double random_error_px = 0;  ///< mean position error of a uniformly random pose of the same grid
+  /// Scores of every position at the grid heading nearest the truth, and the index of the
+  /// truth position (for the temperature fit); filled when asked for.
+  std::vector<float> truth_heading_scores;
+  int truth_index = -1;
+};
+
+struct ValidationReport {
+  int frames = 0;
+  double mean_error_px = 0, median_error_px = 0, mean_error_deg = 0;
+  double mean_random_error_px = 0;  ///< what random localization gets on the same maps
+  double loss = 0;                  ///< training objective on the held-out frames (no augmentation)
+  double ssim = 0, psnr_db = 0;     ///< predicted tile vs true tile
+  double seconds = 0;
+  std::vector<LocalizationOutcome> outcomes;
+};
+
+/// Localizes `frame` on its val map (seeded by (seed, index)); with_truth_scores adds the
+/// exhaustive position scores at the true heading.
+LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& data, const TrainFrame& frame,
+                                    const TrainConfig& config, std::uint64_t index, bool with_truth_scores);
+
+/// Evaluates the net (in eval mode; its train mode is restored) on `frames`.
+ValidationReport Validate(model::EnergyNet& net, const TrainingData& data, const std::vector<TrainFrame>& frames,
+                          const TrainConfig& config, bool with_truth_scores, bool progress,
+                          bool with_objective = true);
+
+/// Maximum-likelihood Boltzmann temperature of the true positions over the frames' exhaustive
+/// position energies at the true heading (search::FitTemperature); 1 when no frame has them.
+double FitTemperatureMl(const std::vector<LocalizationOutcome>& outcomes);
+
+}  // namespace ecml::train

@@ -1,0 +1,135 @@
+#include "ecml/train/expected_tile_loss.h"
+
+#include <gtest/gtest.h>
+
+#include "ecml/train/augment.h"
+
+namespace ecml::train {
+namespace {
+
+/// A tiny CCT on 16-px tiles, with dropout and stochastic depth on (training mode).
+std::shared_ptr<model::EnergyNet> TinyNet(double dropout) {
+  model::ModelSpec spec;
+  spec.arch = "ecml-ct";
+  spec.tile_px = 16;
+  spec.arch_options = {{"embed_dim", 16}, {"conv_channels", 8}, {"num_layers", 1},
+                       {"attention_dropout", dropout}, {"stochastic_depth", dropout}, {"dropout", dropout}};
+  spec.mean = {0.1f, 0.4f, 0.4f, 0.4f};
+  spec.stdev = {0.3f, 0.2f, 0.2f, 0.2f};
+  torch::manual_seed(3);
+  return model::CreateEnergyNet(spec, torch::kCPU);
+}
+
+Example RandomExample(int radius, int random) {
+  torch::manual_seed(11);
+  Example ex;
+  ex.dense_radius_px = radius;
+  ex.lidar = (torch::rand({1, 16, 16}) > 0.8).to(torch::kFloat32);
+  ex.window = torch::rand({3, 16 + 2 * radius, 16 + 2 * radius});
+  ex.random_tiles = torch::rand({random, 3, 16, 16});
+  return ex;
+}
+
+/// Full autograd over all candidates at once (the reference): dense via ScoreWindow, random via Score.
+std::vector<torch::Tensor> ReferenceGradient(model::EnergyNet& net, const Example& ex, double* loss_out) {
+  const int side = 2 * ex.dense_radius_px + 1;
+  auto xs = torch::arange(side, torch::kInt64).repeat({side});
+  auto ys = torch::arange(side, torch::kInt64).repeat_interleave(side);
+  auto tl = torch::stack({xs, ys}, 1);
+  for (auto& p : net.parameters()) p.mutable_grad() = torch::Tensor();
+  auto dense = net.ScoreWindow(ex.lidar, ex.window, tl, side * side);
+  auto rnd = net.Score(ex.lidar.unsqueeze(0).expand({ex.random_tiles.size(0), -1, -1, -1}), ex.random_tiles);
+  auto beta = torch::softmax(torch::cat({dense, rnd}), 0);
+  auto loss = TileLoss(PredictedTile(ex, beta), ex.true_tile(), "l1");
+  loss.backward();
+  *loss_out = loss.item<double>();
+  std::vector<torch::Tensor> grads;
+  for (auto& p : net.parameters()) grads.push_back(p.grad().clone());
+  return grads;
+}
+
+void ExpectGradientsMatch(model::EnergyNet& net, const Example& ex, int chunk) {
+  auto generator = at::detail::getDefaultCPUGenerator();
+  const torch::Tensor state = generator.get_state();
+  double ref_loss = 0;
+  const auto ref = ReferenceGradient(net, ex, &ref_loss);
+  generator.set_state(state);
+  for (auto& p : net.parameters()) p.mutable_grad() = torch::Tensor();
+  const ExampleLoss got = AccumulateExampleGradient(net, ex, {"l1", chunk, false}, 1.0);
+  EXPECT_NEAR(got.loss, ref_loss, 1e-6);
+  EXPECT_EQ(got.pairs, ex.candidates());
+  const auto params = net.parameters();
+  double max_ref = 0, max_diff = 0;
+  for (std::size_t i = 0; i < params.size(); ++i) {
+    ASSERT_TRUE(params[i].grad().defined()) << "parameter " << i << " got no gradient";
+    max_ref = std::max(max_ref, ref[i].abs().max().item<double>());
+    max_diff = std::max(max_diff, (params[i].grad() - ref[i]).abs().max().item<double>());
+  }
+  EXPECT_GT(max_ref, 0.0);
+  EXPECT_LT(max_diff, 1e-5 * std::max(1.0, max_ref)) << "max |grad| " << max_ref;
+}
+
+TEST(ExpectedTileLoss, PredictedTileIsTheBetaWeightedSumOfTiles) {
+  const Example ex = RandomExample(3, 5);
+  const int n = ex.candidates();
+  auto beta = torch::softmax(torch::randn({n}), 0);
+  torch::Tensor expected = torch::zeros({3, 16, 16});
+  int i = 0;
+  for (int dy = 0; dy < 7; ++dy)
+    for (int dx = 0; dx < 7; ++dx, ++i)
+      expected += beta[i] * ex.window.slice(1, dy, dy + 16).slice(2, dx, dx + 16);
+  for (int k = 0; k < 5; ++k, ++i) expected += beta[i] * ex.random_tiles[k];
+  EXPECT_TRUE(torch::allclose(PredictedTile(ex, beta), expected, 1e-5, 1e-6));
+  // The true tile is the centre of the window.
+  EXPECT_TRUE(torch::equal(ex.true_tile(), ex.window.slice(1, 3, 19).slice(2, 3, 19)));
+}
+
+TEST(ExpectedTileLoss, ChunkedTwoPassGradientEqualsFullAutogradInEvalMode) {
+  auto net = TinyNet(0.0);
+  net->train(false);
+  ExpectGradientsMatch(*net, RandomExample(3, 6), /*chunk=*/7);
+}
+
+TEST(ExpectedTileLoss, TwoPassGradientKeepsTheDropoutMasks) {
+  auto net = TinyNet(0.3);
+  net->train(true);
+  // One chunk holding every candidate: the reference makes the same calls in the same order.
+  const Example ex = RandomExample(2, 4);
+  ExpectGradientsMatch(*net, ex, ex.candidates());
+}
+
+TEST(ExpectedTileLoss, Bf16StaysCloseToFloat32) {
+  auto net = TinyNet(0.0);
+  net->train(false);
+  const Example ex = RandomExample(3, 6);
+  const double fp32 = ExampleLossValue(*net, ex, {"l1", 16, false});
+  const double bf16 = ExampleLossValue(*net, ex, {"l1", 16, true});
+  EXPECT_NEAR(bf16, fp32, 0.02 * std::max(1e-3, fp32));
+}
+
+TEST(JointTransform, KeepsTheTrueTileAtTheWindowCentre) {
+  const Example ex = RandomExample(4, 1);
+  for (int k = 0; k < 4; ++k)
+    for (bool flip : {false, true}) {
+      const JointTransform t{k, flip};
+      Example moved = ex;
+      moved.window = t.Apply(ex.window);
+      EXPECT_TRUE(torch::equal(moved.true_tile(), t.Apply(ex.true_tile()))) << k << " " << flip;
+    }
+  // Four quarter turns are the identity; a flip twice too.
+  EXPECT_TRUE(torch::equal(JointTransform{1, false}.Apply(JointTransform{3, false}.Apply(ex.window)), ex.window));
+  EXPECT_TRUE(torch::equal(JointTransform{0, true}.Apply(JointTransform{0, true}.Apply(ex.window)), ex.window));
+  EXPECT_FALSE(torch::equal(JointTransform{1, false}.Apply(ex.window), ex.window));
+}
+
+TEST(ColourJitter, StaysInRangeAndIdentityIsExact) {
+  auto rgb = torch::rand({3, 8, 8});
+  EXPECT_TRUE(torch::allclose(ColourJitter{}.Apply(rgb, 0.5), rgb));
+  const auto out = ColourJitter{0.3, 1.5, 1.4}.Apply(rgb, 0.5);
+  EXPECT_GE(out.min().item<float>(), 0.0f);
+  EXPECT_LE(out.max().item<float>(), 1.0f);
+  EXPECT_FALSE(torch::allclose(out, rgb));
+}
+
+}  // namespace
+}  // namespace ecml::train

@@ -1,0 +1,80 @@
+#include "ecml/train/train_config.h"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "ecml/core/error.h"
+#include "testing.h"
+
+namespace ecml::train {
+namespace {
+
+TEST(TrainConfig, YamlRoundTripKeepsEveryField) {
+  TrainConfig c;
+  c.data.sources = {{"/d/drive_0000", "/d/map.tif"}, {"/e/drive_0001", "/e/map.tif"}};
+  c.data.heading_noise_deg = 3.5;
+  c.model.arch = "ecml-cnn";
+  c.model.arch_options = R"({"base_channels": 8})";
+  c.model.bev_channels = {"occupancy", "max_height"};
+  c.candidates.dense_radius_px = 7;
+  c.candidates.random = 11;
+  c.augment.flip = false;
+  c.optim.lr = 1.25e-4;
+  c.optim.loss = "smoothl1";
+  c.optim.bf16 = true;
+  c.schedule.steps = 123456789012LL;
+  c.schedule.seed = 18446744073709551615ull;
+  c.validation.map_px = 96;
+  c.validation.search = "exhaustive";
+  c.out_dir = "/tmp/out";
+  const TrainConfig back = ParseTrainConfig(TrainConfigToYaml(c), "round trip");
+  EXPECT_EQ(TrainConfigToJson(back), TrainConfigToJson(c));
+  EXPECT_EQ(back.schedule.seed, 18446744073709551615ull);
+  EXPECT_EQ(back.data.sources.size(), 2u);
+}
+
+TEST(TrainConfig, FileOverridesOnlyWhatItSets) {
+  testing::TempDir dir;
+  std::ofstream(dir.file("c.yaml")) << "optim:\n  lr: 0.001\ncandidates:\n  random: 5\n";
+  TrainConfig base;
+  base.schedule.epochs = 7;
+  const TrainConfig c = LoadTrainConfig(dir.file("c.yaml"), base);
+  EXPECT_DOUBLE_EQ(c.optim.lr, 0.001);
+  EXPECT_EQ(c.candidates.random, 5);
+  EXPECT_EQ(c.schedule.epochs, 7);
+  EXPECT_EQ(c.candidates.dense_radius_px, 16);
+}
+
+TEST(TrainConfig, UnknownKeyAndBadValueAreNamed) {
+  try {
+    ParseTrainConfig("optim:\n  learning_rate: 0.1\n", "c.yaml");
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown setting 'optim.learning_rate'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("c.yaml"), std::string::npos);
+  }
+  try {
+    ParseTrainConfig("optim:\n  batch_frames: many\n", "c.yaml");
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("optim.batch_frames"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(LoadTrainConfig("/nonexistent/c.yaml"), Error);
+}
+
+TEST(TrainConfig, ValidationNamesTheField) {
+  TrainConfig c;
+  c.optim.loss = "l2";
+  try {
+    ValidateTrainConfig(c);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("optim.loss"), std::string::npos) << e.what();
+  }
+  TrainConfig ok;
+  EXPECT_NO_THROW(ValidateTrainConfig(ok));
+}
+
+}  // namespace
+}  // namespace ecml::train

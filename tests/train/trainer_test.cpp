@@ -1,0 +1,183 @@
+/// End to end: a small procedural world simulated with ecml's simulator (real KITTI raw drives
+/// and a GeoTIFF map on disk), a tiny ECML-CT trained for a couple of minutes, localization on
+/// held-out frames against random; checkpoints and exact resume.
+#include "ecml/train/trainer.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "ecml/model/model_file.h"
+#include "ecml/sim/procedural_world.h"
+#include "ecml/sim/raster_world.h"
+#include "ecml/sim/simulator.h"
+#include "ecml/train/checkpoint.h"
+#include "ecml/train/dataset.h"
+#include "ecml/train/evaluate.h"
+#include "testing.h"
+
+namespace ecml::train {
+namespace {
+namespace fs = std::filesystem;
+
+class TrainerTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new testing::TempDir();
+    sim::ProceduralOptions world_options;
+    world_options.kind = sim::WorldKind::kSuburb;
+    world_options.seed = 5;
+    world_options.size_m = 500.0;
+    const sim::World world = sim::GenerateProceduralWorld(world_options);
+    sim::WriteWorldRasters(world, dir_->path().string(), "map.tif");
+    sim::SimulationOptions options;
+    options.frames = 60;
+    options.drives = 2;
+    options.seed = 9;
+    options.route.spacing_m = 4.0;
+    options.route.min_leg_m = 120.0;
+    options.lidar.beams = 16;
+    options.lidar.azimuth_step_deg = 0.8;
+    options.lidar.max_range_m = 80.0;
+    options.progress = false;
+    sim::Simulator(options).Run(world, dir_->path().string());
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+
+  /// A tiny CCT on 32-px tiles with few candidates: trains in about a minute on two cores.
+  static TrainConfig TinyConfig(const std::string& out) {
+    TrainConfig c;
+    for (const char* d : {"drive_0000", "drive_0001"})
+      c.data.sources.push_back({(dir_->path() / d).string(), (dir_->path() / "map.tif").string()});
+    c.data.val_fraction = 0.2;
+    c.data.max_val_frames = 12;
+    c.model.tile_px = 32;
+    c.model.arch_options = R"({"embed_dim": 32, "conv_channels": 16, "num_layers": 1, "num_heads": 2})";
+    c.model.norm_frames = 16;
+    c.candidates.dense_radius_px = 6;
+    c.candidates.random = 24;
+    c.candidates.random_min_distance_px = 16;
+    c.optim.lr = 1e-3;
+    c.optim.score_chunk = 256;
+    c.schedule.threads = 2;
+    c.schedule.checkpoint_every = 1000;
+    c.validation.map_px = 64;
+    c.validation.heading_noise_deg = 5.0;
+    c.out_dir = out;
+    return c;
+  }
+
+  static testing::TempDir* dir_;
+};
+testing::TempDir* TrainerTest::dir_ = nullptr;
+
+TEST_F(TrainerTest, DataHasTheTruthOnTheMapAndHoldsOutTheEndOfEachDrive) {
+  const TrainConfig c = TinyConfig(dir_->file("unused"));
+  const TrainingData data = LoadTrainingData(c, 6);
+  ASSERT_EQ(data.maps.size(), 1u);  // one map shared by both drives
+  EXPECT_GT(data.train.size(), 60u);
+  EXPECT_GT(data.val.size(), 10u);
+  for (const auto& f : data.train) {
+    EXPECT_LE(std::abs(f.truth_px.x - f.cx), 0.5);
+    EXPECT_LE(std::abs(f.truth_px.y - f.cy), 0.5);
+    EXPECT_TRUE(data.maps[0]->TileFits(f.cx, f.cy, 32 + 12));
+  }
+  // A BEV renders and holds points; a bad drive is an error naming it.
+  const bev::BevRenderer renderer(BevOptionsFromConfig(c));
+  const Image bev = RenderFrameBev(data.train[0], renderer, 0.0);
+  double on = 0;
+  for (float v : bev.data) on += v;
+  EXPECT_GT(on, 10.0);
+  TrainConfig bad = c;
+  bad.data.sources = {{dir_->file("no_such_drive"), (dir_->path() / "map.tif").string()}};
+  try {
+    LoadTrainingData(bad, 6);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no_such_drive"), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(TrainerTest, TinyModelBeatsRandomLocalizationOnHeldOutFrames) {
+  TrainConfig c = TinyConfig(dir_->file("run"));
+  c.schedule.epochs = 4;
+  c.schedule.time_limit_min = 2.5;  // a guard on slow machines; the epochs normally end first
+  TrainRunOptions options;
+  options.progress = false;
+  const TrainSummary s = Train(c, options);
+  EXPECT_GT(s.pairs_per_second, 0.0);
+  ASSERT_GT(s.final_validation.frames, 5);
+  const auto& v = s.final_validation;
+  std::printf("tiny model: %lld steps, %.1f pairs/s, %.1f s/epoch; held-out error %.2f px (median %.2f), "
+              "heading %.2f deg; random %.2f px; SSIM %.3f PSNR %.2f; T %.3g\n",
+              static_cast<long long>(s.steps_done), s.pairs_per_second, s.seconds_per_epoch, v.mean_error_px,
+              v.median_error_px, v.mean_error_deg, v.mean_random_error_px, v.ssim, v.psnr_db, s.temperature);
+  EXPECT_LT(v.mean_error_px, 0.5 * v.mean_random_error_px);
+  EXPECT_GT(s.temperature, 0.0);
+  // The outputs: model (with normalisation and temperature), best, checkpoints, log, config.
+  for (const char* name : {"model.ecml", "best.ecml", "train_log.jsonl", "config.yaml"})
+    EXPECT_TRUE(fs::exists(fs::path(c.out_dir) / name)) << name;
+  EXPECT_FALSE(LatestCheckpoint(c.out_dir).empty());
+  const auto spec = model::ReadModelSpec((fs::path(c.out_dir) / "model.ecml").string());
+  EXPECT_EQ(spec.tile_px, 32);
+  ASSERT_EQ(spec.mean.size(), 4u);
+  EXPECT_GT(spec.stdev[0], 0.0f);
+  EXPECT_DOUBLE_EQ(spec.temperature, s.temperature);
+  // --evaluate-only on the held-out drive ends.
+  TrainConfig e = c;
+  EvaluateOptions eo{(fs::path(c.out_dir) / "model.ecml").string(), 4, false};
+  const nlohmann::json j = EvaluateModel(e, eo);
+  EXPECT_EQ(j["waypoints"].get<int>(), 4);
+  EXPECT_EQ(j["frames"].size(), 4u);
+}
+
+TEST_F(TrainerTest, ResumeGivesTheSameWeightsAsAnUninterruptedRun) {
+  auto run = [&](const std::string& name, std::int64_t steps, bool resume) {
+    TrainConfig c = TinyConfig(dir_->file(name));
+    c.data.val_fraction = 0;  // no validation: only the training steps
+    c.candidates.dense_radius_px = 3;
+    c.candidates.random = 8;
+    c.schedule.steps = steps;
+    c.schedule.checkpoint_every = 2;
+    c.schedule.keep_checkpoints = 2;
+    TrainRunOptions o;
+    o.resume = resume;
+    o.progress = false;
+    o.final_validation = false;
+    return Train(c, o);
+  };
+  run("whole", 6, false);
+  run("split", 3, false);
+  const TrainSummary resumed = run("split", 6, true);
+  EXPECT_EQ(resumed.start_step, 3);
+  EXPECT_EQ(resumed.steps_done, 3);
+  auto a = model::LoadModelFile(dir_->file("whole") + "/model.ecml", torch::kCPU);
+  auto b = model::LoadModelFile(dir_->file("split") + "/model.ecml", torch::kCPU);
+  const auto pa = a->parameters(), pb = b->parameters();
+  ASSERT_EQ(pa.size(), pb.size());
+  for (std::size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i], pb[i])) << "parameter " << i;
+  // Adam moments too: the newest checkpoints hold the same optimizer state bytes.
+  EXPECT_EQ(LoadCheckpoint(LatestCheckpoint(dir_->file("whole"))).optimizer_bytes,
+            LoadCheckpoint(LatestCheckpoint(dir_->file("split"))).optimizer_bytes);
+  // Only the last keep_checkpoints remain.
+  int count = 0;
+  for (const auto& e : fs::directory_iterator(dir_->file("split"))) count += e.path().extension() == ".ckpt";
+  EXPECT_EQ(count, 2);
+  // --resume without a checkpoint is an error naming the folder.
+  TrainConfig c = TinyConfig(dir_->file("empty"));
+  TrainRunOptions o;
+  o.resume = true;
+  o.progress = false;
+  try {
+    Train(c, o);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no checkpoint"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace ecml::train
