@@ -1,0 +1,250 @@
+#include "ecml/search/localize.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include "ecml/core/error.h"
+#include "ecml/model/energy_net.h"
+#include "ecml/search/placed_pose.h"
+#include "ecml/search/posterior.h"
+
+namespace ecml::search {
+namespace {
+
+constexpr double kMpp = 1.83;
+constexpr int kTile = 16;
+
+/// A model with a known optimum: score = -mean squared difference between the BEV and the
+/// tile's grey value, so the tile the BEV was cut from scores 0, the best possible.
+class TemplateModel : public model::EnergyModel {
+ public:
+  torch::Tensor Score(const torch::Tensor& lidar, const torch::Tensor& sat) override {
+    return -(lidar.select(1, 0) - sat.mean(1)).pow(2).mean({1, 2});
+  }
+  int tile_px() const override { return kTile; }
+  int lidar_channels() const override { return 1; }
+  torch::Device device() const override { return torch::kCPU; }
+};
+
+/// A map of random 4-7 px squares (1 = building, 0 = ground) in all three channels.
+Image BlobMap(int w, int h, std::mt19937* rng) {
+  Image img(3, h, w, 0.0f);
+  std::uniform_int_distribution<int> size(4, 7), px(0, w - 1), py(0, h - 1);
+  for (int i = 0; i < w * h / 60; ++i) {
+    const int x0 = px(*rng), y0 = py(*rng), s = size(*rng);
+    for (int y = y0; y < std::min(h, y0 + s); ++y)
+      for (int x = x0; x < std::min(w, x0 + s); ++x)
+        for (int c = 0; c < 3; ++c) img.at(c, y, x) = 1.0f;
+  }
+  return img;
+}
+
+/// The scan a vehicle at tile centre (cx, cy) with `heading_deg` sees of the map: a point 1 m
+/// above the sensor at the centre of every building pixel, plus ground points below it.
+PointCloud ScanOf(const Image& map, int cx, int cy, double heading_deg) {
+  PointCloud cloud;
+  const double c = std::cos(DegToRad(heading_deg)), s = std::sin(DegToRad(heading_deg));
+  for (int y = 0; y < map.height; ++y)
+    for (int x = 0; x < map.width; ++x) {
+      const double east = (x + 0.5 - cx) * kMpp, north = -(y + 0.5 - cy) * kMpp;
+      // Map frame (east, north) -> vehicle frame (forward, left): the inverse rotation.
+      const float fx = static_cast<float>(c * east + s * north), fy = static_cast<float>(-s * east + c * north);
+      cloud.points.push_back(Point{fx, fy, -1.7f, 0.0f});
+      if (map.at(0, y, x) > 0.5f) cloud.points.push_back(Point{fx, fy, 1.0f, 0.0f});
+    }
+  return cloud;
+}
+
+bev::BevRenderer Renderer() {
+  bev::BevOptions o;
+  o.size_px = kTile;
+  o.mpp = kMpp;
+  return bev::BevRenderer(o);
+}
+
+struct Scene {
+  geo::SatelliteMap map;
+  PointCloud scan;
+  int cx, cy;
+  double heading_deg;
+};
+
+Scene MakeScene(std::uint32_t seed, const std::string& crs = "") {
+  std::mt19937 rng(seed);
+  Scene scene;
+  Image img = BlobMap(56, 48, &rng);
+  scene.cx = 19 + static_cast<int>(rng() % 18);
+  scene.cy = 17 + static_cast<int>(rng() % 12);
+  scene.heading_deg = 20.0 + static_cast<double>(rng() % 15) - 7.0;
+  scene.scan = ScanOf(img, scene.cx, scene.cy, scene.heading_deg);
+  scene.map = geo::SatelliteMap::FromImage(std::move(img), kMpp,
+                                           geo::GeoTransform::NorthUp(500000.0, 4500000.0, kMpp), crs);
+  return scene;
+}
+
+TEST(Localize, FindsTheTrueTileWithBothSearches) {
+  torch::set_num_threads(1);
+  TemplateModel model;
+  const auto renderer = Renderer();
+  for (std::uint32_t seed : {1u, 2u, 3u}) {
+    const Scene scene = MakeScene(seed);
+    for (SearchMethod method : {SearchMethod::kExhaustive, SearchMethod::kTwoStage}) {
+      SearchOptions options;
+      options.method = method;
+      options.headings = HeadingRange{20.0, 10.0};
+      const SearchResult r = Localize(model, renderer, scene.scan, scene.map, options);
+      EXPECT_EQ(r.best.x_px, scene.cx) << "seed " << seed << " " << SearchMethodName(method);
+      EXPECT_EQ(r.best.y_px, scene.cy) << "seed " << seed << " " << SearchMethodName(method);
+      // A 16 px BEV cannot tell headings a few degrees apart (the same pixels light up): the
+      // best is one of the exact matches (energy 0) near the true heading.
+      EXPECT_NEAR(RadToDeg(r.best.heading_rad), scene.heading_deg, 5.0) << "seed " << seed;
+      EXPECT_NEAR(r.energy, 0.0f, 1e-6);
+      if (method == SearchMethod::kExhaustive) {
+        EXPECT_EQ(r.pairs_scored, 41u * 33u * 21u);
+      }
+    }
+  }
+}
+
+TEST(Localize, ScoreWindowEnergiesEqualCroppedTileEnergies) {
+  TemplateModel model;
+  const auto renderer = Renderer();
+  const Scene scene = MakeScene(5);
+  ModelPoseEnergy energy(model, renderer, scene.scan, scene.map, 7);
+  const PoseGrid grid(scene.map.width(), scene.map.height(), kTile, HeadingRange{20.0, 3.0});
+  std::vector<GridPose> poses{grid.Pose(8, 8, 0), grid.Pose(48, 40, 3), grid.Pose(20, 30, 6),
+                              grid.Pose(33, 9, 3), grid.Pose(8, 40, 1)};
+  const std::vector<float> e = energy(poses);
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    const Image bev = renderer.Render(scene.scan, DegToRad(poses[i].heading_deg));
+    const Image tile = scene.map.Crop(poses[i].x_px, poses[i].y_px, kTile);
+    double sq = 0;
+    for (int y = 0; y < kTile; ++y)
+      for (int x = 0; x < kTile; ++x) {
+        const double grey = (tile.at(0, y, x) + tile.at(1, y, x) + tile.at(2, y, x)) / 3.0;
+        sq += (bev.at(0, y, x) - grey) * (bev.at(0, y, x) - grey);
+      }
+    EXPECT_NEAR(e[i], sq / (kTile * kTile), 1e-6) << "pose " << i;
+  }
+}
+
+// The window path (one window per heading group, top-left offsets) against the model's own
+// Score on the tiles SatelliteMap::Crop cuts, with the real ECML-CT (random weights) whose
+// ScoreWindow shares its first conv over the window.
+TEST(Localize, EnergyNetWindowEnergiesEqualItsScoreOnCroppedTiles) {
+  torch::manual_seed(3);
+  auto net = model::CreateEnergyNet(model::ModelSpec{}, torch::kCPU);
+  net->train(false);
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+  Image img(3, 90, 100);
+  for (float& v : img.data) v = unit(rng);
+  const auto map = geo::SatelliteMap::FromImage(std::move(img), kMpp, geo::GeoTransform::NorthUp(0, 0, kMpp), "");
+  PointCloud scan;
+  for (int i = 0; i < 3000; ++i) scan.points.push_back(Point{unit(rng) * 100 - 50, unit(rng) * 100 - 50, unit(rng) * 4 - 2, 0});
+  const bev::BevRenderer renderer(model::BevOptionsFor(net->spec()));
+  ModelPoseEnergy energy(*net, renderer, scan, map, 2);
+  const PoseGrid grid(map.width(), map.height(), 64, HeadingRange{-30.0, 10.0});
+  const std::vector<GridPose> poses{grid.Pose(32, 32, 0), grid.Pose(68, 58, 0), grid.Pose(50, 40, 0),
+                                    grid.Pose(40, 50, 7), grid.Pose(33, 57, 7)};
+  const std::vector<float> e = energy(poses);
+  EXPECT_GT(*std::max_element(e.begin(), e.end()) - *std::min_element(e.begin(), e.end()), 1e-3);
+  torch::NoGradGuard no_grad;
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    const auto bev = ImageToTensor(renderer.Render(scan, DegToRad(poses[i].heading_deg))).unsqueeze(0);
+    const auto tile = ImageToTensor(map.Crop(poses[i].x_px, poses[i].y_px, 64)).unsqueeze(0);
+    EXPECT_NEAR(e[i], -net->Score(bev, tile).item<float>(), 1e-4) << "pose " << i;
+  }
+}
+
+TEST(Localize, OutputFramesAgreeWithTheSimulatedTruth) {
+  TemplateModel model;
+  const auto renderer = Renderer();
+  const Scene scene = MakeScene(11, "EPSG:32632");
+  SearchOptions options;
+  options.headings = HeadingRange{20.0, 10.0};
+  const SearchResult r = Localize(model, renderer, scene.scan, scene.map, options);
+  const PlacedPose placed = PlacePose(scene.map, r.best.x_px, r.best.y_px, RadToDeg(r.best.heading_rad));
+  // The truth in the CRS: the grid is north-up from (500000, 4500000) at kMpp.
+  const EastNorth truth{500000.0 + scene.cx * kMpp, 4500000.0 - scene.cy * kMpp};
+  ASSERT_TRUE(placed.crs && placed.lat_lon);
+  EXPECT_NEAR(placed.crs->easting, truth.easting, 1e-6);
+  EXPECT_NEAR(placed.crs->northing, truth.northing, 1e-6);
+  EXPECT_NEAR(PositionErrorM(scene.map, placed.working_px, truth), 0.0, 1e-6);
+  EXPECT_DOUBLE_EQ(placed.source_px.x, scene.cx);  // FromImage: the source grid is the map's
+  EXPECT_NEAR(placed.heading_deg, scene.heading_deg, 5.0);
+  // UTM 32N: 1 m north ~ 1 / 111 km of latitude; easting 500 km is the 9 deg E meridian.
+  const LatLon origin = scene.map.PixelToLatLon(PixelXY{0, 0});
+  EXPECT_NEAR(origin.lon, 9.0, 1e-9);
+  EXPECT_NEAR(origin.lat, 40.65, 0.05);
+  EXPECT_NEAR((origin.lat - placed.lat_lon->lat) * 111000.0, scene.cy * kMpp, 0.5);
+  EXPECT_NEAR((placed.lat_lon->lon - origin.lon) * 111320.0 * std::cos(DegToRad(origin.lat)), scene.cx * kMpp, 0.5);
+  // Round trip lat/lon -> pixel.
+  const PixelXY back = scene.map.LatLonToPixel(*placed.lat_lon);
+  EXPECT_NEAR(back.x, scene.cx, 1e-6);
+  EXPECT_NEAR(back.y, scene.cy, 1e-6);
+  // A wrong heading wraps into (-180, 180].
+  EXPECT_DOUBLE_EQ(PlacePose(scene.map, 0, 0, 350.0).heading_deg, -10.0);
+}
+
+TEST(Localize, PosteriorOfTheTemplateModelIsConfident) {
+  TemplateModel model;
+  const auto renderer = Renderer();
+  const Scene scene = MakeScene(4);
+  SearchOptions options;
+  options.method = SearchMethod::kExhaustive;
+  options.headings = HeadingRange{20.0, 10.0};
+  const SearchResult r = Localize(model, renderer, scene.scan, scene.map, options);
+  PosteriorOptions po;
+  po.confidence_heading_deg = 6.0;  // headings a few degrees apart give the same 16 px BEV
+  const Posterior post = ComputePosterior(r, kMpp, 0.005, po);
+  EXPECT_GT(post.confidence, 0.9);
+  ASSERT_FALSE(post.hypotheses.empty());
+  EXPECT_EQ(post.hypotheses[0].x_px, scene.cx);
+}
+
+TEST(Localize, MapSmallerThanOneTileIsAnError) {
+  TemplateModel model;
+  const auto map = geo::SatelliteMap::FromImage(Image(3, 15, 40, 0.5f), kMpp, geo::GeoTransform::NorthUp(0, 0, kMpp), "");
+  PointCloud scan;
+  scan.points.push_back(Point{1, 1, 1, 0});
+  try {
+    Localize(model, Renderer(), scan, map, SearchOptions{});
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "map (in memory): 40 x 15 px at 1.83 m/px is smaller than one 16 x 16 px tile (29.28 m)");
+  }
+}
+
+TEST(Localize, ScanWithoutPointsAboveTheThresholdIsAnError) {
+  TemplateModel model;
+  const Scene scene = MakeScene(1);
+  PointCloud ground;
+  ground.points.push_back(Point{1, 1, -1.7f, 0});
+  try {
+    Localize(model, Renderer(), ground, scene.map, SearchOptions{});
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no points above the height threshold"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Localize, ResolutionMismatchIsAnError) {
+  TemplateModel model;
+  const Scene scene = MakeScene(1);
+  bev::BevOptions o;
+  o.size_px = kTile;
+  o.mpp = 0.5;
+  try {
+    Localize(model, bev::BevRenderer(o), scene.scan, scene.map, SearchOptions{});
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "map (in memory): 1.83 m/px, but the model works at 0.5 m/px");
+  }
+}
+
+}  // namespace
+}  // namespace ecml::search
