@@ -37,6 +37,12 @@ TEST(Cct, NamedVariantsMatchTheCctPaper) {
   EXPECT_EQ(c7.embed_dim(), 256);
   EXPECT_EQ(c7.conv_layers(), 1);
   EXPECT_DOUBLE_EQ(c7.mlp_ratio(), 2.0);
+  EXPECT_EQ(c7.conv_stride(), 1);
+  // Reference _cct(): a 7x7 tokenizer conv has stride 2 and padding 3.
+  const auto c7x2 = CctOptionsFor("cct-7/7x2");
+  EXPECT_EQ(c7x2.conv_stride(), 2);
+  EXPECT_EQ(c7x2.conv_padding(), 3);
+  EXPECT_EQ(c7x2.sequence_length(), 16);  // 64 -> conv 32 -> pool 16 -> conv 8 -> pool 4
   try {
     CctOptionsFor("cct-5");
     FAIL() << "no throw";
@@ -49,11 +55,13 @@ TEST(Cct, NamedVariantsMatchTheCctPaper) {
 TEST(Cct, ShapesForVariants) {
   torch::manual_seed(2);
   for (const std::string name : {"ecml-ct", "cct-4", "cct-7", "cct-7/3x1"}) {
-    Cct cct(CctOptionsFor(name, 4, 64));
+    // cct-7/3x1 keeps 1,024 tokens at 64 px; a 32-px tile keeps the test fast.
+    const int64_t size = name == "cct-7/3x1" ? 32 : 64;
+    Cct cct(CctOptionsFor(name, 4, size));
     cct->eval();
     torch::NoGradGuard no_grad;
-    auto y = cct->forward(torch::rand({3, 4, 64, 64}));
-    EXPECT_EQ(y.sizes(), (std::vector<int64_t>{3})) << name;
+    auto y = cct->forward(torch::rand({2, 4, size, size}));
+    EXPECT_EQ(y.sizes(), (std::vector<int64_t>{2})) << name;
     EXPECT_TRUE(torch::isfinite(y).all().item<bool>()) << name;
   }
   // Two-channel lidar (occupancy + max height) and a 32-px tile.

@@ -130,7 +130,8 @@ TEST_P(SplitFirstConv, EqualsTheJointConv) {
 
 INSTANTIATE_TEST_SUITE_P(Archs, SplitFirstConv,
                          ::testing::Values(SplitCase{"ecml-ct", 1, 96, 96}, SplitCase{"ecml-ct", 2, 70, 81},
-                                           SplitCase{"cct-4/5x2", 1, 80, 66}, SplitCase{"ecml-cnn", 1, 90, 75}));
+                                           SplitCase{"cct-4/5x2", 1, 80, 66},
+                                           SplitCase{"cct-2/7x2", 1, 77, 90}, SplitCase{"ecml-cnn", 1, 90, 75}));
 
 TEST(SplitFirstConv, GradientsEqualTheJointConv) {
   torch::manual_seed(13);
@@ -157,7 +158,7 @@ TEST(EnergyNet, Bf16StaysCloseToFp32) {
     torch::NoGradGuard no_grad;
     auto lidar = (torch::rand({1, 64, 64}) > 0.7).to(torch::kFloat);
     auto window = torch::rand({3, 96, 96});
-    auto tl = Corners(96, 96, 64, 48, 7);
+    auto tl = Corners(96, 96, 64, 24, 7);
     auto fp32 = net->ScoreWindowJoint(lidar, window, tl, 64);
     net->set_precision(Precision::kBFloat16);
     auto bf16 = net->ScoreWindowJoint(lidar, window, tl, 64);

@@ -1,5 +1,6 @@
 #include "ecml/model/cct.h"
 
+#include <algorithm>
 #include <cmath>
 #include <regex>
 
@@ -17,7 +18,10 @@ std::vector<int64_t> CctOptions::conv_widths() const {
 
 int64_t CctOptions::sequence_length() const {
   int64_t side = image_size();
-  for (int64_t i = 0; i < conv_layers(); ++i) side = (side - 1) / 2 + 1;  // MaxPool(3, 2, 1)
+  for (int64_t i = 0; i < conv_layers(); ++i) {
+    side = (side + 2 * conv_padding() - kernel_size()) / conv_stride() + 1;  // conv
+    side = (side - 1) / 2 + 1;                                               // MaxPool(3, 2, 1)
+  }
   return side * side;
 }
 
@@ -37,9 +41,13 @@ CctOptions CctOptionsFor(const std::string& name, int64_t in_channels, int64_t i
     case 14: o.num_layers(14).num_heads(6).mlp_ratio(3).embed_dim(384); break;
     default: Fail("unknown CCT variant '", name, "': depth must be 2, 4, 6, 7 or 14");
   }
-  if (m[3].matched) o.kernel_size(std::stoi(m[4].str())).conv_layers(std::stoi(m[5].str()));
-  if (o.kernel_size() < 1 || o.kernel_size() % 2 == 0 || o.conv_layers() < 1)
-    Fail("CCT variant '", name, "': kernel must be odd and conv layers >= 1");
+  if (m[3].matched) {
+    const int64_t k = std::stoi(m[4].str());
+    if (k < 1 || std::stoi(m[5].str()) < 1) Fail("CCT variant '", name, "': kernel and conv layers must be >= 1");
+    // Reference _cct(): stride max(1, k/2 - 1), padding max(1, k/2).
+    o.kernel_size(k).conv_layers(std::stoi(m[5].str()));
+    o.conv_stride(std::max<int64_t>(1, k / 2 - 1)).conv_padding(std::max<int64_t>(1, k / 2));
+  }
   return o;
 }
 
@@ -136,13 +144,14 @@ CctImpl::CctImpl(CctOptions options_) : options(std::move(options_)) { reset(); 
 
 void CctImpl::reset() {
   const auto& o = options;
-  TORCH_CHECK(o.conv_layers() >= 1 && o.kernel_size() % 2 == 1, "CCT: bad tokenizer options");
+  TORCH_CHECK(o.conv_layers() >= 1 && o.kernel_size() >= 1 && o.conv_stride() >= 1 && o.sequence_length() >= 1,
+              "CCT: bad tokenizer options");
   convs.clear();
   int64_t in = o.in_channels();
   const auto widths = o.conv_widths();
   for (size_t i = 0; i < widths.size(); ++i) {
     auto conv = torch::nn::Conv2d(torch::nn::Conv2dOptions(in, widths[i], o.kernel_size())
-                                      .stride(1).padding(o.kernel_size() / 2).bias(false));
+                                      .stride(o.conv_stride()).padding(o.conv_padding()).bias(false));
     convs.push_back(register_module("tokenizer_conv" + std::to_string(i), conv));
     torch::nn::init::kaiming_normal_(conv->weight);
     in = widths[i];

@@ -16,7 +16,9 @@ struct CctOptions {
   TORCH_ARG(int64_t, embed_dim) = 128;       ///< token width
   TORCH_ARG(int64_t, conv_layers) = 2;       ///< tokenizer convs, each ReLU + MaxPool(3, 2, 1)
   TORCH_ARG(int64_t, conv_channels) = 64;    ///< width of the tokenizer's intermediate convs
-  TORCH_ARG(int64_t, kernel_size) = 3;       ///< tokenizer conv kernel (stride 1, pad k/2)
+  TORCH_ARG(int64_t, kernel_size) = 3;       ///< tokenizer conv kernel
+  TORCH_ARG(int64_t, conv_stride) = 1;       ///< reference: max(1, k/2 - 1) (CctOptionsFor sets it)
+  TORCH_ARG(int64_t, conv_padding) = 1;      ///< reference: max(1, k/2) (CctOptionsFor sets it)
   TORCH_ARG(int64_t, num_layers) = 2;        ///< encoder blocks
   TORCH_ARG(int64_t, num_heads) = 2;         ///< attention heads (embed_dim % heads == 0)
   TORCH_ARG(double, mlp_ratio) = 1.0;        ///< MLP width = mlp_ratio * embed_dim
@@ -28,7 +30,7 @@ struct CctOptions {
  public:
   /// Channels of each tokenizer conv's output: {conv_channels, ..., embed_dim}.
   std::vector<int64_t> conv_widths() const;
-  /// Tokens after the tokenizer: (d / 2^conv_layers)^2.
+  /// Tokens after the tokenizer (each conv, then MaxPool(3, 2, 1)), squared side.
   int64_t sequence_length() const;
 };
 

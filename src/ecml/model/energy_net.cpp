@@ -49,6 +49,8 @@ CctOptions CctOptionsForSpec(const ModelSpec& spec) {
     else if (key == "conv_layers") o.conv_layers(i64());
     else if (key == "conv_channels") o.conv_channels(i64());
     else if (key == "kernel_size") o.kernel_size(i64());
+    else if (key == "conv_stride") o.conv_stride(i64());
+    else if (key == "conv_padding") o.conv_padding(i64());
     else if (key == "num_layers") o.num_layers(i64());
     else if (key == "num_heads") o.num_heads(i64());
     else if (key == "mlp_ratio") o.mlp_ratio(f64());
@@ -60,8 +62,9 @@ CctOptions CctOptionsForSpec(const ModelSpec& spec) {
   }
   if (o.embed_dim() % o.num_heads() != 0)
     Fail("arch_options of '", spec.arch, "': embed_dim ", o.embed_dim(), " not divisible by num_heads ", o.num_heads());
-  if (o.kernel_size() % 2 == 0 || o.conv_layers() < 1 || o.num_layers() < 1)
-    Fail("arch_options of '", spec.arch, "': kernel_size must be odd, conv_layers and num_layers >= 1");
+  if (o.kernel_size() < 1 || o.conv_stride() < 1 || o.conv_padding() < 0 || o.conv_layers() < 1 ||
+      o.num_layers() < 1 || o.sequence_length() < 1)
+    Fail("arch_options of '", spec.arch, "': need kernel_size, conv_stride, conv_layers, num_layers >= 1 and a tokenizer that fits the tile");
   return o;
 }
 

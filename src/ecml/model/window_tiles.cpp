@@ -16,6 +16,19 @@ torch::Tensor CropTiles(const torch::Tensor& window, const torch::Tensor& top_le
                   x0.max().item<int64_t>() + reach < window.size(2) &&
                   y0.max().item<int64_t>() + reach < window.size(1),
               "CropTiles: a tile of ", size, " px (stride ", stride, ") leaves the window ", window.sizes());
+  if (!(torch::GradMode::is_enabled() && window.requires_grad())) {
+    // Inference: strided views of the window, stacked (row-wise block copies, no index math).
+    auto cpu = tl.cpu();
+    auto a = cpu.accessor<int64_t, 2>();
+    std::vector<torch::Tensor> views;
+    views.reserve(static_cast<size_t>(n));
+    using torch::indexing::Slice;
+    for (int64_t i = 0; i < n; ++i)
+      views.push_back(window.index({Slice(), Slice(a[i][1], a[i][1] + reach + 1, stride),
+                                    Slice(a[i][0], a[i][0] + reach + 1, stride)}));
+    return torch::stack(views);
+  }
+  // Training: one gather, whose backward is one scatter-add into the window.
   auto steps = torch::arange(size, tl.options()) * stride;
   auto rows = (y0.unsqueeze(1) + steps).view({n, size, 1});  // [N, s, 1]
   auto cols = (x0.unsqueeze(1) + steps).view({n, 1, size});  // [N, 1, s]

@@ -1,0 +1,84 @@
+// Energy-model throughput in pairs/s: fp32 vs bf16 autocast vs the split first conv, for
+// inference (search) and forward+backward (training). One "pair" = one BEV scored against one
+// satellite tile. Candidates: a dense ±R px grid of tiles in one window, as training and search use.
+#include <benchmark/benchmark.h>
+#include <torch/torch.h>
+
+#include "ecml/model/energy_net.h"
+
+namespace {
+
+using ecml::model::EnergyNet;
+using ecml::model::Precision;
+
+constexpr int64_t kTile = 64;
+
+struct Scene {
+  torch::Tensor lidar, window, top_left;
+};
+
+Scene DenseGrid(int64_t radius_px) {
+  torch::manual_seed(1);
+  Scene s;
+  const int64_t side = 2 * radius_px + 1;
+  s.lidar = (torch::rand({1, kTile, kTile}) > 0.8).to(torch::kFloat);
+  s.window = torch::rand({3, kTile + side - 1, kTile + side - 1});
+  auto g = torch::arange(side, torch::kLong);
+  auto grid = torch::meshgrid({g, g}, "xy");
+  s.top_left = torch::stack({grid[0].flatten(), grid[1].flatten()}, 1);
+  return s;
+}
+
+std::shared_ptr<EnergyNet> Net(const std::string& arch) {
+  ecml::model::ModelSpec spec;
+  spec.arch = arch;
+  spec.mean = {0.1f, 0.4f, 0.4f, 0.4f};
+  spec.stdev = {0.3f, 0.2f, 0.2f, 0.2f};
+  return ecml::model::CreateEnergyNet(spec, torch::kCPU);
+}
+
+// Args: arch (0 ecml-ct, 1 ecml-cnn), split first conv (0/1), bf16 (0/1), train (0/1).
+void BM_ScoreWindow(benchmark::State& state) {
+  const std::string arch = state.range(0) == 0 ? "ecml-ct" : "ecml-cnn";
+  const bool split = state.range(1) != 0, bf16 = state.range(2) != 0, train = state.range(3) != 0;
+  auto net = Net(arch);
+  net->set_precision(bf16 ? Precision::kBFloat16 : Precision::kFloat32);
+  net->train(train);
+  const Scene scene = DenseGrid(5);  // 11 x 11 = 121 candidates
+  const int64_t n = scene.top_left.size(0);
+  for (auto _ : state) {
+    if (train) {
+      auto scores = split ? net->ScoreWindow(scene.lidar, scene.window, scene.top_left, 128)
+                          : net->ScoreWindowJoint(scene.lidar, scene.window, scene.top_left, 128);
+      // Softmax-weighted loss over the candidates, as the trainer's expected-tile loss.
+      auto loss = -scores.log_softmax(0)[n / 2];
+      loss.backward();
+      benchmark::DoNotOptimize(loss);
+    } else {
+      torch::NoGradGuard no_grad;
+      auto scores = split ? net->ScoreWindow(scene.lidar, scene.window, scene.top_left, 128)
+                          : net->ScoreWindowJoint(scene.lidar, scene.window, scene.top_left, 128);
+      benchmark::DoNotOptimize(scores);
+    }
+  }
+  state.counters["pairs/s"] = benchmark::Counter(static_cast<double>(n) * static_cast<double>(state.iterations()),
+                                                 benchmark::Counter::kIsRate);
+  state.SetLabel(arch + (split ? " split" : " joint") + (bf16 ? " bf16" : " fp32") + (train ? " train" : " infer"));
+}
+
+BENCHMARK(BM_ScoreWindow)
+    ->ArgsProduct({{0, 1}, {0, 1}, {0, 1}, {0, 1}})
+    ->ArgNames({"cnn", "split", "bf16", "train"})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(2)
+    ->UseRealTime();
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  torch::set_num_threads(2);  // LibTorch starts with 1 thread here; the machine has 2 cores
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
