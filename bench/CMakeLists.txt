@@ -8,3 +8,4 @@ function(ecml_bench name)
 endfunction()
 
 ecml_bench(bev SOURCES bev_bench.cpp DEPS ecml_bev)
+ecml_bench(model SOURCES model_bench.cpp DEPS ecml_model)
