@@ -8,4 +8,5 @@ function(ecml_bench name)
 endfunction()
 
 ecml_bench(bev SOURCES bev_bench.cpp DEPS ecml_bev)
+ecml_bench(sim SOURCES sim_bench.cpp DEPS ecml_sim)
 ecml_bench(model SOURCES model_bench.cpp DEPS ecml_model)

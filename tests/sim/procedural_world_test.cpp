@@ -23,11 +23,12 @@ TEST(ProceduralWorld, EveryKindHasGroundObjectsAndARoute) {
     const World w = GenerateProceduralWorld(Small(ParseWorldKind(name), 1));
     EXPECT_EQ(w.width(), 500);
     EXPECT_EQ(w.name, "procedural:" + name);
-    std::size_t raised = 0, drivable = 0, water = 0;
+    std::size_t raised = 0, tall = 0, drivable = 0, water = 0;
     for (std::size_t i = 0; i < w.dsm.data.size(); ++i) {
       const float above = w.dsm.data[i] - w.dtm.data[i];
       ASSERT_GE(above, 0.0f);
       raised += above > 0.5f;
+      tall += above > 4.0f;
       drivable += w.drivable[i];
       water += w.density.data[i] == 0;
       if (w.drivable[i]) {
@@ -35,6 +36,9 @@ TEST(ProceduralWorld, EveryKindHasGroundObjectsAndARoute) {
       }
     }
     EXPECT_GT(raised, w.dsm.data.size() / 500) << "buildings, trees or rocks";
+    if (name == "suburb" || name == "town" || name == "industrial") {
+      EXPECT_GT(tall, w.dsm.data.size() / 25) << "buildings";
+    }
     EXPECT_GT(drivable, w.dsm.data.size() / 50);
     EXPECT_EQ(w.off_road, name == "desert");
     RouteOptions ro;

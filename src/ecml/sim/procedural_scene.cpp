@@ -199,7 +199,7 @@ void AddBuildings(Scene& s, Occupancy& occ, std::mt19937_64& rng, int count, dou
     if (!Frontage(s, rng, setback_lo + (setback_hi - setback_lo) * uni(rng) + b.footprint.half_width, at, angle)) continue;
     b.footprint.centre = at;
     b.footprint.angle_rad = angle + (uni(rng) < 0.5 ? 0 : kPi / 2) * (uni(rng) < 0.3);
-    if (!occ.TryBox(b.footprint, 2.0)) continue;
+    if (!occ.TryBox(b.footprint, 1.5)) continue;
     b.height_m = h_lo + (h_hi - h_lo) * std::pow(uni(rng), 1.5);
     b.gable = uni(rng) < gable_p;
     b.roof = Pick(roofs, rng);
@@ -280,7 +280,7 @@ Scene GenerateScene(const ProceduralOptions& options, std::mt19937_64& rng) {
       s.terrain_amplitude_m = 1, s.terrain_wavelength_m = 600;
       for (const Road& r : s.roads) StampRoad(occ, r, 1.5);
       for (int i = 0; i < n(40); ++i) AddLot(s, occ, rng, one);
-      AddBuildings(s, occ, rng, n(1500), 14, 35, 8, 35, 1.5, 3, 0.1, flat_roofs);
+      AddBuildings(s, occ, rng, n(1500), 14, 35, 8, 35, 3.5, 6, 0.1, flat_roofs);
       AddTrees(s, occ, rng, n(400), 2, 4, 6, 12, true);
       break;
     case WorldKind::kIndustrial:
