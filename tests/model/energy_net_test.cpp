@@ -133,6 +133,24 @@ INSTANTIATE_TEST_SUITE_P(Archs, SplitFirstConv,
                                            SplitCase{"cct-4/5x2", 1, 80, 66},
                                            SplitCase{"cct-2/7x2", 1, 77, 90}, SplitCase{"ecml-cnn", 1, 90, 75}));
 
+TEST(SplitFirstConv, WindowConvAloneIsWrongOnlyOnTheTileBorder) {
+  // Why ScoreWindow recomputes the border: cropping the window-wide conv matches the tile's own
+  // (zero-padded) conv inside, but not on its 1-px border, where the window has real neighbours.
+  torch::manual_seed(15);
+  namespace F = torch::nn::functional;
+  auto w = torch::randn({8, 3, 3, 3});
+  auto window = torch::rand({3, 80, 80});
+  auto window_conv = F::conv2d(window.unsqueeze(0), w, F::Conv2dFuncOptions().padding(1))[0];
+  using torch::indexing::Slice;
+  auto tile = window.index({Slice(), Slice(9, 73), Slice(5, 69)});
+  auto own = F::conv2d(tile.unsqueeze(0), w, F::Conv2dFuncOptions().padding(1))[0];
+  auto cropped = window_conv.index({Slice(), Slice(9, 73), Slice(5, 69)});
+  auto inner = Slice(1, 63);
+  EXPECT_LT((own.index({Slice(), inner, inner}) - cropped.index({Slice(), inner, inner})).abs().max().item<float>(), 1e-5f);
+  EXPECT_GT((own.index({Slice(), 0}) - cropped.index({Slice(), 0})).abs().min().item<float>(), 0.0f);
+  EXPECT_GT((own.index({Slice(), Slice(), 63}) - cropped.index({Slice(), Slice(), 63})).abs().max().item<float>(), 0.1f);
+}
+
 TEST(SplitFirstConv, GradientsEqualTheJointConv) {
   torch::manual_seed(13);
   auto net = CreateEnergyNet(SpecWithStats("ecml-ct"), torch::kCPU);

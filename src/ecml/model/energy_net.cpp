@@ -199,6 +199,7 @@ torch::Tensor EnergyNet::ScoreWindow(const torch::Tensor& lidar, const torch::Te
               "ScoreWindow: lidar [", lidar_channels(), ", d, d] and window [3, H, W] expected, got ",
               lidar.sizes(), " and ", window.sizes());
   TORCH_CHECK(batch > 0, "ScoreWindow: batch must be > 0");
+  if (!split_first_conv_) return ScoreWindowJoint(lidar, window, top_left, batch);
   Bf16Autocast autocast(precision_ == Precision::kBFloat16, device_);
   return ScoreWindowSplit(lidar, window, top_left, batch).to(torch::kFloat);
 }

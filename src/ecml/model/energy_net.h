@@ -51,6 +51,10 @@ class EnergyNet : public EnergyModel {
   bool is_training() const { return module_->is_training(); }
   void to(torch::Device device);
 
+  /// ScoreWindow through the split first conv (default) or the plain crop-and-Score path.
+  void set_split_first_conv(bool on) { split_first_conv_ = on; }
+  bool split_first_conv() const { return split_first_conv_; }
+
   void set_precision(Precision precision) { precision_ = precision; }
   Precision precision() const { return precision_; }
 
@@ -70,6 +74,7 @@ class EnergyNet : public EnergyModel {
   ModelSpec spec_;
   torch::Device device_;
   Precision precision_ = Precision::kFloat32;
+  bool split_first_conv_ = true;
   Cct cct_{nullptr};
   CnnEnergy cnn_{nullptr};
   std::shared_ptr<torch::nn::Module> module_;
