@@ -1,0 +1,462 @@
+/// `ecml localize`: where is the vehicle on the satellite map, and how sure is ecml (issue 5).
+/// Reads the scan and the map, searches the learned energy (paper Sec. III-D), reports the
+/// posterior of Eq. 3; batch modes load the model once and write one JSON line per frame.
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <optional>
+#include <random>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
+
+#include "command.h"
+#include "ecml/core/error.h"
+#include "ecml/core/progress.h"
+#include "ecml/io/image_io.h"
+#include "ecml/io/kitti_drive.h"
+#include "ecml/io/oxts.h"
+#include "ecml/io/point_cloud_reader.h"
+#include "ecml/model/model_file.h"
+#include "ecml/search/figures.h"
+#include "ecml/search/localize.h"
+#include "ecml/search/placed_pose.h"
+#include "ecml/search/posterior.h"
+
+namespace ecml::app {
+namespace {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+constexpr const char* kDefaultModel = "ecml-ct.ecml";
+
+struct LocalizeArgs {
+  // Inputs.
+  std::string map, scan, model, oxts, batch, drive;
+  std::optional<double> map_mpp;
+  // Heading prior.
+  std::optional<double> heading_deg;
+  double heading_tolerance_deg = 10.0;
+  double heading_noise_deg = 0.0;
+  std::uint64_t seed = 0;
+  int max_frames = 0;
+  // Search.
+  std::string search = "two-stage";
+  search::SearchOptions options;
+  std::vector<int> roi;
+  std::optional<double> temperature;
+  int threads = 0;
+  std::string precision = "fp32";
+  // Outputs.
+  bool json = false, no_progress = false;
+  std::string heatmap, overlay;
+  std::vector<double> truth;
+};
+
+/// One scan to localize.
+struct Frame {
+  std::string map, scan;
+  std::optional<double> heading_deg;
+  std::optional<EastNorth> truth_crs;  // --truth
+  std::optional<LatLon> truth_lat_lon; // --drive: the frame's OXTS position (never used to search)
+  json extra = json::object();         // fields echoed into the frame's JSON line
+};
+
+void CheckHeading(double deg, const std::string& what) {
+  if (!std::isfinite(deg) || std::abs(deg) > 360.0) Fail(what, " must be within ±360 degrees, got ", deg);
+}
+
+/// The shipped model beside the executable (build/ecml -> ../models) or in the source tree.
+std::string DefaultModelPath() {
+  std::vector<fs::path> candidates;
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    candidates.push_back(exe.parent_path() / ".." / "models" / kDefaultModel);
+    candidates.push_back(exe.parent_path() / "models" / kDefaultModel);
+  }
+#ifdef ECML_SOURCE_DIR
+  candidates.push_back(fs::path(ECML_SOURCE_DIR) / "models" / kDefaultModel);
+#endif
+  std::string looked;
+  for (const fs::path& c : candidates) {
+    if (fs::is_regular_file(c, ec)) return c.lexically_normal().string();
+    looked += (looked.empty() ? "" : ", ") + c.lexically_normal().string();
+  }
+  Fail("no model: pass --model or train one with ecml train (no ", kDefaultModel, " in ", looked, ")");
+}
+
+/// Writes an image through a temporary file in the same folder and a rename: never half-written.
+void WriteImageAtomically(const std::string& path, const Image& image) {
+  const fs::path target(path);
+  const fs::path tmp = target.parent_path() /
+                       ("." + target.stem().string() + ".tmp" + std::to_string(getpid()) + target.extension().string());
+  try {
+    io::WriteImage(tmp.string(), image);
+    fs::rename(tmp, target);
+  } catch (...) {
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    throw;
+  }
+}
+
+std::vector<Frame> ReadManifest(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) Fail("manifest ", path, ": cannot open it");
+  const auto split = [](const std::string& line) {
+    std::vector<std::string> cells;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) {
+      const auto b = cell.find_first_not_of(" \t\r\""), e = cell.find_last_not_of(" \t\r\"");
+      cells.push_back(b == std::string::npos ? "" : cell.substr(b, e - b + 1));
+    }
+    if (!line.empty() && line.back() == ',') cells.push_back("");
+    return cells;
+  };
+  std::string line;
+  if (!std::getline(in, line)) Fail("manifest ", path, ": empty (expected a header map,scan,heading_deg)");
+  const std::vector<std::string> header = split(line);
+  const auto column = [&](const std::string& name) -> int {
+    for (std::size_t i = 0; i < header.size(); ++i)
+      if (header[i] == name) return static_cast<int>(i);
+    return -1;
+  };
+  const int c_map = column("map"), c_scan = column("scan"), c_heading = column("heading_deg");
+  if (c_map < 0 || c_scan < 0 || c_heading < 0)
+    Fail("manifest ", path, ": the header must name the columns map, scan and heading_deg, got '", line, "'");
+  const fs::path base = fs::path(path).parent_path();
+  const auto resolve = [&](const std::string& p) { return fs::path(p).is_absolute() ? p : (base / p).string(); };
+  std::vector<Frame> frames;
+  for (int number = 2; std::getline(in, line); ++number) {
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    const std::vector<std::string> cells = split(line);
+    if (cells.size() != header.size())
+      Fail("manifest ", path, " line ", number, ": ", cells.size(), " columns, the header has ", header.size());
+    Frame f;
+    f.map = resolve(cells[static_cast<std::size_t>(c_map)]);
+    f.scan = resolve(cells[static_cast<std::size_t>(c_scan)]);
+    if (f.map.empty() || f.scan.empty()) Fail("manifest ", path, " line ", number, ": empty map or scan");
+    const std::string& h = cells[static_cast<std::size_t>(c_heading)];
+    if (!h.empty()) {
+      char* end = nullptr;
+      const double v = std::strtod(h.c_str(), &end);
+      if (end == h.c_str() || *end != '\0') Fail("manifest ", path, " line ", number, ": heading_deg '", h, "' is not a number");
+      CheckHeading(v, "manifest " + path + " line " + std::to_string(number) + ": heading_deg");
+      f.heading_deg = v;
+    }
+    f.extra["line"] = number;
+    frames.push_back(std::move(f));
+  }
+  if (frames.empty()) Fail("manifest ", path, ": no frames");
+  return frames;
+}
+
+std::vector<Frame> DriveFrames(const LocalizeArgs& a) {
+  const io::KittiDrive drive = io::ReadKittiDrive(a.drive);
+  if (drive.frames.empty()) Fail("drive ", a.drive, ": no frames");
+  std::mt19937_64 rng(a.seed);
+  std::uniform_real_distribution<double> noise(-a.heading_noise_deg, a.heading_noise_deg);
+  std::vector<Frame> frames;
+  for (std::size_t i = 0; i < drive.frames.size(); ++i) {
+    if (a.max_frames > 0 && frames.size() >= static_cast<std::size_t>(a.max_frames)) break;
+    const io::KittiFrame& k = drive.frames[i];
+    Frame f;
+    f.map = a.map;
+    f.scan = k.scan_path;
+    const double yaw_deg = RadToDeg(k.oxts.yaw);
+    f.heading_deg = yaw_deg + (a.heading_noise_deg > 0 ? noise(rng) : 0.0);
+    f.truth_lat_lon = LatLon{k.oxts.lat, k.oxts.lon};
+    f.extra["frame"] = i;
+    f.extra["truth_heading_deg"] = yaw_deg;
+    frames.push_back(std::move(f));
+  }
+  return frames;
+}
+
+json PoseJson(const search::PlacedPose& p) {
+  json j;
+  j["x_px"] = p.source_px.x;
+  j["y_px"] = p.source_px.y;
+  if (p.crs) {
+    j["easting"] = p.crs->easting;
+    j["northing"] = p.crs->northing;
+  }
+  if (p.lat_lon) {
+    j["lat"] = p.lat_lon->lat;
+    j["lon"] = p.lat_lon->lon;
+  }
+  j["heading_deg"] = p.heading_deg;
+  return j;
+}
+
+/// The contract of issue 5: x_px, y_px (MAP's own grid), easting, northing, crs, lat, lon,
+/// heading_deg, energy, confidence, covariance_m2, heading_std_deg, entropy, hypotheses,
+/// pairs_scored, seconds (and error_m with a truth).
+json ReportJson(const geo::SatelliteMap& map, const search::SearchResult& r, const search::Posterior& post,
+                const std::optional<double>& error_m) {
+  json j = PoseJson(search::PlacePose(map, r.best.x_px, r.best.y_px, RadToDeg(r.best.heading_rad)));
+  if (map.georeferenced()) j["crs"] = map.crs_name();
+  j["energy"] = r.energy;
+  j["confidence"] = post.confidence;
+  j["covariance_m2"] = {{post.covariance_m2[0], post.covariance_m2[1]}, {post.covariance_m2[2], post.covariance_m2[3]}};
+  j["heading_std_deg"] = post.heading_std_deg;
+  j["entropy"] = post.entropy;
+  j["hypotheses"] = json::array();
+  for (const search::Hypothesis& h : post.hypotheses) {
+    json hj = PoseJson(search::PlacePose(map, h.x_px, h.y_px, h.heading_deg));
+    hj["energy"] = h.energy;
+    hj["probability"] = h.probability;
+    j["hypotheses"].push_back(hj);
+  }
+  j["pairs_scored"] = r.pairs_scored;
+  j["seconds"] = r.seconds;
+  j["temperature"] = post.temperature;
+  if (error_m) j["error_m"] = *error_m;
+  return j;
+}
+
+std::string Summary(const Frame& f, const json& j, const search::SearchOptions& o) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(2);
+  s << f.scan << " on " << f.map << "\n";
+  s << "  position   x " << j["x_px"].get<double>() << " px, y " << j["y_px"].get<double>() << " px (map pixels)";
+  if (j.contains("easting"))
+    s << "  |  E " << j["easting"].get<double>() << "  N " << j["northing"].get<double>() << " ("
+      << j["crs"].get<std::string>() << ")";
+  if (j.contains("lat")) {
+    s.precision(7);
+    s << "  |  lat " << j["lat"].get<double>() << "  lon " << j["lon"].get<double>();
+    s.precision(2);
+  }
+  s << "\n  heading    " << j["heading_deg"].get<double>() << " deg counter-clockwise from east, std "
+    << j["heading_std_deg"].get<double>() << " deg\n";
+  const auto& cov = j["covariance_m2"];
+  s << "  confidence " << j["confidence"].get<double>() << " (probability within 5 m and 3 deg); position std "
+    << std::sqrt(cov[0][0].get<double>()) << " m east, " << std::sqrt(cov[1][1].get<double>())
+    << " m north; entropy " << j["entropy"].get<double>() << " nats\n";
+  s << "  hypotheses";
+  int n = 0;
+  for (const auto& h : j["hypotheses"])
+    s << (n++ ? ";" : "") << " " << h["probability"].get<double>() << " at (" << h["x_px"].get<double>() << ", "
+      << h["y_px"].get<double>() << ") px " << h["heading_deg"].get<double>() << " deg";
+  s << "\n  search     " << search::SearchMethodName(o.method) << ", " << j["pairs_scored"].get<std::size_t>()
+    << " poses scored in " << j["seconds"].get<double>() << " s, energy " << j["energy"].get<double>() << "\n";
+  if (j.contains("error_m")) s << "  error      " << j["error_m"].get<double>() << " m from the truth\n";
+  return s.str();
+}
+
+class Localizer {
+ public:
+  explicit Localizer(const LocalizeArgs& a) : args_(a) {
+    if (a.threads > 0) torch::set_num_threads(a.threads);
+    const std::string path = a.model.empty() ? DefaultModelPath() : a.model;
+    net_ = model::LoadModelFile(path, torch::kCPU);
+    net_->train(false);
+    if (a.precision == "bf16") net_->set_precision(model::Precision::kBFloat16);
+    renderer_ = std::make_unique<bev::BevRenderer>(model::BevOptionsFor(net_->spec()));
+    temperature_ = a.temperature.value_or(net_->spec().temperature);
+  }
+
+  /// Localizes one frame: its JSON report, and the images when asked for.
+  json Run(const Frame& f, bool progress) {
+    const geo::SatelliteMap& map = Map(f.map);
+    const PointCloud cloud = io::ReadPointCloud(f.scan);
+    search::SearchOptions options = args_.options;
+    options.method = search::ParseSearchMethod(args_.search);
+    options.headings = search::HeadingRange{f.heading_deg, args_.heading_tolerance_deg};
+    options.show_progress = progress;
+    if (!args_.roi.empty()) options.roi = Roi(map);
+    const search::SearchResult r = search::Localize(*net_, *renderer_, cloud, map, options);
+    const search::Posterior post = search::ComputePosterior(r, map.mpp(), temperature_);
+
+    std::optional<PixelXY> truth_px;
+    std::optional<double> error_m;
+    if (f.truth_crs) {
+      truth_px = map.CrsToPixel(*f.truth_crs);
+      error_m = search::PositionErrorM(map, PixelXY{r.best.x_px, r.best.y_px}, *f.truth_crs);
+    } else if (f.truth_lat_lon && map.georeferenced()) {
+      truth_px = map.LatLonToPixel(*f.truth_lat_lon);
+      error_m = search::PositionErrorM(map, PixelXY{r.best.x_px, r.best.y_px}, map.PixelToCrs(*truth_px));
+    }
+    json j = ReportJson(map, r, post, error_m);
+    j["search"] = search::SearchMethodName(options.method);
+    // Images last, each atomically: nothing is written unless the whole frame succeeded.
+    if (!args_.heatmap.empty())
+      WriteImageAtomically(args_.heatmap,
+                           search::EnergyHeatmap(r, map.rgb(), options.method == search::SearchMethod::kTwoStage
+                                                                   ? options.stride_px - 1 : 0));
+    if (!args_.overlay.empty())
+      WriteImageAtomically(args_.overlay, search::PoseOverlay(map.rgb(), renderer_->Render(cloud, r.best.heading_rad),
+                                                              r.best, truth_px));
+    return j;
+  }
+
+ private:
+  const geo::SatelliteMap& Map(const std::string& path) {
+    if (path != map_path_) {
+      geo::MapLoadOptions o;
+      o.mpp = net_->spec().mpp;
+      o.source_mpp = args_.map_mpp;
+      o.progress = !args_.no_progress;
+      map_ = geo::SatelliteMap::Load(path, o);
+      map_path_ = path;
+    }
+    return map_;
+  }
+
+  /// --roi X0,Y0,X1,Y1 in MAP's own pixels -> tile centres of the working grid.
+  search::RegionPx Roi(const geo::SatelliteMap& map) const {
+    const PixelXY a = map.SourceToPixel(PixelXY{static_cast<double>(args_.roi[0]), static_cast<double>(args_.roi[1])});
+    const PixelXY b = map.SourceToPixel(PixelXY{static_cast<double>(args_.roi[2]), static_cast<double>(args_.roi[3])});
+    return search::RegionPx{static_cast<int>(std::ceil(std::min(a.x, b.x))), static_cast<int>(std::ceil(std::min(a.y, b.y))),
+                            static_cast<int>(std::floor(std::max(a.x, b.x))), static_cast<int>(std::floor(std::max(a.y, b.y)))};
+  }
+
+  const LocalizeArgs& args_;
+  std::shared_ptr<model::EnergyNet> net_;
+  std::unique_ptr<bev::BevRenderer> renderer_;
+  double temperature_ = 1.0;
+  std::string map_path_;
+  geo::SatelliteMap map_;
+};
+
+void CheckArgs(const LocalizeArgs& a) {
+  const bool many = !a.batch.empty() || !a.drive.empty();
+  if (!a.batch.empty() && !a.drive.empty()) Fail("--batch and --drive cannot be combined");
+  if (a.batch.empty() && a.map.empty()) Fail("--map is required (except with --batch)");
+  if (!many && a.scan.empty()) Fail("--scan is required (or use --batch / --drive)");
+  if (many && !a.scan.empty()) Fail("--scan cannot be combined with --batch or --drive");
+  if (many && (!a.heatmap.empty() || !a.overlay.empty() || !a.truth.empty()))
+    Fail("--heatmap, --overlay and --truth are for a single --scan");
+  if (many && (a.heading_deg || !a.oxts.empty()))
+    Fail("--heading and --oxts are for a single --scan (--batch and --drive carry their own headings)");
+  if (a.heading_deg && !a.oxts.empty()) Fail("give either --heading or --oxts, not both");
+  if (a.heading_deg) CheckHeading(*a.heading_deg, "--heading");
+  if (!(a.heading_tolerance_deg >= 0) || a.heading_tolerance_deg > 360)
+    Fail("--heading-tolerance must be within 0..360 degrees, got ", a.heading_tolerance_deg);
+  if (!(a.heading_noise_deg >= 0) || a.heading_noise_deg > 180)
+    Fail("--heading-noise must be within 0..180 degrees, got ", a.heading_noise_deg);
+  if (!a.roi.empty() && a.roi.size() != 4) Fail("--roi takes X0,Y0,X1,Y1 (4 numbers), got ", a.roi.size());
+  if (!a.truth.empty() && a.truth.size() != 2) Fail("--truth takes E,N (2 numbers), got ", a.truth.size());
+  if (a.temperature && !(*a.temperature > 0)) Fail("--temperature must be > 0, got ", *a.temperature);
+  if (a.precision != "fp32" && a.precision != "bf16") Fail("--precision must be fp32 or bf16, got ", a.precision);
+  search::ParseSearchMethod(a.search);
+  search::ValidateSearchOptions(a.options);
+}
+
+void RunMany(Localizer& localizer, const std::vector<Frame>& frames, bool progress) {
+  ProgressBar bar("localize", frames.size(), "frames", progress);
+  std::size_t failed = 0;
+  for (const Frame& f : frames) {
+    json j;
+    try {
+      j = localizer.Run(f, false);
+    } catch (const Error& e) {
+      j = json::object();
+      j["error"] = e.what();
+      ++failed;
+    }
+    json line = {{"map", f.map}, {"scan", f.scan}};
+    line.update(f.extra);
+    if (f.heading_deg) line["heading_prior_deg"] = *f.heading_deg;
+    line.update(j);
+    std::printf("%s\n", line.dump().c_str());
+    std::fflush(stdout);
+    bar.Advance(1, j.contains("error_m") ? "error " + std::to_string(j["error_m"].get<double>()) + " m" : "");
+  }
+  bar.Finish();
+  if (failed > 0) Fail(failed, " of ", frames.size(), " frames failed (see their \"error\" fields)");
+}
+
+void Run(const LocalizeArgs& a) {
+  CheckArgs(a);
+  std::vector<Frame> frames;
+  if (!a.batch.empty()) {
+    frames = ReadManifest(a.batch);
+  } else if (!a.drive.empty()) {
+    frames = DriveFrames(a);
+  } else {
+    Frame f;
+    f.map = a.map;
+    f.scan = a.scan;
+    f.heading_deg = a.heading_deg;
+    if (!a.oxts.empty()) {
+      f.heading_deg = RadToDeg(io::ReadOxts(a.oxts).yaw);  // the position is ignored: no GPS
+      CheckHeading(*f.heading_deg, "--oxts " + a.oxts + ": yaw");
+    }
+    if (!a.truth.empty()) f.truth_crs = EastNorth{a.truth[0], a.truth[1]};
+    frames.push_back(f);
+  }
+  Localizer localizer(a);
+  if (frames.size() > 1 || !a.batch.empty() || !a.drive.empty()) return RunMany(localizer, frames, !a.no_progress);
+  const json j = localizer.Run(frames[0], !a.no_progress);
+  if (a.json)
+    std::printf("%s\n", j.dump().c_str());
+  else
+    std::printf("%s", Summary(frames[0], j, a.options).c_str());
+}
+
+void Setup(CLI::App& root) {
+  auto a = std::make_shared<LocalizeArgs>();
+  CLI::App* cmd = root.add_subcommand(
+      "localize", "Find the vehicle's pose on a satellite map from one lidar scan (no GPS), with a posterior");
+  search::SearchOptions& o = a->options;
+  cmd->add_option("--map", a->map, "satellite map: GeoTIFF, MBTiles, PNG/JPEG + world file, ... or a plain image with --map-mpp");
+  cmd->add_option("--scan", a->scan, "lidar scan: KITTI .bin, .pcd, .npy or .las (sensor frame: x forward, y left, z up)");
+  cmd->add_option("--heading", a->heading_deg,
+                  "heading prior, degrees counter-clockwise from east (KITTI OXTS yaw), the vehicle's +x axis; "
+                  "none: the full circle is searched");
+  cmd->add_option("--heading-tolerance", a->heading_tolerance_deg, "search the prior ± this many degrees, at 1 degree steps")
+      ->capture_default_str();
+  cmd->add_option("--oxts", a->oxts, "take the heading prior from this OXTS record's yaw (its position is ignored)");
+  cmd->add_option("--model", a->model, "model file (.ecml); default: the shipped models/ecml-ct.ecml");
+  cmd->add_option("--search", a->search, "search method: two-stage (paper Sec. III-D) or exhaustive")->capture_default_str();
+  cmd->add_flag("--json", a->json, "print one JSON object instead of the readable summary");
+  cmd->add_option("--map-mpp", a->map_mpp, "metres per pixel of a map without georeference (plain image)");
+  cmd->add_option("--batch", a->batch,
+                  "CSV manifest with columns map,scan,heading_deg (empty heading: full circle; paths relative to "
+                  "the manifest): one JSON line per frame");
+  cmd->add_option("--drive", a->drive,
+                  "KITTI raw drive folder (with --map): heading prior from each frame's OXTS yaw, error_m from its "
+                  "OXTS position; one JSON line per frame");
+  cmd->add_option("--heading-noise", a->heading_noise_deg, "with --drive: add uniform ± this many degrees to the prior")
+      ->capture_default_str();
+  cmd->add_option("--seed", a->seed, "with --drive: seed of the heading noise")->capture_default_str();
+  cmd->add_option("--max-frames", a->max_frames, "with --drive: localize at most this many frames (0: all)")
+      ->capture_default_str();
+  cmd->add_option("--stride-px", o.stride_px, "two-stage: coarse stride m over positions, pixels")->capture_default_str();
+  cmd->add_option("--stride-deg", o.stride_deg, "two-stage: coarse stride n over headings, degrees")->capture_default_str();
+  cmd->add_option("--top-k", o.top_k, "two-stage: coarse poses whose neighbourhoods are refined")->capture_default_str();
+  cmd->add_option("--refine-px", o.refine_px, "two-stage: refinement radius, pixels (-1: stride-px - 1)")
+      ->capture_default_str();
+  cmd->add_option("--refine-deg", o.refine_deg, "two-stage: refinement radius, degrees (-1: stride-deg - 1)")
+      ->capture_default_str();
+  cmd->add_option("--batch-size", o.batch_size, "poses scored per model call")->capture_default_str();
+  cmd->add_option("--roi", a->roi, "search only tile centres inside X0,Y0,X1,Y1 (MAP's own pixels)")->delimiter(',');
+  cmd->add_option("--temperature", a->temperature, "Boltzmann temperature of the posterior (default: the model file's)");
+  cmd->add_option("--threads", a->threads, "CPU threads for the model (0: LibTorch's default)")->capture_default_str();
+  cmd->add_option("--precision", a->precision, "model arithmetic: fp32 or bf16 (faster on CPUs with AMX/AVX512-BF16)")
+      ->capture_default_str();
+  cmd->add_option("--heatmap", a->heatmap,
+                  "write the energy surface (minimum over heading; bright = low energy) over the map as a PNG "
+                  "(the map's working grid, north up)");
+  cmd->add_option("--overlay", a->overlay,
+                  "write the map with the scan's BEV at the estimate (red) and the --truth tile (green) as a PNG");
+  cmd->add_option("--truth", a->truth, "ground-truth position E,N in the map's CRS, metres: adds error_m")->delimiter(',');
+  cmd->add_flag("--no-progress", a->no_progress, "no progress bars on stderr");
+  cmd->callback([a] { Run(*a); });
+}
+
+}  // namespace
+
+ECML_COMMAND(Setup);
+
+}  // namespace ecml::app

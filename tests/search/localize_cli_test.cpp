@@ -1,0 +1,225 @@
+// `ecml localize` end to end: real files (GeoTIFF map, KITTI .bin scan, .ecml model) written by
+// the test, the built CLI run on them, its JSON checked against the contract of issue 5.
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <sys/wait.h>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include "ecml/geo/geotiff_writer.h"
+#include "ecml/model/model_file.h"
+#include "testing.h"
+
+namespace ecml::search {
+namespace {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+constexpr double kMpp = 1.83;
+constexpr double kEast0 = 500000.0, kNorth0 = 4500000.0;
+
+struct Outcome {
+  int rc = -1;
+  std::string out, err;
+};
+
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::string Binary() { return std::string(ECML_BINARY_DIR) + "/ecml"; }
+
+Outcome Ecml(const ecml::testing::TempDir& dir, const std::string& args) {
+  const std::string out = dir.file("stdout.txt"), err = dir.file("stderr.txt");
+  const std::string cmd = Binary() + " localize " + args + " >" + out + " 2>" + err;
+  Outcome o;
+  const int status = std::system(cmd.c_str());
+  o.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  o.out = Slurp(out);
+  o.err = Slurp(err);
+  return o;
+}
+
+/// Width and height from a PNG's IHDR chunk.
+std::pair<int, int> PngSize(const std::string& path) {
+  const std::string b = Slurp(path);
+  if (b.size() < 24 || b.compare(1, 3, "PNG") != 0) return {-1, -1};
+  const auto be32 = [&](std::size_t at) {
+    return (static_cast<unsigned char>(b[at]) << 24) | (static_cast<unsigned char>(b[at + 1]) << 16) |
+           (static_cast<unsigned char>(b[at + 2]) << 8) | static_cast<unsigned char>(b[at + 3]);
+  };
+  return {be32(16), be32(20)};
+}
+
+void WriteKittiBin(const std::string& path, const std::vector<std::array<float, 4>>& points) {
+  std::ofstream out(path, std::ios::binary);
+  for (const auto& p : points) out.write(reinterpret_cast<const char*>(p.data()), sizeof(float) * 4);
+}
+
+class LocalizeCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!fs::exists(Binary())) GTEST_SKIP() << Binary() << " not built: build the ecml target first";
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+    Image img(3, 48, 48);
+    for (float& v : img.data) v = unit(rng);
+    map_ = dir_.file("map.tif");
+    geo::WriteGeoTiff(map_, img, geo::GeoTransform::NorthUp(kEast0, kNorth0, kMpp), "EPSG:32632", geo::GeoTiffType::kByte);
+    plain_ = dir_.file("plain.tif");
+    geo::WriteGeoTiff(plain_, img, geo::GeoTransform{}, "", geo::GeoTiffType::kByte);
+    std::vector<std::array<float, 4>> points, ground;
+    for (int i = 0; i < 2000; ++i) {
+      points.push_back({unit(rng) * 60 - 30, unit(rng) * 60 - 30, unit(rng) * 3 - 1, 0.5f});
+      ground.push_back({unit(rng) * 60 - 30, unit(rng) * 60 - 30, -1.7f, 0.5f});
+    }
+    scan_ = dir_.file("scan.bin");
+    WriteKittiBin(scan_, points);
+    ground_ = dir_.file("ground.bin");
+    WriteKittiBin(ground_, ground);
+    model::ModelSpec spec;
+    spec.tile_px = 32;
+    spec.temperature = 0.05;
+    torch::manual_seed(1);
+    auto net = model::CreateEnergyNet(spec, torch::kCPU);
+    model_ = dir_.file("tiny.ecml");
+    model::SaveModelFile(model_, *net);
+    common_ = " --model " + model_ + " --heading 20 --heading-tolerance 2 --threads 1 --no-progress ";
+  }
+
+  ecml::testing::TempDir dir_;
+  std::string map_, plain_, scan_, ground_, model_, common_;
+};
+
+TEST_F(LocalizeCli, JsonReportHasTheContractFieldsInConsistentFrames) {
+  const double te = kEast0 + 24.5 * kMpp, tn = kNorth0 - 20.0 * kMpp;
+  const std::string heat = dir_.file("heat.png"), overlay = dir_.file("overlay.png");
+  const Outcome o = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + common_ + "--search exhaustive --json --truth " +
+                                   std::to_string(te) + "," + std::to_string(tn) + " --heatmap " + heat +
+                                   " --overlay " + overlay);
+  ASSERT_EQ(o.rc, 0) << o.err;
+  const json j = json::parse(o.out);
+  for (const char* field : {"x_px", "y_px", "easting", "northing", "crs", "lat", "lon", "heading_deg", "energy",
+                            "confidence", "covariance_m2", "heading_std_deg", "entropy", "hypotheses",
+                            "pairs_scored", "seconds", "error_m"})
+    EXPECT_TRUE(j.contains(field)) << field << " missing in " << o.out;
+  // 17 x 17 tile centres (32 px tiles on 48 px) x 5 headings.
+  EXPECT_EQ(j["pairs_scored"].get<int>(), 17 * 17 * 5);
+  const double x = j["x_px"], y = j["y_px"];
+  EXPECT_GE(x, 16.0);
+  EXPECT_LE(x, 32.0);
+  EXPECT_GE(y, 16.0);
+  EXPECT_LE(y, 32.0);
+  EXPECT_EQ(j["crs"], "EPSG:32632");
+  EXPECT_NEAR(j["easting"].get<double>(), kEast0 + x * kMpp, 1e-3);
+  EXPECT_NEAR(j["northing"].get<double>(), kNorth0 - y * kMpp, 1e-3);
+  EXPECT_NEAR(j["lon"].get<double>(), 9.0 + x * kMpp / (111320.0 * std::cos(40.65 * kPi / 180)), 1e-4);
+  EXPECT_NEAR(j["error_m"].get<double>(),
+              std::hypot(j["easting"].get<double>() - te, j["northing"].get<double>() - tn), 1e-3);
+  const double h = j["heading_deg"];
+  EXPECT_GE(h, 18.0);
+  EXPECT_LE(h, 22.0);
+  EXPECT_GE(j["confidence"].get<double>(), 0.0);
+  EXPECT_LE(j["confidence"].get<double>(), 1.0);
+  EXPECT_EQ(j["covariance_m2"].size(), 2u);
+  EXPECT_LE(j["entropy"].get<double>(), std::log(17.0 * 17.0 * 5.0) + 1e-6);
+  ASSERT_FALSE(j["hypotheses"].empty());
+  double mass = 0;
+  for (const auto& hyp : j["hypotheses"]) mass += hyp["probability"].get<double>();
+  EXPECT_LE(mass, 1.0 + 1e-6);
+  EXPECT_EQ(PngSize(heat), std::make_pair(48, 48));
+  EXPECT_EQ(PngSize(overlay), std::make_pair(48, 48));
+}
+
+TEST_F(LocalizeCli, TwoStageSummaryIsReadable) {
+  const Outcome o = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + common_);
+  ASSERT_EQ(o.rc, 0) << o.err;
+  EXPECT_NE(o.out.find("confidence"), std::string::npos) << o.out;
+  EXPECT_NE(o.out.find("two-stage"), std::string::npos) << o.out;
+  EXPECT_NE(o.out.find("EPSG:32632"), std::string::npos) << o.out;
+}
+
+TEST_F(LocalizeCli, BatchWritesOneJsonLinePerFrame) {
+  const std::string manifest = dir_.file("frames.csv");
+  std::ofstream(manifest) << "map,scan,heading_deg\nmap.tif,scan.bin,20\nplain.tif,scan.bin,\n" << map_ << ",scan.bin,-90\n";
+  const Outcome o = Ecml(dir_, "--batch " + manifest + " --model " + model_ + " --map-mpp 1.83 --heading-tolerance 1 --threads 1 --no-progress");
+  ASSERT_EQ(o.rc, 0) << o.err;
+  std::istringstream lines(o.out);
+  std::string line;
+  std::vector<json> rows;
+  while (std::getline(lines, line)) rows.push_back(json::parse(line));
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_TRUE(rows[0].contains("lat"));
+  EXPECT_FALSE(rows[1].contains("lat"));  // the plain map has no georeference
+  EXPECT_EQ(rows[1]["pairs_scored"].get<int>() > 17 * 17 * 3, true);  // full circle
+  EXPECT_NEAR(rows[2]["heading_deg"].get<double>(), -90.0, 1.0 + 1e-9);
+}
+
+TEST_F(LocalizeCli, HeadingOutsideRangeIsAnErrorAndWritesNothing) {
+  const std::string heat = dir_.file("never.png");
+  const Outcome o = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + " --model " + model_ + " --heading 400 --heatmap " + heat);
+  EXPECT_NE(o.rc, 0);
+  EXPECT_NE(o.err.find("--heading must be within ±360 degrees, got 400"), std::string::npos) << o.err;
+  EXPECT_FALSE(fs::exists(heat));
+  EXPECT_TRUE(o.out.empty());
+}
+
+TEST_F(LocalizeCli, ScanWithoutPointsAboveTheThresholdIsAnError) {
+  const std::string heat = dir_.file("never.png");
+  const Outcome o = Ecml(dir_, "--map " + map_ + " --scan " + ground_ + common_ + "--heatmap " + heat);
+  EXPECT_NE(o.rc, 0);
+  EXPECT_NE(o.err.find("no points above the height threshold"), std::string::npos) << o.err;
+  EXPECT_FALSE(fs::exists(heat));
+  EXPECT_TRUE(o.out.empty());
+}
+
+TEST_F(LocalizeCli, MapWithoutGeoreferenceNeedsMapMpp) {
+  Outcome o = Ecml(dir_, "--map " + plain_ + " --scan " + scan_ + common_);
+  EXPECT_NE(o.rc, 0);
+  EXPECT_NE(o.err.find("no georeference"), std::string::npos) << o.err;
+  EXPECT_NE(o.err.find("--map-mpp"), std::string::npos) << o.err;
+  o = Ecml(dir_, "--map " + plain_ + " --scan " + scan_ + common_ + "--map-mpp 1.83 --json");
+  ASSERT_EQ(o.rc, 0) << o.err;
+  EXPECT_FALSE(json::parse(o.out).contains("easting"));
+}
+
+TEST_F(LocalizeCli, MapSmallerThanOneTileIsAnError) {
+  const std::string small = dir_.file("small.tif");
+  geo::WriteGeoTiff(small, Image(3, 20, 40, 0.5f), geo::GeoTransform::NorthUp(kEast0, kNorth0, kMpp), "EPSG:32632",
+                    geo::GeoTiffType::kByte);
+  const Outcome o = Ecml(dir_, "--map " + small + " --scan " + scan_ + common_);
+  EXPECT_NE(o.rc, 0);
+  EXPECT_NE(o.err.find("smaller than one 32 x 32 px tile"), std::string::npos) << o.err;
+}
+
+TEST_F(LocalizeCli, UnreadableModelFileIsAnError) {
+  const std::string bad = dir_.file("bad.ecml");
+  std::ofstream(bad) << "not a model";
+  const Outcome o = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + " --model " + bad + " --heading 0");
+  EXPECT_NE(o.rc, 0);
+  EXPECT_NE(o.err.find(bad), std::string::npos) << o.err;
+  EXPECT_EQ(o.err.find("internal error"), std::string::npos) << o.err;
+}
+
+TEST_F(LocalizeCli, WithoutAShippedModelTheErrorSaysHowToGetOne) {
+  const fs::path shipped = fs::path(ECML_SOURCE_DIR) / "models" / "ecml-ct.ecml";
+  const fs::path beside = fs::path(ECML_BINARY_DIR) / ".." / "models" / "ecml-ct.ecml";
+  if (fs::exists(shipped) || fs::exists(beside)) GTEST_SKIP() << "a model is shipped: " << shipped;
+  const Outcome o = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + " --heading 0");
+  EXPECT_NE(o.rc, 0);
+  EXPECT_NE(o.err.find("no model: pass --model or train one with ecml train"), std::string::npos) << o.err;
+}
+
+}  // namespace
+}  // namespace ecml::search
