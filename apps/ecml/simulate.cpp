@@ -103,6 +103,7 @@ void Run(SimulateArgs a) {
   namespace fs = std::filesystem;
   if (a.world.empty() && a.from_las.empty()) Fail("--world (or --from-las with --ortho) is required");
   a.sim.progress = !a.quiet;
+  if (a.sim.frames > 0) sim::Simulator{a.sim};  // bad route/sensor options fail before the world is built
   sim::World world = MakeWorld(a);
   for (const std::string& box : a.exclude_roi) {
     const auto b = ParseBox(box, "--exclude-roi", nullptr);

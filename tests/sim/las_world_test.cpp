@@ -146,6 +146,12 @@ TEST(LasWorld, AutzenTrimInFeetMatchesTheSharedSurfaceModel) {
   std::printf("autzen_trim: %d x %d cells, %zu measured, median |dsm - shared dsm| = %.3f m\n", w.width(), w.height(),
               err.size(), median);
   EXPECT_LT(median, 0.3f);
+  // A sparse survey (about 2 points per m^2) still leaves most open ground drivable: empty
+  // single cells are not mistaken for water.
+  std::size_t drivable = 0;
+  for (auto d : w.drivable) drivable += d;
+  std::printf("autzen_trim: %.1f %% drivable\n", 100.0 * drivable / w.drivable.size());
+  EXPECT_GT(drivable, w.drivable.size() / 5);
 }
 
 }  // namespace

@@ -63,6 +63,32 @@ void FillFromNearest(Image& im) {
     for (int x = w - 1; x >= 0; --x) relax(x, y, 1, 0, 1), relax(x, y, 0, 1, 1), relax(x, y, 1, 1, 1.4f), relax(x, y, -1, 1, 1.4f);
 }
 
+/// Mean over a (2r+1) x (2r+1) window (summed-area table), clipped at the borders.
+void BoxMean(Image& im, int r) {
+  const int w = im.width, h = im.height;
+  std::vector<double> sat(static_cast<std::size_t>(w + 1) * (h + 1), 0.0);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      sat[static_cast<std::size_t>(y + 1) * (w + 1) + x + 1] = im.at(0, y, x) + sat[static_cast<std::size_t>(y) * (w + 1) + x + 1] +
+                                                              sat[static_cast<std::size_t>(y + 1) * (w + 1) + x] - sat[static_cast<std::size_t>(y) * (w + 1) + x];
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const int x0 = std::max(0, x - r), y0 = std::max(0, y - r), x1 = std::min(w, x + r + 1), y1 = std::min(h, y + r + 1);
+      const double sum = sat[static_cast<std::size_t>(y1) * (w + 1) + x1] - sat[static_cast<std::size_t>(y0) * (w + 1) + x1] -
+                         sat[static_cast<std::size_t>(y1) * (w + 1) + x0] + sat[static_cast<std::size_t>(y0) * (w + 1) + x0];
+      im.at(0, y, x) = static_cast<float>(sum / ((x1 - x0) * (y1 - y0)));
+    }
+}
+
+/// Cells without a return of their own take the intensity of the nearest measured cell.
+void FillEmptyIntensity(Image& intensity, const Image& smoothed_density) {
+  Image holes = intensity;
+  for (std::size_t i = 0; i < holes.data.size(); ++i)
+    if (!(intensity.data[i] > 0) && smoothed_density.data[i] > 0) holes.data[i] = std::numeric_limits<float>::quiet_NaN();
+  FillFromNearest(holes);
+  intensity = holes;
+}
+
 }  // namespace
 
 World BuildWorldFromLas(const std::string& las_path, const std::string& ortho_path, const LasRasterOptions& options) {
@@ -139,6 +165,10 @@ World BuildWorldFromLas(const std::string& las_path, const std::string& ortho_pa
   }
   for (std::size_t i = 0; i < intensity.data.size(); ++i)
     if (density.data[i] > 0) intensity.data[i] /= density.data[i];
+  // Returns per cell averaged over a small window: a sparse survey leaves single empty cells
+  // that are no gap; density 0 then means no return within about a metre (water, real gaps).
+  BoxMean(density, std::max(1, static_cast<int>(std::lround(options.density_window_m / mpp / 2))));
+  FillEmptyIntensity(intensity, density);
   FillFromNearest(top);
   FillFromNearest(low);
   const int k = std::max(3, static_cast<int>(std::lround(options.dtm_window_m / mpp)) | 1);

@@ -10,6 +10,7 @@ namespace ecml::sim {
 
 struct LasRasterOptions {
   double dtm_window_m = 40.0;   ///< opening window for the ground (wider than the largest building)
+  double density_window_m = 1.0;  ///< returns per cell are averaged over this window
   double margin_m = 0.0;        ///< grid kept beyond the points' extent (within the orthophoto)
   bool verbose = true;          ///< notes on stderr (CRS assumptions, unit conversion)
 };

@@ -93,6 +93,8 @@ Simulator::Simulator(SimulationOptions options) : options_(options) {
   if (options_.frames < 1) Fail("simulate: --frames must be at least 1, got ", options_.frames);
   if (options_.drives < 1) Fail("simulate: --drives must be at least 1, got ", options_.drives);
   if (!(options_.sensor_height_m > 0)) Fail("simulate: --sensor-height-m must be > 0, got ", options_.sensor_height_m);
+  RoutePlanner{options_.route};  // validates the route and sensor options up front
+  LidarRaycaster{options_.lidar};
 }
 
 std::vector<DriveSummary> Simulator::Run(const World& world, const std::string& out_dir) const {
