@@ -7,10 +7,12 @@
 #include <fstream>
 #include <iterator>
 
+#include "ecml/geo/satellite_map.h"
 #include "ecml/io/kitti_drive.h"
 #include "ecml/io/point_cloud_reader.h"
 #include "ecml/sim/geodesy.h"
 #include "ecml/sim/procedural_world.h"
+#include "ecml/sim/raster_world.h"
 #include "testing.h"
 
 namespace ecml::sim {
@@ -124,6 +126,31 @@ TEST(Simulator, OxtsFieldsFollowTheMotion) {
     EXPECT_LT(r.lat, 44.5);
     EXPECT_GT(r.lon, -123.5);
     EXPECT_LT(r.lon, -122.5);
+  }
+}
+
+TEST(Simulator, WrittenMapAndDriveLineUp) {
+  const World world = SmallTown(4);
+  ecml::testing::TempDir tmp;
+  WriteWorldRasters(world, tmp.path().string(), "map.tif");
+  const auto drives = Simulator(Fast(4, 1)).Run(world, tmp.path().string());
+  // The output folder is itself a raster world.
+  const World back = LoadRasterWorld(tmp.path().string());
+  EXPECT_EQ(back.dsm.data, world.dsm.data);
+  EXPECT_EQ(back.transform.gt, world.transform.gt);
+  for (std::size_t i = 0; i < world.rgb.data.size(); i += 101) ASSERT_NEAR(back.rgb.data[i], world.rgb.data[i], 0.5f / 255 + 1e-6f);
+  // The satellite map as the localizer loads it: each OXTS lat/lon lands on the pose's pixel.
+  geo::MapLoadOptions mo;
+  mo.mpp = 0.5;
+  const geo::SatelliteMap map = geo::SatelliteMap::Load(tmp.file("map.tif"), mo);
+  EXPECT_EQ(map.crs_name(), "EPSG:32610");
+  const io::KittiDrive drive = io::ReadKittiDrive(drives[0].dir);
+  const auto route = RoutePlanner(Fast(4, 1).route).Plan(world, 4, SubSeed(1, 0));
+  for (std::size_t f = 0; f < drive.frames.size(); ++f) {
+    const PixelXY from_oxts = map.LatLonToPixel({drive.frames[f].oxts.lat, drive.frames[f].oxts.lon});
+    const PixelXY want = world.ToCell(route[f].position);
+    EXPECT_NEAR(from_oxts.x, want.x, 0.02);
+    EXPECT_NEAR(from_oxts.y, want.y, 0.02);
   }
 }
 
