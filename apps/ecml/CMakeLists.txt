@@ -5,3 +5,5 @@ target_link_libraries(ecml PRIVATE ecml_io ecml_geo ecml_bev ecml_sim ecml_model
                       CLI11::CLI11 spdlog::spdlog nlohmann_json::nlohmann_json)
 ecml_strict_warnings(ecml)
 set_target_properties(ecml PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+# localize finds the shipped model in the source tree too (models/ecml-ct.ecml).
+target_compile_definitions(ecml PRIVATE ECML_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
