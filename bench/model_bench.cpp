@@ -43,6 +43,7 @@ void BM_ScoreWindow(benchmark::State& state) {
   const bool split = state.range(1) != 0, bf16 = state.range(2) != 0, train = state.range(3) != 0;
   auto net = Net(arch);
   net->set_precision(bf16 ? Precision::kBFloat16 : Precision::kFloat32);
+  net->set_first_conv_mode(split ? ecml::model::FirstConvMode::kSplit : ecml::model::FirstConvMode::kJoint);
   net->train(train);
   const Scene scene = DenseGrid(5);  // 11 x 11 = 121 candidates
   const int64_t n = scene.top_left.size(0);

@@ -112,6 +112,9 @@ TEST_P(SplitFirstConv, EqualsTheJointConv) {
   auto net = CreateEnergyNet(spec, torch::kCPU);
   net->train(false);
   torch::NoGradGuard no_grad;
+  EXPECT_FALSE(net->UsesSplitFirstConv());  // kAuto: joint for inference
+  net->set_first_conv_mode(FirstConvMode::kSplit);
+  ASSERT_TRUE(net->UsesSplitFirstConv());
   auto lidar = (torch::rand({c.lidar_channels, 64, 64}) > 0.7).to(torch::kFloat);
   auto window = torch::rand({3, c.window_h, c.window_w});
   auto tl = Corners(c.window_h, c.window_w, 64, 20, 99);
@@ -126,6 +129,8 @@ TEST_P(SplitFirstConv, EqualsTheJointConv) {
   EXPECT_LT((joint[3] - one[0]).abs().item<float>(), 1e-5f);
   // The scores are not all alike (the test would be vacuous otherwise).
   EXPECT_GT(joint.std().item<float>(), 1e-3f);
+  net->set_first_conv_mode(FirstConvMode::kJoint);
+  EXPECT_TRUE(net->ScoreWindow(lidar, window, tl, 7).equal(net->ScoreWindowJoint(lidar, window, tl, 7)));
 }
 
 INSTANTIATE_TEST_SUITE_P(Archs, SplitFirstConv,
@@ -155,6 +160,7 @@ TEST(SplitFirstConv, GradientsEqualTheJointConv) {
   torch::manual_seed(13);
   auto net = CreateEnergyNet(SpecWithStats("ecml-ct"), torch::kCPU);
   net->train(false);  // no dropout, so both passes see the same function
+  EXPECT_TRUE(net->UsesSplitFirstConv());  // kAuto: split when gradients are wanted in fp32
   auto lidar = torch::rand({1, 64, 64});
   auto window = torch::rand({3, 72, 72});
   auto tl = Corners(72, 72, 64, 6, 5);
@@ -179,6 +185,7 @@ TEST(EnergyNet, Bf16StaysCloseToFp32) {
     auto tl = Corners(96, 96, 64, 24, 7);
     auto fp32 = net->ScoreWindowJoint(lidar, window, tl, 64);
     net->set_precision(Precision::kBFloat16);
+    net->set_first_conv_mode(FirstConvMode::kSplit);
     auto bf16 = net->ScoreWindowJoint(lidar, window, tl, 64);
     auto bf16_split = net->ScoreWindow(lidar, window, tl, 64);
     net->set_precision(Precision::kFloat32);

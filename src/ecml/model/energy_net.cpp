@@ -192,6 +192,15 @@ torch::Tensor EnergyNet::ScoreWindowJoint(const torch::Tensor& lidar, const torc
   return EnergyModel::ScoreWindow(lidar, window, top_left, batch);
 }
 
+bool EnergyNet::UsesSplitFirstConv() const {
+  switch (first_conv_mode_) {
+    case FirstConvMode::kSplit: return true;
+    case FirstConvMode::kJoint: return false;
+    case FirstConvMode::kAuto: break;
+  }
+  return precision_ == Precision::kFloat32 && torch::GradMode::is_enabled();
+}
+
 torch::Tensor EnergyNet::ScoreWindow(const torch::Tensor& lidar, const torch::Tensor& window,
                                      const torch::Tensor& top_left, int batch) {
   TORCH_CHECK(lidar.dim() == 3 && lidar.size(0) == lidar_channels() && window.dim() == 3 &&
@@ -199,7 +208,7 @@ torch::Tensor EnergyNet::ScoreWindow(const torch::Tensor& lidar, const torch::Te
               "ScoreWindow: lidar [", lidar_channels(), ", d, d] and window [3, H, W] expected, got ",
               lidar.sizes(), " and ", window.sizes());
   TORCH_CHECK(batch > 0, "ScoreWindow: batch must be > 0");
-  if (!split_first_conv_) return ScoreWindowJoint(lidar, window, top_left, batch);
+  if (!UsesSplitFirstConv()) return ScoreWindowJoint(lidar, window, top_left, batch);
   Bf16Autocast autocast(precision_ == Precision::kBFloat16, device_);
   return ScoreWindowSplit(lidar, window, top_left, batch).to(torch::kFloat);
 }

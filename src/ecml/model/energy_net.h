@@ -18,6 +18,15 @@ namespace ecml::model {
 /// convs and matmuls run in bf16; oneDNN uses AVX512-BF16/AMX where the CPU has them).
 enum class Precision { kFloat32, kBFloat16 };
 
+/// How ScoreWindow runs the first conv. Measured on the 2-core CPU (bench/model_bench.cpp): the
+/// split conv speeds up fp32 training 1.6x (its weight gradient is computed once per window) but
+/// not fp32 inference or bf16, where the joint conv is cheap; kAuto picks accordingly.
+enum class FirstConvMode {
+  kAuto,   ///< split for fp32 with gradients enabled, joint otherwise
+  kSplit,  ///< always split: conv_L(L) once + conv_S(window) once, summed per tile
+  kJoint,  ///< always crop each tile and Score it
+};
+
 class EnergyNet : public EnergyModel {
  public:
   /// Builds the module named by spec.arch ("ecml-ct", "cct-4", "cct-7", ..., "ecml-cnn") with
@@ -28,6 +37,7 @@ class EnergyNet : public EnergyModel {
   torch::Tensor Score(const torch::Tensor& lidar, const torch::Tensor& sat) override;
   /// Split first conv: conv(L ⊕ S) = conv_L(L) + conv_S(S); conv_S runs once over the window,
   /// the 1-px tile borders are recomputed with the tile's own zero padding. Differentiable.
+  /// Falls back to the joint path as first_conv_mode() says.
   torch::Tensor ScoreWindow(const torch::Tensor& lidar, const torch::Tensor& window,
                             const torch::Tensor& top_left, int batch = 256) override;
   /// The plain path of EnergyModel (crop each tile, Score in chunks), for tests and benchmarks.
@@ -51,9 +61,10 @@ class EnergyNet : public EnergyModel {
   bool is_training() const { return module_->is_training(); }
   void to(torch::Device device);
 
-  /// ScoreWindow through the split first conv (default) or the plain crop-and-Score path.
-  void set_split_first_conv(bool on) { split_first_conv_ = on; }
-  bool split_first_conv() const { return split_first_conv_; }
+  void set_first_conv_mode(FirstConvMode mode) { first_conv_mode_ = mode; }
+  FirstConvMode first_conv_mode() const { return first_conv_mode_; }
+  /// Whether the next ScoreWindow call takes the split path (mode, precision, grad mode).
+  bool UsesSplitFirstConv() const;
 
   void set_precision(Precision precision) { precision_ = precision; }
   Precision precision() const { return precision_; }
@@ -74,7 +85,7 @@ class EnergyNet : public EnergyModel {
   ModelSpec spec_;
   torch::Device device_;
   Precision precision_ = Precision::kFloat32;
-  bool split_first_conv_ = true;
+  FirstConvMode first_conv_mode_ = FirstConvMode::kAuto;
   Cct cct_{nullptr};
   CnnEnergy cnn_{nullptr};
   std::shared_ptr<torch::nn::Module> module_;
