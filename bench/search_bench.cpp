@@ -1,6 +1,7 @@
 /// Localize on a 192 x 192 px map with the default ECML-CT (random weights: the cost does not
 /// depend on them), exhaustive vs two-stage, heading prior +-10 deg; 2 LibTorch threads.
-/// Reports seconds per query (real time) and the pairs scored.
+/// Reports seconds per query (real time) and the pairs scored. The exhaustive search is timed
+/// at one heading (+-0 deg): exhaustive +-10 deg scores 21 times as many pairs at the same rate.
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
@@ -56,7 +57,7 @@ void BM_Localize(benchmark::State& state) {
   state.SetLabel(search::SearchMethodName(options.method) + " +-" + std::to_string(state.range(1)) + " deg");
 }
 
-BENCHMARK(BM_Localize)->Args({1, 10})->Args({0, 1})->Args({0, 10})->Iterations(1)->UseRealTime()->Unit(benchmark::kSecond);
+BENCHMARK(BM_Localize)->Args({1, 10})->Args({0, 0})->Iterations(1)->UseRealTime()->Unit(benchmark::kSecond);
 
 }  // namespace
 

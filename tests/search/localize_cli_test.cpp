@@ -95,7 +95,7 @@ class LocalizeCli : public ::testing::Test {
     auto net = model::CreateEnergyNet(spec, torch::kCPU);
     model_ = dir_.file("tiny.ecml");
     model::SaveModelFile(model_, *net);
-    common_ = " --model " + model_ + " --heading 20 --heading-tolerance 2 --threads 1 --no-progress ";
+    common_ = " --model " + model_ + " --heading 20 --heading-tolerance 1 --threads 1 --no-progress ";
   }
 
   ecml::testing::TempDir dir_;
@@ -114,8 +114,8 @@ TEST_F(LocalizeCli, JsonReportHasTheContractFieldsInConsistentFrames) {
                             "confidence", "covariance_m2", "heading_std_deg", "entropy", "hypotheses",
                             "pairs_scored", "seconds", "error_m"})
     EXPECT_TRUE(j.contains(field)) << field << " missing in " << o.out;
-  // 17 x 17 tile centres (32 px tiles on 48 px) x 5 headings.
-  EXPECT_EQ(j["pairs_scored"].get<int>(), 17 * 17 * 5);
+  // 17 x 17 tile centres (32 px tiles on 48 px) x 3 headings.
+  EXPECT_EQ(j["pairs_scored"].get<int>(), 17 * 17 * 3);
   const double x = j["x_px"], y = j["y_px"];
   EXPECT_GE(x, 16.0);
   EXPECT_LE(x, 32.0);
@@ -128,12 +128,12 @@ TEST_F(LocalizeCli, JsonReportHasTheContractFieldsInConsistentFrames) {
   EXPECT_NEAR(j["error_m"].get<double>(),
               std::hypot(j["easting"].get<double>() - te, j["northing"].get<double>() - tn), 1e-3);
   const double h = j["heading_deg"];
-  EXPECT_GE(h, 18.0);
-  EXPECT_LE(h, 22.0);
+  EXPECT_GE(h, 19.0);
+  EXPECT_LE(h, 21.0);
   EXPECT_GE(j["confidence"].get<double>(), 0.0);
   EXPECT_LE(j["confidence"].get<double>(), 1.0);
   EXPECT_EQ(j["covariance_m2"].size(), 2u);
-  EXPECT_LE(j["entropy"].get<double>(), std::log(17.0 * 17.0 * 5.0) + 1e-6);
+  EXPECT_LE(j["entropy"].get<double>(), std::log(17.0 * 17.0 * 3.0) + 1e-6);
   ASSERT_FALSE(j["hypotheses"].empty());
   double mass = 0;
   for (const auto& hyp : j["hypotheses"]) mass += hyp["probability"].get<double>();
@@ -153,7 +153,8 @@ TEST_F(LocalizeCli, TwoStageSummaryIsReadable) {
 TEST_F(LocalizeCli, BatchWritesOneJsonLinePerFrame) {
   const std::string manifest = dir_.file("frames.csv");
   std::ofstream(manifest) << "map,scan,heading_deg\nmap.tif,scan.bin,20\nplain.tif,scan.bin,\n" << map_ << ",scan.bin,-90\n";
-  const Outcome o = Ecml(dir_, "--batch " + manifest + " --model " + model_ + " --map-mpp 1.83 --heading-tolerance 1 --threads 1 --no-progress");
+  const Outcome o = Ecml(dir_, "--batch " + manifest + " --model " + model_ + " --map-mpp 1.83 --heading-tolerance 1 --threads 1 --no-progress" +
+                                   " --stride-px 8 --stride-deg 45 --top-k 2 --refine-px 1 --refine-deg 1");
   ASSERT_EQ(o.rc, 0) << o.err;
   std::istringstream lines(o.out);
   std::string line;
@@ -162,7 +163,11 @@ TEST_F(LocalizeCli, BatchWritesOneJsonLinePerFrame) {
   ASSERT_EQ(rows.size(), 3u);
   EXPECT_TRUE(rows[0].contains("lat"));
   EXPECT_FALSE(rows[1].contains("lat"));  // the plain map has no georeference
-  EXPECT_EQ(rows[1]["pairs_scored"].get<int>() > 17 * 17 * 3, true);  // full circle
+  EXPECT_TRUE(rows[0].contains("heading_prior_deg"));
+  EXPECT_FALSE(rows[1].contains("heading_prior_deg"));  // empty heading: the full circle
+  // Coarse 3 x 3 positions x 8 headings, then at most 2 x 3 x 3 x 3 refined poses.
+  EXPECT_GE(rows[1]["pairs_scored"].get<int>(), 3 * 3 * 8);
+  EXPECT_LE(rows[1]["pairs_scored"].get<int>(), 3 * 3 * 8 + 2 * 27);
   EXPECT_NEAR(rows[2]["heading_deg"].get<double>(), -90.0, 1.0 + 1e-9);
 }
 
