@@ -206,3 +206,34 @@ TEST(EnergyNet, Bf16StaysCloseToFp32) {
 
 }  // namespace
 }  // namespace ecml::model
+
+namespace ecml::model {
+namespace {
+
+TEST(EnergyNet, Bf16GradientsPointLikeFp32) {
+  // Training under bf16 autocast: the weight gradients of a softmax loss over candidates keep
+  // the fp32 direction (cosine similarity over all parameters).
+  torch::manual_seed(16);
+  auto net = CreateEnergyNet(SpecWithStats("ecml-ct"), torch::kCPU);
+  net->train(false);  // deterministic passes
+  auto lidar = (torch::rand({1, 64, 64}) > 0.7).to(torch::kFloat);
+  auto window = torch::rand({3, 72, 72});
+  auto tl = Corners(72, 72, 64, 16, 3);
+  auto grads = [&](Precision precision) {
+    net->set_precision(precision);
+    for (auto& p : net->parameters()) p.mutable_grad() = torch::Tensor();
+    (-net->ScoreWindow(lidar, window, tl, 32).log_softmax(0)[0]).backward();
+    std::vector<torch::Tensor> g;
+    for (auto& p : net->parameters()) g.push_back(p.grad().flatten().clone());
+    return torch::cat(g);
+  };
+  const auto fp32 = grads(Precision::kFloat32), bf16 = grads(Precision::kBFloat16);
+  net->set_precision(Precision::kFloat32);
+  const float cosine = torch::cosine_similarity(fp32, bf16, 0).item<float>();
+  // Measured 0.96 at init, where the loss is a small difference of near-equal candidate scores.
+  EXPECT_GT(cosine, 0.9f);
+  EXPECT_LT(cosine, 1.0f - 1e-7f);  // bf16 did change something
+}
+
+}  // namespace
+}  // namespace ecml::model
