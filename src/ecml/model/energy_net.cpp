@@ -198,7 +198,7 @@ bool EnergyNet::UsesSplitFirstConv() const {
     case FirstConvMode::kJoint: return false;
     case FirstConvMode::kAuto: break;
   }
-  return precision_ == Precision::kFloat32 && torch::GradMode::is_enabled();
+  return cct_ && precision_ == Precision::kFloat32 && torch::GradMode::is_enabled();
 }
 
 torch::Tensor EnergyNet::ScoreWindow(const torch::Tensor& lidar, const torch::Tensor& window,

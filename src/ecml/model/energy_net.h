@@ -19,10 +19,11 @@ namespace ecml::model {
 enum class Precision { kFloat32, kBFloat16 };
 
 /// How ScoreWindow runs the first conv. Measured on the 2-core CPU (bench/model_bench.cpp): the
-/// split conv speeds up fp32 training 1.6x (its weight gradient is computed once per window) but
-/// not fp32 inference or bf16, where the joint conv is cheap; kAuto picks accordingly.
+/// split conv speeds up ECML-CT fp32 training 1.6x (its weight gradient is computed once per
+/// window) but not inference, bf16 or ECML-CNN (strided 32-channel first conv: already cheap);
+/// kAuto picks accordingly.
 enum class FirstConvMode {
-  kAuto,   ///< split for fp32 with gradients enabled, joint otherwise
+  kAuto,   ///< split for a CCT in fp32 with gradients enabled, joint otherwise
   kSplit,  ///< always split: conv_L(L) once + conv_S(window) once, summed per tile
   kJoint,  ///< always crop each tile and Score it
 };
