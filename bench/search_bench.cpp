@@ -57,7 +57,7 @@ void BM_Localize(benchmark::State& state) {
   state.SetLabel(search::SearchMethodName(options.method) + " +-" + std::to_string(state.range(1)) + " deg");
 }
 
-BENCHMARK(BM_Localize)->Args({1, 10})->Args({0, 0})->Iterations(1)->UseRealTime()->Unit(benchmark::kSecond);
+BENCHMARK(BM_Localize)->Args({1, 10})->Args({0, 0})->Args({1, 0})->Iterations(1)->UseRealTime()->Unit(benchmark::kSecond);
 
 }  // namespace
 

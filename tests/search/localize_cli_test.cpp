@@ -15,6 +15,7 @@
 #include <sstream>
 
 #include "ecml/geo/geotiff_writer.h"
+#include "ecml/geo/satellite_map.h"
 #include "ecml/model/model_file.h"
 #include "testing.h"
 
@@ -169,6 +170,47 @@ TEST_F(LocalizeCli, BatchWritesOneJsonLinePerFrame) {
   EXPECT_GE(rows[1]["pairs_scored"].get<int>(), 3 * 3 * 8);
   EXPECT_LE(rows[1]["pairs_scored"].get<int>(), 3 * 3 * 8 + 2 * 27);
   EXPECT_NEAR(rows[2]["heading_deg"].get<double>(), -90.0, 1.0 + 1e-9);
+}
+
+// A KITTI raw drive written in its own layout: the heading prior comes from each frame's OXTS
+// yaw (plus seeded noise), the OXTS position only gives error_m.
+TEST_F(LocalizeCli, DriveUsesEachFramesOxtsYawAsThePrior) {
+  const fs::path drive = dir_.path() / "drive";
+  fs::create_directories(drive / "velodyne_points" / "data");
+  fs::create_directories(drive / "oxts" / "data");
+  const auto truth = geo::SatelliteMap::Load(map_).PixelToLatLon(PixelXY{24, 22});
+  const double yaws[] = {0.3, -2.0};
+  std::ofstream stamps(drive / "velodyne_points" / "timestamps.txt");
+  for (int i = 0; i < 2; ++i) {
+    const std::string name = "000000000" + std::to_string(i);
+    fs::copy_file(scan_, drive / "velodyne_points" / "data" / (name + ".bin"));
+    std::ofstream oxts(drive / "oxts" / "data" / (name + ".txt"));
+    oxts.precision(12);
+    oxts << truth.lat << " " << truth.lon << " 100 0 0 " << yaws[i];
+    for (int k = 6; k < 25; ++k) oxts << " 0";
+    oxts << " 4 8 4 4 4\n";
+    stamps << "2011-09-26 13:02:2" << i << ".000000000\n";
+  }
+  stamps.close();
+  const Outcome o = Ecml(dir_, "--drive " + drive.string() + " --map " + map_ + " --model " + model_ +
+                                   " --heading-tolerance 1 --heading-noise 5 --seed 3 --threads 1 --no-progress");
+  ASSERT_EQ(o.rc, 0) << o.err;
+  std::istringstream lines(o.out);
+  std::string line;
+  int n = 0;
+  for (; std::getline(lines, line); ++n) {
+    const json j = json::parse(line);
+    const double yaw_deg = yaws[n] * 180.0 / kPi;
+    EXPECT_NEAR(j["truth_heading_deg"].get<double>(), yaw_deg, 1e-9);
+    const double prior = j["heading_prior_deg"];
+    EXPECT_NEAR(prior, yaw_deg, 5.0);
+    EXPECT_NE(prior, yaw_deg);  // the noise was added
+    EXPECT_LE(std::abs(j["heading_deg"].get<double>() - prior), 1.0 + 1e-9);
+    // error_m: from the OXTS position, the map pixel (24, 22).
+    EXPECT_NEAR(j["error_m"].get<double>(),
+                std::hypot(j["x_px"].get<double>() - 24, j["y_px"].get<double>() - 22) * kMpp, 1e-3);
+  }
+  EXPECT_EQ(n, 2);
 }
 
 TEST_F(LocalizeCli, HeadingOutsideRangeIsAnErrorAndWritesNothing) {
