@@ -1,32 +1,36 @@
-# ECML-CT on a 2-core CPU budget (about an hour): the same model and loss as configs/ecml-ct.yaml,
-# fewer candidates per frame (a +-8 px dense grid = 289 tiles + 48 random) so that a frame costs
-# ~4x less, and smaller validation maps. Used by scripts/train_shipped_model.sh.
+# ECML-CT (CCT-2/3x2, unchanged) on a shared 2-core CPU budget of about half an hour: the same
+# model and loss as configs/ecml-ct.yaml, but far fewer candidates per frame (a +-4 px dense
+# grid = 81 tiles + 16 random instead of 1,089 + 330), bf16 autocast, and small, rare
+# validations. Measured here: ~8-9 candidate pairs/s (forward + backward) on 2 shared cores,
+# i.e. ~20 s per 2-frame step. Used by scripts/train_shipped_model.sh.
 data:
   val_fraction: 0.08
-  max_val_frames: 8
+  max_val_frames: 3
   heading_noise_deg: 2
 model:
   arch: ecml-ct
   tile_px: 64
   mpp: 1.83
   bev_channels: [occupancy]
+  norm_frames: 48
 candidates:
-  dense_radius_px: 8
-  random: 48
+  dense_radius_px: 4
+  random: 16
   random_min_distance_px: 24
 optim:
   lr: 0.0005
   loss: l1
   batch_frames: 2
   score_chunk: 128
+  bf16: true
 schedule:
   epochs: 100
-  checkpoint_every: 20
+  checkpoint_every: 10
   val_every: 40
   keep_checkpoints: 3
   seed: 1
   threads: 2
 validation:
-  map_px: 96
+  map_px: 80
   heading_noise_deg: 10
   search: two-stage

@@ -16,7 +16,9 @@
 # Usage: scripts/train_shipped_model.sh            (from the repository root, after `make build`)
 # Environment: ECML (binary, default build/ecml), ECML_SHARED (default ../shared), DATA (simulated
 # drives, default /tmp/ecml-shipped-data: large, kept out of the repository), RUN (training output,
-# default models/run-ecml-ct), TIME_LIMIT_MIN (default 50), THREADS (default 2).
+# default models/run-ecml-ct), TIME_LIMIT_MIN (default 50), THREADS (default 2), EVAL_WAYPOINTS
+# (default 100) and EVAL_MAP_PX (default 192): the paper protocol; smaller values give a quicker,
+# weaker check (a 192-px map is ~21,000 pose evaluations per waypoint: hours for 100 on 2 cores).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -26,6 +28,8 @@ DATA=${DATA:-/tmp/ecml-shipped-data}
 RUN=${RUN:-models/run-ecml-ct}
 TIME_LIMIT_MIN=${TIME_LIMIT_MIN:-50}
 THREADS=${THREADS:-2}
+EVAL_WAYPOINTS=${EVAL_WAYPOINTS:-100}
+EVAL_MAP_PX=${EVAL_MAP_PX:-192}
 AUTZEN="$SHARED/data/autzen-west"
 # Development region and its complement in the autzen-west world (E 493961.8..494591.8, N 4877427.6..4878793.6).
 DEV_ROI="493962,4878364,494342,4878744"
@@ -66,7 +70,7 @@ cp "$RUN/train_log.jsonl" models/ecml-ct.train_log.jsonl
 
 # 3. Development-region evaluation, paper protocol.
 echo "== evaluate models/ecml-ct.ecml on the development region"
-"$ECML" train --evaluate-only models/ecml-ct.ecml --data "$DATA/autzen-dev" --waypoints 100 \
-  --val-map-px 192 --val-heading-noise-deg 10 --val-search two-stage --threads "$THREADS" --no-progress \
+"$ECML" train --evaluate-only models/ecml-ct.ecml --data "$DATA/autzen-dev" --waypoints "$EVAL_WAYPOINTS" \
+  --val-map-px "$EVAL_MAP_PX" --val-heading-noise-deg 10 --val-search two-stage --threads "$THREADS" --no-progress \
   --evaluate-json models/ecml-ct.dev-eval.json
 echo "== done: models/ecml-ct.ecml, models/ecml-ct.dev-eval.json"

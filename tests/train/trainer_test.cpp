@@ -143,6 +143,9 @@ TEST_F(TrainerTest, ResumeGivesTheSameWeightsAsAnUninterruptedRun) {
     c.schedule.steps = steps;
     c.schedule.checkpoint_every = 2;
     c.schedule.keep_checkpoints = 2;
+    // Bitwise equality needs a fixed reduction order: with several intra-op threads LibTorch's CPU
+    // kernels may sum in another order from run to run (last-bit differences, resumed or not).
+    c.schedule.threads = 1;
     TrainRunOptions o;
     o.resume = resume;
     o.progress = false;
