@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Rebuilds the bundled demo scene data/demo/ (it is committed; this documents how it was made):
-# one frame simulated in a procedural suburb whose seed no training run uses, and a 192 x 192 px
-# (351 m) map at 1.83 m/px with the vehicle off-centre, as in the paper's protocol.
+# one frame simulated in a procedural suburb whose seed no training run uses, and a 128 x 128 px
+# (234 m) map at 1.83 m/px with the vehicle off-centre (the paper's protocol uses 192 px; the demo
+# map is smaller so that a CPU search takes about a minute).
 # Usage: scripts/make_demo_scene.sh [ECML_BINARY]   (needs gdal-bin and bc)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -19,9 +20,9 @@ for f in "$tmp"/sim/drive_*/oxts/data/*.txt; do
 done
 drive=$(dirname "$(dirname "$(dirname "$pick")")"); frame=$(basename "$pick" .txt)
 read -r lat lon _ _ _ yaw _ <"$pick"
-# Map window: 351 m square, the vehicle 40 m east and 25 m south of its centre.
-half=175.68
-cx=$(echo "$east - 40" | bc -l); cy=$(echo "$north + 25" | bc -l)
+# Map window: 234 m square, the vehicle 25 m east and 15 m south of its centre.
+half=117.12
+cx=$(echo "$east - 25" | bc -l); cy=$(echo "$north + 15" | bc -l)
 mkdir -p data/demo
 gdal_translate -q -of GTiff -co COMPRESS=DEFLATE -r average -tr 1.83 1.83 \
   -projwin "$(echo "$cx - $half" | bc -l)" "$(echo "$cy + $half" | bc -l)" \
