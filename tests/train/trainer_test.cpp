@@ -6,8 +6,12 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <limits>
 
+#include "ecml/io/point_cloud_reader.h"
 #include "ecml/model/model_file.h"
+#include "ecml/model/model_spec.h"
+#include "ecml/search/localize.h"
 #include "ecml/sim/procedural_world.h"
 #include "ecml/sim/raster_world.h"
 #include "ecml/sim/simulator.h"
@@ -128,6 +132,40 @@ TEST_F(TrainerTest, TinyModelBeatsRandomLocalizationOnHeldOutFrames) {
   ASSERT_EQ(spec.mean.size(), 4u);
   EXPECT_GT(spec.stdev[0], 0.0f);
   EXPECT_DOUBLE_EQ(spec.temperature, s.temperature);
+  // With the trained model, the two-stage search returns the exhaustive optimum on held-out
+  // frames whenever that optimum is a clear peak (issue 5).
+  {
+    const auto net = model::LoadModelFile((fs::path(c.out_dir) / "model.ecml").string(), torch::kCPU);
+    const bev::BevRenderer renderer(model::BevOptionsFor(net->spec()));
+    const TrainingData data = LoadTrainingData(c, 12);
+    int clear = 0;
+    for (std::size_t i = 0; i < data.val.size() && i < 4; ++i) {
+      const TrainFrame& f = data.val[i];
+      const PointCloud cloud = io::ReadPointCloud(f.scan_path);
+      search::SearchOptions so;
+      so.roi = search::RegionPx{f.cx - 12, f.cy - 12, f.cx + 12, f.cy + 12};
+      so.headings.prior_deg = RadToDeg(f.yaw_rad) + 2.0;
+      so.headings.tolerance_deg = 5.0;
+      so.method = search::SearchMethod::kExhaustive;
+      const auto exhaustive = search::Localize(*net, renderer, cloud, *data.maps[static_cast<std::size_t>(f.map_index)], so);
+      so.method = search::SearchMethod::kTwoStage;
+      const auto two_stage = search::Localize(*net, renderer, cloud, *data.maps[static_cast<std::size_t>(f.map_index)], so);
+      EXPECT_LT(two_stage.pairs_scored, exhaustive.pairs_scored);
+      // Clear peak: every pose more than 2 px or 2 deg from the optimum is worse by a margin.
+      float runner_up = std::numeric_limits<float>::infinity();
+      for (const auto& p : exhaustive.scored)
+        if (std::abs(p.x_px - exhaustive.best.x_px) > 2 || std::abs(p.y_px - exhaustive.best.y_px) > 2 ||
+            std::abs(p.heading_deg - RadToDeg(exhaustive.best.heading_rad)) > 2.5)
+          runner_up = std::min(runner_up, p.energy);
+      if (runner_up - exhaustive.energy < 0.05f * std::abs(exhaustive.energy) + 1e-3f) continue;
+      ++clear;
+      EXPECT_EQ(two_stage.best.x_px, exhaustive.best.x_px) << "frame " << i;
+      EXPECT_EQ(two_stage.best.y_px, exhaustive.best.y_px) << "frame " << i;
+      EXPECT_NEAR(two_stage.best.heading_rad, exhaustive.best.heading_rad, 1e-9) << "frame " << i;
+      EXPECT_FLOAT_EQ(two_stage.energy, exhaustive.energy) << "frame " << i;
+    }
+    EXPECT_GE(clear, 1) << "no held-out frame had a clear exhaustive optimum";
+  }
   // --evaluate-only on the held-out drive ends.
   TrainConfig e = c;
   EvaluateOptions eo{(fs::path(c.out_dir) / "model.ecml").string(), 4, false};
