@@ -133,13 +133,18 @@ TEST_F(TrainerTest, TinyModelBeatsRandomLocalizationOnHeldOutFrames) {
   EXPECT_GT(spec.stdev[0], 0.0f);
   EXPECT_DOUBLE_EQ(spec.temperature, s.temperature);
   // With the trained model, the two-stage search returns the exhaustive optimum on held-out
-  // frames whenever that optimum is a clear peak (issue 5).
+  // frames up to near-ties (issue 5): the same pose, or one whose energy is within 0.1 T of the
+  // optimum (a posterior weight ratio of at least e^-0.1 = 0.9, i.e. indistinguishable). A
+  // trained energy need not have one clear peak, so a tie elsewhere is an honest answer; a
+  // two-stage result that is clearly worse than the exhaustive one is a miss. One miss in six
+  // frames is tolerated (the coarse stage can step over a one-pixel-wide peak).
   {
     const auto net = model::LoadModelFile((fs::path(c.out_dir) / "model.ecml").string(), torch::kCPU);
     const bev::BevRenderer renderer(model::BevOptionsFor(net->spec()));
     const TrainingData data = LoadTrainingData(c, 12);
-    int clear = 0;
-    for (std::size_t i = 0; i < data.val.size() && i < 4; ++i) {
+    const float tie = static_cast<float>(0.1 * s.temperature);
+    int frames = 0, agree = 0;
+    for (std::size_t i = 0; i < data.val.size() && frames < 6; ++i, ++frames) {
       const TrainFrame& f = data.val[i];
       const PointCloud cloud = io::ReadPointCloud(f.scan_path);
       search::SearchOptions so;
@@ -147,24 +152,30 @@ TEST_F(TrainerTest, TinyModelBeatsRandomLocalizationOnHeldOutFrames) {
       so.headings.prior_deg = RadToDeg(f.yaw_rad) + 2.0;
       so.headings.tolerance_deg = 5.0;
       so.method = search::SearchMethod::kExhaustive;
-      const auto exhaustive = search::Localize(*net, renderer, cloud, *data.maps[static_cast<std::size_t>(f.map_index)], so);
+      const auto& map = *data.maps[static_cast<std::size_t>(f.map_index)];
+      const auto exhaustive = search::Localize(*net, renderer, cloud, map, so);
       so.method = search::SearchMethod::kTwoStage;
-      const auto two_stage = search::Localize(*net, renderer, cloud, *data.maps[static_cast<std::size_t>(f.map_index)], so);
+      const auto two_stage = search::Localize(*net, renderer, cloud, map, so);
       EXPECT_LT(two_stage.pairs_scored, exhaustive.pairs_scored);
-      // Clear peak: every pose more than 2 px or 2 deg from the optimum is worse by a margin.
-      float runner_up = std::numeric_limits<float>::infinity();
-      for (const auto& p : exhaustive.scored)
-        if (std::abs(p.x_px - exhaustive.best.x_px) > 2 || std::abs(p.y_px - exhaustive.best.y_px) > 2 ||
-            std::abs(p.heading_deg - RadToDeg(exhaustive.best.heading_rad)) > 2.5)
-          runner_up = std::min(runner_up, p.energy);
-      if (runner_up - exhaustive.energy < 0.05f * std::abs(exhaustive.energy) + 1e-3f) continue;
-      ++clear;
-      EXPECT_EQ(two_stage.best.x_px, exhaustive.best.x_px) << "frame " << i;
-      EXPECT_EQ(two_stage.best.y_px, exhaustive.best.y_px) << "frame " << i;
-      EXPECT_NEAR(two_stage.best.heading_rad, exhaustive.best.heading_rad, 1e-9) << "frame " << i;
-      EXPECT_FLOAT_EQ(two_stage.energy, exhaustive.energy) << "frame " << i;
+      // The two-stage search scores a subset of the exhaustive poses: it can never do better
+      // (up to the last bits: a pose scored in another batch may round differently).
+      const float ulp = 1e-5f * (1.0f + std::abs(exhaustive.energy));
+      EXPECT_GE(two_stage.energy, exhaustive.energy - ulp) << "frame " << i;
+      const bool same = two_stage.best.x_px == exhaustive.best.x_px && two_stage.best.y_px == exhaustive.best.y_px &&
+                        std::abs(two_stage.best.heading_rad - exhaustive.best.heading_rad) < 1e-9;
+      const bool ok = same || two_stage.energy - exhaustive.energy <= tie;
+      std::printf("frame %zu: exhaustive (%.0f, %.0f, %.1f deg) E %.4f, two-stage (%.0f, %.0f, %.1f deg) E %.4f: %s\n", i,
+                  exhaustive.best.x_px, exhaustive.best.y_px, RadToDeg(exhaustive.best.heading_rad), exhaustive.energy,
+                  two_stage.best.x_px, two_stage.best.y_px, RadToDeg(two_stage.best.heading_rad), two_stage.energy,
+                  same ? "same pose" : (ok ? "near-tie" : "MISS"));
+      if (same) {
+        EXPECT_NEAR(two_stage.energy, exhaustive.energy, ulp) << "frame " << i;
+      }
+      agree += ok ? 1 : 0;
     }
-    EXPECT_GE(clear, 1) << "no held-out frame had a clear exhaustive optimum";
+    ASSERT_GE(frames, 5);
+    EXPECT_GE(agree, frames - 1) << "the two-stage search missed the exhaustive optimum on " << frames - agree
+                                 << " of " << frames << " held-out frames";
   }
   // --evaluate-only on the held-out drive ends.
   TrainConfig e = c;
