@@ -74,6 +74,51 @@ BENCHMARK(BM_ScoreWindow)
     ->Iterations(2)
     ->UseRealTime();
 
+// bf16 joint scoring by chunk size (pairs per forward) and intra-op threads: the cache-size
+// trade-off behind optim.score_chunk and --batch. Args: arch, chunk, train (0/1), threads.
+void BM_Chunk(benchmark::State& state) {
+  const std::string arch = state.range(0) == 0 ? "ecml-ct" : "ecml-cnn";
+  const int chunk = static_cast<int>(state.range(1));
+  const bool train = state.range(2) != 0;
+  const int threads = static_cast<int>(state.range(3));
+  const int before = torch::get_num_threads();
+  torch::set_num_threads(threads);
+  auto net = Net(arch);
+  net->set_precision(Precision::kBFloat16);
+  net->set_first_conv_mode(ecml::model::FirstConvMode::kJoint);
+  net->set_max_chunk(chunk);
+  net->train(train);
+  const Scene scene = DenseGrid(5);
+  const int64_t n = scene.top_left.size(0);
+  {  // warm-up: oneDNN builds its kernels for these shapes on the first call
+    torch::NoGradGuard no_grad;
+    net->ScoreWindowJoint(scene.lidar, scene.window, scene.top_left, chunk);
+  }
+  for (auto _ : state) {
+    if (train) {
+      auto scores = net->ScoreWindowJoint(scene.lidar, scene.window, scene.top_left, chunk);
+      auto loss = -scores.log_softmax(0)[n / 2];
+      loss.backward();
+      benchmark::DoNotOptimize(loss);
+    } else {
+      torch::NoGradGuard no_grad;
+      benchmark::DoNotOptimize(net->ScoreWindowJoint(scene.lidar, scene.window, scene.top_left, chunk));
+    }
+  }
+  torch::set_num_threads(before);
+  state.counters["pairs/s"] = benchmark::Counter(static_cast<double>(n) * static_cast<double>(state.iterations()),
+                                                 benchmark::Counter::kIsRate);
+  state.SetLabel(arch + " bf16 chunk " + std::to_string(chunk) + (train ? " train" : " infer") + " threads " +
+                 std::to_string(threads));
+}
+
+BENCHMARK(BM_Chunk)
+    ->ArgsProduct({{0, 1}, {8, 32, 128}, {0, 1}, {1, 2}})
+    ->ArgNames({"cnn", "chunk", "train", "threads"})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(4)
+    ->UseRealTime();
+
 }  // namespace
 
 int main(int argc, char** argv) {

@@ -21,7 +21,7 @@ optim:
   lr: 0.0005
   loss: l1
   batch_frames: 2
-  score_chunk: 128
+  score_chunk: 32
   bf16: true
 schedule:
   epochs: 100

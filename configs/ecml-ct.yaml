@@ -30,7 +30,7 @@ optim:
   weight_decay: 0
   loss: l1
   batch_frames: 2
-  score_chunk: 128
+  score_chunk: 32
   bf16: false
 schedule:
   epochs: 10

@@ -74,6 +74,27 @@ TEST(EnergyNet, ScoreIsDifferentiable) {
   EXPECT_GT(net->cct()->convs[0]->weight.grad().abs().sum().item<float>(), 0.0f);
 }
 
+TEST(EnergyNet, ChunkedScoreEqualsOneForwardAndKeepsGradients) {
+  torch::manual_seed(12);
+  for (const char* arch : {"ecml-ct", "ecml-cnn"}) {
+    auto net = CreateEnergyNet(SpecWithStats(arch), torch::kCPU);
+    net->train(false);
+    EXPECT_EQ(net->max_chunk(), EnergyNet::kCpuChunk);
+    auto lidar = torch::rand({7, 1, 64, 64}), sat = torch::rand({7, 3, 64, 64});
+    net->set_max_chunk(64);
+    auto whole = net->Score(lidar, sat);
+    net->set_max_chunk(3);  // chunks of 3, 3, 1
+    auto chunked = net->Score(lidar, sat);
+    ASSERT_EQ(chunked.sizes(), whole.sizes()) << arch;
+    EXPECT_TRUE(torch::allclose(chunked, whole, 1e-4, 1e-5)) << arch;
+    chunked.sum().backward();
+    for (const auto& p : net->parameters()) ASSERT_TRUE(p.grad().defined()) << arch;
+    // Mismatched batches stay an error naming the shapes, chunked or not.
+    EXPECT_THROW(net->Score(lidar, torch::rand({6, 3, 64, 64})), c10::Error);
+    EXPECT_THROW(net->set_max_chunk(0), Error);
+  }
+}
+
 TEST(EnergyNet, UnknownArchAndOptionsAreErrors) {
   ModelSpec spec;
   spec.arch = "resnet-50";

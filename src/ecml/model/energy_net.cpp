@@ -140,6 +140,12 @@ EnergyNet::EnergyNet(ModelSpec spec, torch::Device device) : spec_(std::move(spe
     Fail("unknown model architecture '", spec_.arch, "' (ecml-ct, cct-4, cct-7, ecml-cnn)");
   }
   module_->to(device_);
+  max_chunk_ = device_.is_cpu() ? kCpuChunk : kGpuChunk;
+}
+
+void EnergyNet::set_max_chunk(int pairs) {
+  if (pairs < 1) Fail("max chunk ", pairs, ": must be >= 1 pair");
+  max_chunk_ = pairs;
 }
 
 std::shared_ptr<EnergyNet> CreateEnergyNet(const ModelSpec& spec, torch::Device device) {
@@ -155,6 +161,7 @@ int64_t EnergyNet::parameter_count() const {
 void EnergyNet::to(torch::Device device) {
   device_ = device;
   module_->to(device_);
+  max_chunk_ = device_.is_cpu() ? kCpuChunk : kGpuChunk;
 }
 
 torch::nn::Conv2d& EnergyNet::FirstConv() { return cct_ ? cct_->first_conv() : cnn_->first_conv(); }
@@ -184,7 +191,14 @@ torch::Tensor EnergyNet::Normalize(const torch::Tensor& lidar, const torch::Tens
 }
 
 torch::Tensor EnergyNet::Score(const torch::Tensor& lidar, const torch::Tensor& sat) {
-  return Forward(Normalize(lidar, sat));
+  const int64_t n = lidar.dim() == 4 ? lidar.size(0) : 0;
+  if (n <= max_chunk_ || sat.dim() != 4 || sat.size(0) != n) return Forward(Normalize(lidar, sat));  // (checks)
+  std::vector<torch::Tensor> parts;
+  for (int64_t b = 0; b < n; b += max_chunk_) {
+    const int64_t e = std::min<int64_t>(n, b + max_chunk_);
+    parts.push_back(Forward(Normalize(lidar.slice(0, b, e), sat.slice(0, b, e))));
+  }
+  return torch::cat(parts);
 }
 
 torch::Tensor EnergyNet::ScoreWindowJoint(const torch::Tensor& lidar, const torch::Tensor& window,
@@ -210,7 +224,7 @@ torch::Tensor EnergyNet::ScoreWindow(const torch::Tensor& lidar, const torch::Te
   TORCH_CHECK(batch > 0, "ScoreWindow: batch must be > 0");
   if (!UsesSplitFirstConv()) return ScoreWindowJoint(lidar, window, top_left, batch);
   Bf16Autocast autocast(precision_ == Precision::kBFloat16, device_);
-  return ScoreWindowSplit(lidar, window, top_left, batch).to(torch::kFloat);
+  return ScoreWindowSplit(lidar, window, top_left, std::min(batch, max_chunk_)).to(torch::kFloat);
 }
 
 // ---------------------------------------------------------------------------------------------

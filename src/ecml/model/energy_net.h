@@ -67,6 +67,16 @@ class EnergyNet : public EnergyModel {
   /// Whether the next ScoreWindow call takes the split path (mode, precision, grad mode).
   bool UsesSplitFirstConv() const;
 
+  /// Most pairs one module forward takes; larger Score/ScoreWindow calls run in chunks of it
+  /// (same result). Measured with `ecml_bench_model --benchmark_filter=BM_Chunk` on the 2-core
+  /// CPU: ECML-CT bf16 scores 2.3x more pairs/s (inference) and 1.8x (training) in chunks of 32
+  /// than of 128, whose activations (128 x 64 x 64 x 64 floats = 134 MB) fall out of the caches.
+  /// Default: kCpuChunk on a CPU, kGpuChunk on an accelerator.
+  void set_max_chunk(int pairs);
+  int max_chunk() const { return max_chunk_; }
+  static constexpr int kCpuChunk = 32;
+  static constexpr int kGpuChunk = 1024;
+
   void set_precision(Precision precision) { precision_ = precision; }
   Precision precision() const { return precision_; }
 
@@ -87,6 +97,7 @@ class EnergyNet : public EnergyModel {
   torch::Device device_;
   Precision precision_ = Precision::kFloat32;
   FirstConvMode first_conv_mode_ = FirstConvMode::kAuto;
+  int max_chunk_ = kCpuChunk;
   Cct cct_{nullptr};
   CnnEnergy cnn_{nullptr};
   std::shared_ptr<torch::nn::Module> module_;

@@ -60,7 +60,7 @@ struct TrainConfig {
     double weight_decay = 0.0;       ///< Adam weight decay
     std::string loss = "l1";         ///< l1 (paper) | smoothl1 (authors' code)
     int batch_frames = 2;            ///< frames per optimiser step
-    int score_chunk = 128;           ///< candidates per forward/backward chunk (memory bound)
+    int score_chunk = 32;            ///< candidates per forward/backward chunk (memory bound)
     bool bf16 = false;               ///< bf16 autocast (oneDNN) for the candidate passes
   } optim;
 
