@@ -1,8 +1,7 @@
-# ECML-CT (CCT-2/3x2, unchanged) on a shared 2-core CPU budget of about half an hour: the same
-# model and loss as configs/ecml-ct.yaml, but far fewer candidates per frame (a +-4 px dense
-# grid = 81 tiles + 16 random instead of 1,089 + 330), bf16 autocast, and small, rare
-# validations. Measured here: ~8-9 candidate pairs/s (forward + backward) on 2 shared cores,
-# i.e. ~20 s per 2-frame step. Used by scripts/train_shipped_model.sh.
+# ECML-CT (CCT-2/3x2, unchanged) on a 2-core CPU budget of under an hour: the same model and
+# loss as configs/ecml-ct.yaml, but far fewer candidates per frame (a +-4 px dense grid = 81
+# tiles + 32 random instead of 1,089 + 330), bf16 autocast in chunks of 32 pairs, and small,
+# rare validations. Used by scripts/train_shipped_model.sh; its log records pairs/s.
 data:
   val_fraction: 0.08
   max_val_frames: 3
@@ -15,7 +14,7 @@ model:
   norm_frames: 48
 candidates:
   dense_radius_px: 4
-  random: 16
+  random: 32
   random_min_distance_px: 24
 optim:
   lr: 0.0005

@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
-# Trains the shipped ECML-CT model (models/ecml-ct.ecml) with one command, in three stages:
-#   1. simulate KITTI raw drives with `ecml simulate`: three procedural worlds (suburb, town,
-#      industrial) and the real autzen-west rasters ($ECML_SHARED/data/autzen-west) with the
+# Trains the shipped models (models/ecml-cnn.ecml, models/ecml-ct.ecml) with one command, in three stages:
+#   1. simulate KITTI raw drives with `ecml simulate`: five procedural worlds (two suburbs, town,
+#      industrial, forest) and the real autzen-west rasters ($ECML_SHARED/data/autzen-west) with the
 #      development test region kept out (routes never enter it);
-#   2. train ECML-CT with `ecml train` (configs/ecml-ct-cpu-budget.yaml) for TIME_LIMIT_MIN
-#      minutes (re-running the script continues the run with --resume);
+#   2. train each model of MODELS with `ecml train` (configs/MODEL-cpu-budget.yaml) for
+#      TIME_LIMIT_MIN minutes (re-running the script continues each run with --resume);
 #   3. evaluate on drives simulated inside the development region under the paper protocol
 #      (100 waypoints, 192-px map around each at a random offset, heading noise ±10 deg,
-#      two-stage search) and write models/ecml-ct.dev-eval.json.
+#      two-stage search) and write models/MODEL.dev-eval.json.
 #
 # The development test region (EPSG:26910, metres): E 493962..494342, N 4878364..4878744
 # (380 x 380 m, the north-west of autzen-west: the buildings, parking lots and trees west of the
@@ -15,8 +15,9 @@
 #
 # Usage: scripts/train_shipped_model.sh            (from the repository root, after `make build`)
 # Environment: ECML (binary, default build/ecml), ECML_SHARED (default ../shared), DATA (simulated
-# drives, default /tmp/ecml-shipped-data: large, kept out of the repository), RUN (training output,
-# default models/run-ecml-ct), TIME_LIMIT_MIN (default 50), THREADS (default 2), EVAL_WAYPOINTS
+# drives, default /tmp/ecml-shipped-data: large, kept out of the repository), MODELS (default
+# "ecml-cnn ecml-ct"), RUN_ROOT (training outputs RUN_ROOT/run-MODEL, default models),
+# TIME_LIMIT_MIN (default 50; TIME_LIMIT_MIN_ecml_cnn / TIME_LIMIT_MIN_ecml_ct per model), THREADS (default 2), EVAL_WAYPOINTS
 # (default 100) and EVAL_MAP_PX (default 192): the paper protocol; smaller values give a quicker,
 # weaker check (a 192-px map is ~21,000 pose evaluations per waypoint: hours for 100 on 2 cores).
 set -euo pipefail
@@ -25,7 +26,8 @@ cd "$(dirname "$0")/.."
 ECML=${ECML:-build/ecml}
 SHARED=${ECML_SHARED:-../shared}
 DATA=${DATA:-/tmp/ecml-shipped-data}
-RUN=${RUN:-models/run-ecml-ct}
+RUN_ROOT=${RUN_ROOT:-models}
+MODELS=${MODELS:-"ecml-cnn ecml-ct"}
 TIME_LIMIT_MIN=${TIME_LIMIT_MIN:-50}
 THREADS=${THREADS:-2}
 EVAL_WAYPOINTS=${EVAL_WAYPOINTS:-100}
@@ -54,23 +56,35 @@ simulate suburb --world procedural:suburb --seed 11 --drives 2 --frames 90
 simulate town --world procedural:town --seed 12 --drives 2 --frames 90
 simulate industrial --world procedural:industrial --seed 13 --drives 2 --frames 90
 simulate autzen-train --world "raster:$AUTZEN" --seed 14 --drives 4 --frames 90 --exclude-roi "$DEV_ROI" --exclude-margin-m 10
+simulate autzen-train2 --world "raster:$AUTZEN" --seed 22 --drives 10 --frames 70 --exclude-roi "$DEV_ROI" --exclude-margin-m 10
+simulate forest --world procedural:forest --seed 16 --drives 2 --frames 90
+simulate suburb2 --world procedural:suburb --seed 17 --drives 2 --frames 90
 simulate autzen-dev --world "raster:$AUTZEN" --seed 15 --drives 3 --frames 60 "${OUTSIDE_DEV[@]}"
+TRAIN_DATA=()
+for d in suburb town industrial autzen-train autzen-train2 forest suburb2; do TRAIN_DATA+=(--data "$DATA/$d"); done
 
-# 2. Training (continues when a checkpoint exists).
-RESUME=()
-ls "$RUN"/ckpt_*.ckpt >/dev/null 2>&1 && RESUME=(--resume)
-echo "== train into $RUN (${TIME_LIMIT_MIN} min)"
-"$ECML" train --config configs/ecml-ct-cpu-budget.yaml \
-  --data "$DATA/suburb" --data "$DATA/town" --data "$DATA/industrial" --data "$DATA/autzen-train" \
-  --out "$RUN" --model ecml-ct --threads "$THREADS" --time-limit-min "$TIME_LIMIT_MIN" "${RESUME[@]}" --no-progress
-MODEL="$RUN/best.ecml"
-[ -f "$MODEL" ] || MODEL="$RUN/model.ecml"
-cp "$MODEL" models/ecml-ct.ecml
-cp "$RUN/train_log.jsonl" models/ecml-ct.train_log.jsonl
+for model in $MODELS; do
+  run="$RUN_ROOT/run-$model"
+  mkdir -p "$run"
+  # 2. Training (continues when a checkpoint exists).
+  RESUME=()
+  ls "$run"/ckpt_*.ckpt >/dev/null 2>&1 && RESUME=(--resume)
+  limit_var="TIME_LIMIT_MIN_${model//-/_}"
+  limit=${!limit_var:-$TIME_LIMIT_MIN}
+  echo "== train $model into $run ($limit min)"
+  "$ECML" train --config "configs/$model-cpu-budget.yaml" "${TRAIN_DATA[@]}" \
+    --out "$run" --model "$model" --threads "$THREADS" --time-limit-min "$limit" "${RESUME[@]}" --no-progress
+  # The final model: it carries the fitted posterior temperature (best.ecml is chosen on a few
+  # validation frames, too noisy to pick by, and keeps the default temperature).
+  MODEL="$run/model.ecml"
+  [ -f "$MODEL" ] || MODEL="$run/best.ecml"
+  cp "$MODEL" "models/$model.ecml"
+  cp "$run/train_log.jsonl" "models/$model.train_log.jsonl"
 
-# 3. Development-region evaluation, paper protocol.
-echo "== evaluate models/ecml-ct.ecml on the development region"
-"$ECML" train --evaluate-only models/ecml-ct.ecml --data "$DATA/autzen-dev" --waypoints "$EVAL_WAYPOINTS" \
-  --val-map-px "$EVAL_MAP_PX" --val-heading-noise-deg 10 --val-search two-stage --threads "$THREADS" --no-progress \
-  --evaluate-json models/ecml-ct.dev-eval.json
-echo "== done: models/ecml-ct.ecml, models/ecml-ct.dev-eval.json"
+  # 3. Development-region evaluation, paper protocol.
+  echo "== evaluate models/$model.ecml on the development region"
+  "$ECML" train --evaluate-only "models/$model.ecml" --data "$DATA/autzen-dev" --waypoints "$EVAL_WAYPOINTS" \
+    --val-map-px "$EVAL_MAP_PX" --val-heading-noise-deg 10 --val-search two-stage --threads "$THREADS" --no-progress \
+    --evaluate-json "models/$model.dev-eval.json"
+done
+echo "== done: models/{$MODELS}.ecml and their .dev-eval.json"

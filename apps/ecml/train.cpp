@@ -147,7 +147,7 @@ void Setup(CLI::App& root) {
   Flag<double>(*cmd, *a, "--lr", f.optim.lr, "Adam learning rate (default 5e-4)", [](auto& c, auto& v) { c.optim.lr = v; });
   Flag<std::string>(*cmd, *a, "--loss", f.optim.loss, "l1 (paper, default) or smoothl1 (authors' code)",
                     [](auto& c, auto& v) { c.optim.loss = v; });
-  Flag<int>(*cmd, *a, "--score-chunk", f.optim.score_chunk, "candidates per forward/backward pass (memory; default 128)",
+  Flag<int>(*cmd, *a, "--score-chunk", f.optim.score_chunk, "candidates per forward/backward pass (memory and cache; default 32)",
             [](auto& c, auto& v) { c.optim.score_chunk = v; });
   Flag<bool>(*cmd, *a, "--bf16", f.optim.bf16, "bf16 autocast for the candidate passes (true/false)",
              [](auto& c, auto& v) { c.optim.bf16 = v; });
@@ -183,7 +183,7 @@ void Setup(CLI::App& root) {
   Flag<std::string>(*cmd, *a, "--device", f.schedule.device, "cpu (default), cuda or cuda:N",
                     [](auto& c, auto& v) { c.schedule.device = v; });
   cmd->add_option("--evaluate-only", a->evaluate_model,
-                  "evaluate this model file on the drives under the paper protocol (no training)")
+                  "evaluate this model file on the drives under the paper protocol (no training; --bf16 true for a bf16 search)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--waypoints", a->waypoints, "--evaluate-only: frames evaluated, spread over the drives (paper 100)")
       ->capture_default_str();

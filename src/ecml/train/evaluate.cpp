@@ -10,6 +10,8 @@ namespace ecml::train {
 nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions& options, ValidationReport* out) {
   torch::set_num_threads(config_in.schedule.threads);
   auto net = model::LoadModelFile(options.model_path, torch::Device(config_in.schedule.device));
+  // --bf16 true: the search runs under bf16 autocast, as training's candidate passes do.
+  net->set_precision(config_in.optim.bf16 ? model::Precision::kBFloat16 : model::Precision::kFloat32);
   TrainConfig config = config_in;
   // The data must be read as the model sees it.
   config.model.tile_px = net->spec().tile_px;
