@@ -125,9 +125,14 @@ class Bf16Autocast {
   at::ScalarType was_dtype_ = torch::kBFloat16;
 };
 
+int DefaultChunk(const torch::Device& device) {
+  return device.is_cpu() ? EnergyNet::kCpuChunk : EnergyNet::kGpuChunk;
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
+
 EnergyNet::EnergyNet(ModelSpec spec, torch::Device device) : spec_(std::move(spec)), device_(device) {
   ValidateModelSpec(spec_);
   if (spec_.arch == "ecml-cnn") {
@@ -140,7 +145,7 @@ EnergyNet::EnergyNet(ModelSpec spec, torch::Device device) : spec_(std::move(spe
     Fail("unknown model architecture '", spec_.arch, "' (ecml-ct, cct-4, cct-7, ecml-cnn)");
   }
   module_->to(device_);
-  max_chunk_ = device_.is_cpu() ? kCpuChunk : kGpuChunk;
+  max_chunk_ = DefaultChunk(device_);
 }
 
 void EnergyNet::set_max_chunk(int pairs) {
@@ -161,7 +166,7 @@ int64_t EnergyNet::parameter_count() const {
 void EnergyNet::to(torch::Device device) {
   device_ = device;
   module_->to(device_);
-  max_chunk_ = device_.is_cpu() ? kCpuChunk : kGpuChunk;
+  max_chunk_ = DefaultChunk(device_);
 }
 
 torch::nn::Conv2d& EnergyNet::FirstConv() { return cct_ ? cct_->first_conv() : cnn_->first_conv(); }
@@ -192,7 +197,8 @@ torch::Tensor EnergyNet::Normalize(const torch::Tensor& lidar, const torch::Tens
 
 torch::Tensor EnergyNet::Score(const torch::Tensor& lidar, const torch::Tensor& sat) {
   const int64_t n = lidar.dim() == 4 ? lidar.size(0) : 0;
-  if (n <= max_chunk_ || sat.dim() != 4 || sat.size(0) != n) return Forward(Normalize(lidar, sat));  // (checks)
+  // Small batches, and mismatched shapes (for Normalize's error), go through in one forward.
+  if (n <= max_chunk_ || sat.dim() != 4 || sat.size(0) != n) return Forward(Normalize(lidar, sat));
   std::vector<torch::Tensor> parts;
   for (int64_t b = 0; b < n; b += max_chunk_) {
     const int64_t e = std::min<int64_t>(n, b + max_chunk_);
