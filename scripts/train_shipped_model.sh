@@ -15,17 +15,17 @@
 #
 # Usage: scripts/train_shipped_model.sh            (from the repository root, after `make build`)
 # Environment: ECML (binary, default build/ecml), ECML_SHARED (default ../shared), DATA (simulated
-# drives, default /tmp/ecml-shipped-data: large, kept out of the repository), MODELS (default
+# drives, default /tmp/ecml-shipped-data-v2: large, kept out of the repository), MODELS (default
 # "ecml-cnn ecml-ct"), RUN_ROOT (training outputs RUN_ROOT/run-MODEL, default models),
 # TIME_LIMIT_MIN (default 50; TIME_LIMIT_MIN_ecml_cnn / TIME_LIMIT_MIN_ecml_ct per model), THREADS (default 2), EVAL_WAYPOINTS
-# (default 100) and EVAL_MAP_PX (default 192): the paper protocol; smaller values give a quicker,
+# (default 100; EVAL_WAYPOINTS_ecml_cnn / _ecml_ct per model) and EVAL_MAP_PX (default 192): the paper protocol; smaller values give a quicker,
 # weaker check (a 192-px map is ~21,000 pose evaluations per waypoint: hours for 100 on 2 cores).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 ECML=${ECML:-build/ecml}
 SHARED=${ECML_SHARED:-../shared}
-DATA=${DATA:-/tmp/ecml-shipped-data}
+DATA=${DATA:-/tmp/ecml-shipped-data-v2}
 RUN_ROOT=${RUN_ROOT:-models}
 MODELS=${MODELS:-"ecml-cnn ecml-ct"}
 TIME_LIMIT_MIN=${TIME_LIMIT_MIN:-50}
@@ -55,13 +55,12 @@ simulate() {  # simulate NAME ARGS...: skipped when DATA/NAME is complete
 simulate suburb --world procedural:suburb --seed 11 --drives 2 --frames 90
 simulate town --world procedural:town --seed 12 --drives 2 --frames 90
 simulate industrial --world procedural:industrial --seed 13 --drives 2 --frames 90
-simulate autzen-train --world "raster:$AUTZEN" --seed 14 --drives 4 --frames 90 --exclude-roi "$DEV_ROI" --exclude-margin-m 10
-simulate autzen-train2 --world "raster:$AUTZEN" --seed 22 --drives 10 --frames 70 --exclude-roi "$DEV_ROI" --exclude-margin-m 10
+simulate autzen-train --world "raster:$AUTZEN" --seed 14 --drives 30 --frames 50 --exclude-roi "$DEV_ROI" --exclude-margin-m 10
 simulate forest --world procedural:forest --seed 16 --drives 2 --frames 90
 simulate suburb2 --world procedural:suburb --seed 17 --drives 2 --frames 90
-simulate autzen-dev --world "raster:$AUTZEN" --seed 15 --drives 3 --frames 60 "${OUTSIDE_DEV[@]}"
+simulate autzen-dev --world "raster:$AUTZEN" --seed 15 --drives 12 --frames 40 "${OUTSIDE_DEV[@]}"
 TRAIN_DATA=()
-for d in suburb town industrial autzen-train autzen-train2 forest suburb2; do TRAIN_DATA+=(--data "$DATA/$d"); done
+for d in suburb town industrial autzen-train forest suburb2; do TRAIN_DATA+=(--data "$DATA/$d"); done
 
 for model in $MODELS; do
   run="$RUN_ROOT/run-$model"
@@ -83,8 +82,10 @@ for model in $MODELS; do
 
   # 3. Development-region evaluation, paper protocol.
   echo "== evaluate models/$model.ecml on the development region"
-  "$ECML" train --evaluate-only "models/$model.ecml" --data "$DATA/autzen-dev" --waypoints "$EVAL_WAYPOINTS" \
-    --val-map-px "$EVAL_MAP_PX" --val-heading-noise-deg 10 --val-search two-stage --threads "$THREADS" --no-progress \
+  waypoints_var="EVAL_WAYPOINTS_${model//-/_}"
+  waypoints=${!waypoints_var:-$EVAL_WAYPOINTS}
+  "$ECML" train --evaluate-only "models/$model.ecml" --data "$DATA/autzen-dev" --waypoints "$waypoints" \
+    --val-map-px "$EVAL_MAP_PX" --val-heading-noise-deg 10 --val-search two-stage --threads "$THREADS" --bf16 true --no-progress \
     --evaluate-json "models/$model.dev-eval.json"
 done
 echo "== done: models/{$MODELS}.ecml and their .dev-eval.json"

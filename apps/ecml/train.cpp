@@ -142,10 +142,14 @@ void Setup(CLI::App& root) {
             [](auto& c, auto& v) { c.candidates.dense_radius_px = v; });
   Flag<int>(*cmd, *a, "--candidates-random", f.candidates.random, "random distant candidate tiles per frame (default 330)",
             [](auto& c, auto& v) { c.candidates.random = v; });
+  Flag<int>(*cmd, *a, "--candidates-on-route", f.candidates.on_route,
+            "distant candidate tiles centred on other training frames' positions, per frame (default 0): "
+            "negatives that a 'vehicles are on roads' prior cannot tell from the truth",
+            [](auto& c, auto& v) { c.candidates.on_route = v; });
   Flag<int>(*cmd, *a, "--batch-frames", f.optim.batch_frames, "frames per optimiser step (default 2)",
             [](auto& c, auto& v) { c.optim.batch_frames = v; });
   Flag<double>(*cmd, *a, "--lr", f.optim.lr, "Adam learning rate (default 5e-4)", [](auto& c, auto& v) { c.optim.lr = v; });
-  Flag<std::string>(*cmd, *a, "--loss", f.optim.loss, "l1 (paper, default) or smoothl1 (authors' code)",
+  Flag<std::string>(*cmd, *a, "--loss", f.optim.loss, "l1 (paper, default), smoothl1 (authors' code) or ce (cross-entropy of the true tile among the candidates)",
                     [](auto& c, auto& v) { c.optim.loss = v; });
   Flag<int>(*cmd, *a, "--score-chunk", f.optim.score_chunk, "candidates per forward/backward pass (memory and cache; default 32)",
             [](auto& c, auto& v) { c.optim.score_chunk = v; });

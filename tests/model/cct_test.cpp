@@ -128,5 +128,23 @@ TEST(CnnEnergy, ShapeAndScoreIsMeanOfFeatures) {
   EXPECT_EQ(cnn->blocks->size(), 6u);
 }
 
+TEST(CnnEnergy, WithoutTheFinalReluTheScoreIsTheLastBlocksLinearOutput) {
+  torch::manual_seed(6);
+  CnnEnergy with;  // the default keeps the final ReLU (shipped model files rely on it)
+  torch::manual_seed(6);
+  CnnEnergy without(CnnEnergyOptions().final_relu(false));
+  auto x = torch::rand({4, 4, 64, 64});
+  // Same weights; the two differ only after the last block.
+  auto h = x;
+  for (auto& conv : without->down) h = torch::relu(conv(h));
+  for (std::size_t i = 0; i + 1 < without->blocks->size(); ++i) h = without->blocks[i]->as<CnnResBlock>()->forward(h);
+  auto last = without->blocks[without->blocks->size() - 1]->as<CnnResBlock>();
+  auto linear = h + last->conv2(torch::relu(last->conv1(h)));
+  EXPECT_TRUE(torch::allclose(without->forward(x), linear.mean({1, 2, 3}), 1e-5, 1e-6));
+  EXPECT_TRUE(torch::allclose(with->forward(x), torch::relu(linear).mean({1, 2, 3}), 1e-5, 1e-6));
+  // With the ReLU the score is never negative.
+  EXPECT_TRUE((with->forward(x) >= 0).all().item<bool>());
+}
+
 }  // namespace
 }  // namespace ecml::model

@@ -79,4 +79,24 @@ TEST(CandidateSampler, WindowOutsideTheMapIsAnError) {
 }
 
 }  // namespace
+TEST(CandidateSampler, OnRouteTilesComeFromOtherFramesFarFromTheTruth) {
+  const auto map = MakeMap(400, 400);
+  const CandidateSampler sampler({64, 4, 10, 32, 50});
+  // A route: a near frame (must be skipped), two far ones and one whose tile leaves the map.
+  const std::vector<CandidateSet::Centre> route{{205, 200}, {300, 100}, {80, 350}, {10, 10}};
+  std::mt19937_64 rng(3);
+  const CandidateSet set = sampler.Sample(map, 200, 200, rng, &route);
+  ASSERT_EQ(set.random.size(), 60u);
+  std::set<std::pair<int, int>> seen;
+  for (std::size_t i = 10; i < set.random.size(); ++i) seen.insert({set.random[i].cx, set.random[i].cy});
+  EXPECT_EQ(seen, (std::set<std::pair<int, int>>{{300, 100}, {80, 350}}));
+  // No eligible route frame: the on-route tiles are drawn like random ones, still far.
+  const std::vector<CandidateSet::Centre> near{{201, 199}};
+  const CandidateSet fallback = sampler.Sample(map, 200, 200, rng, &near);
+  ASSERT_EQ(fallback.random.size(), 60u);
+  for (const auto& c : fallback.random) EXPECT_GE(std::max(std::abs(c.cx - 200), std::abs(c.cy - 200)), 32);
+  // Without a route the count is the same.
+  EXPECT_EQ(sampler.Sample(map, 200, 200, rng).random.size(), 60u);
+}
+
 }  // namespace ecml::train

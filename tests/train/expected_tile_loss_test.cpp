@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <string>
+
 #include "ecml/train/augment.h"
 
 namespace ecml::train {
@@ -31,7 +33,8 @@ Example RandomExample(int radius, int random) {
 }
 
 /// Full autograd over all candidates at once (the reference): dense via ScoreWindow, random via Score.
-std::vector<torch::Tensor> ReferenceGradient(model::EnergyNet& net, const Example& ex, double* loss_out) {
+std::vector<torch::Tensor> ReferenceGradient(model::EnergyNet& net, const Example& ex, double* loss_out,
+                                             const std::string& loss_name) {
   const int side = 2 * ex.dense_radius_px + 1;
   auto xs = torch::arange(side, torch::kInt64).repeat({side});
   auto ys = torch::arange(side, torch::kInt64).repeat_interleave(side);
@@ -39,8 +42,10 @@ std::vector<torch::Tensor> ReferenceGradient(model::EnergyNet& net, const Exampl
   for (auto& p : net.parameters()) p.mutable_grad() = torch::Tensor();
   auto dense = net.ScoreWindow(ex.lidar, ex.window, tl, side * side);
   auto rnd = net.Score(ex.lidar.unsqueeze(0).expand({ex.random_tiles.size(0), -1, -1, -1}), ex.random_tiles);
-  auto beta = torch::softmax(torch::cat({dense, rnd}), 0);
-  auto loss = TileLoss(PredictedTile(ex, beta), ex.true_tile(), "l1");
+  auto scores = torch::cat({dense, rnd});
+  // Written out here, independently of Objective().
+  auto loss = loss_name == "ce" ? -torch::log_softmax(scores, 0)[ex.dense_radius_px * (side + 1)]
+                                : TileLoss(PredictedTile(ex, torch::softmax(scores, 0)), ex.true_tile(), loss_name);
   loss.backward();
   *loss_out = loss.item<double>();
   std::vector<torch::Tensor> grads;
@@ -48,14 +53,14 @@ std::vector<torch::Tensor> ReferenceGradient(model::EnergyNet& net, const Exampl
   return grads;
 }
 
-void ExpectGradientsMatch(model::EnergyNet& net, const Example& ex, int chunk) {
+void ExpectGradientsMatch(model::EnergyNet& net, const Example& ex, int chunk, const std::string& loss = "l1") {
   auto generator = at::detail::getDefaultCPUGenerator();
   const torch::Tensor state = generator.get_state();
   double ref_loss = 0;
-  const auto ref = ReferenceGradient(net, ex, &ref_loss);
+  const auto ref = ReferenceGradient(net, ex, &ref_loss, loss);
   generator.set_state(state);
   for (auto& p : net.parameters()) p.mutable_grad() = torch::Tensor();
-  const ExampleLoss got = AccumulateExampleGradient(net, ex, {"l1", chunk, false}, 1.0);
+  const ExampleLoss got = AccumulateExampleGradient(net, ex, {loss, chunk, false}, 1.0);
   EXPECT_NEAR(got.loss, ref_loss, 1e-6);
   EXPECT_EQ(got.pairs, ex.candidates());
   const auto params = net.parameters();
@@ -88,6 +93,18 @@ TEST(ExpectedTileLoss, ChunkedTwoPassGradientEqualsFullAutogradInEvalMode) {
   auto net = TinyNet(0.0);
   net->train(false);
   ExpectGradientsMatch(*net, RandomExample(3, 6), /*chunk=*/7);
+}
+
+TEST(ExpectedTileLoss, CrossEntropyTwoPassGradientEqualsFullAutograd) {
+  auto net = TinyNet(0.0);
+  net->train(false);
+  const Example ex = RandomExample(3, 6);
+  EXPECT_EQ(TrueCandidateIndex(ex), 24);  // centre of the 7 x 7 grid
+  ExpectGradientsMatch(*net, ex, /*chunk=*/7, "ce");
+  // The objective is -log beta_true, and it is what ExampleLossValue reports.
+  const auto scores = ScoreCandidates(*net, ex, 7);
+  const double expected = -torch::log_softmax(scores, 0)[24].item<double>();
+  EXPECT_NEAR(ExampleLossValue(*net, ex, {"ce", 7, false}), expected, 1e-5);
 }
 
 TEST(ExpectedTileLoss, TwoPassGradientKeepsTheDropoutMasks) {

@@ -8,7 +8,9 @@ std::vector<int64_t> CnnEnergyOptions::down_widths() const {
   return widths;
 }
 
-CnnResBlockImpl::CnnResBlockImpl(int64_t channels_) : channels(channels_) { reset(); }
+CnnResBlockImpl::CnnResBlockImpl(int64_t channels_, bool relu_out_) : channels(channels_), relu_out(relu_out_) {
+  reset();
+}
 
 void CnnResBlockImpl::reset() {
   auto options = torch::nn::Conv2dOptions(channels, channels, 3).padding(1);
@@ -24,7 +26,8 @@ void CnnResBlockImpl::reset() {
 }
 
 torch::Tensor CnnResBlockImpl::forward(const torch::Tensor& x) {
-  return torch::relu(x + conv2(torch::relu(conv1(x))));
+  auto y = x + conv2(torch::relu(conv1(x)));
+  return relu_out ? torch::relu(y) : y;
 }
 
 CnnEnergyImpl::CnnEnergyImpl(CnnEnergyOptions options_) : options(std::move(options_)) { reset(); }
@@ -42,7 +45,8 @@ void CnnEnergyImpl::reset() {
     in = widths[i];
   }
   blocks = register_module("blocks", torch::nn::Sequential());
-  for (int64_t i = 0; i < options.num_blocks(); ++i) blocks->push_back(CnnResBlock(in));
+  for (int64_t i = 0; i < options.num_blocks(); ++i)
+    blocks->push_back(CnnResBlock(in, options.final_relu() || i + 1 < options.num_blocks()));
 }
 
 torch::Tensor CnnEnergyImpl::forward_from_first_conv(const torch::Tensor& conv1_out) {

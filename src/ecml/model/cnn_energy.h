@@ -13,20 +13,25 @@ struct CnnEnergyOptions {
   TORCH_ARG(int64_t, base_channels) = 32; ///< width of the first down-conv, doubled per down-conv
   TORCH_ARG(int64_t, num_down) = 3;       ///< 4x4 convs, stride 2, pad 1, each + ReLU
   TORCH_ARG(int64_t, num_blocks) = 6;     ///< ResNet blocks (3x3 conv, ReLU, 3x3 conv, + skip)
+  /// ReLU after the last block too. Its output is >= 0, so once every unit is dead the score is
+  /// a constant 0 with no gradient: we saw training collapse so with the cross-entropy
+  /// objective and hard negatives. false: the score is the mean of the last block's linear output.
+  TORCH_ARG(bool, final_relu) = true;
 
  public:
   /// Output channels of each down-conv: base, 2 base, 4 base, ...
   std::vector<int64_t> down_widths() const;
 };
 
-/// x + conv(relu(conv(x))), then ReLU. [B, C, h, w] -> [B, C, h, w].
+/// x + conv(relu(conv(x))), then ReLU (unless relu_out is false). [B, C, h, w] -> [B, C, h, w].
 class CnnResBlockImpl : public torch::nn::Cloneable<CnnResBlockImpl> {
  public:
-  explicit CnnResBlockImpl(int64_t channels);
+  explicit CnnResBlockImpl(int64_t channels, bool relu_out = true);
   void reset() override;
   torch::Tensor forward(const torch::Tensor& x);
 
   int64_t channels;
+  bool relu_out;
   torch::nn::Conv2d conv1{nullptr}, conv2{nullptr};
 };
 TORCH_MODULE(CnnResBlock);

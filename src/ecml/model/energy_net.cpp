@@ -76,6 +76,7 @@ CnnEnergyOptions CnnOptionsForSpec(const ModelSpec& spec) {
     if (key == "base_channels") o.base_channels(i64());
     else if (key == "num_down") o.num_down(i64());
     else if (key == "num_blocks") o.num_blocks(i64());
+    else if (key == "final_relu") o.final_relu(OptionValue<bool>(value, key, spec.arch));
     else Fail("arch_options of '", spec.arch, "': unknown option '", key, "'");
   }
   if (o.num_down() < 1 || o.base_channels() < 1 || o.num_blocks() < 0)

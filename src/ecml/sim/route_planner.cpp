@@ -158,7 +158,7 @@ std::vector<RoutePose> RoutePlanner::Plan(const World& world, int frames, std::u
       weights.push_back(0.05 + std::pow(g.road[static_cast<std::size_t>(i)], 4.0));
     }
   if (free_cells.size() < 16) Fail("world ", world.name, ": almost no drivable ground for a route");
-  // Keep the largest connected piece of drivable ground.
+  // Keep one connected piece of drivable ground.
   {
     std::vector<int> label(g.cost.size(), -1), sizes;
     for (int s : free_cells) {
@@ -185,7 +185,19 @@ std::vector<RoutePose> RoutePlanner::Plan(const World& world, int frames, std::u
       }
       sizes.push_back(count);
     }
-    const int best = static_cast<int>(std::max_element(sizes.begin(), sizes.end()) - sizes.begin());
+    // The route's piece: the piece of a start cell drawn over every piece big enough for a
+    // route (40 x 40 m, or 1/20 of the largest piece if that is more), so that the drives of a
+    // world whose drivable ground is cut into pieces (real rasters are) spread over all of
+    // them instead of all staying in the largest one.
+    const int largest = *std::max_element(sizes.begin(), sizes.end());
+    const int square = static_cast<int>(std::lround((40.0 / cell_m) * (40.0 / cell_m)));
+    const int min_size = std::max(std::min(largest, square), largest / 20);
+    std::vector<int> eligible;
+    std::vector<double> eligible_weights;
+    for (std::size_t k = 0; k < free_cells.size(); ++k)
+      if (sizes[static_cast<std::size_t>(label[static_cast<std::size_t>(free_cells[k])])] >= min_size)
+        eligible.push_back(free_cells[k]), eligible_weights.push_back(weights[k]);
+    const int best = label[static_cast<std::size_t>(PickWeighted(eligible, eligible_weights, rng))];
     std::vector<int> kept;
     std::vector<double> kept_weights;
     for (std::size_t k = 0; k < free_cells.size(); ++k)

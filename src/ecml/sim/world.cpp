@@ -69,11 +69,30 @@ void DeriveDrivable(World& world, const DrivableOptions& options) {
   const float* dsm = world.dsm.plane(0);
   const float* dtm = world.dtm.plane(0);
   const double max_step = options.max_slope * world.mpp;
+  // Cells without returns: airborne lidar leaves scattered ones everywhere, water leaves whole
+  // areas. A cell is taken as water only when most of the window around it has no returns.
+  std::vector<int> no_return_sum;  // summed-area table of "no return", (w + 1) x (h + 1)
+  const int hw = std::max(0, static_cast<int>(std::lround(options.no_return_window_m / (2 * world.mpp))));
+  if (!world.density.empty()) {
+    no_return_sum.assign(static_cast<std::size_t>(w + 1) * static_cast<std::size_t>(h + 1), 0);
+    const float* density = world.density.plane(0);
+    for (int r = 0; r < h; ++r)
+      for (int c = 0; c < w; ++c)
+        no_return_sum[static_cast<std::size_t>(r + 1) * (w + 1) + (c + 1)] =
+            (density[world.Index(c, r)] <= 0 ? 1 : 0) + no_return_sum[static_cast<std::size_t>(r) * (w + 1) + (c + 1)] +
+            no_return_sum[static_cast<std::size_t>(r + 1) * (w + 1) + c] - no_return_sum[static_cast<std::size_t>(r) * (w + 1) + c];
+  }
+  const auto mostly_no_returns = [&](int c, int r) {
+    const int c0 = std::max(0, c - hw), c1 = std::min(w, c + hw + 1), r0 = std::max(0, r - hw), r1 = std::min(h, r + hw + 1);
+    const auto at = [&](int rr, int cc) { return no_return_sum[static_cast<std::size_t>(rr) * (w + 1) + cc]; };
+    const int empty = at(r1, c1) - at(r0, c1) - at(r1, c0) + at(r0, c0);
+    return 2 * empty > (c1 - c0) * (r1 - r0);
+  };
   for (int r = 1; r + 1 < h; ++r) {
     for (int c = 1; c + 1 < w; ++c) {
       const std::size_t i = world.Index(c, r);
       if (dsm[i] - dtm[i] > options.max_above_ground_m) continue;
-      if (!world.density.empty() && world.density.plane(0)[i] <= 0) continue;
+      if (!no_return_sum.empty() && world.density.plane(0)[i] <= 0 && mostly_no_returns(c, r)) continue;
       const float red = world.rgb.at(0, r, c), green = world.rgb.at(1, r, c), blue = world.rgb.at(2, r, c);
       if (red + green + blue < 0.02f) continue;  // black: no-data in the image
       const double slope = std::max(std::abs(dtm[i + 1] - dtm[i - 1]), std::abs(dtm[i + w] - dtm[i - w])) / 2.0;

@@ -47,13 +47,17 @@ struct World {
 void ExcludeRegion(World& world, double xmin, double ymin, double xmax, double ymax, double margin_m);
 
 /// Derives `drivable` and `road` from the rasters (what a raster world has): low height above
-/// ground, low slope, a valid image (not black no-data), returns present (no water). Road-like
+/// ground, low slope, a valid image (not black no-data), returns present around it (no water). Road-like
 /// cells are grey, smooth and flat.
 struct DrivableOptions {
-  double max_above_ground_m = 0.3;  ///< dsm - dtm above this is an obstacle
+  // Measured on autzen-west (airborne lidar, 0.5 m cells): at 0.3 m and 0.15 m, with every
+  // cell without returns taken as water, 5% of the area was drivable, in 2,381 pieces, the
+  // largest 58 x 58 m; with these values and the water window, 25%, the largest 180 x 180 m.
+  double max_above_ground_m = 0.5;  ///< dsm - dtm above this is an obstacle
   double max_slope = 0.15;          ///< dtm rise per metre
-  double max_roughness_m = 0.15;    ///< dsm step to a 4-neighbour
+  double max_roughness_m = 0.3;     ///< dsm step to a 4-neighbour
   double max_saturation = 0.18;     ///< road-like: chroma (max - min of RGB) below this
+  double no_return_window_m = 5.0;  ///< a cell without returns is water only if most of this window has none
 };
 void DeriveDrivable(World& world, const DrivableOptions& options = {});
 

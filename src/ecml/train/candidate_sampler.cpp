@@ -14,10 +14,12 @@ CandidateSet::Centre CandidateSet::dense(int i) const {
 
 CandidateSampler::CandidateSampler(CandidateOptions options) : options_(options) {
   if (options_.tile_px < 2 || options_.tile_px % 2 != 0) Fail("candidates: tile size must be even, got ", options_.tile_px);
-  if (options_.dense_radius_px < 0 || options_.random < 0) Fail("candidates: counts must be >= 0");
+  if (options_.dense_radius_px < 0 || options_.random < 0 || options_.on_route < 0)
+    Fail("candidates: counts must be >= 0");
 }
 
-CandidateSet CandidateSampler::Sample(const geo::SatelliteMap& map, int cx, int cy, std::mt19937_64& rng) const {
+CandidateSet CandidateSampler::Sample(const geo::SatelliteMap& map, int cx, int cy, std::mt19937_64& rng,
+                                      const std::vector<CandidateSet::Centre>* route) const {
   const int d = options_.tile_px;
   CandidateSet set;
   set.truth_cx = cx;
@@ -31,18 +33,30 @@ CandidateSet CandidateSampler::Sample(const geo::SatelliteMap& map, int cx, int 
   const int lo_x = d / 2, hi_x = map.width() - d / 2, lo_y = d / 2, hi_y = map.height() - d / 2;
   std::uniform_int_distribution<int> ux(lo_x, hi_x), uy(lo_y, hi_y);
   const int min_dist = std::max(options_.random_min_distance_px, options_.dense_radius_px + 1);
-  set.random.reserve(static_cast<std::size_t>(options_.random));
-  for (int i = 0; i < options_.random; ++i) {
+  const auto far_enough = [&](int x, int y) { return std::max(std::abs(x - cx), std::abs(y - cy)) >= min_dist; };
+  // On-route centres far enough from the truth and whose tile fits.
+  std::vector<CandidateSet::Centre> far_route;
+  if (route && options_.on_route > 0)
+    for (const auto& c : *route)
+      if (far_enough(c.cx, c.cy) && c.cx >= lo_x && c.cx <= hi_x && c.cy >= lo_y && c.cy <= hi_y)
+        far_route.push_back(c);
+  const int uniform = options_.random + (far_route.empty() ? options_.on_route : 0);
+  set.random.reserve(static_cast<std::size_t>(options_.random + options_.on_route));
+  for (int i = 0; i < uniform; ++i) {
     bool placed = false;
     for (int attempt = 0; attempt < 1000 && !placed; ++attempt) {
       const int x = ux(rng), y = uy(rng);
-      if (std::max(std::abs(x - cx), std::abs(y - cy)) < min_dist) continue;
+      if (!far_enough(x, y)) continue;
       set.random.push_back({x, y});
       placed = true;
     }
     if (!placed)
       Fail("candidates: the ", map.width(), " x ", map.height(), " map has no room for random tiles ", min_dist,
            " px away from (", cx, ", ", cy, ")");
+  }
+  if (!far_route.empty()) {
+    std::uniform_int_distribution<std::size_t> pick(0, far_route.size() - 1);
+    for (int i = 0; i < options_.on_route; ++i) set.random.push_back(far_route[pick(rng)]);
   }
   return set;
 }

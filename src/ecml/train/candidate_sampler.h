@@ -1,7 +1,10 @@
 #pragma once
 /// CandidateSampler: the N_S candidate tiles of one training frame (paper Sec. III-B, as the
 /// authors' code): a dense 1-px grid of (2r+1)^2 tiles around the truth, all inside one window
-/// of side d + 2r centred on the truth, plus random tiles elsewhere on the map.
+/// of side d + 2r centred on the truth, plus random tiles elsewhere on the map, plus
+/// (optionally) distant tiles centred where other frames were: on the route. Those are the
+/// negatives a satellite-only prior ("the vehicle is on a road") cannot tell from the truth,
+/// so they push the model to use the scan.
 #include <random>
 #include <vector>
 
@@ -14,6 +17,7 @@ struct CandidateOptions {
   int dense_radius_px = 16;         ///< r
   int random = 330;                 ///< random distant tiles
   int random_min_distance_px = 32;  ///< Chebyshev distance of a random tile centre from the truth, at least
+  int on_route = 0;                 ///< distant tiles centred on other frames' positions (same distance rule)
 };
 
 /// Candidate tiles as tile-centre pixel corners on the map.
@@ -24,7 +28,7 @@ struct CandidateSet {
   struct Centre {
     int cx = 0, cy = 0;
   };
-  std::vector<Centre> random;       ///< centres of the random tiles
+  std::vector<Centre> random;       ///< centres of the random tiles, then of the on-route tiles
 
   int dense_count() const { return (2 * dense_radius_px + 1) * (2 * dense_radius_px + 1); }
   /// Centre of dense tile i (row-major over dy, then dx, both from -r to r).
@@ -36,9 +40,12 @@ class CandidateSampler {
   explicit CandidateSampler(CandidateOptions options);
   const CandidateOptions& options() const { return options_; }
 
-  /// Candidates around the truth tile centred at (cx, cy). Throws ecml::Error when the window
-  /// does not fit the map or no random tile can be placed far enough away.
-  CandidateSet Sample(const geo::SatelliteMap& map, int cx, int cy, std::mt19937_64& rng) const;
+  /// Candidates around the truth tile centred at (cx, cy). `route`: tile centres of the frames
+  /// on this map, where on-route tiles are drawn (those nearer than the distance rule are
+  /// skipped; with none left, on-route tiles are drawn like random ones). Throws ecml::Error
+  /// when the window does not fit the map or no random tile can be placed far enough away.
+  CandidateSet Sample(const geo::SatelliteMap& map, int cx, int cy, std::mt19937_64& rng,
+                      const std::vector<CandidateSet::Centre>* route = nullptr) const;
 
  private:
   const CandidateOptions options_;

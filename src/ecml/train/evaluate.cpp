@@ -42,7 +42,12 @@ nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions
   for (std::size_t i = 0; i < report.outcomes.size(); ++i)
     per.push_back({{"scan", frames[i].scan_path},
                    {"error_px", report.outcomes[i].error_px},
-                   {"error_deg", report.outcomes[i].error_deg}});
+                   {"error_deg", report.outcomes[i].error_deg},
+                   {"map_px", report.outcomes[i].map_px},
+                   {"x_px", report.outcomes[i].x_px},
+                   {"y_px", report.outcomes[i].y_px},
+                   {"truth_x_px", report.outcomes[i].truth_x_px},
+                   {"truth_y_px", report.outcomes[i].truth_y_px}});
   j["frames"] = per;
   if (out) *out = std::move(report);
   return j;

@@ -34,7 +34,10 @@ ExampleFactory::ExampleFactory(const TrainingData& data, const TrainConfig& conf
       config_(config),
       renderer_(BevOptionsFromConfig(config)),
       sampler_(CandidateOptions{config.model.tile_px, config.candidates.dense_radius_px, config.candidates.random,
-                                config.candidates.random_min_distance_px}) {}
+                                config.candidates.random_min_distance_px, config.candidates.on_route}),
+      route_(data.maps.size()) {
+  for (const TrainFrame& f : data_.train) route_[static_cast<std::size_t>(f.map_index)].push_back({f.cx, f.cy});
+}
 
 std::int64_t ExampleFactory::steps_per_epoch() const {
   return std::max<std::int64_t>(1, static_cast<std::int64_t>(data_.train.size()) / config_.optim.batch_frames);
@@ -61,7 +64,8 @@ Example ExampleFactory::MakeExample(const TrainFrame& frame, std::mt19937_64& rn
   const geo::SatelliteMap& map = *data_.maps[static_cast<std::size_t>(frame.map_index)];
   const double noise_deg = config_.data.heading_noise_deg;
   const double noise = std::uniform_real_distribution<double>(-1.0, 1.0)(rng) * noise_deg;
-  const CandidateSet set = sampler_.Sample(map, frame.cx, frame.cy, rng);
+  const CandidateSet set =
+      sampler_.Sample(map, frame.cx, frame.cy, rng, &route_[static_cast<std::size_t>(frame.map_index)]);
   const JointTransform transform = JointTransform::Random(config_.augment, rng);
   const ColourJitter jitter = ColourJitter::Random(config_.augment, rng);
 

@@ -52,6 +52,7 @@ class ExampleFactory {
   const TrainConfig config_;
   bev::BevRenderer renderer_;
   CandidateSampler sampler_;
+  std::vector<std::vector<CandidateSet::Centre>> route_;  ///< per map: tile centres of its training frames
 };
 
 /// A 64-bit seed mixing a run seed with stream/index numbers (SplitMix64).

@@ -76,7 +76,24 @@ torch::Tensor PredictedTile(const Example& ex, const torch::Tensor& beta) {
 torch::Tensor TileLoss(const torch::Tensor& predicted, const torch::Tensor& truth, const std::string& loss) {
   if (loss == "l1") return torch::l1_loss(predicted, truth);
   if (loss == "smoothl1") return torch::smooth_l1_loss(predicted, truth);
-  Fail("train: unknown loss '", loss, "' (l1 | smoothl1)");
+  Fail("train: unknown tile loss '", loss, "' (l1 | smoothl1)");
+}
+
+int64_t TrueCandidateIndex(const Example& example) {
+  const int64_t r = example.dense_radius_px, side = 2 * r + 1;
+  return r * side + r;
+}
+
+torch::Tensor Objective(const Example& example, const torch::Tensor& scores, const std::string& loss,
+                        torch::Tensor* predicted_tile) {
+  const auto beta = torch::softmax(scores, 0);
+  if (predicted_tile || loss != "ce") {
+    auto predicted = PredictedTile(example, beta);
+    if (predicted_tile) *predicted_tile = predicted.detach();
+    if (loss != "ce") return TileLoss(predicted, example.true_tile(), loss);
+  }
+  // Cross-entropy of the true tile among the candidates (InfoNCE): -log beta_true.
+  return -torch::log_softmax(scores, 0)[TrueCandidateIndex(example)];
 }
 
 ExampleLoss AccumulateExampleGradient(model::EnergyNet& net, const Example& example, const LossOptions& options,
@@ -99,8 +116,7 @@ ExampleLoss AccumulateExampleGradient(model::EnergyNet& net, const Example& exam
   torch::Tensor end_state = generator.get_state();
   // dLoss/dscores through the softmax and the blend of tiles.
   auto s = torch::cat(scores).requires_grad_(true);
-  auto predicted = PredictedTile(example, torch::softmax(s, 0));
-  auto loss = TileLoss(predicted, example.true_tile(), options.loss);
+  auto loss = Objective(example, s, options.loss, nullptr);
   const double loss_value = loss.item<double>();
   if (!std::isfinite(loss_value)) Fail("train: the loss is not finite (", loss_value, "); lower --lr?");
   auto grad = torch::autograd::grad({loss}, {s})[0] * scale;
@@ -121,9 +137,10 @@ double ExampleLossValue(model::EnergyNet& net, const Example& example, const Los
                         torch::Tensor* predicted_tile) {
   torch::NoGradGuard no_grad;
   auto s = WithAutocast(options.bf16, [&] { return ScoreCandidates(net, example, options.chunk); });
-  auto predicted = PredictedTile(example, torch::softmax(s, 0));
+  torch::Tensor predicted;
+  const double value = Objective(example, s, options.loss, &predicted).item<double>();
   if (predicted_tile) *predicted_tile = predicted;
-  return TileLoss(predicted, example.true_tile(), options.loss).item<double>();
+  return value;
 }
 
 }  // namespace ecml::train

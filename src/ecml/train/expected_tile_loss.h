@@ -1,7 +1,9 @@
 #pragma once
 /// The self-supervised objective (paper Sec. III-C): the scores of the N_S candidates become a
 /// Boltzmann distribution beta = softmax(scores); the predicted tile is sum_i beta_i * tile_i and
-/// the loss is its L1 (or SmoothL1) distance to the true tile.
+/// the loss is its L1 (or SmoothL1) distance to the true tile. Option "ce": the cross-entropy of
+/// the true tile among the candidates, -log beta_true (InfoNCE), which penalises weight on a
+/// wrong tile however much it looks like the true one.
 ///
 /// Memory: autograd over all 1,419 candidates at once would hold every activation. Instead the
 /// scores are computed chunk by chunk without a graph, dL/dscore is taken through the cheap
@@ -18,7 +20,7 @@
 namespace ecml::train {
 
 struct LossOptions {
-  std::string loss = "l1";  ///< l1 | smoothl1
+  std::string loss = "l1";  ///< l1 | smoothl1 | ce
   int chunk = 128;          ///< candidates per forward/backward pass
   bool bf16 = false;        ///< bf16 autocast for the candidate passes
 };
@@ -31,6 +33,14 @@ torch::Tensor PredictedTile(const Example& example, const torch::Tensor& beta);
 
 /// Tile distance of the objective (mean over pixels and channels).
 torch::Tensor TileLoss(const torch::Tensor& predicted, const torch::Tensor& truth, const std::string& loss);
+
+/// Index of the true tile among the candidates (the centre of the dense grid).
+int64_t TrueCandidateIndex(const Example& example);
+
+/// The training objective of `loss` (l1 | smoothl1 | ce) from the candidates' scores [N];
+/// differentiable in the scores. `predicted_tile`, when given, receives sum_i beta_i * tile_i.
+torch::Tensor Objective(const Example& example, const torch::Tensor& scores, const std::string& loss,
+                        torch::Tensor* predicted_tile);
 
 struct ExampleLoss {
   double loss = 0;

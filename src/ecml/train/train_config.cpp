@@ -30,6 +30,7 @@ void VisitFields(Config& c, Visitor&& v) {
   v("candidates", "dense_radius_px", c.candidates.dense_radius_px);
   v("candidates", "random", c.candidates.random);
   v("candidates", "random_min_distance_px", c.candidates.random_min_distance_px);
+  v("candidates", "on_route", c.candidates.on_route);
   v("augment", "rotate90", c.augment.rotate90);
   v("augment", "flip", c.augment.flip);
   v("augment", "brightness", c.augment.brightness);
@@ -182,9 +183,11 @@ void ValidateTrainConfig(const TrainConfig& c) {
        "must be 'sensor' or 'ground'");
   need(c.candidates.dense_radius_px >= 0, "candidates.dense_radius_px", "must be >= 0");
   need(c.candidates.random >= 0, "candidates.random", "must be >= 0");
-  need(c.candidates.dense_radius_px > 0 || c.candidates.random > 0, "candidates", "need at least two candidates");
+  need(c.candidates.on_route >= 0, "candidates.on_route", "must be >= 0");
+  need(c.candidates.dense_radius_px > 0 || c.candidates.random + c.candidates.on_route > 0, "candidates", "need at least two candidates");
   need(c.optim.lr > 0, "optim.lr", "must be > 0");
-  need(c.optim.loss == "l1" || c.optim.loss == "smoothl1", "optim.loss", "must be 'l1' or 'smoothl1'");
+  need(c.optim.loss == "l1" || c.optim.loss == "smoothl1" || c.optim.loss == "ce", "optim.loss",
+       "must be 'l1', 'smoothl1' or 'ce'");
   need(c.optim.batch_frames >= 1, "optim.batch_frames", "must be >= 1");
   need(c.optim.score_chunk >= 1, "optim.score_chunk", "must be >= 1");
   need(c.schedule.epochs >= 1 || c.schedule.steps > 0, "schedule.epochs", "must be >= 1 (or set steps)");

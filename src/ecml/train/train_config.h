@@ -43,6 +43,7 @@ struct TrainConfig {
     int dense_radius_px = 16;        ///< dense 1-px grid of (2r+1)^2 tiles around the truth
     int random = 330;                ///< plus this many random tiles elsewhere on the map
     int random_min_distance_px = 32; ///< random tiles are at least this far (Chebyshev) from the truth
+    int on_route = 0;                ///< plus this many distant tiles centred on other training frames
   } candidates;
 
   /// Augmentation of the lidar-satellite pair (all seeded).

@@ -85,6 +85,11 @@ LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& d
   LocalizationOutcome out;
   const double tx = frame.truth_px.x - x0, ty = frame.truth_px.y - y0;
   out.error_px = std::hypot(result.best.x_px - tx, result.best.y_px - ty);
+  out.map_px = m;
+  out.x_px = result.best.x_px;
+  out.y_px = result.best.y_px;
+  out.truth_x_px = tx;
+  out.truth_y_px = ty;
   out.error_deg = std::abs(WrapDeg(RadToDeg(result.best.heading_rad) - yaw_deg));
   double sum = 0;
   for (int y = grid.y_min(); y <= grid.y_max(); ++y)

@@ -16,6 +16,9 @@ struct LocalizationOutcome {
   double error_px = 0;         ///< position error of the best pose, pixels
   double error_deg = 0;        ///< |heading error|, degrees
   double random_error_px = 0;  ///< mean position error of a uniformly random pose of the same grid
+  int map_px = 0;              ///< side of the cropped search map, pixels
+  double x_px = 0, y_px = 0;   ///< the best pose's tile centre on the cropped map
+  double truth_x_px = 0, truth_y_px = 0;  ///< the truth on the cropped map
   /// Scores of every position at the grid heading nearest the truth, and the index of the
   /// truth position (for the temperature fit); filled when asked for.
   std::vector<float> truth_heading_scores;
