@@ -41,7 +41,7 @@ LIDAR=(--beams 32 --azimuth-step-deg 0.35 --spacing-m 3 --quiet)
 
 [ -x "$ECML" ] || { echo "error: $ECML not found; build it first (make build)"; exit 1; }
 [ -d "$AUTZEN" ] || { echo "error: $AUTZEN not found (set ECML_SHARED)"; exit 1; }
-mkdir -p "$DATA" "$RUN"
+mkdir -p "$DATA" "$RUN_ROOT"
 
 simulate() {  # simulate NAME ARGS...: skipped when DATA/NAME is complete
   local name=$1; shift

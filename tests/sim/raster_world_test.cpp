@@ -99,6 +99,44 @@ TEST(RasterWorld, ExcludedRegionKeepsRoutesOut) {
   for (const auto& p : route) EXPECT_GT(p.position.easting, mid.easting);
 }
 
+TEST(RasterWorld, ScatteredCellsWithoutReturnsStayDrivableWaterDoesNot) {
+  World w = testing::FlatWorld(120, 80);
+  w.density = Image(1, 80, 120, 4.0f);
+  // Airborne lidar leaves single empty cells (every third one here, west half); a pond leaves
+  // a whole area (10 x 20 cells, east).
+  for (int r = 0; r < 80; ++r)
+    for (int c = 0; c < 60; ++c)
+      if (r % 3 == 0 && c % 3 == 0) w.density.at(0, r, c) = 0;
+  for (int r = 30; r < 50; ++r)
+    for (int c = 90; c < 100; ++c) w.density.at(0, r, c) = 0;
+  DeriveDrivable(w);
+  EXPECT_TRUE(w.drivable[w.Index(30, 30)]);  // an empty cell among returns
+  EXPECT_TRUE(w.drivable[w.Index(31, 31)]);
+  EXPECT_FALSE(w.drivable[w.Index(95, 40)]);  // the pond
+  EXPECT_TRUE(w.drivable[w.Index(110, 40)]);
+}
+
+TEST(RasterWorld, DrivesSpreadOverSeparateDrivablePieces) {
+  // Two 40 x 60 m yards with a wall between them: a single piece per route, but the drives
+  // of different seeds use both (the planner used to keep only the largest piece).
+  World w = testing::FlatWorld(200, 120);
+  const EastNorth sw = w.ToCrs({0, 120});
+  testing::AddBox(w, sw.easting + 48, sw.northing, sw.easting + 52, sw.northing + 60, 3.0);
+  RouteOptions ro;
+  ro.min_leg_m = 20;
+  ro.spacing_m = 2;
+  int west = 0, east = 0;
+  for (std::uint64_t seed = 0; seed < 12; ++seed) {
+    const auto route = RoutePlanner(ro).Plan(w, 10, seed);
+    ASSERT_EQ(route.size(), 10u);
+    const bool is_west = route.front().position.easting < sw.easting + 50;
+    for (const auto& p : route) EXPECT_EQ(p.position.easting < sw.easting + 50, is_west) << "a route crossed the wall";
+    (is_west ? west : east) += 1;
+  }
+  EXPECT_GT(west, 0);
+  EXPECT_GT(east, 0);
+}
+
 TEST(RasterWorld, MissingOrMismatchedFilesAreNamed) {
   ecml::testing::TempDir tmp;
   WriteFolder(tmp.path().string());
