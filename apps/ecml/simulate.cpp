@@ -16,6 +16,7 @@
 #include "ecml/sim/las_world.h"
 #include "ecml/sim/procedural_world.h"
 #include "ecml/sim/raster_world.h"
+#include "ecml/sim/route_planner.h"
 #include "ecml/sim/simulator.h"
 
 namespace ecml::app {
@@ -31,6 +32,7 @@ struct SimulateArgs {
   bool no_nuisance = false, quiet = false;
   sim::NuisanceOptions nuisance;
   sim::SimulationOptions sim;
+  sim::DrivableOptions drivable;  ///< raster worlds: how drivable ground is recognised
 };
 
 /// "a,b,c,d" (optionally prefixed "px:") -> four numbers.
@@ -72,11 +74,13 @@ sim::World MakeWorld(const SimulateArgs& a) {
     std::printf("world: %s + %s -> %s (%d x %d cells at %.2f m)\n", a.from_las.c_str(), a.ortho.c_str(), dir.c_str(),
                 built.width(), built.height(), built.mpp);
     sim::RasterWorldOptions options;
+    options.drivable = a.drivable;
     if (!a.roi.empty()) options.roi = ParseBox(a.roi, "--roi", &options.roi_in_pixels);
     return sim::LoadRasterWorld(dir, options);
   }
   if (a.world.rfind("raster:", 0) == 0) {
     sim::RasterWorldOptions options;
+    options.drivable = a.drivable;
     if (!a.roi.empty()) options.roi = ParseBox(a.roi, "--roi", &options.roi_in_pixels);
     return sim::LoadRasterWorld(a.world.substr(7), options);
   }
@@ -119,6 +123,11 @@ void Run(SimulateArgs a) {
                             {"frames_per_drive", a.sim.frames}, {"spacing_m", a.sim.route.spacing_m},
                             {"lidar", {{"beams", a.sim.lidar.beams}, {"azimuth_step_deg", a.sim.lidar.azimuth_step_deg},
                                        {"max_range_m", a.sim.lidar.max_range_m}, {"sensor_height_m", a.sim.sensor_height_m}}}};
+  const sim::DrivablePieces pieces = sim::RoutePlanner(a.sim.route).Pieces(world);
+  std::printf("drivable ground: %.1f%% of the world in %d pieces, the largest %.0f m2; %d big enough for a route\n",
+              100.0 * pieces.drivable_share, pieces.pieces, pieces.largest_m2, pieces.route_pieces);
+  summary["drivable"] = {{"share", pieces.drivable_share}, {"pieces", pieces.pieces},
+                         {"largest_m2", pieces.largest_m2}, {"route_pieces", pieces.route_pieces}};
   summary["drives"] = nlohmann::json::array();
   if (a.sim.frames > 0) {
     const sim::Simulator simulator(a.sim);
@@ -164,6 +173,15 @@ void Setup(CLI::App& root) {
                   "(or px:col0,row0,col1,row1 in the files' pixels)");
   cmd->add_option("--exclude-roi", a->exclude_roi, "xmin,ymin,xmax,ymax in CRS metres that routes never enter "
                   "(e.g. a held-out test block); repeatable");
+  cmd->add_option("--max-above-ground-m", a->drivable.max_above_ground_m,
+                  "raster worlds: ground whose surface model is more than this above the ground model is an obstacle, metres")
+      ->capture_default_str();
+  cmd->add_option("--max-roughness-m", a->drivable.max_roughness_m,
+                  "raster worlds: a surface-model step to a neighbouring cell above this is an obstacle, metres")
+      ->capture_default_str();
+  cmd->add_option("--no-return-window-m", a->drivable.no_return_window_m,
+                  "raster worlds: a cell without lidar returns is water only when most of this window around it has none, metres (0: every such cell)")
+      ->capture_default_str();
   cmd->add_option("--exclude-margin-m", a->exclude_margin_m, "grow each --exclude-roi by this many metres")->capture_default_str();
   // Sensor.
   auto& l = a->sim.lidar;

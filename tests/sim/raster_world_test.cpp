@@ -125,6 +125,11 @@ TEST(RasterWorld, DrivesSpreadOverSeparateDrivablePieces) {
   RouteOptions ro;
   ro.min_leg_m = 20;
   ro.spacing_m = 2;
+  const DrivablePieces pieces = RoutePlanner(ro).Pieces(w);
+  EXPECT_EQ(pieces.pieces, 2);
+  EXPECT_EQ(pieces.route_pieces, 2);
+  EXPECT_GT(pieces.drivable_share, 0.8);
+  EXPECT_LT(pieces.largest_m2, 0.5 * 100 * 60);
   int west = 0, east = 0;
   for (std::uint64_t seed = 0; seed < 12; ++seed) {
     const auto route = RoutePlanner(ro).Plan(w, 10, seed);

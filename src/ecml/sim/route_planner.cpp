@@ -102,6 +102,47 @@ void Dijkstra(const CostGrid& g, int source, std::vector<float>& cost, std::vect
 }
 
 /// Picks an index with probability proportional to `weights` (all zero: uniformly).
+/// Connected pieces of free coarse cells (8-neighbours, no corner cutting): each free cell's
+/// piece in `label` (-1: blocked), and the size of every piece in cells.
+std::vector<int> LabelPieces(const CostGrid& g, std::vector<int>* label) {
+  label->assign(g.cost.size(), -1);
+  std::vector<int> sizes;
+  for (int s = 0; s < static_cast<int>(g.cost.size()); ++s) {
+    if (g.Blocked(s) || (*label)[static_cast<std::size_t>(s)] >= 0) continue;
+    const int id = static_cast<int>(sizes.size());
+    int count = 0;
+    std::vector<int> stack{s};
+    (*label)[static_cast<std::size_t>(s)] = id;
+    while (!stack.empty()) {
+      const int i = stack.back();
+      stack.pop_back();
+      ++count;
+      const int c = i % g.w, r = i / g.w;
+      for (int dr = -1; dr <= 1; ++dr)
+        for (int dc = -1; dc <= 1; ++dc) {
+          const int cc = c + dc, rr = r + dr;
+          if (cc < 0 || rr < 0 || cc >= g.w || rr >= g.h) continue;
+          const int j = rr * g.w + cc;
+          if (g.Blocked(j) || (*label)[static_cast<std::size_t>(j)] >= 0) continue;
+          if (dr != 0 && dc != 0 && (g.Blocked(r * g.w + cc) || g.Blocked(rr * g.w + c))) continue;
+          (*label)[static_cast<std::size_t>(j)] = id;
+          stack.push_back(j);
+        }
+    }
+    sizes.push_back(count);
+  }
+  return sizes;
+}
+
+/// Pieces at least this big (cells) may hold a route: 40 x 40 m, or 1/20 of the largest piece
+/// if that is more (never more than the largest).
+int MinRoutePieceCells(const std::vector<int>& sizes, double cell_m) {
+  if (sizes.empty()) return 0;
+  const int largest = *std::max_element(sizes.begin(), sizes.end());
+  const int square = static_cast<int>(std::lround((40.0 / cell_m) * (40.0 / cell_m)));
+  return std::max(std::min(largest, square), largest / 20);
+}
+
 int PickWeighted(const std::vector<int>& items, const std::vector<double>& weights, std::mt19937_64& rng) {
   double total = 0;
   for (double v : weights) total += v;
@@ -140,6 +181,24 @@ RoutePlanner::RoutePlanner(RouteOptions options) : options_(options) {
   if (!(options_.grid_m > 0)) Fail("route: planning grid must be > 0 m, got ", options_.grid_m);
 }
 
+DrivablePieces RoutePlanner::Pieces(const World& world) const {
+  const CostGrid g = BuildCostGrid(world, options_);
+  std::vector<int> label;
+  const std::vector<int> sizes = LabelPieces(g, &label);
+  const double cell_m2 = (g.k * world.mpp) * (g.k * world.mpp);
+  const int min_size = MinRoutePieceCells(sizes, g.k * world.mpp);
+  DrivablePieces p;
+  p.pieces = static_cast<int>(sizes.size());
+  long free = 0;
+  for (int n : sizes) {
+    free += n;
+    p.largest_m2 = std::max(p.largest_m2, n * cell_m2);
+    p.route_pieces += n >= min_size;
+  }
+  p.drivable_share = g.cost.empty() ? 0.0 : static_cast<double>(free) / static_cast<double>(g.cost.size());
+  return p;
+}
+
 std::vector<RoutePose> RoutePlanner::Plan(const World& world, int frames, std::uint64_t seed) const {
   if (frames < 1) Fail("route: --frames must be at least 1, got ", frames);
   const CostGrid g = BuildCostGrid(world, options_);
@@ -160,38 +219,13 @@ std::vector<RoutePose> RoutePlanner::Plan(const World& world, int frames, std::u
   if (free_cells.size() < 16) Fail("world ", world.name, ": almost no drivable ground for a route");
   // Keep one connected piece of drivable ground.
   {
-    std::vector<int> label(g.cost.size(), -1), sizes;
-    for (int s : free_cells) {
-      if (label[static_cast<std::size_t>(s)] >= 0) continue;
-      const int id = static_cast<int>(sizes.size());
-      int count = 0;
-      std::vector<int> stack{s};
-      label[static_cast<std::size_t>(s)] = id;
-      while (!stack.empty()) {
-        const int i = stack.back();
-        stack.pop_back();
-        ++count;
-        const int c = i % g.w, r = i / g.w;
-        for (int dr = -1; dr <= 1; ++dr)
-          for (int dc = -1; dc <= 1; ++dc) {
-            const int cc = c + dc, rr = r + dr;
-            if (cc < 0 || rr < 0 || cc >= g.w || rr >= g.h) continue;
-            const int j = rr * g.w + cc;
-            if (g.Blocked(j) || label[static_cast<std::size_t>(j)] >= 0) continue;
-            if (dr != 0 && dc != 0 && (g.Blocked(r * g.w + cc) || g.Blocked(rr * g.w + c))) continue;
-            label[static_cast<std::size_t>(j)] = id;
-            stack.push_back(j);
-          }
-      }
-      sizes.push_back(count);
-    }
+    std::vector<int> label;
+    const std::vector<int> sizes = LabelPieces(g, &label);
     // The route's piece: the piece of a start cell drawn over every piece big enough for a
     // route (40 x 40 m, or 1/20 of the largest piece if that is more), so that the drives of a
     // world whose drivable ground is cut into pieces (real rasters are) spread over all of
     // them instead of all staying in the largest one.
-    const int largest = *std::max_element(sizes.begin(), sizes.end());
-    const int square = static_cast<int>(std::lround((40.0 / cell_m) * (40.0 / cell_m)));
-    const int min_size = std::max(std::min(largest, square), largest / 20);
+    const int min_size = MinRoutePieceCells(sizes, cell_m);
     std::vector<int> eligible;
     std::vector<double> eligible_weights;
     for (std::size_t k = 0; k < free_cells.size(); ++k)

@@ -27,6 +27,14 @@ struct RoutePose {
   double time_s = 0;
 };
 
+/// How a world's drivable ground falls apart on the planning grid: routes keep to one piece.
+struct DrivablePieces {
+  double drivable_share = 0;  ///< free planning cells / all planning cells
+  int pieces = 0;             ///< connected pieces of free cells
+  double largest_m2 = 0;      ///< area of the largest piece
+  int route_pieces = 0;       ///< pieces big enough to draw a route's start from
+};
+
 class RoutePlanner {
  public:
   explicit RoutePlanner(RouteOptions options = {});
@@ -34,6 +42,8 @@ class RoutePlanner {
   /// `frames` poses along one route; deterministic for `seed`. Throws ecml::Error when the
   /// world has too little connected drivable ground.
   std::vector<RoutePose> Plan(const World& world, int frames, std::uint64_t seed) const;
+  /// The pieces of drivable ground that Plan() chooses from.
+  DrivablePieces Pieces(const World& world) const;
 
  private:
   const RouteOptions options_;

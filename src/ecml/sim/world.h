@@ -50,9 +50,10 @@ void ExcludeRegion(World& world, double xmin, double ymin, double xmax, double y
 /// ground, low slope, a valid image (not black no-data), returns present around it (no water). Road-like
 /// cells are grey, smooth and flat.
 struct DrivableOptions {
-  // Measured on autzen-west (airborne lidar, 0.5 m cells): at 0.3 m and 0.15 m, with every
-  // cell without returns taken as water, 5% of the area was drivable, in 2,381 pieces, the
-  // largest 58 x 58 m; with these values and the water window, 25%, the largest 180 x 180 m.
+  // On autzen-west outside the development region (airborne lidar, 0.5 m cells), `ecml simulate
+  // --frames 0` prints: with 0.3 m, 0.15 m and every cell without returns taken as water (the
+  // old rule), 3.7% drivable in 1,827 pieces, the largest 2,364 m2; with these defaults 20.4%
+  // in 602 pieces, the largest 33,044 m2.
   double max_above_ground_m = 0.5;  ///< dsm - dtm above this is an obstacle
   double max_slope = 0.15;          ///< dtm rise per metre
   double max_roughness_m = 0.3;     ///< dsm step to a 4-neighbour
