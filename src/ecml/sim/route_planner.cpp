@@ -231,7 +231,10 @@ std::vector<RoutePose> RoutePlanner::Plan(const World& world, int frames, std::u
     for (std::size_t k = 0; k < free_cells.size(); ++k)
       if (sizes[static_cast<std::size_t>(label[static_cast<std::size_t>(free_cells[k])])] >= min_size)
         eligible.push_back(free_cells[k]), eligible_weights.push_back(weights[k]);
-    const int best = label[static_cast<std::size_t>(PickWeighted(eligible, eligible_weights, rng))];
+    // One eligible piece: no draw, so single-piece worlds keep the routes they always had.
+    bool one_piece = true;
+    for (int cell : eligible) one_piece = one_piece && label[static_cast<std::size_t>(cell)] == label[static_cast<std::size_t>(eligible[0])];
+    const int best = label[static_cast<std::size_t>(one_piece ? eligible[0] : PickWeighted(eligible, eligible_weights, rng))];
     std::vector<int> kept;
     std::vector<double> kept_weights;
     for (std::size_t k = 0; k < free_cells.size(); ++k)
