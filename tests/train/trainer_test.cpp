@@ -103,6 +103,13 @@ TEST_F(TrainerTest, DataHasTheTruthOnTheMapAndHoldsOutTheEndOfEachDrive) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("no_such_drive"), std::string::npos) << e.what();
   }
+  // A margin no frame can keep: the drives are skipped (with a warning), then it is an error.
+  try {
+    LoadTrainingData(c, 1000);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("every drive's frames lie within 1000 px"), std::string::npos) << e.what();
+  }
 }
 
 TEST_F(TrainerTest, TinyModelBeatsRandomLocalizationOnHeldOutFrames) {

@@ -1,6 +1,7 @@
 #include "ecml/train/dataset.h"
 
 #include <cmath>
+#include <cstdio>
 #include <algorithm>
 #include <map>
 
@@ -40,6 +41,7 @@ TrainingData LoadTrainingData(const TrainConfig& config, int margin_px) {
     const geo::SatelliteMap& map = *data.maps[static_cast<std::size_t>(found->second)];
     const io::KittiDrive drive = io::ReadKittiDrive(source.drive);
     std::vector<TrainFrame> frames;
+    int inside_map = 0;  // frames on the map, margin or not
     for (std::size_t i = 0; i < drive.frames.size(); i += static_cast<std::size_t>(config.data.frame_stride)) {
       const auto& f = drive.frames[i];
       TrainFrame frame;
@@ -51,19 +53,29 @@ TrainingData LoadTrainingData(const TrainConfig& config, int margin_px) {
       frame.yaw_rad = f.oxts.yaw;
       if (!map.TileFits(frame.cx, frame.cy, window)) {
         ++data.skipped_near_border;
+        inside_map += map.TileFits(frame.cx, frame.cy, 2);
         continue;
       }
       frames.push_back(std::move(frame));
     }
-    if (frames.empty())
-      Fail("drive ", source.drive, ": no frame lies inside map ", source.map, " with a margin of ", margin_px,
-           " px (is it the right map?)");
+    if (frames.empty()) {
+      // No frame inside the map at all: the wrong map. Frames inside it but all too near its
+      // border: this drive cannot be used with this margin, the others may.
+      if (inside_map == 0)
+        Fail("drive ", source.drive, ": no frame lies inside map ", source.map, " (is it the right map?)");
+      ++data.skipped_drives;
+      std::fprintf(stderr, "warning: drive %s: all %zu frames are within %d px of the border of map %s; skipped\n",
+                   source.drive.c_str(), drive.frames.size(), margin_px, source.map.c_str());
+      continue;
+    }
     // The held-out block is the end of the drive: places the training frames did not see.
     const std::size_t n_val = static_cast<std::size_t>(std::floor(config.data.val_fraction * static_cast<double>(frames.size())));
     const std::size_t n_train = frames.size() - n_val;
     data.train.insert(data.train.end(), frames.begin(), frames.begin() + static_cast<std::ptrdiff_t>(n_train));
     data.val.insert(data.val.end(), frames.begin() + static_cast<std::ptrdiff_t>(n_train), frames.end());
   }
+  if (data.train.empty() && data.skipped_drives == static_cast<int>(config.data.sources.size()))
+    Fail("train: every drive's frames lie within ", margin_px, " px of their map's border (a smaller --val-map-px needs less)");
   if (data.train.empty()) Fail("train: no training frames left after holding out validation frames");
   // Spread the validation frames over all sources when they must be thinned.
   if (config.data.max_val_frames >= 0 && data.val.size() > static_cast<std::size_t>(config.data.max_val_frames)) {

@@ -27,6 +27,7 @@ struct TrainingData {
   std::vector<TrainFrame> train;
   std::vector<TrainFrame> val;
   int skipped_near_border = 0;  ///< frames dropped because their candidate window left the map
+  int skipped_drives = 0;       ///< drives dropped because all their frames were too near the border
 };
 
 /// Loads every source (one map per distinct map path). A frame is kept only when the window
