@@ -101,7 +101,6 @@ void Dijkstra(const CostGrid& g, int source, std::vector<float>& cost, std::vect
   }
 }
 
-/// Picks an index with probability proportional to `weights` (all zero: uniformly).
 /// Connected pieces of free coarse cells (8-neighbours, no corner cutting): each free cell's
 /// piece in `label` (-1: blocked), and the size of every piece in cells.
 std::vector<int> LabelPieces(const CostGrid& g, std::vector<int>* label) {
@@ -143,6 +142,7 @@ int MinRoutePieceCells(const std::vector<int>& sizes, double cell_m) {
   return std::max(std::min(largest, square), largest / 20);
 }
 
+/// Picks an index with probability proportional to `weights` (all zero: uniformly).
 int PickWeighted(const std::vector<int>& items, const std::vector<double>& weights, std::mt19937_64& rng) {
   double total = 0;
   for (double v : weights) total += v;
