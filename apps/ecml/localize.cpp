@@ -34,10 +34,11 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 constexpr const char* kDefaultModel = "ecml-ct.ecml";
+constexpr const char* kDefaultProposalModel = "siamese.ecml";
 
 struct LocalizeArgs {
   // Inputs.
-  std::string map, scan, model, oxts, batch, drive;
+  std::string map, scan, model, proposal_model, oxts, batch, drive;
   std::optional<double> map_mpp;
   // Heading prior.
   std::optional<double> heading_deg;
@@ -46,8 +47,9 @@ struct LocalizeArgs {
   std::uint64_t seed = 0;
   int max_frames = 0;
   // Search.
-  std::string search = "two-stage";
+  std::string search = "cascade";
   search::SearchOptions options;
+  search::CascadeOptions cascade;
   std::vector<int> roi;
   std::optional<double> temperature;
   int threads = 0;
@@ -71,24 +73,25 @@ void CheckHeading(double deg, const std::string& what) {
   if (!std::isfinite(deg) || std::abs(deg) > 360.0) Fail(what, " must be within ±360 degrees, got ", deg);
 }
 
-/// The shipped model beside the executable (build/ecml -> ../models) or in the source tree.
-std::string DefaultModelPath() {
+/// The shipped model `name` beside the executable (build/ecml -> ../models) or in the source
+/// tree; throws ecml::Error saying where it looked and what `instead` to do.
+std::string ShippedModelPath(const std::string& name, const std::string& instead) {
   std::vector<fs::path> candidates;
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
   if (!ec) {
-    candidates.push_back(exe.parent_path() / ".." / "models" / kDefaultModel);
-    candidates.push_back(exe.parent_path() / "models" / kDefaultModel);
+    candidates.push_back(exe.parent_path() / ".." / "models" / name);
+    candidates.push_back(exe.parent_path() / "models" / name);
   }
 #ifdef ECML_SOURCE_DIR
-  candidates.push_back(fs::path(ECML_SOURCE_DIR) / "models" / kDefaultModel);
+  candidates.push_back(fs::path(ECML_SOURCE_DIR) / "models" / name);
 #endif
   std::string looked;
   for (const fs::path& c : candidates) {
     if (fs::is_regular_file(c, ec)) return c.lexically_normal().string();
     looked += (looked.empty() ? "" : ", ") + c.lexically_normal().string();
   }
-  Fail("no model: pass --model or train one with ecml train (no ", kDefaultModel, " in ", looked, ")");
+  Fail("no model: ", instead, " (no ", name, " in ", looked, ")");
 }
 
 /// Writes an image through a temporary file in the same folder and a rename: never half-written.
@@ -200,11 +203,11 @@ json PoseJson(const search::PlacedPose& p) {
 /// heading_deg, energy, confidence, covariance_m2, heading_std_deg, entropy, hypotheses,
 /// pairs_scored, seconds (and error_m with a truth).
 json ReportJson(const geo::SatelliteMap& map, const search::SearchResult& r, const search::Posterior& post,
-                const std::optional<double>& error_m) {
+                const std::optional<double>& error_m, double confidence) {
   json j = PoseJson(search::PlacePose(map, r.best.x_px, r.best.y_px, RadToDeg(r.best.heading_rad)));
   if (map.georeferenced()) j["crs"] = map.crs_name();
   j["energy"] = r.energy;
-  j["confidence"] = post.confidence;
+  j["confidence"] = confidence;
   j["covariance_m2"] = {{post.covariance_m2[0], post.covariance_m2[1]}, {post.covariance_m2[2], post.covariance_m2[3]}};
   j["heading_std_deg"] = post.heading_std_deg;
   j["entropy"] = post.entropy;
@@ -222,7 +225,7 @@ json ReportJson(const geo::SatelliteMap& map, const search::SearchResult& r, con
   return j;
 }
 
-std::string Summary(const Frame& f, const json& j, const search::SearchOptions& o) {
+std::string Summary(const Frame& f, const json& j) {
   std::ostringstream s;
   s.setf(std::ios::fixed);
   s.precision(2);
@@ -247,8 +250,17 @@ std::string Summary(const Frame& f, const json& j, const search::SearchOptions& 
   for (const auto& h : j["hypotheses"])
     s << (n++ ? ";" : "") << " " << h["probability"].get<double>() << " at (" << h["x_px"].get<double>() << ", "
       << h["y_px"].get<double>() << ") px " << h["heading_deg"].get<double>() << " deg";
-  s << "\n  search     " << search::SearchMethodName(o.method) << ", " << j["pairs_scored"].get<std::size_t>()
-    << " poses scored in " << j["seconds"].get<double>() << " s, energy " << j["energy"].get<double>() << "\n";
+  s << "\n  search     " << j["search"].get<std::string>() << ", " << j["pairs_scored"].get<std::size_t>()
+    << " poses scored in " << j["seconds"].get<double>() << " s, energy " << j["energy"].get<double>();
+  if (j["stages"].size() > 1) {
+    s << " (";
+    int k = 0;
+    for (const auto& st : j["stages"])
+      s << (k++ ? ", " : "") << st["name"].get<std::string>() << " " << st["pairs"].get<std::size_t>() << " in "
+        << st["seconds"].get<double>() << " s";
+    s << ")";
+  }
+  s << "\n";
   if (j.contains("error_m")) s << "  error      " << j["error_m"].get<double>() << " m from the truth\n";
   return s.str();
 }
@@ -257,12 +269,28 @@ class Localizer {
  public:
   explicit Localizer(const LocalizeArgs& a) : args_(a) {
     if (a.threads > 0) torch::set_num_threads(a.threads);
-    const std::string path = a.model.empty() ? DefaultModelPath() : a.model;
+    const std::string path =
+        a.model.empty() ? ShippedModelPath(kDefaultModel, "pass --model or train one with ecml train") : a.model;
     net_ = model::LoadModelFile(path, torch::kCPU);
     net_->train(false);
     if (a.precision == "bf16") net_->set_precision(model::Precision::kBFloat16);
     renderer_ = std::make_unique<bev::BevRenderer>(model::BevOptionsFor(net_->spec()));
     temperature_ = a.temperature.value_or(net_->spec().temperature);
+    // The cascade: a dense model proposes, the model refines. A dense model alone needs no proposals.
+    if (a.search == "cascade" && !net_->dense()) {
+      const std::string proposal_path =
+          a.proposal_model.empty()
+              ? ShippedModelPath(kDefaultProposalModel,
+                                 "the cascade search needs a dense proposal model: pass --proposal-model (a model "
+                                 "trained with ecml train --model siamese) or use --search two-stage")
+              : a.proposal_model;
+      proposal_ = model::LoadModelFile(proposal_path, torch::kCPU);
+      proposal_->train(false);
+      if (!proposal_->dense())
+        Fail("--proposal-model ", proposal_path, ": a ", proposal_->spec().arch,
+             " model; the cascade's proposals need a dense one (ecml train --model siamese)");
+      proposal_renderer_ = std::make_unique<bev::BevRenderer>(model::BevOptionsFor(proposal_->spec()));
+    }
   }
 
   /// Localizes one frame: its JSON report, and the images when asked for.
@@ -270,11 +298,31 @@ class Localizer {
     const geo::SatelliteMap& map = Map(f.map);
     const PointCloud cloud = io::ReadPointCloud(f.scan);
     search::SearchOptions options = args_.options;
-    options.method = search::ParseSearchMethod(args_.search);
+    // A dense model alone is searched exhaustively: one pass per heading scores every pose.
+    const bool cascade = args_.search == "cascade" && proposal_;
+    options.method = args_.search == "cascade" ? search::SearchMethod::kExhaustive : search::ParseSearchMethod(args_.search);
     options.headings = search::HeadingRange{f.heading_deg, args_.heading_tolerance_deg};
     options.show_progress = progress;
     if (!args_.roi.empty()) options.roi = Roi(map);
-    const search::SearchResult r = search::Localize(*net_, *renderer_, cloud, map, options);
+    search::SearchResult r;
+    json stages = json::array(), cascade_json;
+    double coverage = 1.0;
+    if (cascade) {
+      search::CascadeOptions c = args_.cascade;
+      c.proposal_temperature = proposal_->spec().temperature;
+      search::CascadeResult cr =
+          search::LocalizeCascade(*proposal_, *proposal_renderer_, *net_, *renderer_, cloud, map, options, c);
+      r = std::move(cr.result);
+      coverage = cr.coverage;
+      for (const search::SearchStage& st : cr.stages)
+        stages.push_back({{"name", st.name}, {"pairs", st.pairs}, {"seconds", st.seconds}});
+      cascade_json = {{"proposals", c.proposals}, {"radius_px", c.radius_px}, {"radius_deg", c.radius_deg},
+                      {"nms_px", c.nms_px}, {"coverage", coverage}};
+    } else {
+      r = search::Localize(*net_, *renderer_, cloud, map, options);
+      stages.push_back({{"name", net_->dense() ? "dense" : search::SearchMethodName(options.method)},
+                        {"pairs", r.pairs_scored}, {"seconds", r.seconds}});
+    }
     const search::Posterior post = search::ComputePosterior(r, map.mpp(), temperature_);
 
     std::optional<PixelXY> truth_px;
@@ -286,8 +334,13 @@ class Localizer {
       truth_px = map.LatLonToPixel(*f.truth_lat_lon);
       error_m = search::PositionErrorM(map, PixelXY{r.best.x_px, r.best.y_px}, map.PixelToCrs(*truth_px));
     }
-    json j = ReportJson(map, r, post, error_m);
-    j["search"] = search::SearchMethodName(options.method);
+    // The cascade's confidence: the scorer's posterior mass near the best pose, times the share
+    // of the proposal posterior that the scorer looked at.
+    json j = ReportJson(map, r, post, error_m, post.confidence * coverage);
+    j["search"] = cascade ? "cascade" : net_->dense() && args_.search == "cascade" ? "exhaustive"
+                                                                                  : search::SearchMethodName(options.method);
+    j["stages"] = stages;
+    if (cascade) j["cascade"] = cascade_json;
     // Images last, each atomically: nothing is written unless the whole frame succeeded.
     if (!args_.heatmap.empty())
       WriteImageAtomically(args_.heatmap,
@@ -323,6 +376,8 @@ class Localizer {
   const LocalizeArgs& args_;
   std::shared_ptr<model::EnergyNet> net_;
   std::unique_ptr<bev::BevRenderer> renderer_;
+  std::shared_ptr<model::EnergyNet> proposal_;  // the cascade's dense proposal model
+  std::unique_ptr<bev::BevRenderer> proposal_renderer_;
   double temperature_ = 1.0;
   std::string map_path_;
   geo::SatelliteMap map_;
@@ -348,8 +403,9 @@ void CheckArgs(const LocalizeArgs& a) {
   if (!a.truth.empty() && a.truth.size() != 2) Fail("--truth takes E,N (2 numbers), got ", a.truth.size());
   if (a.temperature && !(*a.temperature > 0)) Fail("--temperature must be > 0, got ", *a.temperature);
   if (a.precision != "fp32" && a.precision != "bf16") Fail("--precision must be fp32 or bf16, got ", a.precision);
-  search::ParseSearchMethod(a.search);
+  if (a.search != "cascade") search::ParseSearchMethod(a.search);
   search::ValidateSearchOptions(a.options);
+  search::ValidateCascadeOptions(a.cascade);
 }
 
 void RunMany(Localizer& localizer, const std::vector<Frame>& frames, bool progress) {
@@ -401,7 +457,7 @@ void Run(const LocalizeArgs& a) {
   if (a.json)
     std::printf("%s\n", j.dump().c_str());
   else
-    std::printf("%s", Summary(frames[0], j, a.options).c_str());
+    std::printf("%s", Summary(frames[0], j).c_str());
 }
 
 void Setup(CLI::App& root) {
@@ -417,8 +473,27 @@ void Setup(CLI::App& root) {
   cmd->add_option("--heading-tolerance", a->heading_tolerance_deg, "search the prior ± this many degrees, at 1 degree steps")
       ->capture_default_str();
   cmd->add_option("--oxts", a->oxts, "take the heading prior from this OXTS record's yaw (its position is ignored)");
-  cmd->add_option("--model", a->model, "model file (.ecml); default: the shipped models/ecml-ct.ecml");
-  cmd->add_option("--search", a->search, "search method: two-stage (paper Sec. III-D) or exhaustive")->capture_default_str();
+  cmd->add_option("--model", a->model,
+                  "model file (.ecml); default: the shipped models/ecml-ct.ecml (the cascade's refining model)");
+  cmd->add_option("--search", a->search,
+                  "search method: cascade (a dense model proposes over every pose, --model refines the best "
+                  "--proposals neighbourhoods), two-stage (paper Sec. III-D) or exhaustive; a dense --model "
+                  "(siamese) alone is searched exhaustively under cascade")
+      ->capture_default_str();
+  cmd->add_option("--proposal-model", a->proposal_model,
+                  "cascade: the dense proposal model (.ecml, ecml train --model siamese); default: the shipped "
+                  "models/siamese.ecml");
+  cmd->add_option("--proposals", a->cascade.proposals, "cascade: N distinct proposal poses refined by --model")
+      ->capture_default_str();
+  cmd->add_option("--proposal-radius-px", a->cascade.radius_px,
+                  "cascade: refine +- this many pixels around each proposal, at 1 px")
+      ->capture_default_str();
+  cmd->add_option("--proposal-radius-deg", a->cascade.radius_deg,
+                  "cascade: refine +- this many degrees around each proposal, at 1 deg")
+      ->capture_default_str();
+  cmd->add_option("--proposal-nms-px", a->cascade.nms_px,
+                  "cascade: proposals closer than this many pixels count as one")
+      ->capture_default_str();
   cmd->add_flag("--json", a->json, "print one JSON object instead of the readable summary");
   cmd->add_option("--map-mpp", a->map_mpp, "metres per pixel of a map without georeference (plain image)");
   cmd->add_option("--batch", a->batch,

@@ -123,6 +123,15 @@ void Run(SimulateArgs a) {
                             {"frames_per_drive", a.sim.frames}, {"spacing_m", a.sim.route.spacing_m},
                             {"lidar", {{"beams", a.sim.lidar.beams}, {"azimuth_step_deg", a.sim.lidar.azimuth_step_deg},
                                        {"max_range_m", a.sim.lidar.max_range_m}, {"sensor_height_m", a.sim.sensor_height_m}}}};
+  if (a.sim.randomize.enabled) {
+    const sim::SensorRandomization& r = a.sim.randomize;
+    summary["lidar"]["randomized"] = {{"beams", {r.min_beams, r.max_beams}}, {"top_deg", {r.min_top_deg, r.max_top_deg}},
+                                      {"bottom_deg", {r.min_bottom_deg, r.max_bottom_deg}},
+                                      {"azimuth_step_deg", {r.min_azimuth_step_deg, r.max_azimuth_step_deg}},
+                                      {"height_m", {r.min_height_m, r.max_height_m}},
+                                      {"max_range_noise_m", r.max_range_noise_m}, {"max_dropout", r.max_dropout},
+                                      {"max_occluders", r.max_occluders}};
+  }
   const sim::DrivablePieces pieces = sim::RoutePlanner(a.sim.route).Pieces(world);
   std::printf("drivable ground: %.1f%% of the world in %d pieces, the largest %.0f m2; %d big enough for a route\n",
               100.0 * pieces.drivable_share, pieces.pieces, pieces.largest_m2, pieces.route_pieces);
@@ -194,6 +203,23 @@ void Setup(CLI::App& root) {
   cmd->add_option("--range-noise-m", l.range_noise_m, "lidar: Gaussian range noise sigma, metres")->capture_default_str();
   cmd->add_option("--dropout", l.dropout, "lidar: probability a return is lost, 0..1")->capture_default_str();
   cmd->add_option("--sensor-height-m", a->sim.sensor_height_m, "lidar height above the ground model, metres")->capture_default_str();
+  sim::SensorRandomization& r = a->sim.randomize;
+  cmd->add_flag("--randomize-sensor", r.enabled,
+                "every frame draws its own sensor: beams, vertical field of view, azimuth step, mounting height, "
+                "range noise, dropout and occluded sectors, uniformly within the --rand-* ranges (written to "
+                "drive_NNNN/sensors.csv); the other lidar options stay fixed");
+  cmd->add_option("--rand-min-beams", r.min_beams, "randomized sensor: fewest beams")->capture_default_str();
+  cmd->add_option("--rand-max-beams", r.max_beams, "randomized sensor: most beams")->capture_default_str();
+  cmd->add_option("--rand-min-height-m", r.min_height_m, "randomized sensor: lowest mounting, metres")->capture_default_str();
+  cmd->add_option("--rand-max-height-m", r.max_height_m, "randomized sensor: highest mounting, metres")->capture_default_str();
+  cmd->add_option("--rand-min-azimuth-step-deg", r.min_azimuth_step_deg, "randomized sensor: finest azimuth step, degrees")
+      ->capture_default_str();
+  cmd->add_option("--rand-max-azimuth-step-deg", r.max_azimuth_step_deg, "randomized sensor: coarsest azimuth step, degrees")
+      ->capture_default_str();
+  cmd->add_option("--rand-max-dropout", r.max_dropout, "randomized sensor: highest dropout, 0..1")->capture_default_str();
+  cmd->add_option("--rand-max-occluders", r.max_occluders, "randomized sensor: most occluded sectors per scan")
+      ->capture_default_str();
+
   // Procedural worlds.
   cmd->add_option("--map-size-m", a->map_size_m, "procedural: side of the square world, metres")->capture_default_str();
   cmd->add_option("--mpp", a->mpp, "procedural: metres per cell of the world's rasters")->capture_default_str();

@@ -53,6 +53,23 @@ std::vector<train::DriveSource> Sources(const TrainArgs& a) {
   return out;
 }
 
+/// The --evaluate-only summary line: the paper protocol's numbers against the random baseline.
+void PrintEvaluation(const std::string& model, const nlohmann::json& r) {
+  char calibration[64] = "none";
+  if (!r["confident_within_10_px"].is_null())
+    std::snprintf(calibration, sizeof calibration, "%.0f%%", 100.0 * r["confident_within_10_px"].get<double>());
+  std::printf("%s: %d waypoints, %d-px maps, heading noise ±%.0f deg: mean error %.2f px (%.1f m; |x| %.2f, |y| %.2f), "
+              "median %.2f px, within 5 / 10 px %.0f%% / %.0f%%, heading %.2f deg; random %.2f px; "
+              "confidence %.2f mean, %d fixes >= %.1f (%s of them within 10 px); %.1f s per query\n",
+              model.c_str(), r["waypoints"].get<int>(), r["map_px"].get<int>(), r["heading_noise_deg"].get<double>(),
+              r["mean_error_px"].get<double>(), r["mean_error_m"].get<double>(), r["mean_error_x_px"].get<double>(),
+              r["mean_error_y_px"].get<double>(), r["median_error_px"].get<double>(),
+              100.0 * r["within_5_px"].get<double>(), 100.0 * r["within_10_px"].get<double>(),
+              r["mean_error_deg"].get<double>(), r["mean_random_error_px"].get<double>(),
+              r["mean_confidence"].get<double>(), r["confident_count"].get<int>(), r["confident_at"].get<double>(),
+              calibration, r["median_seconds_per_query"].get<double>());
+}
+
 void Run(TrainArgs& a) {
   train::TrainConfig config;
   if (!a.config_file.empty()) config = train::LoadTrainConfig(a.config_file, config);
@@ -66,12 +83,7 @@ void Run(TrainArgs& a) {
   if (!a.evaluate_model.empty()) {
     train::EvaluateOptions options{a.evaluate_model, a.waypoints, !a.no_progress};
     const nlohmann::json result = train::EvaluateModel(config, options);
-    std::printf("%s: %d waypoints, %d-px maps, heading noise ±%.0f deg: mean error %.2f px (%.1f m), median %.2f px, "
-                "heading %.2f deg; random %.2f px\n",
-                a.evaluate_model.c_str(), result["waypoints"].get<int>(), config.validation.map_px,
-                config.validation.heading_noise_deg, result["mean_error_px"].get<double>(),
-                result["mean_error_m"].get<double>(), result["median_error_px"].get<double>(),
-                result["mean_error_deg"].get<double>(), result["mean_random_error_px"].get<double>());
+    PrintEvaluation(a.evaluate_model, result);
     if (!a.evaluate_json.empty()) WriteFileAtomic(a.evaluate_json, result.dump(2) + "\n");
     return;
   }
@@ -123,7 +135,7 @@ void Setup(CLI::App& root) {
       ->check(CLI::ExistingFile);
   cmd->add_flag("--resume", a->resume, "continue from the newest OUT/ckpt_*.ckpt (same result as an uninterrupted run)");
   cmd->add_flag("--no-progress", a->no_progress, "no progress bar");
-  Flag<std::string>(*cmd, *a, "--model", f.model.arch, "architecture: ecml-ct (CCT-2/3x2), cct-4, cct-7, ecml-cnn",
+  Flag<std::string>(*cmd, *a, "--model", f.model.arch, "architecture: ecml-ct (CCT-2/3x2), cct-4, cct-7, ecml-cnn, siamese (dense two-tower)",
                     [](auto& c, auto& v) { c.model.arch = v; });
   Flag<std::string>(*cmd, *a, "--arch-options", f.model.arch_options,
                     "JSON object of architecture options, e.g. '{\"embed_dim\": 32}'",

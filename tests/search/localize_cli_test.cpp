@@ -96,11 +96,17 @@ class LocalizeCli : public ::testing::Test {
     auto net = model::CreateEnergyNet(spec, torch::kCPU);
     model_ = dir_.file("tiny.ecml");
     model::SaveModelFile(model_, *net);
-    common_ = " --model " + model_ + " --heading 20 --heading-tolerance 1 --threads 1 --no-progress ";
+    model::ModelSpec dense_spec = spec;
+    dense_spec.arch = "siamese";
+    dense_spec.arch_options = {{"hidden", 8}, {"embed", 4}, {"layers", 2}};
+    proposal_ = dir_.file("tiny-siamese.ecml");
+    model::SaveModelFile(proposal_, *model::CreateEnergyNet(dense_spec, torch::kCPU));
+    common_ = " --model " + model_ + " --proposal-model " + proposal_ +
+              " --heading 20 --heading-tolerance 1 --threads 1 --no-progress ";
   }
 
   ecml::testing::TempDir dir_;
-  std::string map_, plain_, scan_, ground_, model_, common_;
+  std::string map_, plain_, scan_, ground_, model_, proposal_, common_;
 };
 
 TEST_F(LocalizeCli, JsonReportHasTheContractFieldsInConsistentFrames) {
@@ -144,18 +150,58 @@ TEST_F(LocalizeCli, JsonReportHasTheContractFieldsInConsistentFrames) {
 }
 
 TEST_F(LocalizeCli, TwoStageSummaryIsReadable) {
-  const Outcome o = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + common_);
+  const Outcome o = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + " --model " + model_ +
+                                   " --heading 20 --heading-tolerance 1 --threads 1 --no-progress --search two-stage");
   ASSERT_EQ(o.rc, 0) << o.err;
   EXPECT_NE(o.out.find("confidence"), std::string::npos) << o.out;
   EXPECT_NE(o.out.find("two-stage"), std::string::npos) << o.out;
   EXPECT_NE(o.out.find("EPSG:32632"), std::string::npos) << o.out;
 }
 
+// The default search: the dense model scores all 17 x 17 x 3 poses, the CCT the neighbourhoods
+// of its best distinct proposals; the JSON names both stages, and the confidence includes the
+// proposal posterior's coverage.
+TEST_F(LocalizeCli, CascadeIsTheDefaultAndReportsItsStages) {
+  const Outcome o = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + common_ +
+                                   "--json --proposals 2 --proposal-radius-px 1 --proposal-radius-deg 0 --proposal-nms-px 4");
+  ASSERT_EQ(o.rc, 0) << o.err;
+  const json j = json::parse(o.out);
+  EXPECT_EQ(j["search"], "cascade");
+  ASSERT_EQ(j["stages"].size(), 2u);
+  EXPECT_EQ(j["stages"][0]["name"], "proposal");
+  EXPECT_EQ(j["stages"][0]["pairs"].get<int>(), 17 * 17 * 3);
+  EXPECT_EQ(j["stages"][1]["name"], "refine");
+  const int refined = j["stages"][1]["pairs"].get<int>();
+  EXPECT_GE(refined, 2);           // two proposals at least 4 px apart, each at least itself
+  EXPECT_LE(refined, 2 * 3 * 3);   // +-1 px, one heading each
+  EXPECT_EQ(j["pairs_scored"].get<int>(), 17 * 17 * 3 + refined);
+  const double coverage = j["cascade"]["coverage"];
+  EXPECT_GT(coverage, 0.0);
+  EXPECT_LE(coverage, 1.0 + 1e-9);
+  EXPECT_LE(j["confidence"].get<double>(), coverage + 1e-9);
+  EXPECT_GE(j["heading_deg"].get<double>(), 19.0);
+  EXPECT_LE(j["heading_deg"].get<double>(), 21.0);
+  // A dense --model alone is searched exhaustively, in one stage.
+  const Outcome d = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + " --model " + proposal_ +
+                                   " --heading 20 --heading-tolerance 1 --threads 1 --no-progress --json");
+  ASSERT_EQ(d.rc, 0) << d.err;
+  const json dj = json::parse(d.out);
+  EXPECT_EQ(dj["search"], "exhaustive");
+  ASSERT_EQ(dj["stages"].size(), 1u);
+  EXPECT_EQ(dj["stages"][0]["name"], "dense");
+  EXPECT_EQ(dj["pairs_scored"].get<int>(), 17 * 17 * 3);
+  // A CCT as the proposal model is refused with the reason.
+  const Outcome bad = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + " --model " + model_ + " --proposal-model " +
+                                     model_ + " --heading 20 --no-progress");
+  EXPECT_NE(bad.rc, 0);
+  EXPECT_NE(bad.err.find("the cascade's proposals need a dense one"), std::string::npos) << bad.err;
+}
+
 TEST_F(LocalizeCli, BatchWritesOneJsonLinePerFrame) {
   const std::string manifest = dir_.file("frames.csv");
   std::ofstream(manifest) << "map,scan,heading_deg\nmap.tif,scan.bin,20\nplain.tif,scan.bin,\n" << map_ << ",scan.bin,-90\n";
   const Outcome o = Ecml(dir_, "--batch " + manifest + " --model " + model_ + " --map-mpp 1.83 --heading-tolerance 1 --threads 1 --no-progress" +
-                                   " --stride-px 8 --stride-deg 45 --top-k 2 --refine-px 1 --refine-deg 1");
+                                   " --search two-stage --stride-px 8 --stride-deg 45 --top-k 2 --refine-px 1 --refine-deg 1");
   ASSERT_EQ(o.rc, 0) << o.err;
   std::istringstream lines(o.out);
   std::string line;
@@ -193,7 +239,7 @@ TEST_F(LocalizeCli, DriveUsesEachFramesOxtsYawAsThePrior) {
   }
   stamps.close();
   const Outcome o = Ecml(dir_, "--drive " + drive.string() + " --map " + map_ + " --model " + model_ +
-                                   " --heading-tolerance 1 --heading-noise 5 --seed 3 --threads 1 --no-progress");
+                                   " --proposal-model " + proposal_ + " --heading-tolerance 1 --heading-noise 5 --seed 3 --threads 1 --no-progress");
   ASSERT_EQ(o.rc, 0) << o.err;
   std::istringstream lines(o.out);
   std::string line;
@@ -253,7 +299,7 @@ TEST_F(LocalizeCli, MapSmallerThanOneTileIsAnError) {
 TEST_F(LocalizeCli, UnreadableModelFileIsAnError) {
   const std::string bad = dir_.file("bad.ecml");
   std::ofstream(bad) << "not a model";
-  const Outcome o = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + " --model " + bad + " --heading 0");
+  const Outcome o = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + " --model " + bad + " --heading 0 --search two-stage");
   EXPECT_NE(o.rc, 0);
   EXPECT_NE(o.err.find(bad), std::string::npos) << o.err;
   EXPECT_EQ(o.err.find("internal error"), std::string::npos) << o.err;

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <set>
 
 #include "ecml/geo/satellite_map.h"
 #include "ecml/io/kitti_drive.h"
@@ -152,6 +153,79 @@ TEST(Simulator, WrittenMapAndDriveLineUp) {
     EXPECT_NEAR(from_oxts.x, want.x, 0.02);
     EXPECT_NEAR(from_oxts.y, want.y, 0.02);
   }
+}
+
+TEST(SensorRandomization, EveryFrameDrawsItsOwnSensorWithinTheRanges) {
+  SensorRandomization r;
+  r.enabled = true;
+  std::set<int> beams;
+  for (std::uint64_t seed = 0; seed < 200; ++seed) {
+    const FrameSensor s = DrawFrameSensor(r, LidarOptions{}, seed);
+    EXPECT_GE(s.lidar.beams, r.min_beams);
+    EXPECT_LE(s.lidar.beams, r.max_beams);
+    EXPECT_GE(s.height_m, r.min_height_m);
+    EXPECT_LE(s.height_m, r.max_height_m);
+    EXPECT_GE(s.lidar.azimuth_step_deg, r.min_azimuth_step_deg);
+    EXPECT_LE(s.lidar.azimuth_step_deg, r.max_azimuth_step_deg);
+    EXPECT_LT(s.lidar.min_elevation_deg, s.lidar.max_elevation_deg);
+    EXPECT_LE(static_cast<int>(s.occluders.size()), r.max_occluders);
+    EXPECT_EQ(s.lidar.max_range_m, LidarOptions{}.max_range_m);  // not randomized
+    beams.insert(s.lidar.beams);
+    const FrameSensor again = DrawFrameSensor(r, LidarOptions{}, seed);
+    EXPECT_EQ(again.lidar.beams, s.lidar.beams);
+    EXPECT_EQ(again.height_m, s.height_m);
+  }
+  EXPECT_GT(beams.size(), 50u);
+}
+
+TEST(SensorRandomization, OccluderHidesOnlyItsSectorBeyondItsRange) {
+  PointCloud cloud;
+  cloud.has_intensity = true;
+  for (double az = -170; az <= 180; az += 10)
+    for (double range : {2.0, 8.0, 20.0})
+      cloud.points.push_back({static_cast<float>(range * std::cos(az * kPi / 180)),
+                              static_cast<float>(range * std::sin(az * kPi / 180)), 0.5f, 0.3f});
+  // A sector 20 deg wide around +90 deg (left), from 5 m on: hides the 8 and 20 m points at
+  // 80, 90 and 100 deg.
+  const PointCloud out = Occlude(cloud, {{kPi / 2, 10.5 * kPi / 180, 5.0}});
+  EXPECT_EQ(out.size(), cloud.size() - 6);
+  EXPECT_TRUE(out.has_intensity);
+  for (const auto& p : out.points) {
+    const double az = std::atan2(p.y, p.x) * 180 / kPi, range = std::hypot(p.x, p.y);
+    EXPECT_FALSE(range > 5 && az > 79 && az < 101) << az << " deg, " << range << " m";
+  }
+}
+
+TEST(Simulator, RandomizedSensorLogsEachFramesSensorAndChangesTheScans) {
+  const World world = SmallTown(5);
+  testing::TempDir fixed_dir, random_dir;
+  SimulationOptions o = Fast(4, 9);
+  Simulator(o).Run(world, fixed_dir.path().string());
+  o.randomize.enabled = true;
+  o.randomize.min_azimuth_step_deg = 0.8;  // keep the test fast
+  o.randomize.max_azimuth_step_deg = 1.5;
+  o.randomize.max_beams = 48;
+  Simulator(o).Run(world, random_dir.path().string());
+  std::ifstream log(random_dir.path() / "drive_0000" / "sensors.csv");
+  ASSERT_TRUE(log) << "no sensors.csv";
+  std::string line;
+  std::getline(log, line);
+  EXPECT_EQ(line.rfind("frame,beams,", 0), 0u) << line;
+  int rows = 0;
+  std::set<std::string> beams;
+  while (std::getline(log, line)) {
+    ++rows;
+    beams.insert(line.substr(line.find(',') + 1, line.find(',', line.find(',') + 1) - line.find(',') - 1));
+  }
+  EXPECT_EQ(rows, 4);
+  EXPECT_GT(beams.size(), 1u);
+  EXPECT_FALSE(fs::exists(fixed_dir.path() / "drive_0000" / "sensors.csv"));
+  // Same routes (the route seed is unchanged), other scans.
+  const auto fixed = io::ReadKittiDrive((fixed_dir.path() / "drive_0000").string());
+  const auto randomized = io::ReadKittiDrive((random_dir.path() / "drive_0000").string());
+  ASSERT_EQ(fixed.frames.size(), randomized.frames.size());
+  EXPECT_DOUBLE_EQ(fixed.frames[0].oxts.lat, randomized.frames[0].oxts.lat);
+  EXPECT_NE(io::ReadPointCloud(fixed.frames[0].scan_path).size(), io::ReadPointCloud(randomized.frames[0].scan_path).size());
 }
 
 TEST(Simulator, RejectsBadOptions) {

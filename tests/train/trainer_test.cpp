@@ -18,6 +18,7 @@
 #include "ecml/train/checkpoint.h"
 #include "ecml/train/dataset.h"
 #include "ecml/train/evaluate.h"
+#include "simulated_drives.h"
 #include "testing.h"
 
 namespace ecml::train {
@@ -28,23 +29,7 @@ class TrainerTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = new testing::TempDir();
-    sim::ProceduralOptions world_options;
-    world_options.kind = sim::WorldKind::kSuburb;
-    world_options.seed = 5;
-    world_options.size_m = 500.0;
-    const sim::World world = sim::GenerateProceduralWorld(world_options);
-    sim::WriteWorldRasters(world, dir_->path().string(), "map.tif");
-    sim::SimulationOptions options;
-    options.frames = 60;
-    options.drives = 2;
-    options.seed = 9;
-    options.route.spacing_m = 4.0;
-    options.route.min_leg_m = 120.0;
-    options.lidar.beams = 16;
-    options.lidar.azimuth_step_deg = 0.8;
-    options.lidar.max_range_m = 80.0;
-    options.progress = false;
-    sim::Simulator(options).Run(world, dir_->path().string());
+    testing::WriteSimulatedDrives(dir_->path().string(), {});
   }
   static void TearDownTestSuite() {
     delete dir_;
@@ -190,6 +175,34 @@ TEST_F(TrainerTest, TinyModelBeatsRandomLocalizationOnHeldOutFrames) {
   const nlohmann::json j = EvaluateModel(e, eo);
   EXPECT_EQ(j["waypoints"].get<int>(), 4);
   EXPECT_EQ(j["frames"].size(), 4u);
+}
+
+TEST_F(TrainerTest, TinyDenseSiameseBeatsRandomLocalizationOnHeldOutFrames) {
+  // The dense two-tower energy: every position of a 64-px window is a candidate (the softmax
+  // runs over the whole correlation volume), validation searches exhaustively.
+  TrainConfig c = TinyConfig(dir_->file("siamese"));
+  c.model.arch = "siamese";
+  c.model.arch_options = R"({"hidden": 16, "embed": 8, "layers": 3})";
+  c.candidates.dense_radius_px = 16;
+  c.candidates.random = 8;
+  c.optim.loss = "ce";
+  c.schedule.epochs = 3;
+  c.schedule.time_limit_min = 1.5;
+  c.schedule.val_every = 1000000;
+  c.data.max_val_frames = 8;
+  c.validation.search = "exhaustive";
+  TrainRunOptions options;
+  options.progress = false;
+  const TrainSummary s = Train(c, options);
+  ASSERT_GT(s.final_validation.frames, 5);
+  const auto& v = s.final_validation;
+  std::printf("tiny siamese: %lld steps, %.1f pairs/s; held-out error %.2f px (median %.2f), heading %.2f deg; "
+              "random %.2f px; T %.3g\n",
+              static_cast<long long>(s.steps_done), s.pairs_per_second, v.mean_error_px, v.median_error_px,
+              v.mean_error_deg, v.mean_random_error_px, s.temperature);
+  EXPECT_LT(v.mean_error_px, 0.5 * v.mean_random_error_px);
+  const auto net = model::LoadModelFile((fs::path(c.out_dir) / "model.ecml").string(), torch::kCPU);
+  EXPECT_TRUE(net->dense());
 }
 
 TEST_F(TrainerTest, ResumeGivesTheSameWeightsAsAnUninterruptedRun) {

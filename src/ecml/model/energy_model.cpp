@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "ecml/core/error.h"
 #include "ecml/model/window_tiles.h"
 
 namespace ecml::model {
@@ -23,6 +24,14 @@ torch::Tensor EnergyModel::ScoreWindow(const torch::Tensor& lidar, const torch::
   }
   if (scores.empty()) return torch::empty({0}, window_d.options());
   return torch::cat(scores);
+}
+
+torch::Tensor EnergyModel::MapFeatures(const torch::Tensor&) {
+  Fail("this energy model is not dense: it scores tiles, not whole maps");
+}
+
+torch::Tensor EnergyModel::ScoreAllPositions(const torch::Tensor&, const torch::Tensor&) {
+  Fail("this energy model is not dense: it scores tiles, not whole maps");
 }
 
 }  // namespace ecml::model

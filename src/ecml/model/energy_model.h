@@ -24,6 +24,17 @@ class EnergyModel {
   virtual torch::Tensor ScoreWindow(const torch::Tensor& lidar, const torch::Tensor& window,
                                     const torch::Tensor& top_left, int batch = 256);
 
+  /// Dense (two-tower) models score every position of a map at once: E(x, y) is a correlation
+  /// of satellite features with a lidar template (OrienterNet-style). Default: not dense.
+  virtual bool dense() const { return false; }
+  /// Features of a whole satellite map [3, H, W] (RGB in [0, 1]) for ScoreAllPositions; computed
+  /// once per map. Throws unless dense().
+  virtual torch::Tensor MapFeatures(const torch::Tensor& map);
+  /// Scores of every tile position for each BEV: lidar [T, Cl, d, d] and features of an H x W
+  /// map -> [T, H - d + 1, W - d + 1]; element [t, y, x] scores the tile whose top-left pixel
+  /// is (x, y). Throws unless dense().
+  virtual torch::Tensor ScoreAllPositions(const torch::Tensor& lidar, const torch::Tensor& features);
+
   virtual int tile_px() const = 0;         ///< d
   virtual int lidar_channels() const = 0;  ///< Cl
   virtual torch::Device device() const = 0;

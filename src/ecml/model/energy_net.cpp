@@ -30,7 +30,7 @@ bool IsCctName(const std::string& arch) { return arch == "ecml-ct" || arch.rfind
 }  // namespace
 
 bool IsKnownArch(const std::string& arch) {
-  if (arch == "ecml-cnn") return true;
+  if (arch == "ecml-cnn" || arch == "siamese") return true;
   if (!IsCctName(arch)) return false;
   try {
     CctOptionsFor(arch);
@@ -83,6 +83,22 @@ CnnEnergyOptions CnnOptionsForSpec(const ModelSpec& spec) {
     Fail("arch_options of '", spec.arch, "': need num_down >= 1, base_channels >= 1, num_blocks >= 0");
   if ((spec.tile_px >> o.num_down()) < 1)
     Fail("arch_options of '", spec.arch, "': ", o.num_down(), " down-convs do not fit a ", spec.tile_px, "-px tile");
+  return o;
+}
+
+SiameseOptions SiameseOptionsForSpec(const ModelSpec& spec) {
+  SiameseOptions o;
+  o.lidar_channels(spec.lidar_channels()).image_size(spec.tile_px);
+  for (const auto& [key, value] : spec.arch_options.items()) {
+    auto i64 = [&] { return OptionValue<int64_t>(value, key, spec.arch); };
+    if (key == "hidden") o.hidden(i64());
+    else if (key == "embed") o.embed(i64());
+    else if (key == "layers") o.layers(i64());
+    else if (key == "init_scale") o.init_scale(OptionValue<double>(value, key, spec.arch));
+    else Fail("arch_options of '", spec.arch, "': unknown option '", key, "'");
+  }
+  if (o.hidden() < 1 || o.embed() < 1 || o.layers() < 1 || o.layers() > 8 || !(o.init_scale() > 0))
+    Fail("arch_options of '", spec.arch, "': need hidden, embed >= 1, 1 <= layers <= 8, init_scale > 0");
   return o;
 }
 
@@ -142,8 +158,11 @@ EnergyNet::EnergyNet(ModelSpec spec, torch::Device device) : spec_(std::move(spe
   } else if (IsCctName(spec_.arch)) {
     cct_ = Cct(CctOptionsForSpec(spec_));
     module_ = cct_.ptr();
+  } else if (spec_.arch == "siamese") {
+    siamese_ = Siamese(SiameseOptionsForSpec(spec_));
+    module_ = siamese_.ptr();
   } else {
-    Fail("unknown model architecture '", spec_.arch, "' (ecml-ct, cct-4, cct-7, ecml-cnn)");
+    Fail("unknown model architecture '", spec_.arch, "' (ecml-ct, cct-4, cct-7, ecml-cnn, siamese)");
   }
   module_->to(device_);
   max_chunk_ = DefaultChunk(device_);
@@ -170,7 +189,10 @@ void EnergyNet::to(torch::Device device) {
   max_chunk_ = DefaultChunk(device_);
 }
 
-torch::nn::Conv2d& EnergyNet::FirstConv() { return cct_ ? cct_->first_conv() : cnn_->first_conv(); }
+torch::nn::Conv2d& EnergyNet::FirstConv() {
+  ECML_CHECK(cct_ || cnn_, "the split first conv needs a CCT or ECML-CNN, not ", spec_.arch);
+  return cct_ ? cct_->first_conv() : cnn_->first_conv();
+}
 
 torch::Tensor EnergyNet::ForwardFromFirstConv(const torch::Tensor& conv1_out) {
   return cct_ ? cct_->forward_from_first_conv(conv1_out) : cnn_->forward_from_first_conv(conv1_out);
@@ -178,8 +200,58 @@ torch::Tensor EnergyNet::ForwardFromFirstConv(const torch::Tensor& conv1_out) {
 
 torch::Tensor EnergyNet::Forward(const torch::Tensor& input) {
   Bf16Autocast autocast(precision_ == Precision::kBFloat16, device_);
-  auto out = cct_ ? cct_->forward(input) : cnn_->forward(input);
+  auto out = cct_ ? cct_->forward(input) : cnn_ ? cnn_->forward(input) : siamese_->forward(input);
   return out.to(torch::kFloat);
+}
+
+torch::Tensor EnergyNet::NormalizeChannels(const torch::Tensor& x, int64_t first_channel) const {
+  auto xf = x.to(device_, torch::kFloat);
+  if (spec_.mean.empty()) return xf;
+  const int64_t c = x.size(1);
+  auto opts = torch::TensorOptions().dtype(torch::kFloat).device(device_);
+  auto mean = torch::tensor(spec_.mean, opts).narrow(0, first_channel, c).view({1, c, 1, 1});
+  auto stdev = torch::tensor(spec_.stdev, opts).narrow(0, first_channel, c).view({1, c, 1, 1});
+  return (xf - mean) / stdev;
+}
+
+torch::Tensor EnergyNet::NormalizeLidar(const torch::Tensor& lidar) const {
+  TORCH_CHECK(lidar.dim() == 4 && lidar.size(1) == lidar_channels(), "NormalizeLidar: [B, ",
+              lidar_channels(), ", h, w] expected, got ", lidar.sizes());
+  return NormalizeChannels(lidar, 0);
+}
+
+torch::Tensor EnergyNet::NormalizeSat(const torch::Tensor& sat) const {
+  TORCH_CHECK(sat.dim() == 4 && sat.size(1) == 3, "NormalizeSat: [B, 3, h, w] expected, got ", sat.sizes());
+  return NormalizeChannels(sat, lidar_channels());
+}
+
+torch::Tensor EnergyNet::MapFeatures(const torch::Tensor& map) {
+  if (!siamese_) return EnergyModel::MapFeatures(map);
+  TORCH_CHECK(map.dim() == 3 && map.size(0) == 3, "MapFeatures: map [3, H, W] expected, got ", map.sizes());
+  Bf16Autocast autocast(precision_ == Precision::kBFloat16, device_);
+  return siamese_->SatFeatures(NormalizeSat(map.unsqueeze(0)))[0];
+}
+
+torch::Tensor EnergyNet::ScoreAllPositions(const torch::Tensor& lidar, const torch::Tensor& features) {
+  if (!siamese_) return EnergyModel::ScoreAllPositions(lidar, features);
+  torch::Tensor templates;
+  {
+    Bf16Autocast autocast(precision_ == Precision::kBFloat16, device_);
+    templates = siamese_->LidarTemplates(NormalizeLidar(lidar));
+  }
+  return CorrelateValid(features, templates);
+}
+
+torch::Tensor EnergyNet::ScoreWindowDense(const torch::Tensor& lidar, const torch::Tensor& window,
+                                          const torch::Tensor& top_left) {
+  auto scores = ScoreAllPositions(lidar.unsqueeze(0), MapFeatures(window))[0];  // [H - d + 1, W - d + 1]
+  auto tl = top_left.to(device_, torch::kInt64);
+  TORCH_CHECK(tl.dim() == 2 && tl.size(1) == 2, "ScoreWindow: top_left [N, 2] expected, got ", tl.sizes());
+  if (tl.size(0) == 0) return torch::empty({0}, scores.options());
+  const int64_t max_x = tl.select(1, 0).max().item<int64_t>(), max_y = tl.select(1, 1).max().item<int64_t>();
+  TORCH_CHECK(tl.min().item<int64_t>() >= 0 && max_x < scores.size(1) && max_y < scores.size(0),
+              "ScoreWindow: a tile leaves the ", window.size(2), " x ", window.size(1), " window");
+  return scores.reshape({-1}).index_select(0, tl.select(1, 1) * scores.size(1) + tl.select(1, 0));
 }
 
 torch::Tensor EnergyNet::Normalize(const torch::Tensor& lidar, const torch::Tensor& sat) const {
@@ -208,12 +280,22 @@ torch::Tensor EnergyNet::Score(const torch::Tensor& lidar, const torch::Tensor& 
   return torch::cat(parts);
 }
 
+torch::Tensor EnergyNet::ScoreTiles(const torch::Tensor& lidar, const torch::Tensor& tiles) {
+  TORCH_CHECK(lidar.dim() == 3 && tiles.dim() == 4, "ScoreTiles: lidar [Cl, d, d] and tiles [M, 3, d, d] expected, got ",
+              lidar.sizes(), " and ", tiles.sizes());
+  if (!siamese_) return Score(lidar.unsqueeze(0).expand({tiles.size(0), -1, -1, -1}), tiles);
+  Bf16Autocast autocast(precision_ == Precision::kBFloat16, device_);
+  auto templates = siamese_->LidarTemplates(NormalizeLidar(lidar.unsqueeze(0)));  // [1, C, d, d]
+  return (siamese_->SatFeatures(NormalizeSat(tiles)) * templates).sum({1, 2, 3});
+}
+
 torch::Tensor EnergyNet::ScoreWindowJoint(const torch::Tensor& lidar, const torch::Tensor& window,
                                           const torch::Tensor& top_left, int batch) {
   return EnergyModel::ScoreWindow(lidar, window, top_left, batch);
 }
 
 bool EnergyNet::UsesSplitFirstConv() const {
+  if (siamese_) return false;
   switch (first_conv_mode_) {
     case FirstConvMode::kSplit: return true;
     case FirstConvMode::kJoint: return false;
@@ -229,6 +311,7 @@ torch::Tensor EnergyNet::ScoreWindow(const torch::Tensor& lidar, const torch::Te
               "ScoreWindow: lidar [", lidar_channels(), ", d, d] and window [3, H, W] expected, got ",
               lidar.sizes(), " and ", window.sizes());
   TORCH_CHECK(batch > 0, "ScoreWindow: batch must be > 0");
+  if (siamese_) return ScoreWindowDense(lidar, window, top_left);
   if (!UsesSplitFirstConv()) return ScoreWindowJoint(lidar, window, top_left, batch);
   Bf16Autocast autocast(precision_ == Precision::kBFloat16, device_);
   return ScoreWindowSplit(lidar, window, top_left, std::min(batch, max_chunk_)).to(torch::kFloat);

@@ -1,7 +1,8 @@
 #pragma once
 /// EnergyNet: the trained energy model behind EnergyModel — a ModelSpec plus its torch module
-/// (ECML-CT/CCT or ECML-CNN), with the input normalisation inside Score and two fast paths:
-/// the split first conv in ScoreWindow and optional bf16 autocast.
+/// (ECML-CT/CCT, ECML-CNN or the dense two-tower Siamese), with the input normalisation inside
+/// Score and its fast paths: the split first conv in ScoreWindow, optional bf16 autocast, and for
+/// the Siamese every position of a map at once (dense()).
 #include <torch/torch.h>
 
 #include <memory>
@@ -11,6 +12,7 @@
 #include "ecml/model/cnn_energy.h"
 #include "ecml/model/energy_model.h"
 #include "ecml/model/model_spec.h"
+#include "ecml/model/siamese.h"
 
 namespace ecml::model {
 
@@ -30,7 +32,7 @@ enum class FirstConvMode {
 
 class EnergyNet : public EnergyModel {
  public:
-  /// Builds the module named by spec.arch ("ecml-ct", "cct-4", "cct-7", ..., "ecml-cnn") with
+  /// Builds the module named by spec.arch ("ecml-ct", "cct-4", "cct-7", ..., "ecml-cnn", "siamese") with
   /// spec.arch_options applied; throws ecml::Error for an unknown arch or option.
   EnergyNet(ModelSpec spec, torch::Device device);
 
@@ -41,12 +43,25 @@ class EnergyNet : public EnergyModel {
   /// Falls back to the joint path as first_conv_mode() says.
   torch::Tensor ScoreWindow(const torch::Tensor& lidar, const torch::Tensor& window,
                             const torch::Tensor& top_left, int batch = 256) override;
+  /// One BEV [Cl, d, d] against tiles [M, 3, d, d] -> [M] (differentiable). The Siamese
+  /// computes the BEV's template once; other nets score the pairs in chunks.
+  torch::Tensor ScoreTiles(const torch::Tensor& lidar, const torch::Tensor& tiles);
   /// The plain path of EnergyModel (crop each tile, Score in chunks), for tests and benchmarks.
   torch::Tensor ScoreWindowJoint(const torch::Tensor& lidar, const torch::Tensor& window,
                                  const torch::Tensor& top_left, int batch = 256);
 
   /// Normalised network input: [B, Cl + 3, d, d] = ((L ⊕ S) - mean) / stdev.
   torch::Tensor Normalize(const torch::Tensor& lidar, const torch::Tensor& sat) const;
+  /// The lidar channels alone [B, Cl, h, w], or the RGB channels alone [B, 3, h, w], normalised.
+  torch::Tensor NormalizeLidar(const torch::Tensor& lidar) const;
+  torch::Tensor NormalizeSat(const torch::Tensor& sat) const;
+
+  /// The Siamese is dense: MapFeatures once per map, ScoreAllPositions per heading.
+  bool dense() const override { return static_cast<bool>(siamese_); }
+  /// map [3, H, W] -> features [C, H, W] (Siamese only; differentiable).
+  torch::Tensor MapFeatures(const torch::Tensor& map) override;
+  /// lidar [T, Cl, d, d], features [C, H, W] -> [T, H - d + 1, W - d + 1] (Siamese only).
+  torch::Tensor ScoreAllPositions(const torch::Tensor& lidar, const torch::Tensor& features) override;
   /// The module's forward on an already normalised input [B, Cl + 3, d, d] -> [B].
   torch::Tensor Forward(const torch::Tensor& input);
 
@@ -86,10 +101,14 @@ class EnergyNet : public EnergyModel {
 
   Cct cct() const { return cct_; }        ///< null unless a CCT
   CnnEnergy cnn() const { return cnn_; }  ///< null unless ECML-CNN
+  Siamese siamese() const { return siamese_; }  ///< null unless the Siamese
 
  private:
   torch::nn::Conv2d& FirstConv();
   torch::Tensor ForwardFromFirstConv(const torch::Tensor& conv1_out);
+  torch::Tensor NormalizeChannels(const torch::Tensor& x, int64_t first_channel) const;
+  torch::Tensor ScoreWindowDense(const torch::Tensor& lidar, const torch::Tensor& window,
+                                 const torch::Tensor& top_left);
   torch::Tensor ScoreWindowSplit(const torch::Tensor& lidar, const torch::Tensor& window,
                                  const torch::Tensor& top_left, int batch);
 
@@ -100,6 +119,7 @@ class EnergyNet : public EnergyModel {
   int max_chunk_ = kCpuChunk;
   Cct cct_{nullptr};
   CnnEnergy cnn_{nullptr};
+  Siamese siamese_{nullptr};
   std::shared_ptr<torch::nn::Module> module_;
 };
 
@@ -108,6 +128,7 @@ std::shared_ptr<EnergyNet> CreateEnergyNet(const ModelSpec& spec, torch::Device 
 /// The options of spec.arch with spec.arch_options applied (ecml::Error for unknown keys).
 CctOptions CctOptionsForSpec(const ModelSpec& spec);
 CnnEnergyOptions CnnOptionsForSpec(const ModelSpec& spec);
+SiameseOptions SiameseOptionsForSpec(const ModelSpec& spec);
 /// True for the architecture names EnergyNet knows.
 bool IsKnownArch(const std::string& arch);
 

@@ -15,20 +15,53 @@ torch::Tensor ImageToTensor(const Image& image) {
       .clone();
 }
 
-ModelPoseEnergy::ModelPoseEnergy(model::EnergyModel& model, const bev::BevRenderer& renderer,
-                                 const PointCloud& cloud, const geo::SatelliteMap& map, int batch_size)
-    : model_(model), renderer_(renderer), cloud_(cloud), batch_size_(batch_size) {
+namespace {
+
+/// The map's RGB [3, H, W]; throws ecml::Error when its resolution is not the renderer's.
+torch::Tensor RgbAtRendererResolution(const geo::SatelliteMap& map, const bev::BevRenderer& renderer) {
   const double mpp = renderer.options().mpp;
   if (std::abs(map.mpp() - mpp) > 1e-6 * mpp)
     Fail("map ", map.source_path().empty() ? std::string("(in memory)") : map.source_path(), ": ",
          map.mpp(), " m/px, but the model works at ", mpp, " m/px");
-  if (renderer.options().size_px != model.tile_px() || renderer.channels() != model.lidar_channels())
-    Fail("the BEV (", renderer.channels(), " x ", renderer.options().size_px, " x ",
-         renderer.options().size_px, ") is not the model's input (", model.lidar_channels(), " x ",
-         model.tile_px(), " x ", model.tile_px(), ")");
+  return ImageToTensor(map.rgb());
+}
+
+}  // namespace
+
+ModelPoseEnergy::ModelPoseEnergy(model::EnergyModel& model, const bev::BevRenderer& renderer,
+                                 const PointCloud& cloud, const geo::SatelliteMap& map, int batch_size)
+    : ModelPoseEnergy(model, renderer, cloud, RgbAtRendererResolution(map, renderer),
+                      batch_size) {}
+
+ModelPoseEnergy::ModelPoseEnergy(model::EnergyModel& model, const bev::BevRenderer& renderer,
+                                 const PointCloud& cloud, torch::Tensor rgb, int batch_size)
+    : model_(model), renderer_(renderer), cloud_(cloud), batch_size_(batch_size) {
+  CheckModelInput();
   ECML_CHECK(batch_size > 0, "batch size ", batch_size);
-  map_ = ImageToTensor(map.rgb()).to(model.device());
+  ECML_CHECK(rgb.dim() == 3 && rgb.size(0) == 3, "map tensor ", rgb.sizes(), ": [3, H, W] expected");
+  map_ = rgb.to(model.device(), torch::kFloat).contiguous();
   Bev(0.0);  // fails early (ecml::Error) when no point passes the height threshold
+  if (model_.dense()) {
+    torch::NoGradGuard no_grad;
+    features_ = model_.MapFeatures(map_);
+  }
+}
+
+void ModelPoseEnergy::CheckModelInput() const {
+  if (renderer_.options().size_px != model_.tile_px() || renderer_.channels() != model_.lidar_channels())
+    Fail("the BEV (", renderer_.channels(), " x ", renderer_.options().size_px, " x ",
+         renderer_.options().size_px, ") is not the model's input (", model_.lidar_channels(), " x ",
+         model_.tile_px(), " x ", model_.tile_px(), ")");
+}
+
+const torch::Tensor& ModelPoseEnergy::DenseScores(double heading_deg) {
+  auto it = dense_.find(heading_deg);
+  if (it == dense_.end()) {
+    torch::NoGradGuard no_grad;
+    auto scores = model_.ScoreAllPositions(Bev(heading_deg).unsqueeze(0), features_)[0];
+    it = dense_.emplace(heading_deg, scores.to(torch::kCPU, torch::kFloat32).contiguous()).first;
+  }
+  return it->second;
 }
 
 const torch::Tensor& ModelPoseEnergy::Bev(double heading_deg) {
@@ -44,6 +77,16 @@ std::vector<float> ModelPoseEnergy::operator()(const std::vector<GridPose>& pose
   torch::NoGradGuard no_grad;
   const int d = model_.tile_px(), half = d / 2;
   std::vector<float> energies(poses.size());
+  if (model_.dense()) {
+    for (std::size_t i = 0; i < poses.size(); ++i) {
+      const torch::Tensor& s = DenseScores(poses[i].heading_deg);
+      const int64_t x = poses[i].x_px - half, y = poses[i].y_px - half;
+      ECML_CHECK(x >= 0 && y >= 0 && x < s.size(1) && y < s.size(0), "pose (", poses[i].x_px, ", ",
+                 poses[i].y_px, ") outside the dense scores ", s.sizes());
+      energies[i] = -s.data_ptr<float>()[y * s.size(1) + x];
+    }
+    return energies;
+  }
   // Poses of one heading share the BEV and one window.
   std::vector<std::size_t> order(poses.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
@@ -82,21 +125,55 @@ std::vector<float> ModelPoseEnergy::operator()(const std::vector<GridPose>& pose
   return energies;
 }
 
-SearchResult Localize(model::EnergyModel& model, const bev::BevRenderer& renderer, const PointCloud& cloud,
-                      const geo::SatelliteMap& map, const SearchOptions& options) {
-  const auto start = std::chrono::steady_clock::now();
-  ValidateSearchOptions(options);
-  const int d = model.tile_px();
+namespace {
+
+void CheckMapHoldsATile(const geo::SatelliteMap& map, int d) {
   if (map.width() < d || map.height() < d)
     Fail("map ", map.source_path().empty() ? std::string("(in memory)") : map.source_path(), ": ",
          map.width(), " x ", map.height(), " px at ", map.mpp(), " m/px is smaller than one ", d,
          " x ", d, " px tile (", d * map.mpp(), " m)");
+}
+
+}  // namespace
+
+SearchResult Localize(model::EnergyModel& model, const bev::BevRenderer& renderer, const PointCloud& cloud,
+                      const geo::SatelliteMap& map, const SearchOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  ValidateSearchOptions(options);
+  CheckMapHoldsATile(map, model.tile_px());
   const PoseGrid grid(map.width(), map.height(), model.tile_px(), options.headings, options.roi);
   ModelPoseEnergy energy(model, renderer, cloud, map, options.batch_size);
   SearchResult result = SearchEnergies(
       [&energy](const std::vector<GridPose>& poses) { return energy(poses); }, grid, options);
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
+}
+
+CascadeResult LocalizeCascade(model::EnergyModel& proposal, const bev::BevRenderer& proposal_renderer,
+                              model::EnergyModel& scorer, const bev::BevRenderer& scorer_renderer,
+                              const PointCloud& cloud, const geo::SatelliteMap& map, const SearchOptions& options,
+                              const CascadeOptions& cascade) {
+  const auto start = std::chrono::steady_clock::now();
+  ValidateSearchOptions(options);
+  ValidateCascadeOptions(cascade);
+  if (proposal.tile_px() != scorer.tile_px() ||
+      std::abs(proposal_renderer.options().mpp - scorer_renderer.options().mpp) > 1e-9)
+    Fail("the cascade's proposal model (", proposal.tile_px(), " px tiles at ", proposal_renderer.options().mpp,
+         " m/px) and scorer (", scorer.tile_px(), " px at ", scorer_renderer.options().mpp,
+         " m/px) must share tile size and resolution");
+  CheckMapHoldsATile(map, scorer.tile_px());
+  const PoseGrid grid(map.width(), map.height(), scorer.tile_px(), options.headings, options.roi);
+  // The map's features and every heading's dense scores are computed inside the proposal stage.
+  const auto proposal_start = std::chrono::steady_clock::now();
+  ModelPoseEnergy proposal_energy(proposal, proposal_renderer, cloud, map, options.batch_size);
+  ModelPoseEnergy scorer_energy(scorer, scorer_renderer, cloud, map, options.batch_size);
+  const double setup_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - proposal_start).count();
+  CascadeResult out = CascadeSearch([&](const std::vector<GridPose>& p) { return proposal_energy(p); },
+                                    [&](const std::vector<GridPose>& p) { return scorer_energy(p); }, grid, options,
+                                    cascade);
+  out.stages.front().seconds += setup_s;
+  out.result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return out;
 }
 
 }  // namespace ecml::search

@@ -12,6 +12,7 @@
 #include "ecml/core/point_cloud.h"
 #include "ecml/geo/satellite_map.h"
 #include "ecml/model/energy_model.h"
+#include "ecml/search/cascade.h"
 #include "ecml/search/search.h"
 
 namespace ecml::search {
@@ -19,13 +20,19 @@ namespace ecml::search {
 /// The learned energy of candidate poses. The BEV is rendered once per heading (points rotated,
 /// exact) and cached; for each heading the poses of a batch are scored with
 /// EnergyModel::ScoreWindow over the smallest map window holding their tiles, so that a model
-/// can share work (its first conv) between overlapping tiles. The model should be in eval mode.
+/// can share work (its first conv) between overlapping tiles. A dense model (EnergyModel::dense)
+/// instead computes the map's features once and, per heading, the energies of every position
+/// in one pass (cached); poses are then looked up. The model should be in eval mode.
 class ModelPoseEnergy {
  public:
   /// Throws ecml::Error when the map's resolution differs from the renderer's, the renderer
   /// does not produce the model's input, or no point of the scan passes the height threshold.
   ModelPoseEnergy(model::EnergyModel& model, const bev::BevRenderer& renderer, const PointCloud& cloud,
                   const geo::SatelliteMap& map, int batch_size = 256);
+  /// The same over a map already in memory: rgb [3, H, W] in [0, 1], at the renderer's
+  /// resolution (the caller checks it). Used by training-time validation on cropped maps.
+  ModelPoseEnergy(model::EnergyModel& model, const bev::BevRenderer& renderer, const PointCloud& cloud,
+                  torch::Tensor rgb, int batch_size = 256);
 
   /// Energies (= -score) of `poses`.
   std::vector<float> operator()(const std::vector<GridPose>& poses);
@@ -33,19 +40,36 @@ class ModelPoseEnergy {
   /// The BEV [Cl, d, d] at `heading_deg` (cached by heading).
   const torch::Tensor& Bev(double heading_deg);
 
+  /// Dense models: scores [H - d + 1, W - d + 1] of every tile top-left at `heading_deg` (cached).
+  const torch::Tensor& DenseScores(double heading_deg);
+
  private:
+  void CheckModelInput() const;
+
   model::EnergyModel& model_;
   const bev::BevRenderer& renderer_;
   const PointCloud& cloud_;
   const int batch_size_;
   torch::Tensor map_;  // [3, H, W] on the model's device
   std::map<double, torch::Tensor> bevs_;
+  torch::Tensor features_;                     // dense models: MapFeatures(map_)
+  std::map<double, torch::Tensor> dense_;      // dense models: heading -> scores (CPU, fp32)
 };
 
 /// Searches `map` for the pose of `cloud`. Throws ecml::Error for user errors (map smaller than
 /// one tile, resolution mismatch, empty scan, bad options).
 SearchResult Localize(model::EnergyModel& model, const bev::BevRenderer& renderer, const PointCloud& cloud,
                       const geo::SatelliteMap& map, const SearchOptions& options);
+
+/// The cascade (cascade.h) on `map`: `proposal` (a dense model: every pose in one pass per
+/// heading) proposes, `scorer` (ECML-CT) refines. Each model renders the scan with its own
+/// renderer (the caller sets cascade.proposal_temperature, normally the proposal model file's).
+/// Throws ecml::Error as Localize
+/// does, and when the two models do not share tile size and resolution.
+CascadeResult LocalizeCascade(model::EnergyModel& proposal, const bev::BevRenderer& proposal_renderer,
+                              model::EnergyModel& scorer, const bev::BevRenderer& scorer_renderer,
+                              const PointCloud& cloud, const geo::SatelliteMap& map, const SearchOptions& options,
+                              const CascadeOptions& cascade);
 
 /// An Image (C x H x W floats) as a tensor [C, H, W] (a copy).
 torch::Tensor ImageToTensor(const Image& image);

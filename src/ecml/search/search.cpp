@@ -12,29 +12,6 @@
 namespace ecml::search {
 namespace {
 
-/// Scores `poses` in batches of `batch` and appends them to `scored`.
-void ScoreInBatches(const PoseEnergyFn& energy, const std::vector<GridPose>& poses, int batch,
-                    std::vector<ScoredPose>* scored, ProgressBar* bar) {
-  std::vector<GridPose> chunk;
-  for (std::size_t begin = 0; begin < poses.size(); begin += static_cast<std::size_t>(batch)) {
-    const std::size_t end = std::min(poses.size(), begin + static_cast<std::size_t>(batch));
-    chunk.assign(poses.begin() + static_cast<std::ptrdiff_t>(begin),
-                 poses.begin() + static_cast<std::ptrdiff_t>(end));
-    const std::vector<float> energies = energy(chunk);
-    ECML_CHECK(energies.size() == chunk.size(), "energy function returned ", energies.size(),
-               " energies for ", chunk.size(), " poses");
-    for (std::size_t i = 0; i < chunk.size(); ++i) {
-      if (!std::isfinite(energies[i]))
-        Fail("the energy model returned a non-finite energy (", energies[i], ") at x ",
-             chunk[i].x_px, " px, y ", chunk[i].y_px, " px, heading ", chunk[i].heading_deg,
-             " deg: the model file is probably broken");
-      scored->push_back(
-          ScoredPose{chunk[i].x_px, chunk[i].y_px, chunk[i].heading_deg, energies[i], 1.0f});
-    }
-    if (bar) bar->Advance(chunk.size());
-  }
-}
-
 /// Every pose of the grid, heading by heading.
 void ExhaustiveSearch(const PoseEnergyFn& energy, const PoseGrid& grid, const SearchOptions& options,
                       std::vector<ScoredPose>* scored) {
@@ -45,7 +22,7 @@ void ExhaustiveSearch(const PoseEnergyFn& energy, const PoseGrid& grid, const Se
     heading_poses.clear();
     for (int y = grid.y_min(); y <= grid.y_max(); ++y)
       for (int x = grid.x_min(); x <= grid.x_max(); ++x) heading_poses.push_back(grid.Pose(x, y, h));
-    ScoreInBatches(energy, heading_poses, options.batch_size, scored, &bar);
+    ScorePoses(energy, heading_poses, options.batch_size, scored, &bar);
   }
   bar.Finish();
 }
@@ -141,7 +118,7 @@ void TwoStageSearch(const PoseEnergyFn& energy, const PoseGrid& grid, const Sear
       }
   {
     ProgressBar bar("coarse search", coarse.size(), "poses", options.show_progress);
-    ScoreInBatches(energy, coarse, options.batch_size, scored, &bar);
+    ScorePoses(energy, coarse, options.batch_size, scored, &bar);
   }
   const std::size_t num_coarse = scored->size();
 
@@ -167,7 +144,7 @@ void TwoStageSearch(const PoseEnergyFn& energy, const PoseGrid& grid, const Sear
   }
   {
     ProgressBar bar("refinement", num_refine, "poses", options.show_progress);
-    for (const auto& poses : refine) ScoreInBatches(energy, poses, options.batch_size, scored, &bar);
+    for (const auto& poses : refine) ScorePoses(energy, poses, options.batch_size, scored, &bar);
   }
 
   // Weights: a coarse pose stands for the unscored candidates of its cell.
@@ -194,6 +171,39 @@ void TwoStageSearch(const PoseEnergyFn& energy, const PoseGrid& grid, const Sear
 }
 
 }  // namespace
+
+void ScorePoses(const PoseEnergyFn& energy, const std::vector<GridPose>& poses, int batch,
+                std::vector<ScoredPose>* scored, ProgressBar* bar) {
+  std::vector<GridPose> chunk;
+  for (std::size_t begin = 0; begin < poses.size(); begin += static_cast<std::size_t>(batch)) {
+    const std::size_t end = std::min(poses.size(), begin + static_cast<std::size_t>(batch));
+    chunk.assign(poses.begin() + static_cast<std::ptrdiff_t>(begin),
+                 poses.begin() + static_cast<std::ptrdiff_t>(end));
+    const std::vector<float> energies = energy(chunk);
+    ECML_CHECK(energies.size() == chunk.size(), "energy function returned ", energies.size(),
+               " energies for ", chunk.size(), " poses");
+    for (std::size_t i = 0; i < chunk.size(); ++i) {
+      if (!std::isfinite(energies[i]))
+        Fail("the energy model returned a non-finite energy (", energies[i], ") at x ",
+             chunk[i].x_px, " px, y ", chunk[i].y_px, " px, heading ", chunk[i].heading_deg,
+             " deg: the model file is probably broken");
+      scored->push_back(
+          ScoredPose{chunk[i].x_px, chunk[i].y_px, chunk[i].heading_deg, energies[i], 1.0f});
+    }
+    if (bar) bar->Advance(chunk.size());
+  }
+}
+
+void SetBest(SearchResult* result) {
+  ECML_CHECK(!result->scored.empty(), "no pose scored");
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < result->scored.size(); ++i)
+    if (result->scored[i].energy < result->scored[best].energy) best = i;
+  const ScoredPose& b = result->scored[best];
+  result->best = MapPose{static_cast<double>(b.x_px), static_cast<double>(b.y_px), DegToRad(b.heading_deg)};
+  result->energy = b.energy;
+  result->best_index = best;
+}
 
 SearchMethod ParseSearchMethod(const std::string& name) {
   if (name == "exhaustive") return SearchMethod::kExhaustive;
@@ -223,15 +233,7 @@ SearchResult SearchEnergies(const PoseEnergyFn& energy, const PoseGrid& grid,
     ExhaustiveSearch(energy, grid, options, &result.scored);
   else
     TwoStageSearch(energy, grid, options, &result.scored);
-  ECML_CHECK(!result.scored.empty(), "no pose scored");
-
-  std::size_t best = 0;
-  for (std::size_t i = 1; i < result.scored.size(); ++i)
-    if (result.scored[i].energy < result.scored[best].energy) best = i;
-  const ScoredPose& b = result.scored[best];
-  result.best = MapPose{static_cast<double>(b.x_px), static_cast<double>(b.y_px), DegToRad(b.heading_deg)};
-  result.energy = b.energy;
-  result.best_index = best;
+  SetBest(&result);
   result.pairs_scored = result.scored.size();
   result.grid_size = grid.size();
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

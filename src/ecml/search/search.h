@@ -13,6 +13,10 @@
 #include "ecml/core/pose.h"
 #include "ecml/search/pose_grid.h"
 
+namespace ecml {
+class ProgressBar;
+}
+
 namespace ecml::search {
 
 enum class SearchMethod { kExhaustive, kTwoStage };
@@ -67,6 +71,15 @@ using PoseEnergyFn = std::function<std::vector<float>(const std::vector<GridPose
 /// a non-finite energy.
 SearchResult SearchEnergies(const PoseEnergyFn& energy, const PoseGrid& grid,
                             const SearchOptions& options);
+
+/// Scores `poses` in batches of `batch` and appends them (weight 1) to `scored`; advances `bar`
+/// when given. Throws ecml::Error for a non-finite energy.
+void ScorePoses(const PoseEnergyFn& energy, const std::vector<GridPose>& poses, int batch,
+                std::vector<ScoredPose>* scored, ProgressBar* bar = nullptr);
+
+/// Sets result->best, energy and best_index to the lowest energy of result->scored (ties: the
+/// first); result->scored must not be empty.
+void SetBest(SearchResult* result);
 
 /// Throws ecml::Error naming the option when `options` is invalid.
 void ValidateSearchOptions(const SearchOptions& options);

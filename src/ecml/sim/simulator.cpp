@@ -4,8 +4,11 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <random>
 
 #include "ecml/core/error.h"
+#include "ecml/core/pose.h"
 #include "ecml/core/progress.h"
 #include "ecml/io/kitti_drive.h"
 #include "ecml/sim/geodesy.h"
@@ -16,6 +19,39 @@ namespace {
 double WrapRad(double a) { return std::remainder(a, 2 * kPi); }
 
 }  // namespace
+
+FrameSensor DrawFrameSensor(const SensorRandomization& r, const LidarOptions& base, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  const auto uniform = [&rng](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); };
+  FrameSensor s;
+  s.lidar = base;
+  s.lidar.beams = std::uniform_int_distribution<int>(r.min_beams, r.max_beams)(rng);
+  s.lidar.max_elevation_deg = uniform(r.min_top_deg, r.max_top_deg);
+  s.lidar.min_elevation_deg = uniform(r.min_bottom_deg, r.max_bottom_deg);
+  s.lidar.azimuth_step_deg = uniform(r.min_azimuth_step_deg, r.max_azimuth_step_deg);
+  s.lidar.range_noise_m = uniform(0.0, r.max_range_noise_m);
+  s.lidar.dropout = uniform(0.0, r.max_dropout);
+  s.height_m = uniform(r.min_height_m, r.max_height_m);
+  const int occluders = std::uniform_int_distribution<int>(0, r.max_occluders)(rng);
+  for (int i = 0; i < occluders; ++i)
+    s.occluders.push_back({uniform(-kPi, kPi), DegToRad(uniform(r.min_occluder_width_deg, r.max_occluder_width_deg)) / 2,
+                           uniform(r.min_occluder_range_m, r.max_occluder_range_m)});
+  return s;
+}
+
+PointCloud Occlude(const PointCloud& cloud, const std::vector<FrameSensor::Occluder>& occluders) {
+  if (occluders.empty()) return cloud;
+  PointCloud out = cloud;
+  out.points.clear();
+  for (const auto& p : cloud.points) {
+    const double azimuth = std::atan2(p.y, p.x), range = std::hypot(p.x, p.y);
+    bool hidden = false;
+    for (const auto& o : occluders)
+      if (range > o.range_m && std::abs(WrapRad(azimuth - o.azimuth_rad)) <= o.half_width_rad) hidden = true;
+    if (!hidden) out.points.push_back(p);
+  }
+  return out;
+}
 
 std::uint64_t SubSeed(std::uint64_t seed, std::uint64_t index) {
   std::uint64_t z = seed + 0x9E3779B97F4A7C15ULL * (index + 1);
@@ -95,6 +131,23 @@ Simulator::Simulator(SimulationOptions options) : options_(options) {
   if (!(options_.sensor_height_m > 0)) Fail("simulate: --sensor-height-m must be > 0, got ", options_.sensor_height_m);
   RoutePlanner{options_.route};  // validates the route and sensor options up front
   LidarRaycaster{options_.lidar};
+  const SensorRandomization& r = options_.randomize;
+  if (r.enabled) {
+    const auto range = [](const char* what, double lo, double hi) {
+      if (!(lo <= hi)) Fail("simulate: sensor randomization: ", what, " range ", lo, "..", hi, " is empty");
+    };
+    range("beams", r.min_beams, r.max_beams);
+    range("top beam", r.min_top_deg, r.max_top_deg);
+    range("bottom beam", r.min_bottom_deg, r.max_bottom_deg);
+    range("azimuth step", r.min_azimuth_step_deg, r.max_azimuth_step_deg);
+    range("height", r.min_height_m, r.max_height_m);
+    range("occluder width", r.min_occluder_width_deg, r.max_occluder_width_deg);
+    range("occluder range", r.min_occluder_range_m, r.max_occluder_range_m);
+    if (r.min_beams < 1 || r.min_azimuth_step_deg <= 0 || r.min_height_m <= 0 || r.max_range_noise_m < 0 ||
+        r.max_dropout < 0 || r.max_dropout >= 1 || r.max_occluders < 0 || r.max_bottom_deg >= r.min_top_deg)
+      Fail("simulate: sensor randomization: beams >= 1, azimuth step > 0, height > 0, noise >= 0, "
+           "0 <= dropout < 1, occluders >= 0 and the bottom beam below the top one");
+  }
 }
 
 std::vector<DriveSummary> Simulator::Run(const World& world, const std::string& out_dir) const {
@@ -107,7 +160,13 @@ std::vector<DriveSummary> Simulator::Run(const World& world, const std::string& 
     const std::uint64_t drive_seed = SubSeed(options_.seed, static_cast<std::uint64_t>(d));
     const std::vector<RoutePose> route = planner.Plan(world, options_.frames, drive_seed);
     std::vector<SensorPose> sensors;
-    for (const RoutePose& p : route) sensors.push_back(SensorOnGround(world, p.position, p.heading_rad, options_.sensor_height_m));
+    std::vector<FrameSensor> frame_sensors;
+    for (std::size_t f = 0; f < route.size(); ++f) {
+      FrameSensor fs{options_.lidar, options_.sensor_height_m, {}};
+      if (options_.randomize.enabled) fs = DrawFrameSensor(options_.randomize, options_.lidar, SubSeed(drive_seed, 2000003ULL + f));
+      sensors.push_back(SensorOnGround(world, route[f].position, route[f].heading_rad, fs.height_m));
+      frame_sensors.push_back(std::move(fs));
+    }
     const std::vector<io::OxtsRecord> oxts = RouteToOxts(world, route, sensors);
 
     char name[32];
@@ -115,9 +174,22 @@ std::vector<DriveSummary> Simulator::Run(const World& world, const std::string& 
     DriveSummary summary;
     summary.dir = (std::filesystem::path(out_dir) / name).string();
     io::KittiDriveWriter writer(summary.dir);
+    std::ofstream sensor_log;
+    if (options_.randomize.enabled) {
+      sensor_log.open((std::filesystem::path(summary.dir) / "sensors.csv").string());
+      sensor_log << "frame,beams,top_deg,bottom_deg,azimuth_step_deg,height_m,range_noise_m,dropout,occluders\n";
+    }
     for (std::size_t f = 0; f < route.size(); ++f) {
       const auto t0 = std::chrono::steady_clock::now();
-      const PointCloud cloud = lidar.Scan(world, sensors[f], SubSeed(drive_seed, 1000003ULL + f));
+      const FrameSensor& fs = frame_sensors[f];
+      const PointCloud cloud =
+          options_.randomize.enabled
+              ? Occlude(LidarRaycaster(fs.lidar).Scan(world, sensors[f], SubSeed(drive_seed, 1000003ULL + f)), fs.occluders)
+              : lidar.Scan(world, sensors[f], SubSeed(drive_seed, 1000003ULL + f));
+      if (sensor_log.is_open())
+        sensor_log << f << "," << fs.lidar.beams << "," << fs.lidar.max_elevation_deg << "," << fs.lidar.min_elevation_deg
+                   << "," << fs.lidar.azimuth_step_deg << "," << fs.height_m << "," << fs.lidar.range_noise_m << ","
+                   << fs.lidar.dropout << "," << fs.occluders.size() << "\n";
       summary.scan_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       summary.points += cloud.size();
       writer.Add(cloud, oxts[f], DriveTimestampNs(options_.seed, d, route[f].time_s));

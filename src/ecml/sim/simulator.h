@@ -12,6 +12,40 @@
 
 namespace ecml::sim {
 
+/// Sensor randomization (issue 9): every frame draws its own sensor, uniformly within these
+/// ranges: beams, vertical field of view (top and bottom beam), azimuth step, mounting height,
+/// range noise and dropout; and 0..max_occluders sectors of the scan hidden behind a near object
+/// (another vehicle: every return of the sector beyond the object's range is lost).
+struct SensorRandomization {
+  bool enabled = false;
+  int min_beams = 16, max_beams = 128;
+  double min_top_deg = 2.0, max_top_deg = 15.0;         ///< top beam, degrees above the horizon
+  double min_bottom_deg = -30.0, max_bottom_deg = -15.0;  ///< bottom beam
+  double min_azimuth_step_deg = 0.1, max_azimuth_step_deg = 0.4;
+  double min_height_m = 1.4, max_height_m = 2.4;
+  double max_range_noise_m = 0.05;
+  double max_dropout = 0.3;
+  int max_occluders = 3;
+  double min_occluder_width_deg = 5, max_occluder_width_deg = 40;
+  double min_occluder_range_m = 3, max_occluder_range_m = 15;
+};
+
+/// One frame's sensor under `r` (deterministic for `seed`): the lidar (`base` with the drawn
+/// fields replaced), the mounting height and the occluded sectors (centre, half width in
+/// radians, range in metres).
+struct FrameSensor {
+  LidarOptions lidar;
+  double height_m = 1.73;
+  struct Occluder {
+    double azimuth_rad = 0, half_width_rad = 0, range_m = 0;
+  };
+  std::vector<Occluder> occluders;
+};
+FrameSensor DrawFrameSensor(const SensorRandomization& r, const LidarOptions& base, std::uint64_t seed);
+
+/// `cloud` without the returns hidden by `occluders` (azimuth within a sector, farther than it).
+PointCloud Occlude(const PointCloud& cloud, const std::vector<FrameSensor::Occluder>& occluders);
+
 struct SimulationOptions {
   int frames = 100;               ///< frames per drive
   int drives = 1;                 ///< routes (drive folders) to write
@@ -19,6 +53,7 @@ struct SimulationOptions {
   double sensor_height_m = 1.73;  ///< lidar above the ground model
   RouteOptions route;             ///< where and how the vehicle moves
   LidarOptions lidar;             ///< the sensor
+  SensorRandomization randomize;  ///< when enabled, each frame draws its own sensor around `lidar`
   bool progress = true;           ///< a ProgressBar over frames on stderr
 };
 

@@ -32,22 +32,42 @@ nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions
                       {"map_px", config.validation.map_px},
                       {"heading_noise_deg", config.validation.heading_noise_deg},
                       {"search", config.validation.search},
+                      {"bf16", config.optim.bf16},
                       {"mean_error_px", report.mean_error_px},
                       {"median_error_px", report.median_error_px},
                       {"mean_error_m", report.mean_error_px * config.model.mpp},
                       {"mean_error_deg", report.mean_error_deg},
                       {"mean_random_error_px", report.mean_random_error_px},
-                      {"seconds", report.seconds}};
+                      {"seconds", report.seconds},
+                      {"mean_error_x_px", report.mean_error_x_px},
+                      {"mean_error_y_px", report.mean_error_y_px},
+                      {"median_error_deg", report.median_error_deg},
+                      {"within_3_px", report.within_3_px},
+                      {"within_5_px", report.within_5_px},
+                      {"within_10_px", report.within_10_px},
+                      {"temperature", net->spec().temperature},
+                      {"mean_confidence", report.mean_confidence},
+                      {"confident_at", kConfidentAt},
+                      {"confident_count", report.confident_count},
+                      {"confident_within_10_px", nullptr},
+                      {"median_seconds_per_query", report.median_seconds_per_query}};
+  if (report.confident_count > 0) j["confident_within_10_px"] = report.confident_within_10_px;
   nlohmann::json per = nlohmann::json::array();
-  for (std::size_t i = 0; i < report.outcomes.size(); ++i)
+  for (std::size_t i = 0; i < report.outcomes.size(); ++i) {
+    const LocalizationOutcome& o = report.outcomes[i];
     per.push_back({{"scan", frames[i].scan_path},
-                   {"error_px", report.outcomes[i].error_px},
-                   {"error_deg", report.outcomes[i].error_deg},
-                   {"map_px", report.outcomes[i].map_px},
-                   {"x_px", report.outcomes[i].x_px},
-                   {"y_px", report.outcomes[i].y_px},
-                   {"truth_x_px", report.outcomes[i].truth_x_px},
-                   {"truth_y_px", report.outcomes[i].truth_y_px}});
+                   {"error_px", o.error_px},
+                   {"error_deg", o.error_deg},
+                   {"map_px", o.map_px},
+                   {"x_px", o.x_px},
+                   {"y_px", o.y_px},
+                   {"truth_x_px", o.truth_x_px},
+                   {"truth_y_px", o.truth_y_px},
+                   {"error_x_px", o.error_x_px},
+                   {"error_y_px", o.error_y_px},
+                   {"confidence", o.confidence},
+                   {"seconds", o.seconds}});
+  }
   j["frames"] = per;
   if (out) *out = std::move(report);
   return j;

@@ -29,9 +29,7 @@ torch::Tensor ScoreRange(model::EnergyNet& net, const Example& ex, const torch::
   }
   if (end > n_dense) {
     const int64_t b = std::max(begin, n_dense) - n_dense, e = end - n_dense;
-    auto tiles = ex.random_tiles.slice(0, b, e).to(net.device());
-    auto lidar = ex.lidar.to(net.device()).unsqueeze(0).expand({e - b, -1, -1, -1});
-    parts.push_back(net.Score(lidar, tiles));
+    parts.push_back(net.ScoreTiles(ex.lidar.to(net.device()), ex.random_tiles.slice(0, b, e).to(net.device())));
   }
   return parts.size() == 1 ? parts[0] : torch::cat(parts);
 }
@@ -58,6 +56,7 @@ torch::Tensor ScoreCandidates(model::EnergyNet& net, const Example& example, int
   torch::NoGradGuard no_grad;
   const auto top_left = DenseTopLeft(example.dense_radius_px);
   const int64_t n = example.candidates();
+  if (net.dense()) chunk = static_cast<int>(n);  // one pass over the window scores every position
   std::vector<torch::Tensor> scores;
   for (int64_t b = 0; b < n; b += chunk) scores.push_back(ScoreRange(net, example, top_left, b, std::min<int64_t>(n, b + chunk)));
   return torch::cat(scores).to(torch::kFloat32).cpu();
@@ -100,6 +99,15 @@ ExampleLoss AccumulateExampleGradient(model::EnergyNet& net, const Example& exam
                                       double scale) {
   const auto top_left = DenseTopLeft(example.dense_radius_px);
   const int64_t n = example.candidates();
+  if (net.dense()) {
+    // A dense net scores the whole window in one pass of two towers: plain autograd, one graph.
+    auto scores = WithAutocast(options.bf16, [&] { return ScoreRange(net, example, top_left, 0, n); });
+    auto loss = Objective(example, scores.to(torch::kFloat32).cpu(), options.loss, nullptr);
+    const double loss_value = loss.item<double>();
+    if (!std::isfinite(loss_value)) Fail("train: the loss is not finite (", loss_value, "); lower --lr?");
+    (loss * scale).backward();
+    return {loss_value, static_cast<int>(n)};
+  }
   const bool cpu_rng = true;
   auto generator = at::detail::getDefaultCPUGenerator();
   // Pass 1: scores without a graph, remembering the RNG state before each chunk.

@@ -1,10 +1,8 @@
 #include "ecml/train/validation.h"
 
 #include <algorithm>
-#include <array>
 #include <chrono>
 #include <cmath>
-#include <map>
 #include <random>
 
 #include "ecml/core/error.h"
@@ -12,6 +10,8 @@
 #include "ecml/core/progress.h"
 #include "ecml/io/point_cloud_reader.h"
 #include "ecml/model/model_spec.h"
+#include "ecml/search/localize.h"
+#include "ecml/search/posterior.h"
 #include "ecml/search/search.h"
 #include "ecml/search/temperature.h"
 #include "ecml/train/example.h"
@@ -21,19 +21,63 @@
 namespace ecml::train {
 namespace {
 
-/// Scores of `positions` (tile centres on the window) for the BEV at `heading_deg`.
-torch::Tensor ScorePositions(model::EnergyNet& net, const bev::BevRenderer& renderer, const PointCloud& cloud,
-                             const torch::Tensor& window, double heading_deg, const std::vector<std::array<int, 2>>& positions,
-                             int chunk) {
-  const int half = net.tile_px() / 2;
-  auto lidar = ImageToTensor(renderer.Render(cloud, DegToRad(heading_deg)));
-  auto top_left = torch::empty({static_cast<int64_t>(positions.size()), 2}, torch::kInt64);
-  auto acc = top_left.accessor<int64_t, 2>();
-  for (std::size_t i = 0; i < positions.size(); ++i) {
-    acc[static_cast<int64_t>(i)][0] = positions[i][0] - half;
-    acc[static_cast<int64_t>(i)][1] = positions[i][1] - half;
-  }
-  return net.ScoreWindow(lidar, window, top_left, chunk).to(torch::kFloat32).cpu();
+/// The validation map: side_px x side_px pixels of the frame's map that hold the truth tile
+/// centre at a random searchable position; (x0, y0) is its top-left on the frame's map.
+struct CroppedMap {
+  int x0 = 0, y0 = 0, side_px = 0;
+  torch::Tensor rgb;  // [3, side_px, side_px] in [0, 1]
+};
+
+CroppedMap CropAroundTruth(const geo::SatelliteMap& map, const TrainFrame& frame, int tile_px, int side_px,
+                           std::mt19937_64& rng) {
+  const int d = tile_px, m = side_px;
+  std::uniform_int_distribution<int> offset(d / 2, m - d / 2);
+  CroppedMap crop;
+  crop.side_px = m;
+  crop.x0 = std::clamp(frame.cx - offset(rng), std::max(0, frame.cx + d / 2 - m), std::min(map.width() - m, frame.cx - d / 2));
+  crop.y0 = std::clamp(frame.cy - offset(rng), std::max(0, frame.cy + d / 2 - m), std::min(map.height() - m, frame.cy - d / 2));
+  crop.rgb = search::ImageToTensor(map.Crop(crop.x0 + m / 2, crop.y0 + m / 2, m));
+  return crop;
+}
+
+/// The search of config.validation around `headings`, in batches of the score chunk.
+search::SearchOptions ValidationSearchOptions(const TrainConfig& config, const search::HeadingRange& headings) {
+  search::SearchOptions options;
+  options.method = search::ParseSearchMethod(config.validation.search);
+  options.headings = headings;
+  options.stride_px = config.validation.stride_px;
+  options.stride_deg = config.validation.stride_deg;
+  options.top_k = config.validation.top_k;
+  options.batch_size = config.optim.score_chunk;
+  return options;
+}
+
+/// Mean distance of the grid's positions from (tx, ty): the error of a uniformly random pose.
+double RandomErrorPx(const search::PoseGrid& grid, double tx, double ty) {
+  double sum = 0;
+  for (int y = grid.y_min(); y <= grid.y_max(); ++y)
+    for (int x = grid.x_min(); x <= grid.x_max(); ++x) sum += std::hypot(x - tx, y - ty);
+  return sum / static_cast<double>(grid.num_x() * grid.num_y());
+}
+
+/// Every position of `grid` (row-major) at `heading_deg`, as one heading group of
+/// ModelPoseEnergy (which caches its BEV, and a dense model's scores, by heading value).
+std::vector<search::GridPose> AllPositionsAt(const search::PoseGrid& grid, double heading_deg) {
+  std::vector<search::GridPose> poses;
+  for (int y = grid.y_min(); y <= grid.y_max(); ++y)
+    for (int x = grid.x_min(); x <= grid.x_max(); ++x) poses.push_back({x, y, /*heading_index=*/-1, heading_deg});
+  return poses;
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const std::size_t h = v.size() / 2;
+  return v.size() % 2 ? v[h] : 0.5 * (v[h - 1] + v[h]);
+}
+
+double Seconds(std::chrono::steady_clock::time_point since) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
 }
 
 }  // namespace
@@ -44,66 +88,74 @@ LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& d
   const geo::SatelliteMap& map = *data.maps[static_cast<std::size_t>(frame.map_index)];
   const int d = net.tile_px(), m = std::min({config.validation.map_px, map.width(), map.height()}) / 2 * 2;
   std::mt19937_64 rng(MixSeed(config.schedule.seed, 3, index));
-  // Crop an m x m map that holds the truth tile centre at a random searchable position.
-  std::uniform_int_distribution<int> offset(d / 2, m - d / 2);
-  int x0 = frame.cx - offset(rng), y0 = frame.cy - offset(rng);
-  x0 = std::clamp(x0, std::max(0, frame.cx + d / 2 - m), std::min(map.width() - m, frame.cx - d / 2));
-  y0 = std::clamp(y0, std::max(0, frame.cy + d / 2 - m), std::min(map.height() - m, frame.cy - d / 2));
-  auto window = ImageToTensor(map.Crop(x0 + m / 2, y0 + m / 2, m));
+  const CroppedMap crop = CropAroundTruth(map, frame, d, m, rng);
   const double noise = std::uniform_real_distribution<double>(-1.0, 1.0)(rng) * config.validation.heading_noise_deg;
   const double yaw_deg = RadToDeg(frame.yaw_rad);
-
   search::HeadingRange headings;
   headings.prior_deg = yaw_deg + noise;
   headings.tolerance_deg = config.validation.heading_noise_deg;
   const search::PoseGrid grid(m, m, d, headings);
-  search::SearchOptions options;
-  options.method = search::ParseSearchMethod(config.validation.search);
-  options.headings = headings;
-  options.stride_px = config.validation.stride_px;
-  options.stride_deg = config.validation.stride_deg;
-  options.top_k = config.validation.top_k;
-  options.batch_size = config.optim.score_chunk;
-
+  const search::SearchOptions options = ValidationSearchOptions(config, headings);
   const bev::BevRenderer renderer(BevOptionsFor(net.spec()));
   const PointCloud cloud = io::ReadPointCloud(frame.scan_path);
-  auto energy = [&](const std::vector<search::GridPose>& poses) {
-    std::vector<float> energies(poses.size());
-    std::map<int, std::vector<std::size_t>> by_heading;
-    for (std::size_t i = 0; i < poses.size(); ++i) by_heading[poses[i].heading_index].push_back(i);
-    for (const auto& [h, members] : by_heading) {
-      std::vector<std::array<int, 2>> positions;
-      for (auto i : members) positions.push_back({poses[i].x_px, poses[i].y_px});
-      auto s = ScorePositions(net, renderer, cloud, window, poses[members[0]].heading_deg, positions, config.optim.score_chunk);
-      auto acc = s.accessor<float, 1>();
-      for (std::size_t k = 0; k < members.size(); ++k) energies[members[k]] = -acc[static_cast<int64_t>(k)];
-    }
-    return energies;
-  };
-  const search::SearchResult result = search::SearchEnergies(energy, grid, options);
 
+  const auto start = std::chrono::steady_clock::now();
+  search::ModelPoseEnergy energy(net, renderer, cloud, crop.rgb, options.batch_size);
+  const search::SearchResult result = search::SearchEnergies(
+      [&energy](const std::vector<search::GridPose>& poses) { return energy(poses); }, grid, options);
   LocalizationOutcome out;
-  const double tx = frame.truth_px.x - x0, ty = frame.truth_px.y - y0;
-  out.error_px = std::hypot(result.best.x_px - tx, result.best.y_px - ty);
+  out.seconds = Seconds(start);
+  out.confidence = search::ComputePosterior(result, net.spec().mpp, net.spec().temperature).confidence;
+
+  const double tx = frame.truth_px.x - crop.x0, ty = frame.truth_px.y - crop.y0;
+  out.error_x_px = std::abs(result.best.x_px - tx);
+  out.error_y_px = std::abs(result.best.y_px - ty);
+  out.error_px = std::hypot(out.error_x_px, out.error_y_px);
+  out.error_deg = std::abs(WrapDeg(RadToDeg(result.best.heading_rad) - yaw_deg));
+  out.random_error_px = RandomErrorPx(grid, tx, ty);
   out.map_px = m;
   out.x_px = result.best.x_px;
   out.y_px = result.best.y_px;
   out.truth_x_px = tx;
   out.truth_y_px = ty;
-  out.error_deg = std::abs(WrapDeg(RadToDeg(result.best.heading_rad) - yaw_deg));
-  double sum = 0;
-  for (int y = grid.y_min(); y <= grid.y_max(); ++y)
-    for (int x = grid.x_min(); x <= grid.x_max(); ++x) sum += std::hypot(x - tx, y - ty);
-  out.random_error_px = sum / static_cast<double>(grid.num_x() * grid.num_y());
   if (with_truth_scores) {
-    std::vector<std::array<int, 2>> positions;
-    for (int y = grid.y_min(); y <= grid.y_max(); ++y)
-      for (int x = grid.x_min(); x <= grid.x_max(); ++x) positions.push_back({x, y});
-    auto s = ScorePositions(net, renderer, cloud, window, yaw_deg, positions, config.optim.score_chunk);
-    out.truth_heading_scores.assign(s.data_ptr<float>(), s.data_ptr<float>() + s.numel());
-    out.truth_index = (frame.cy - y0 - grid.y_min()) * grid.num_x() + (frame.cx - x0 - grid.x_min());
+    const std::vector<float> energies = energy(AllPositionsAt(grid, yaw_deg));
+    for (float e : energies) out.truth_heading_scores.push_back(-e);
+    out.truth_index = (frame.cy - crop.y0 - grid.y_min()) * grid.num_x() + (frame.cx - crop.x0 - grid.x_min());
   }
   return out;
+}
+
+void SummarizeOutcomes(ValidationReport& report) {
+  const auto& outcomes = report.outcomes;
+  report.frames = static_cast<int>(outcomes.size());
+  if (outcomes.empty()) return;
+  const double n = static_cast<double>(outcomes.size());
+  std::vector<double> errors, errors_deg, seconds;
+  double sum_px = 0, sum_x = 0, sum_y = 0, sum_deg = 0, sum_random = 0, sum_confidence = 0;
+  int within_3 = 0, within_5 = 0, within_10 = 0, confident_within_10 = 0;
+  report.confident_count = 0;
+  for (const auto& o : outcomes) {
+    sum_px += o.error_px, sum_x += o.error_x_px, sum_y += o.error_y_px, sum_deg += o.error_deg;
+    sum_random += o.random_error_px, sum_confidence += o.confidence;
+    within_3 += o.error_px <= 3, within_5 += o.error_px <= 5, within_10 += o.error_px <= 10;
+    if (o.confidence >= kConfidentAt) ++report.confident_count, confident_within_10 += o.error_px <= 10;
+    errors.push_back(o.error_px), errors_deg.push_back(o.error_deg), seconds.push_back(o.seconds);
+  }
+  report.mean_error_px = sum_px / n;
+  report.mean_error_x_px = sum_x / n;
+  report.mean_error_y_px = sum_y / n;
+  report.mean_error_deg = sum_deg / n;
+  report.mean_random_error_px = sum_random / n;
+  report.mean_confidence = sum_confidence / n;
+  report.median_error_px = Median(errors);
+  report.median_error_deg = Median(errors_deg);
+  report.median_seconds_per_query = Median(seconds);
+  report.within_3_px = within_3 / n;
+  report.within_5_px = within_5 / n;
+  report.within_10_px = within_10 / n;
+  report.confident_within_10_px =
+      report.confident_count > 0 ? confident_within_10 / static_cast<double>(report.confident_count) : -1.0;
 }
 
 ValidationReport Validate(model::EnergyNet& net, const TrainingData& data, const std::vector<TrainFrame>& frames,
@@ -121,10 +173,9 @@ ValidationReport Validate(model::EnergyNet& net, const TrainingData& data, const
   view.maps = data.maps;
   const ExampleFactory factory(view, plain);
   const LossOptions loss_options{config.optim.loss, config.optim.score_chunk, config.optim.bf16};
-  std::vector<double> errors;
   ProgressBar bar("validate", frames.size(), "frames", progress);
   for (std::size_t i = 0; i < frames.size(); ++i) {
-    LocalizationOutcome o = LocalizeOneShot(net, data, frames[i], config, i, with_truth_scores);
+    report.outcomes.push_back(LocalizeOneShot(net, data, frames[i], config, i, with_truth_scores));
     if (with_objective) {
       std::mt19937_64 rng(MixSeed(config.schedule.seed, 4, i));
       const Example ex = factory.MakeExample(frames[i], rng);
@@ -133,29 +184,18 @@ ValidationReport Validate(model::EnergyNet& net, const TrainingData& data, const
       report.ssim += Ssim(predicted, ex.true_tile());
       report.psnr_db += Psnr(predicted, ex.true_tile());
     }
-    report.mean_error_px += o.error_px;
-    report.mean_error_deg += o.error_deg;
-    report.mean_random_error_px += o.random_error_px;
-    errors.push_back(o.error_px);
-    report.outcomes.push_back(std::move(o));
     bar.Advance(1);
   }
   bar.Finish();
   net.train(was_training);
-  report.frames = static_cast<int>(frames.size());
+  SummarizeOutcomes(report);
   if (report.frames > 0) {
     const double n = report.frames;
-    report.mean_error_px /= n;
-    report.mean_error_deg /= n;
-    report.mean_random_error_px /= n;
     report.loss /= n;
     report.ssim /= n;
     report.psnr_db /= n;
-    std::sort(errors.begin(), errors.end());
-    report.median_error_px = errors.size() % 2 ? errors[errors.size() / 2]
-                                               : 0.5 * (errors[errors.size() / 2 - 1] + errors[errors.size() / 2]);
   }
-  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  report.seconds = Seconds(start);
   return report;
 }
 

@@ -14,13 +14,17 @@ namespace ecml::train {
 /// One frame's one-shot localization.
 struct LocalizationOutcome {
   double error_px = 0;         ///< position error of the best pose, pixels
+  double error_x_px = 0;       ///< |east error| of the best pose, pixels
+  double error_y_px = 0;       ///< |south error| of the best pose, pixels
   double error_deg = 0;        ///< |heading error|, degrees
   double random_error_px = 0;  ///< mean position error of a uniformly random pose of the same grid
+  double confidence = 0;       ///< posterior mass near the best pose (search::Posterior::confidence)
+  double seconds = 0;          ///< wall time of the search (BEVs and scores included)
   int map_px = 0;              ///< side of the cropped search map, pixels
   double x_px = 0, y_px = 0;   ///< the best pose's tile centre on the cropped map
   double truth_x_px = 0, truth_y_px = 0;  ///< the truth on the cropped map
-  /// Scores of every position at the grid heading nearest the truth, and the index of the
-  /// truth position (for the temperature fit); filled when asked for.
+  /// Scores of every position at the true heading, and the index of the truth position (for
+  /// the temperature fit); filled when asked for.
   std::vector<float> truth_heading_scores;
   int truth_index = -1;
 };
@@ -28,17 +32,31 @@ struct LocalizationOutcome {
 struct ValidationReport {
   int frames = 0;
   double mean_error_px = 0, median_error_px = 0, mean_error_deg = 0;
+  double mean_error_x_px = 0, mean_error_y_px = 0;  ///< mean |east| and |south| errors, pixels
+  double median_error_deg = 0;
+  double within_3_px = 0, within_5_px = 0, within_10_px = 0;  ///< shares (0..1) with error_px <= 3, 5, 10
   double mean_random_error_px = 0;  ///< what random localization gets on the same maps
+  double mean_confidence = 0;
+  int confident_count = 0;              ///< frames with confidence >= kConfidentAt
+  double confident_within_10_px = -1;   ///< share of those within 10 px; -1 when there are none
+  double median_seconds_per_query = 0;  ///< median search wall time per frame
   double loss = 0;                  ///< training objective on the held-out frames (no augmentation)
   double ssim = 0, psnr_db = 0;     ///< predicted tile vs true tile
   double seconds = 0;
   std::vector<LocalizationOutcome> outcomes;
 };
 
-/// Localizes `frame` on its val map (seeded by (seed, index)); with_truth_scores adds the
-/// exhaustive position scores at the true heading.
+/// A fix counts as confident (for ValidationReport::confident_*) from this confidence on.
+inline constexpr double kConfidentAt = 0.5;
+
+/// Localizes `frame` on its val map (seeded by (seed, index)) with search::ModelPoseEnergy;
+/// with_truth_scores adds the exhaustive position scores at the true heading.
 LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& data, const TrainFrame& frame,
                                     const TrainConfig& config, std::uint64_t index, bool with_truth_scores);
+
+/// Fills the localization statistics of `report` (frames, errors, shares, confidence,
+/// calibration, timing) from report.outcomes; the objective fields are left alone.
+void SummarizeOutcomes(ValidationReport& report);
 
 /// Evaluates the net (in eval mode; its train mode is restored) on `frames`.
 ValidationReport Validate(model::EnergyNet& net, const TrainingData& data, const std::vector<TrainFrame>& frames,

@@ -1,0 +1,220 @@
+#!/usr/bin/env bash
+# The strict held-out protocol: train and test on disjoint places, with a different test sensor,
+# and report the paper's numbers on each held-out place.
+#   1. data (deterministic, into DATA):
+#      - autzen-west split north/south: the test part is the north 420 m (full width), then a
+#        GAP_M (>= 200 m) gap, then the training part down to the south edge. Every raster is
+#        physically cropped with gdal_translate -projwin into DATA/autzen-{train,test}-world/, so
+#        training never reads a pixel of the gap or the test part (not as a tile, a negative or
+#        for normalisation statistics): the training folders hold nothing else.
+#      - procedural worlds held out by kind and seed: training on suburb, town, forest and desert
+#        (seeds 21..25); test on industrial (seed 101) and a suburb (seed 102), seeds no training
+#        run of this script or of scripts/train_shipped_model.sh (11..17) uses.
+#      - sensors: training scans 32 beams at 0.35 deg, +10.67..-30.67 deg (HDL-32E-like), 1.73 m
+#        high (TRAIN_SENSOR=fixed) or a sensor drawn per frame by `ecml simulate --randomize-sensor`
+#        (TRAIN_SENSOR=random: 16-128 beams, 1.4-2.4 m, occluded sectors, ...); test scans always
+#        64 beams at 0.17 deg, +2..-24.8 deg (HDL-64E-like), 2.03 m high.
+#   2. training (only with TRAIN=1): `ecml train` MODEL on the training folders only, for
+#      TIME_LIMIT_MIN minutes into RUN (re-running continues with --resume).
+#   3. evaluation on each held-out place under the paper protocol: WAYPOINTS (>= 30) waypoints,
+#      192-px maps with the vehicle at a random offset, compass ±10 deg, the default (two-stage)
+#      search; OUT/PLACE.json per place, OUT/table.md and OUT/table.csv (e_x, e_y, e_theta, mean
+#      and median error, share within 5 and 10 px, the random baseline of the same maps, the
+#      confidence calibration: share of fixes with confidence >= 0.5 within 10 px), and
+#      OUT/commands.txt with the exact commands.
+#
+# Usage: scripts/heldout_protocol.sh            (from anywhere, after `make build`)
+#   TRAIN=1 MODEL=ecml-cnn TIME_LIMIT_MIN=30 scripts/heldout_protocol.sh   train, then evaluate
+#   MODEL=ecml-cnn WAYPOINTS=3 scripts/heldout_protocol.sh                  quick check, shipped model
+# Environment: ECML (binary, default build/ecml), ECML_SHARED (default ../shared), DATA (default
+# /tmp/ecml-heldout-data), MODEL (ecml-ct | ecml-cnn | siamese; default ecml-ct), CONFIG (default
+# configs/MODEL-cpu-budget.yaml when it exists), TRAIN (0/1, default 0), TIME_LIMIT_MIN (default 45),
+# RUN (default out/heldout-run-MODEL), MODEL_FILE (evaluated model: RUN/model.ecml after training,
+# else models/MODEL.ecml), VAL_SEARCH (two-stage; exhaustive for siamese), TRAIN_SENSOR (fixed | random, default fixed), WAYPOINTS (default 30), BF16 (bf16 search, default true), THREADS
+# (default 2), OUT (default out/heldout-MODEL), PLACES (default "autzen-test industrial-test
+# suburb-test").
+# Cost on the 2-core CPU: test data about 2 min, training data about 2 min (TRAIN=1 only);
+# ECML-CNN bf16 about 15 s per waypoint, ECML-CT bf16 about 2 min per waypoint (30 waypoints on
+# three places: about 3 hours; use a smaller WAYPOINTS for a quick check, not for a result).
+# A shipped model (models/MODEL.ecml) was trained by scripts/train_shipped_model.sh on all of
+# autzen-west outside its development region (which overlaps the test part here, but not all of
+# it) and on industrial and suburb worlds of other seeds: its numbers here are not held out in the
+# strict sense. Only TRAIN=1 gives the strict protocol.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+ECML=${ECML:-build/ecml}
+SHARED=${ECML_SHARED:-../shared}
+DATA=${DATA:-/tmp/ecml-heldout-data}
+MODEL=${MODEL:-ecml-ct}
+CONFIG=${CONFIG:-configs/$MODEL-cpu-budget.yaml}
+TRAIN=${TRAIN:-0}
+TIME_LIMIT_MIN=${TIME_LIMIT_MIN:-45}
+RUN=${RUN:-out/heldout-run-$MODEL}
+WAYPOINTS=${WAYPOINTS:-30}
+TRAIN_SENSOR=${TRAIN_SENSOR:-fixed}
+# The default search of each model: a dense model scores every pose at once (exhaustive).
+[ "$MODEL" = siamese ] && VAL_SEARCH=${VAL_SEARCH:-exhaustive}
+VAL_SEARCH=${VAL_SEARCH:-two-stage}
+BF16=${BF16:-true}
+THREADS=${THREADS:-2}
+OUT=${OUT:-out/heldout-$MODEL}
+PLACES=${PLACES:-"autzen-test industrial-test suburb-test"}
+AUTZEN="$SHARED/data/autzen-west"
+RASTERS=(dsm.tif dtm.tif intensity.tif density.tif ortho.tif)
+TEST_HEIGHT_M=420  # the test part: the north 420 m of autzen-west
+GAP_M=202          # between the test part and the training part (>= 200 m)
+TRAIN_LIDAR=(--beams 32 --azimuth-step-deg 0.35 --max-elevation-deg 10.67 --min-elevation-deg -30.67
+             --sensor-height-m 1.73 --spacing-m 3 --quiet)
+case "$TRAIN_SENSOR" in
+  fixed) SUFFIX="" ;;
+  random) SUFFIX="-rsensor"; TRAIN_LIDAR=(--randomize-sensor --spacing-m 3 --quiet) ;;
+  *) echo "error: TRAIN_SENSOR=$TRAIN_SENSOR: use fixed or random"; exit 1 ;;
+esac
+TEST_LIDAR=(--beams 64 --azimuth-step-deg 0.17 --max-elevation-deg 2 --min-elevation-deg -24.8
+            --sensor-height-m 2.03 --spacing-m 5 --quiet)
+
+[ -x "$ECML" ] || { echo "error: $ECML not found; build it first (make build)"; exit 1; }
+[ -d "$AUTZEN" ] || { echo "error: $AUTZEN not found (set ECML_SHARED)"; exit 1; }
+[ "$GAP_M" -ge 200 ] || { echo "error: GAP_M=$GAP_M: the protocol needs a gap of at least 200 m"; exit 1; }
+mkdir -p "$DATA" "$OUT"
+: > "$OUT/commands.txt"
+SECONDS=0
+
+log() { echo "== [$(date +%T), ${SECONDS}s] $*"; }
+record() {  # record CMD...: appends the command to OUT/commands.txt
+  printf '%q ' "$@" >> "$OUT/commands.txt"
+  echo >> "$OUT/commands.txt"
+}
+run() { record "$@"; "$@"; }
+
+# 1a. autzen-west split: test part, gap, training part (CRS metres, pixel-aligned crops).
+read -r WEST NORTH EAST SOUTH < <(gdalinfo -json "$AUTZEN/dsm.tif" | python3 -c '
+import json, sys
+info = json.load(sys.stdin)
+gt, (w, h) = info["geoTransform"], info["size"]
+print(gt[0], gt[3], gt[0] + w * gt[1], gt[3] + h * gt[5])')
+TEST_SOUTH=$(python3 -c "print($NORTH - $TEST_HEIGHT_M)")
+TRAIN_NORTH=$(python3 -c "print($NORTH - $TEST_HEIGHT_M - $GAP_M)")
+
+crop_world() {  # crop_world NAME NORTH SOUTH: every raster of autzen-west cut to N SOUTH..NORTH
+  local dir="$DATA/$1" f
+  local done=0
+  [ -f "$dir/.complete" ] && done=1 && echo "   $dir: already cropped"
+  [ "$done" = 1 ] || { log "crop autzen-west N $3..$2 into $dir"; rm -rf "$dir"; mkdir -p "$dir"; }
+  for f in "${RASTERS[@]}"; do
+    local cmd=(gdal_translate -q -projwin "$WEST" "$2" "$EAST" "$3" -co COMPRESS=DEFLATE -co TILED=YES
+               "$AUTZEN/$f" "$dir/$f")
+    if [ "$done" = 1 ]; then record "${cmd[@]}"; else run "${cmd[@]}"; fi
+  done
+  touch "$dir/.complete"
+}
+crop_world autzen-test-world "$NORTH" "$TEST_SOUTH"
+crop_world autzen-train-world "$TRAIN_NORTH" "$SOUTH"
+# The crops as written: the gap between the training part's north edge and the test part's south edge.
+python3 - "$DATA/autzen-train-world" "$DATA/autzen-test-world" "${RASTERS[@]}" <<'EOF'
+import json, subprocess, sys
+train_dir, test_dir, names = sys.argv[1], sys.argv[2], sys.argv[3:]
+def edges(path):
+    info = json.loads(subprocess.check_output(["gdalinfo", "-json", path]))
+    gt, (w, h) = info["geoTransform"], info["size"]
+    return gt[3], gt[3] + h * gt[5], w, h
+for name in names:
+    train_n, train_s, tw, th = edges(f"{train_dir}/{name}")
+    test_n, test_s, ew, eh = edges(f"{test_dir}/{name}")
+    gap = test_s - train_n
+    print(f"   {name}: test N {test_s:.1f}..{test_n:.1f} ({ew} x {eh} px), "
+          f"train N {train_s:.1f}..{train_n:.1f} ({tw} x {th} px), gap {gap:.1f} m")
+    if gap < 200:
+        sys.exit(f"error: {name}: the gap is {gap:.1f} m, the protocol needs at least 200 m")
+EOF
+
+simulate() {  # simulate NAME ARGS...: skipped when DATA/NAME is complete
+  local name=$1; shift
+  if [ -f "$DATA/$name/simulation.json" ]; then
+    echo "   $DATA/$name: already simulated"
+    record "$ECML" simulate --out "$DATA/$name" "$@"
+  else
+    log "simulate $name"
+    run "$ECML" simulate --out "$DATA/$name" "$@"
+  fi
+}
+
+# 1b. Test places: test sensor, unseen places and seeds.
+simulate autzen-test --world "raster:$DATA/autzen-test-world" --seed 31 --drives 40 --frames 30 "${TEST_LIDAR[@]}"
+simulate industrial-test --world procedural:industrial --seed 101 --drives 4 --frames 60 "${TEST_LIDAR[@]}"
+simulate suburb-test --world procedural:suburb --seed 102 --drives 4 --frames 60 "${TEST_LIDAR[@]}"
+
+# 2. Training on the training places only (TRAIN=1).
+if [ "$TRAIN" = 1 ]; then
+  simulate "autzen-train$SUFFIX" --world "raster:$DATA/autzen-train-world" --seed 21 --drives 30 --frames 50 "${TRAIN_LIDAR[@]}"
+  simulate "suburb-train$SUFFIX" --world procedural:suburb --seed 22 --drives 2 --frames 90 "${TRAIN_LIDAR[@]}"
+  simulate "town-train$SUFFIX" --world procedural:town --seed 23 --drives 2 --frames 90 "${TRAIN_LIDAR[@]}"
+  simulate "forest-train$SUFFIX" --world procedural:forest --seed 24 --drives 2 --frames 90 "${TRAIN_LIDAR[@]}"
+  simulate "desert-train$SUFFIX" --world procedural:desert --seed 25 --drives 2 --frames 90 "${TRAIN_LIDAR[@]}"
+  TRAIN_DATA=()
+  for d in autzen-train suburb-train town-train forest-train desert-train; do TRAIN_DATA+=(--data "$DATA/$d$SUFFIX"); done
+  CONFIG_ARGS=()
+  [ -f "$CONFIG" ] && CONFIG_ARGS=(--config "$CONFIG")
+  RESUME=()
+  ls "$RUN"/ckpt_*.ckpt >/dev/null 2>&1 && RESUME=(--resume)
+  mkdir -p "$RUN"
+  log "train $MODEL into $RUN for $TIME_LIMIT_MIN min (${CONFIG_ARGS[*]:-default config} ${RESUME[*]:-})"
+  run "$ECML" train "${CONFIG_ARGS[@]}" "${TRAIN_DATA[@]}" --out "$RUN" --model "$MODEL" --threads "$THREADS" \
+    --time-limit-min "$TIME_LIMIT_MIN" "${RESUME[@]}" --no-progress
+  # model.ecml carries the fitted posterior temperature; best.ecml when the run did not finish.
+  DEFAULT_MODEL_FILE="$RUN/model.ecml"
+  [ -f "$DEFAULT_MODEL_FILE" ] || DEFAULT_MODEL_FILE="$RUN/best.ecml"
+else
+  DEFAULT_MODEL_FILE="models/$MODEL.ecml"
+fi
+MODEL_FILE=${MODEL_FILE:-$DEFAULT_MODEL_FILE}
+[ -f "$MODEL_FILE" ] || { echo "error: model file $MODEL_FILE not found"; exit 1; }
+
+# 3. The paper protocol on each held-out place.
+for place in $PLACES; do
+  log "evaluate $MODEL_FILE on $place ($WAYPOINTS waypoints)"
+  run "$ECML" train --evaluate-only "$MODEL_FILE" --data "$DATA/$place" --waypoints "$WAYPOINTS" \
+    --val-map-px 192 --val-heading-noise-deg 10 --val-search "$VAL_SEARCH" --bf16 "$BF16" --threads "$THREADS" --no-progress \
+    --evaluate-json "$OUT/$place.json"
+done
+
+log "table: $OUT/table.md, $OUT/table.csv"
+python3 - "$OUT" "$MODEL_FILE" "$WAYPOINTS" $PLACES <<'EOF'
+import csv, json, sys
+out, model_file, asked, places = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4:]
+columns = ["place", "waypoints", "mean e_x px", "mean e_y px", "mean px", "mean m", "median px",
+           "within 5 px", "within 10 px", "e_theta mean deg", "e_theta median deg", "random px",
+           "mean confidence", "fixes conf >= 0.5", "of them within 10 px", "s / query"]
+pct = lambda v: "-" if v is None else f"{100 * v:.0f}%"
+rows, notes = [], []
+for place in places:
+    r = json.load(open(f"{out}/{place}.json"))
+    rows.append([place, r["waypoints"], f'{r["mean_error_x_px"]:.2f}', f'{r["mean_error_y_px"]:.2f}',
+                 f'{r["mean_error_px"]:.2f}', f'{r["mean_error_m"]:.1f}', f'{r["median_error_px"]:.2f}',
+                 pct(r["within_5_px"]), pct(r["within_10_px"]), f'{r["mean_error_deg"]:.2f}',
+                 f'{r["median_error_deg"]:.2f}', f'{r["mean_random_error_px"]:.2f}', f'{r["mean_confidence"]:.3f}',
+                 r["confident_count"], pct(r["confident_within_10_px"]), f'{r["median_seconds_per_query"]:.1f}'])
+    if r["waypoints"] < asked:
+        notes.append(f"{place}: only {r['waypoints']} of {asked} waypoints have a whole 192-px map around them.")
+    if r["waypoints"] < 30:
+        notes.append(f"{place}: {r['waypoints']} waypoints, fewer than the protocol's 30: a quick check, not a result.")
+with open(f"{out}/table.csv", "w", newline="") as f:
+    csv.writer(f).writerows([columns] + rows)
+r0 = json.load(open(f"{out}/{places[0]}.json"))
+with open(f"{out}/table.md", "w") as f:
+    f.write(f"# Held-out protocol: {model_file}\n\n")
+    f.write(f"{r0['map_px']}-px maps (1.83 m/px) with the vehicle at a random offset, compass ±{r0['heading_noise_deg']:.0f} deg, "
+            f"{r0['search']} search, bf16 {str(r0['bf16']).lower()}, posterior temperature {r0['temperature']:.4g}. "
+            "Errors in map pixels (1.83 m); e_x east, e_y south (absolute); random: the mean error of a uniformly "
+            "random position on the same maps; calibration: the fixes with confidence >= 0.5 and the share of them "
+            "within 10 px; s / query: median wall time of one search.\n\n")
+    f.write("| " + " | ".join(columns) + " |\n|" + " --- |" * len(columns) + "\n")
+    for row in rows:
+        f.write("| " + " | ".join(str(v) for v in row) + " |\n")
+    for n in notes:
+        f.write(f"\n{n}\n")
+    f.write("\n## Commands\n\n```sh\n" + open(f"{out}/commands.txt").read() + "```\n")
+print(open(f"{out}/table.md").read())
+EOF
+log "done"

@@ -1,0 +1,91 @@
+#include "ecml/model/siamese.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace ecml::model {
+
+namespace F = torch::nn::functional;
+using torch::indexing::Slice;
+
+namespace {
+
+/// 3x3 convs with dilations 1, 2, 4, ... (each + ReLU), then a 1x1 conv to `embed` channels.
+/// "Same" zero padding, so the output has the input's size.
+torch::nn::Sequential Tower(int64_t in, const SiameseOptions& o) {
+  torch::nn::Sequential tower;
+  int64_t channels = in;
+  for (int64_t l = 0; l < o.layers(); ++l) {
+    const int64_t dilation = int64_t{1} << l;
+    tower->push_back(torch::nn::Conv2d(
+        torch::nn::Conv2dOptions(channels, o.hidden(), 3).padding(dilation).dilation(dilation)));
+    tower->push_back(torch::nn::ReLU());
+    channels = o.hidden();
+  }
+  tower->push_back(torch::nn::Conv2d(torch::nn::Conv2dOptions(channels, o.embed(), 1)));
+  return tower;
+}
+
+}  // namespace
+
+SiameseImpl::SiameseImpl(SiameseOptions options_) : options(options_) { reset(); }
+
+void SiameseImpl::reset() {
+  lidar_tower = register_module("lidar_tower", Tower(options.lidar_channels(), options));
+  sat_tower = register_module("sat_tower", Tower(3, options));
+  log_scale = register_parameter("log_scale", torch::full({1}, std::log(options.init_scale())));
+}
+
+torch::Tensor SiameseImpl::SatFeatures(const torch::Tensor& sat) {
+  return F::normalize(sat_tower->forward(sat).to(torch::kFloat), F::NormalizeFuncOptions().dim(1));
+}
+
+torch::Tensor SiameseImpl::LidarTemplates(const torch::Tensor& lidar) {
+  const double area = static_cast<double>(lidar.size(2) * lidar.size(3));
+  auto unit = F::normalize(lidar_tower->forward(lidar).to(torch::kFloat), F::NormalizeFuncOptions().dim(1));
+  return unit * (log_scale.exp() / area);
+}
+
+torch::Tensor SiameseImpl::forward(const torch::Tensor& x) {
+  const int64_t cl = options.lidar_channels();
+  TORCH_CHECK(x.dim() == 4 && x.size(1) == cl + 3, "Siamese: [B, ", cl + 3, ", d, d] expected, got ", x.sizes());
+  auto templates = LidarTemplates(x.narrow(1, 0, cl));
+  auto features = SatFeatures(x.narrow(1, cl, 3));
+  return (templates * features).sum({1, 2, 3});  // a tile-sized map has one position
+}
+
+int64_t FastFftSize(int64_t n) {
+  for (int64_t m = std::max<int64_t>(n, 1);; ++m) {
+    int64_t r = m;
+    for (int64_t p : {2, 3, 5})
+      while (r % p == 0) r /= p;
+    if (r == 1) return m;
+  }
+}
+
+torch::Tensor CorrelateValid(const torch::Tensor& features, const torch::Tensor& templates) {
+  TORCH_CHECK(features.dim() == 3 && templates.dim() == 4 && templates.size(1) == features.size(0),
+              "CorrelateValid: features [C, H, W] and templates [T, C, h, w] expected, got ",
+              features.sizes(), " and ", templates.sizes());
+  const int64_t c = features.size(0), h = features.size(1), w = features.size(2);
+  const int64_t th = templates.size(2), tw = templates.size(3);
+  TORCH_CHECK(th <= h && tw <= w, "CorrelateValid: template ", th, " x ", tw, " larger than the map ", h, " x ", w);
+  // Circular correlation on a grid of at least H x W: no valid output wraps around.
+  const int64_t fh = FastFftSize(h), fw = FastFftSize(w);
+  const std::vector<int64_t> size{fh, fw}, dims{-2, -1};
+  auto spectrum = torch::fft::rfft2(features.to(torch::kFloat), size, dims);  // [C, fh, fw/2+1]
+  // Spectra of a group: T' x C x fh x (fw/2+1) complex floats; keep each group near 128 MB.
+  const int64_t per_template = c * fh * (fw / 2 + 1) * 8;
+  const int64_t group = std::max<int64_t>(1, (int64_t{128} << 20) / std::max<int64_t>(1, per_template));
+  std::vector<torch::Tensor> out;
+  for (int64_t t0 = 0; t0 < templates.size(0); t0 += group) {
+    auto k = templates.narrow(0, t0, std::min(group, templates.size(0) - t0)).to(torch::kFloat);
+    auto k_spectrum = torch::fft::rfft2(k, size, dims);  // zero-padded to fh x fw
+    auto product = (spectrum.unsqueeze(0) * k_spectrum.conj()).sum(1);
+    auto corr = torch::fft::irfft2(product, size, dims);  // [T', fh, fw]
+    out.push_back(corr.index({Slice(), Slice(0, h - th + 1), Slice(0, w - tw + 1)}));
+  }
+  return out.size() == 1 ? out[0] : torch::cat(out);
+}
+
+}  // namespace ecml::model

@@ -1,0 +1,49 @@
+#pragma once
+/// The dense two-tower energy (the paper's Siamese baseline, done densely as OrienterNet does
+/// for cameras): a fully convolutional satellite tower turns a whole map into per-pixel
+/// features F [C, H, W]; a lidar tower turns the BEV into a template K [C, d, d]; the score of
+/// the tile whose top-left pixel is (x, y) is the correlation
+///   s(x, y) = exp(log_scale) / d^2 * sum_{c, i, j} F[c, y + i, x + j] K[c, i, j],
+/// with F and K unit vectors along C at every pixel (a scaled mean cosine similarity). Every
+/// position of a map is scored at once by one FFT correlation per heading.
+#include <torch/torch.h>
+
+namespace ecml::model {
+
+struct SiameseOptions {
+  TORCH_ARG(int64_t, lidar_channels) = 1;  ///< Cl: BEV channels
+  TORCH_ARG(int64_t, image_size) = 64;     ///< d: template side, pixels
+  TORCH_ARG(int64_t, hidden) = 32;         ///< width of each tower's 3x3 convs
+  TORCH_ARG(int64_t, embed) = 16;          ///< C: feature channels correlated
+  /// 3x3 convs per tower, dilations 1, 2, 4, ...: receptive field 1 + 2 (2^layers - 1) px.
+  TORCH_ARG(int64_t, layers) = 4;
+  TORCH_ARG(double, init_scale) = 10.0;    ///< initial exp(log_scale)
+};
+
+class SiameseImpl : public torch::nn::Cloneable<SiameseImpl> {
+ public:
+  explicit SiameseImpl(SiameseOptions options = {});
+  void reset() override;
+
+  /// Normalised input [B, Cl + 3, d, d] (lidar, then RGB) -> pair scores [B].
+  torch::Tensor forward(const torch::Tensor& x);
+  /// Normalised RGB [B, 3, H, W] -> unit features [B, C, H, W].
+  torch::Tensor SatFeatures(const torch::Tensor& sat);
+  /// Normalised BEVs [T, Cl, d, d] -> templates [T, C, d, d], unit vectors times scale / d^2.
+  torch::Tensor LidarTemplates(const torch::Tensor& lidar);
+
+  SiameseOptions options;
+  torch::nn::Sequential lidar_tower{nullptr}, sat_tower{nullptr};
+  torch::Tensor log_scale;
+};
+TORCH_MODULE(Siamese);
+
+/// Valid cross-correlation by FFT: features [C, H, W], templates [T, C, h, w] ->
+/// [T, H - h + 1, W - w + 1], out[t, y, x] = sum_{c,i,j} features[c, y+i, x+j] templates[t, c, i, j].
+/// fp32, differentiable; templates are processed in groups that bound the spectra's memory.
+torch::Tensor CorrelateValid(const torch::Tensor& features, const torch::Tensor& templates);
+
+/// The smallest n' >= n whose only prime factors are 2, 3 and 5 (fast FFT sizes).
+int64_t FastFftSize(int64_t n);
+
+}  // namespace ecml::model

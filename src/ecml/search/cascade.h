@@ -1,0 +1,52 @@
+#pragma once
+/// The cascade search (issue 10): a cheap proposal energy scores every pose of the grid (a dense
+/// model does that in one pass per heading), its best N distinct poses (non-maximum suppression
+/// over position) are kept, and the scorer energy (the CCT) scores their +-radius_px,
+/// +-radius_deg neighbourhoods at 1 px and 1 deg. The result's `scored` holds the scorer's poses
+/// only: the posterior of Eq. 3 is over them, and `coverage` (the proposal energy's own Boltzmann
+/// mass on those neighbourhoods) says how much of the proposal posterior they hold.
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "ecml/search/search.h"
+
+namespace ecml::search {
+
+struct CascadeOptions {
+  int proposals = 6;          ///< N: distinct proposal poses whose neighbourhoods the scorer scores
+  int radius_px = 3;          ///< r: neighbourhood radius, pixels (at 1 px)
+  int radius_deg = 1;         ///< neighbourhood radius, degrees (at 1 deg)
+  int nms_px = 6;             ///< proposals closer than this (any heading) are one proposal
+  double proposal_temperature = 1.0;  ///< temperature of the proposal energy for `coverage`
+};
+
+/// Pairs and seconds of one stage.
+struct SearchStage {
+  std::string name;       ///< "proposal" | "refine"
+  std::size_t pairs = 0;  ///< poses scored
+  double seconds = 0;
+};
+
+struct CascadeResult {
+  SearchResult result;               ///< the scorer's poses; best = the scorer's lowest energy
+  std::vector<SearchStage> stages;   ///< proposal, refine
+  std::vector<GridPose> proposals;   ///< the N distinct proposal poses, best first
+  double coverage = 0;  ///< proposal posterior mass (at proposal_temperature) on the refined poses
+};
+
+/// Throws ecml::Error naming the option when `options` is invalid.
+void ValidateCascadeOptions(const CascadeOptions& options);
+
+/// The N lowest-energy poses of `poses` (energies in the same order) such that no two are
+/// closer than nms_px in position; best first.
+std::vector<std::size_t> DistinctMinima(const std::vector<GridPose>& poses, const std::vector<float>& energies,
+                                        int count, int nms_px);
+
+/// Runs the cascade. `proposal` is called on every pose of the grid (heading by heading, in
+/// batches of options.batch_size); `scorer` on the neighbourhoods. Throws ecml::Error for
+/// invalid options or a non-finite energy.
+CascadeResult CascadeSearch(const PoseEnergyFn& proposal, const PoseEnergyFn& scorer, const PoseGrid& grid,
+                            const SearchOptions& options, const CascadeOptions& cascade);
+
+}  // namespace ecml::search

@@ -1,0 +1,115 @@
+/// The dense two-tower energy: the FFT correlation against a direct conv2d, dense scores
+/// against pair scores, window scores against the dense volume, gradients, and the model file.
+#include "ecml/model/siamese.h"
+
+#include <random>
+
+#include "ecml/model/energy_net.h"
+#include "ecml/model/model_file.h"
+#include "ecml/model/window_tiles.h"
+#include "testing.h"
+
+namespace ecml::model {
+namespace {
+
+ModelSpec SiameseSpec(int tile_px = 16) {
+  ModelSpec spec;
+  spec.arch = "siamese";
+  spec.tile_px = tile_px;
+  spec.arch_options = {{"hidden", 8}, {"embed", 4}, {"layers", 2}};
+  spec.mean = {0.2f, 0.4f, 0.45f, 0.5f};
+  spec.stdev = {0.3f, 0.25f, 0.2f, 0.22f};
+  return spec;
+}
+
+TEST(FastFftSize, IsTheNextProductOfTwoThreeAndFive) {
+  EXPECT_EQ(FastFftSize(1), 1);
+  EXPECT_EQ(FastFftSize(7), 8);
+  EXPECT_EQ(FastFftSize(192), 192);
+  EXPECT_EQ(FastFftSize(193), 200);
+  EXPECT_EQ(FastFftSize(1021), 1024);
+}
+
+TEST(CorrelateValid, EqualsADirectConvolution) {
+  torch::manual_seed(3);
+  // Odd, prime-ish sizes: the FFT grid is padded past the map, and must not wrap.
+  auto features = torch::randn({5, 37, 29});
+  auto templates = torch::randn({3, 5, 11, 7});
+  auto fft = CorrelateValid(features, templates);
+  auto direct = torch::conv2d(features.unsqueeze(0), templates)[0];  // conv2d is a correlation
+  ASSERT_EQ(fft.sizes(), direct.sizes());
+  EXPECT_LT((fft - direct).abs().max().item<double>(), 1e-3 * direct.abs().max().item<double>());
+}
+
+TEST(Siamese, DenseScoresOfATileSizedMapAreThePairScore) {
+  torch::manual_seed(4);
+  auto net = CreateEnergyNet(SiameseSpec(), torch::kCPU);
+  net->train(false);
+  torch::NoGradGuard no_grad;
+  EXPECT_TRUE(net->dense());
+  auto lidar = torch::rand({1, 16, 16}), tile = torch::rand({3, 16, 16});
+  const double pair = net->Score(lidar.unsqueeze(0), tile.unsqueeze(0)).item<double>();
+  auto dense = net->ScoreAllPositions(lidar.unsqueeze(0), net->MapFeatures(tile));
+  ASSERT_EQ(dense.sizes(), (std::vector<int64_t>{1, 1, 1}));
+  EXPECT_NEAR(dense.item<double>(), pair, 1e-4 * (1 + std::abs(pair)));
+  EXPECT_NEAR(net->ScoreTiles(lidar, tile.unsqueeze(0)).item<double>(), pair, 1e-4 * (1 + std::abs(pair)));
+}
+
+TEST(Siamese, WindowScoresAreTheDenseVolumeAtEachTile) {
+  torch::manual_seed(5);
+  auto net = CreateEnergyNet(SiameseSpec(), torch::kCPU);
+  net->train(false);
+  torch::NoGradGuard no_grad;
+  auto lidar = torch::rand({1, 16, 16}), window = torch::rand({3, 40, 52});
+  auto volume = net->ScoreAllPositions(lidar.unsqueeze(0), net->MapFeatures(window))[0];
+  ASSERT_EQ(volume.sizes(), (std::vector<int64_t>{25, 37}));
+  auto top_left = torch::tensor({0, 0, 36, 24, 7, 3, 36, 0, 0, 24}, torch::kLong).view({5, 2});
+  auto scores = net->ScoreWindow(lidar, window, top_left);
+  for (int i = 0; i < 5; ++i) {
+    const auto x = top_left[i][0].item<int64_t>(), y = top_left[i][1].item<int64_t>();
+    EXPECT_FLOAT_EQ(scores[i].item<float>(), volume[y][x].item<float>()) << "tile " << i;
+  }
+  // A tile outside the window is refused, not read out of bounds.
+  EXPECT_THROW(net->ScoreWindow(lidar, window, torch::tensor({37, 0}, torch::kLong).view({1, 2})), c10::Error);
+}
+
+TEST(Siamese, TheWindowLossBackPropagatesIntoBothTowers) {
+  torch::manual_seed(6);
+  auto net = CreateEnergyNet(SiameseSpec(), torch::kCPU);
+  auto lidar = torch::rand({1, 16, 16}), window = torch::rand({3, 32, 32});
+  auto top_left = torch::stack({torch::arange(17).repeat(17), torch::arange(17).repeat_interleave(17)}, 1);
+  auto scores = net->ScoreWindow(lidar, window, top_left);
+  (-torch::log_softmax(scores, 0)[8 * 17 + 8]).backward();
+  auto s = net->siamese();
+  for (auto* tower : {&s->lidar_tower, &s->sat_tower})
+    for (const auto& p : (*tower)->parameters()) {
+      ASSERT_TRUE(p.grad().defined());
+      EXPECT_GT(p.grad().abs().sum().item<double>(), 0.0);
+    }
+  EXPECT_GT(s->log_scale.grad().abs().item<double>(), 0.0);
+}
+
+TEST(Siamese, ModelFileRoundTripsAndUnknownOptionsAreRefused) {
+  torch::manual_seed(7);
+  testing::TempDir dir;
+  auto net = CreateEnergyNet(SiameseSpec(), torch::kCPU);
+  net->train(false);
+  SaveModelFile(dir.file("s.ecml"), *net);
+  auto back = LoadModelFile(dir.file("s.ecml"), torch::kCPU);
+  EXPECT_EQ(back->spec().arch, "siamese");
+  EXPECT_TRUE(back->dense());
+  torch::NoGradGuard no_grad;
+  auto lidar = torch::rand({2, 1, 16, 16}), tile = torch::rand({2, 3, 16, 16});
+  EXPECT_TRUE(torch::equal(net->Score(lidar, tile), back->Score(lidar, tile)));
+  ModelSpec bad = SiameseSpec();
+  bad.arch_options = {{"embed_dim", 8}};
+  try {
+    CreateEnergyNet(bad, torch::kCPU);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown option 'embed_dim'"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace ecml::model
