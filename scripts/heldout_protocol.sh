@@ -30,7 +30,8 @@
 # /tmp/ecml-heldout-data), MODEL (ecml-ct | ecml-cnn | siamese; default ecml-ct), CONFIG (default
 # configs/MODEL-cpu-budget.yaml when it exists), TRAIN (0/1, default 0), TIME_LIMIT_MIN (default 45),
 # RUN (default out/heldout-run-MODEL), MODEL_FILE (evaluated model: RUN/model.ecml after training,
-# else models/MODEL.ecml), VAL_SEARCH (two-stage; exhaustive for siamese), TRAIN_SENSOR (fixed | random, default fixed), WAYPOINTS (default 30), BF16 (bf16 search, default true), THREADS
+# else models/MODEL.ecml), VAL_SEARCH (two-stage; exhaustive for siamese; cascade with PROPOSAL_MODEL, a
+# dense .ecml that proposes for MODEL_FILE), TRAIN_SENSOR (fixed | random, default fixed), WAYPOINTS (default 30), BF16 (bf16 search, default true), THREADS
 # (default 2), OUT (default out/heldout-MODEL), PLACES (default "autzen-test industrial-test
 # suburb-test").
 # Cost on the 2-core CPU: test data about 2 min, training data about 2 min (TRAIN=1 only);
@@ -56,6 +57,12 @@ TRAIN_SENSOR=${TRAIN_SENSOR:-fixed}
 # The default search of each model: a dense model scores every pose at once (exhaustive).
 [ "$MODEL" = siamese ] && VAL_SEARCH=${VAL_SEARCH:-exhaustive}
 VAL_SEARCH=${VAL_SEARCH:-two-stage}
+PROPOSAL_MODEL=${PROPOSAL_MODEL:-}
+PROPOSAL_ARGS=()
+if [ "$VAL_SEARCH" = cascade ]; then
+  [ -f "$PROPOSAL_MODEL" ] || { echo "error: VAL_SEARCH=cascade needs PROPOSAL_MODEL (a dense .ecml), got '$PROPOSAL_MODEL'"; exit 1; }
+  PROPOSAL_ARGS=(--proposal-model "$PROPOSAL_MODEL")
+fi
 BF16=${BF16:-true}
 THREADS=${THREADS:-2}
 OUT=${OUT:-out/heldout-$MODEL}
@@ -175,7 +182,7 @@ MODEL_FILE=${MODEL_FILE:-$DEFAULT_MODEL_FILE}
 for place in $PLACES; do
   log "evaluate $MODEL_FILE on $place ($WAYPOINTS waypoints)"
   run "$ECML" train --evaluate-only "$MODEL_FILE" --data "$DATA/$place" --waypoints "$WAYPOINTS" \
-    --val-map-px 192 --val-heading-noise-deg 10 --val-search "$VAL_SEARCH" --bf16 "$BF16" --threads "$THREADS" --no-progress \
+    --val-map-px 192 --val-heading-noise-deg 10 --val-search "$VAL_SEARCH" "${PROPOSAL_ARGS[@]}" --bf16 "$BF16" --threads "$THREADS" --no-progress \
     --evaluate-json "$OUT/$place.json"
 done
 

@@ -20,7 +20,8 @@ namespace fs = std::filesystem;
 
 struct TrainArgs {
   std::vector<std::string> drives, data_dirs;
-  std::string map, out, config_file, evaluate_model, evaluate_json;
+  std::string map, out, config_file, evaluate_model, evaluate_json, proposal_model;
+  search::CascadeOptions cascade;
   bool resume = false, no_progress = false;
   int waypoints = 100;
   train::TrainConfig flags;  // holds the flag values; only flags given on the command line are applied
@@ -81,7 +82,12 @@ void Run(TrainArgs& a) {
   train::ValidateTrainConfig(config);
 
   if (!a.evaluate_model.empty()) {
-    train::EvaluateOptions options{a.evaluate_model, a.waypoints, !a.no_progress};
+    train::EvaluateOptions options;
+    options.model_path = a.evaluate_model;
+    options.waypoints = a.waypoints;
+    options.progress = !a.no_progress;
+    options.proposal_model_path = a.proposal_model;
+    options.cascade = a.cascade;
     const nlohmann::json result = train::EvaluateModel(config, options);
     PrintEvaluation(a.evaluate_model, result);
     if (!a.evaluate_json.empty()) WriteFileAtomic(a.evaluate_json, result.dump(2) + "\n");
@@ -180,7 +186,7 @@ void Setup(CLI::App& root) {
   Flag<double>(*cmd, *a, "--val-heading-noise-deg", f.validation.heading_noise_deg,
                "validation heading prior noise, ±degrees (paper 10)",
                [](auto& c, auto& v) { c.validation.heading_noise_deg = v; });
-  Flag<std::string>(*cmd, *a, "--val-search", f.validation.search, "validation search: two-stage (default) or exhaustive",
+  Flag<std::string>(*cmd, *a, "--val-search", f.validation.search, "validation search: two-stage (default), exhaustive or cascade (--evaluate-only with --proposal-model)",
                     [](auto& c, auto& v) { c.validation.search = v; });
   Flag<double>(*cmd, *a, "--heading-noise-deg", f.data.heading_noise_deg,
                "uniform ±noise added to the OXTS yaw of training BEVs, degrees (default 0)",
@@ -204,6 +210,17 @@ void Setup(CLI::App& root) {
   cmd->add_option("--waypoints", a->waypoints, "--evaluate-only: frames evaluated, spread over the drives (paper 100)")
       ->capture_default_str();
   cmd->add_option("--evaluate-json", a->evaluate_json, "--evaluate-only: write the errors (per frame too) to this JSON file");
+  cmd->add_option("--proposal-model", a->proposal_model,
+                  "--evaluate-only with --val-search cascade: the dense proposal model (.ecml, --model siamese)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--proposals", a->cascade.proposals, "--val-search cascade: N distinct proposals refined")
+      ->capture_default_str();
+  cmd->add_option("--proposal-radius-px", a->cascade.radius_px, "--val-search cascade: refinement radius, pixels")
+      ->capture_default_str();
+  cmd->add_option("--proposal-radius-deg", a->cascade.radius_deg, "--val-search cascade: refinement radius, degrees")
+      ->capture_default_str();
+  cmd->add_option("--proposal-nms-px", a->cascade.nms_px, "--val-search cascade: suppression radius, pixels")
+      ->capture_default_str();
   cmd->callback([a, cmd] {
     std::ostringstream line;
     line << "ecml train";

@@ -171,7 +171,10 @@ TEST_F(TrainerTest, TinyModelBeatsRandomLocalizationOnHeldOutFrames) {
   }
   // --evaluate-only on the held-out drive ends.
   TrainConfig e = c;
-  EvaluateOptions eo{(fs::path(c.out_dir) / "model.ecml").string(), 4, false};
+  EvaluateOptions eo;
+  eo.model_path = (fs::path(c.out_dir) / "model.ecml").string();
+  eo.waypoints = 4;
+  eo.progress = false;
   const nlohmann::json j = EvaluateModel(e, eo);
   EXPECT_EQ(j["waypoints"].get<int>(), 4);
   EXPECT_EQ(j["frames"].size(), 4u);

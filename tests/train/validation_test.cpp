@@ -7,7 +7,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 
+#include "ecml/core/error.h"
 #include "ecml/core/pose.h"
 #include "ecml/io/point_cloud_reader.h"
 #include "ecml/model/model_spec.h"
@@ -16,6 +18,7 @@
 #include "ecml/sim/raster_world.h"
 #include "ecml/sim/simulator.h"
 #include "ecml/train/dataset.h"
+#include "ecml/train/example.h"
 #include "ecml/train/trainer.h"
 #include "simulated_drives.h"
 #include "testing.h"
@@ -162,6 +165,46 @@ TEST_F(ValidationTest, ReportIsConsistentAndTruthScoresAreTheModelsScoreOfTheTru
   const double t = FitTemperatureMl(r.outcomes);
   EXPECT_TRUE(std::isfinite(t));
   EXPECT_GT(t, 0.0);
+}
+
+// A frame whose scan has no point above the BEV's height threshold (open ground seen from the
+// roof) cannot be localized: validation skips and counts it instead of stopping, and the
+// training batches replace it by the next frame of the epoch.
+TEST_F(ValidationTest, FramesWithoutBevPointsAreSkippedNotFatal) {
+  TrainConfig c = TinyConfig();
+  torch::manual_seed(1);
+  const auto net = model::CreateEnergyNet(SpecFromConfig(c), torch::kCPU);
+  TrainingData data = LoadTrainingData(c, (c.validation.map_px - c.model.tile_px) / 2);
+  ASSERT_GE(data.train.size(), 3u);
+  const std::string ground = (dir_->path() / "ground.bin").string();
+  {
+    std::ofstream out(ground, std::ios::binary);
+    for (int i = 0; i < 500; ++i) {
+      const float p[4] = {static_cast<float>(i % 50) - 25.0f, static_cast<float>(i / 50) - 5.0f, -1.7f, 0.3f};
+      out.write(reinterpret_cast<const char*>(p), sizeof p);
+    }
+  }
+  std::vector<TrainFrame> frames(data.train.begin(), data.train.begin() + 3);
+  frames[1].scan_path = ground;
+  const ValidationReport r = Validate(*net, data, frames, c, false, false, /*with_objective=*/true);
+  EXPECT_EQ(r.frames, 2);
+  EXPECT_EQ(r.skipped, 1);
+  ASSERT_EQ(r.outcomes.size(), 2u);
+  EXPECT_EQ(r.outcomes[0].scan_path, frames[0].scan_path);
+  EXPECT_EQ(r.outcomes[1].scan_path, frames[2].scan_path);
+
+  data.train = {data.train[0], data.train[1]};
+  data.train[0].scan_path = ground;
+  c.optim.batch_frames = 2;
+  const ExampleFactory factory(data, c);
+  for (std::int64_t step = 0; step < 2; ++step) {
+    const Batch b = factory.MakeBatch(step);
+    EXPECT_EQ(b.examples.size(), 2u) << "step " << step;
+  }
+  data.train = {data.train[0]};
+  c.optim.batch_frames = 1;
+  const ExampleFactory hopeless(data, c);
+  EXPECT_THROW(hopeless.MakeBatch(0), Error);  // no frame at all can make an example
 }
 
 }  // namespace

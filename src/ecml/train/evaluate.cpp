@@ -26,12 +26,32 @@ nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions
   std::vector<TrainFrame> frames;
   const std::size_t n = std::min<std::size_t>(data.train.size(), static_cast<std::size_t>(std::max(1, options.waypoints)));
   for (std::size_t k = 0; k < n; ++k) frames.push_back(data.train[k * data.train.size() / n]);
-  ValidationReport report = Validate(*net, data, frames, config, false, options.progress, /*with_objective=*/false);
+  CascadeProposal proposal;
+  std::shared_ptr<model::EnergyNet> proposal_net;
+  if (config.validation.search == "cascade") {
+    if (options.proposal_model_path.empty())
+      Fail("--val-search cascade: pass --proposal-model (a dense model, ecml train --model siamese)");
+    proposal_net = model::LoadModelFile(options.proposal_model_path, torch::Device(config_in.schedule.device));
+    if (!proposal_net->dense())
+      Fail("--proposal-model ", options.proposal_model_path, ": a ", proposal_net->spec().arch,
+           " model; the cascade's proposals need a dense one (ecml train --model siamese)");
+    if (proposal_net->tile_px() != net->tile_px() || proposal_net->spec().mpp != net->spec().mpp)
+      Fail("--proposal-model ", options.proposal_model_path, ": its tiles (", proposal_net->tile_px(), " px at ",
+           proposal_net->spec().mpp, " m/px) are not the model's (", net->tile_px(), " px at ", net->spec().mpp, " m/px)");
+    proposal_net->train(false);
+    proposal.net = proposal_net.get();
+    proposal.options = options.cascade;
+  }
+  ValidationReport report =
+      Validate(*net, data, frames, config, false, options.progress, /*with_objective=*/false, &proposal);
   nlohmann::json j = {{"model", options.model_path},
                       {"waypoints", report.frames},
+                      {"skipped", report.skipped},
                       {"map_px", config.validation.map_px},
                       {"heading_noise_deg", config.validation.heading_noise_deg},
                       {"search", config.validation.search},
+                      {"proposal_model", options.proposal_model_path.empty() ? nlohmann::json(nullptr)
+                                                                            : nlohmann::json(options.proposal_model_path)},
                       {"bf16", config.optim.bf16},
                       {"mean_error_px", report.mean_error_px},
                       {"median_error_px", report.median_error_px},
@@ -55,7 +75,7 @@ nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions
   nlohmann::json per = nlohmann::json::array();
   for (std::size_t i = 0; i < report.outcomes.size(); ++i) {
     const LocalizationOutcome& o = report.outcomes[i];
-    per.push_back({{"scan", frames[i].scan_path},
+    per.push_back({{"scan", o.scan_path},
                    {"error_px", o.error_px},
                    {"error_deg", o.error_deg},
                    {"map_px", o.map_px},

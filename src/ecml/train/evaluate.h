@@ -6,6 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "ecml/search/cascade.h"
 #include "ecml/train/train_config.h"
 #include "ecml/train/validation.h"
 
@@ -15,6 +16,8 @@ struct EvaluateOptions {
   std::string model_path;  ///< model file (.ecml)
   int waypoints = 100;     ///< frames evaluated, spread evenly over all drives' frames
   bool progress = true;
+  std::string proposal_model_path;  ///< validation.search cascade: the dense proposal model
+  search::CascadeOptions cascade;   ///< validation.search cascade: N, r, suppression
 };
 
 /// Localizes `waypoints` frames of config.data.sources with the model; config.validation sets

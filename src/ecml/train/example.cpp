@@ -1,8 +1,11 @@
 #include "ecml/train/example.h"
 
 #include <algorithm>
+#include <atomic>
+#include <cstdio>
 #include <numeric>
 
+#include "ecml/core/error.h"
 #include "ecml/core/pose.h"
 #include "ecml/train/augment.h"
 
@@ -55,7 +58,21 @@ Batch ExampleFactory::MakeBatch(std::int64_t step) const {
   batch.step = step;
   for (int i = 0; i < config_.optim.batch_frames; ++i) {
     const std::size_t k = static_cast<std::size_t>(within * config_.optim.batch_frames + i) % order.size();
-    batch.examples.push_back(MakeExample(data_.train[order[k]], rng));
+    // A frame that cannot make an example (a scan with no point above the BEV's height threshold,
+    // e.g. open desert) is replaced by the next one of the epoch's order: deterministic, so a
+    // resumed run sees the same batches.
+    for (std::size_t tries = 0;; ++tries) {
+      const TrainFrame& frame = data_.train[order[(k + tries) % order.size()]];
+      try {
+        batch.examples.push_back(MakeExample(frame, rng));
+        break;
+      } catch (const Error& e) {
+        if (tries + 1 >= order.size()) throw;
+        static std::atomic<int> warned{0};
+        if (warned.fetch_add(1) < 10)
+          std::fprintf(stderr, "warning: %s: skipped in training: %s\n", frame.scan_path.c_str(), e.what());
+      }
+    }
   }
   return batch;
 }

@@ -16,7 +16,12 @@ Normalization ComputeNormalization(const TrainingData& data, const TrainConfig& 
   const std::size_t n = std::min<std::size_t>(data.train.size(), static_cast<std::size_t>(std::max(1, max_frames)));
   for (std::size_t k = 0; k < n; ++k) {
     const TrainFrame& frame = data.train[k * data.train.size() / n];
-    const Image bev = RenderFrameBev(frame, renderer, 0.0);
+    Image bev;
+    try {
+      bev = RenderFrameBev(frame, renderer, 0.0);
+    } catch (const Error&) {
+      continue;  // no point above the height threshold: training skips the frame too
+    }
     const Image tile = data.maps[static_cast<std::size_t>(frame.map_index)]->Crop(frame.cx, frame.cy, d);
     for (int c = 0; c < cl + 3; ++c) {
       const float* p = c < cl ? bev.plane(c) : tile.plane(c - cl);
@@ -27,6 +32,7 @@ Normalization ComputeNormalization(const TrainingData& data, const TrainConfig& 
     }
     pixels += d * d;
   }
+  if (pixels == 0) Fail("normalization: none of the ", n, " sampled training frames has a lidar point above the BEV's height threshold");
   Normalization out;
   for (std::size_t c = 0; c < sum.size(); ++c) {
     const double mean = sum[c] / pixels;

@@ -197,8 +197,9 @@ void ValidateTrainConfig(const TrainConfig& c) {
   need(c.schedule.log_every >= 1, "schedule.log_every", "must be >= 1");
   need(c.schedule.threads >= 1, "schedule.threads", "must be >= 1");
   need(c.validation.map_px >= c.model.tile_px, "validation.map_px", "must be >= model.tile_px");
-  need(c.validation.search == "exhaustive" || c.validation.search == "two-stage", "validation.search",
-       "must be 'exhaustive' or 'two-stage'");
+  need(c.validation.search == "exhaustive" || c.validation.search == "two-stage" || c.validation.search == "cascade",
+       "validation.search",
+       "must be 'exhaustive', 'two-stage' or 'cascade' (with a proposal model)");
   need(c.validation.stride_px >= 1 && c.validation.stride_deg >= 1 && c.validation.top_k >= 1, "validation",
        "stride_px, stride_deg and top_k must be >= 1");
 }

@@ -98,6 +98,9 @@ std::string LatestCheckpoint(const std::string& dir) {
 TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
   ValidateTrainConfig(config);
   if (config.out_dir.empty()) Fail("train: no output folder (--out)");
+  if (config.validation.search == "cascade")
+    Fail("train: validation.search cascade needs a proposal model: it is for --evaluate-only --proposal-model; "
+         "train with exhaustive or two-stage");
   fs::create_directories(config.out_dir);
   torch::set_num_threads(config.schedule.threads);
   const torch::Device device(config.schedule.device);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "ecml/core/error.h"
@@ -43,7 +44,9 @@ CroppedMap CropAroundTruth(const geo::SatelliteMap& map, const TrainFrame& frame
 /// The search of config.validation around `headings`, in batches of the score chunk.
 search::SearchOptions ValidationSearchOptions(const TrainConfig& config, const search::HeadingRange& headings) {
   search::SearchOptions options;
-  options.method = search::ParseSearchMethod(config.validation.search);
+  // The cascade scores every pose with the proposal model (exhaustively), then refines.
+  options.method = config.validation.search == "cascade" ? search::SearchMethod::kExhaustive
+                                                         : search::ParseSearchMethod(config.validation.search);
   options.headings = headings;
   options.stride_px = config.validation.stride_px;
   options.stride_deg = config.validation.stride_deg;
@@ -83,7 +86,8 @@ double Seconds(std::chrono::steady_clock::time_point since) {
 }  // namespace
 
 LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& data, const TrainFrame& frame,
-                                    const TrainConfig& config, std::uint64_t index, bool with_truth_scores) {
+                                    const TrainConfig& config, std::uint64_t index, bool with_truth_scores,
+                                    const CascadeProposal* proposal) {
   torch::NoGradGuard no_grad;
   const geo::SatelliteMap& map = *data.maps[static_cast<std::size_t>(frame.map_index)];
   const int d = net.tile_px(), m = std::min({config.validation.map_px, map.width(), map.height()}) / 2 * 2;
@@ -101,11 +105,27 @@ LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& d
 
   const auto start = std::chrono::steady_clock::now();
   search::ModelPoseEnergy energy(net, renderer, cloud, crop.rgb, options.batch_size);
-  const search::SearchResult result = search::SearchEnergies(
-      [&energy](const std::vector<search::GridPose>& poses) { return energy(poses); }, grid, options);
+  const auto energy_fn = [&energy](const std::vector<search::GridPose>& poses) { return energy(poses); };
+  search::SearchResult result;
+  double coverage = 1.0;  // the cascade's share of the proposal posterior that was refined
+  if (config.validation.search == "cascade") {
+    if (!proposal || !proposal->net) Fail("validation.search cascade needs a proposal model (--proposal-model)");
+    const bev::BevRenderer proposal_renderer(BevOptionsFor(proposal->net->spec()));
+    search::ModelPoseEnergy proposal_energy(*proposal->net, proposal_renderer, cloud, crop.rgb, options.batch_size);
+    search::CascadeOptions c = proposal->options;
+    c.proposal_temperature = proposal->net->spec().temperature;
+    search::CascadeResult cr = search::CascadeSearch(
+        [&proposal_energy](const std::vector<search::GridPose>& poses) { return proposal_energy(poses); }, energy_fn,
+        grid, options, c);
+    result = std::move(cr.result);
+    coverage = cr.coverage;
+  } else {
+    result = search::SearchEnergies(energy_fn, grid, options);
+  }
   LocalizationOutcome out;
+  out.scan_path = frame.scan_path;
   out.seconds = Seconds(start);
-  out.confidence = search::ComputePosterior(result, net.spec().mpp, net.spec().temperature).confidence;
+  out.confidence = search::ComputePosterior(result, net.spec().mpp, net.spec().temperature).confidence * coverage;
 
   const double tx = frame.truth_px.x - crop.x0, ty = frame.truth_px.y - crop.y0;
   out.error_x_px = std::abs(result.best.x_px - tx);
@@ -160,7 +180,7 @@ void SummarizeOutcomes(ValidationReport& report) {
 
 ValidationReport Validate(model::EnergyNet& net, const TrainingData& data, const std::vector<TrainFrame>& frames,
                           const TrainConfig& config, bool with_truth_scores, bool progress,
-                          bool with_objective) {
+                          bool with_objective, const CascadeProposal* proposal) {
   const auto start = std::chrono::steady_clock::now();
   const bool was_training = net.is_training();
   net.train(false);
@@ -175,7 +195,16 @@ ValidationReport Validate(model::EnergyNet& net, const TrainingData& data, const
   const LossOptions loss_options{config.optim.loss, config.optim.score_chunk, config.optim.bf16};
   ProgressBar bar("validate", frames.size(), "frames", progress);
   for (std::size_t i = 0; i < frames.size(); ++i) {
-    report.outcomes.push_back(LocalizeOneShot(net, data, frames[i], config, i, with_truth_scores));
+    // A frame that cannot be localized (its scan has no point above the BEV's height threshold)
+    // is skipped with a warning and counted; the statistics are over the others.
+    try {
+      report.outcomes.push_back(LocalizeOneShot(net, data, frames[i], config, i, with_truth_scores, proposal));
+    } catch (const Error& e) {
+      std::fprintf(stderr, "warning: %s: skipped in validation: %s\n", frames[i].scan_path.c_str(), e.what());
+      ++report.skipped;
+      bar.Advance(1);
+      continue;
+    }
     if (with_objective) {
       std::mt19937_64 rng(MixSeed(config.schedule.seed, 4, i));
       const Example ex = factory.MakeExample(frames[i], rng);

@@ -3,9 +3,11 @@
 /// one-shot localization on a map cropped around the truth at a random offset with a noisy
 /// heading prior, and the SSIM/PSNR of the predicted tile of the training objective.
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "ecml/model/energy_net.h"
+#include "ecml/search/cascade.h"
 #include "ecml/train/dataset.h"
 #include "ecml/train/train_config.h"
 
@@ -13,6 +15,7 @@ namespace ecml::train {
 
 /// One frame's one-shot localization.
 struct LocalizationOutcome {
+  std::string scan_path;       ///< the frame's scan
   double error_px = 0;         ///< position error of the best pose, pixels
   double error_x_px = 0;       ///< |east error| of the best pose, pixels
   double error_y_px = 0;       ///< |south error| of the best pose, pixels
@@ -31,6 +34,7 @@ struct LocalizationOutcome {
 
 struct ValidationReport {
   int frames = 0;
+  int skipped = 0;  ///< frames that could not be localized (no BEV points), not in the statistics
   double mean_error_px = 0, median_error_px = 0, mean_error_deg = 0;
   double mean_error_x_px = 0, mean_error_y_px = 0;  ///< mean |east| and |south| errors, pixels
   double median_error_deg = 0;
@@ -46,13 +50,21 @@ struct ValidationReport {
   std::vector<LocalizationOutcome> outcomes;
 };
 
+/// The cascade's proposal model for config.validation.search == "cascade" (search/cascade.h):
+/// it proposes, the evaluated net refines.
+struct CascadeProposal {
+  model::EnergyNet* net = nullptr;  ///< a dense model (siamese), in eval mode
+  search::CascadeOptions options;   ///< its proposal_temperature is taken from the net's spec
+};
+
 /// A fix counts as confident (for ValidationReport::confident_*) from this confidence on.
 inline constexpr double kConfidentAt = 0.5;
 
 /// Localizes `frame` on its val map (seeded by (seed, index)) with search::ModelPoseEnergy;
 /// with_truth_scores adds the exhaustive position scores at the true heading.
 LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& data, const TrainFrame& frame,
-                                    const TrainConfig& config, std::uint64_t index, bool with_truth_scores);
+                                    const TrainConfig& config, std::uint64_t index, bool with_truth_scores,
+                                    const CascadeProposal* proposal = nullptr);
 
 /// Fills the localization statistics of `report` (frames, errors, shares, confidence,
 /// calibration, timing) from report.outcomes; the objective fields are left alone.
@@ -61,7 +73,7 @@ void SummarizeOutcomes(ValidationReport& report);
 /// Evaluates the net (in eval mode; its train mode is restored) on `frames`.
 ValidationReport Validate(model::EnergyNet& net, const TrainingData& data, const std::vector<TrainFrame>& frames,
                           const TrainConfig& config, bool with_truth_scores, bool progress,
-                          bool with_objective = true);
+                          bool with_objective = true, const CascadeProposal* proposal = nullptr);
 
 /// Maximum-likelihood Boltzmann temperature of the true positions over the frames' exhaustive
 /// position energies at the true heading (search::FitTemperature); 1 when no frame has them.

@@ -1,0 +1,319 @@
+/// `ecml bench`: how fast ecml localizes on this machine (issue 10). Times the CCT's scoring rate
+/// (fp32 and the fast precision), whole queries with each search (the paper's two-stage, the
+/// cascade default, the dense model alone, and optionally the exhaustive CCT), and the machine's
+/// own bound (a bf16 GEMM timed in the same run). Makes its own models and scene when none are
+/// given, so it runs on a fresh clone; then the models are untrained and only the timings mean
+/// anything (agreement of untrained models is reported but says little).
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <random>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
+
+#include "command.h"
+#include "ecml/core/error.h"
+#include "ecml/core/progress.h"
+#include "ecml/io/kitti_drive.h"
+#include "ecml/io/point_cloud_reader.h"
+#include "ecml/model/model_file.h"
+#include "ecml/search/localize.h"
+#include "ecml/sim/procedural_world.h"
+#include "ecml/sim/raster_world.h"
+#include "ecml/sim/simulator.h"
+
+namespace ecml::app {
+namespace {
+namespace fs = std::filesystem;
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+struct BenchArgs {
+  std::string model, proposal_model, map, scan;
+  std::optional<double> heading_deg;
+  int queries = 3, exhaustive_queries = 0, map_px = 192, threads = 0;
+  double heading_tolerance_deg = 10.0;
+  std::uint64_t seed = 1;
+  bool json = false, no_progress = false;
+  search::CascadeOptions cascade;
+};
+
+double Seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  const std::size_t h = v.size() / 2;
+  return v.size() % 2 ? v[h] : 0.5 * (v[h - 1] + v[h]);
+}
+
+/// /proc/cpuinfo's model name, and whether it lists bf16 matrix instructions.
+std::pair<std::string, bool> CpuInfo() {
+  std::ifstream in("/proc/cpuinfo");
+  std::string line, name = "unknown";
+  bool bf16 = false;
+  while (std::getline(in, line)) {
+    if (line.rfind("model name", 0) == 0 && name == "unknown") name = line.substr(line.find(':') + 2);
+    if (line.rfind("flags", 0) == 0 &&
+        (line.find(" avx512_bf16") != std::string::npos || line.find(" amx_bf16") != std::string::npos))
+      bf16 = true;
+  }
+  return {name, bf16};
+}
+
+/// TFLOP/s of a 2048 x 2048 bf16 matrix product on the model's threads.
+double Bf16GemmTflops() {
+  const int64_t n = 2048;
+  auto a = torch::randn({n, n}).to(torch::kBFloat16), b = torch::randn({n, n}).to(torch::kBFloat16);
+  auto c = torch::mm(a, b);  // warm-up
+  const int reps = 6;
+  const auto start = Clock::now();
+  for (int i = 0; i < reps; ++i) c = torch::mm(a, b);
+  return 2.0 * n * n * n * reps / Seconds(start) / 1e12;
+}
+
+/// Pairs per second of `net` scoring a window of 32 x 32 tiles (one BEV), median of 3 runs.
+double PairsPerSecond(model::EnergyNet& net, model::Precision precision) {
+  torch::NoGradGuard no_grad;
+  const int d = net.tile_px(), side = 32;
+  net.set_precision(precision);
+  auto lidar = torch::rand({net.lidar_channels(), d, d});
+  auto window = torch::rand({3, d + side - 1, d + side - 1});
+  auto top_left = torch::empty({side * side, 2}, torch::kInt64);
+  for (int i = 0; i < side * side; ++i) top_left[i][0] = i % side, top_left[i][1] = i / side;
+  net.ScoreWindow(lidar, window, top_left.narrow(0, 0, 64), 256);  // warm-up
+  std::vector<double> rates;
+  for (int r = 0; r < 3; ++r) {
+    const auto start = Clock::now();
+    net.ScoreWindow(lidar, window, top_left, 256);
+    rates.push_back(side * side / Seconds(start));
+  }
+  return Median(rates);
+}
+
+/// One query: a map, a scan and the truth on that map (when known), the heading prior.
+struct Query {
+  geo::SatelliteMap map;
+  PointCloud cloud;
+  double prior_deg = 0;
+  std::optional<PixelXY> truth;
+};
+
+/// The scene of the queries: a procedural town with a simulated drive (one frame per query,
+/// each on its own map_px map around the frame at a random offset), or the given map and scan.
+std::vector<Query> MakeQueries(const BenchArgs& a, double mpp, int tile_px, const fs::path& tmp) {
+  std::mt19937_64 rng(a.seed);
+  std::uniform_real_distribution<double> noise(-a.heading_tolerance_deg, a.heading_tolerance_deg);
+  std::vector<Query> queries;
+  if (!a.map.empty()) {
+    geo::MapLoadOptions o;
+    o.mpp = mpp;
+    const geo::SatelliteMap map = geo::SatelliteMap::Load(a.map, o);
+    const PointCloud cloud = io::ReadPointCloud(a.scan);
+    for (int q = 0; q < a.queries; ++q) queries.push_back({map, cloud, *a.heading_deg, std::nullopt});
+    return queries;
+  }
+  sim::ProceduralOptions world_options;
+  world_options.kind = sim::WorldKind::kTown;
+  world_options.seed = a.seed;
+  world_options.size_m = (a.map_px + 2 * tile_px) * mpp * 1.6;
+  const sim::World world = sim::GenerateProceduralWorld(world_options);
+  sim::WriteWorldRasters(world, tmp.string(), "map.tif");
+  sim::SimulationOptions sim_options;
+  sim_options.frames = a.queries;
+  sim_options.seed = a.seed;
+  sim_options.route.spacing_m = 40;
+  sim_options.route.min_leg_m = 100;
+  sim_options.progress = false;
+  sim::Simulator(sim_options).Run(world, tmp.string());
+  geo::MapLoadOptions o;
+  o.mpp = mpp;
+  o.progress = false;
+  const geo::SatelliteMap full = geo::SatelliteMap::Load((tmp / "map.tif").string(), o);
+  const io::KittiDrive drive = io::ReadKittiDrive((tmp / "drive_0000").string());
+  const int m = std::min({a.map_px, full.width(), full.height()});
+  for (const io::KittiFrame& f : drive.frames) {
+    const PixelXY p = full.LatLonToPixel({f.oxts.lat, f.oxts.lon});
+    const int px = static_cast<int>(std::lround(p.x)), py = static_cast<int>(std::lround(p.y));
+    std::uniform_int_distribution<int> offset(tile_px / 2, m - tile_px / 2);
+    const int x0 = std::clamp(px - offset(rng), 0, full.width() - m), y0 = std::clamp(py - offset(rng), 0, full.height() - m);
+    Query q{geo::SatelliteMap::FromImage(full.Crop(x0 + m / 2, y0 + m / 2, m), mpp, geo::GeoTransform{}, ""),
+            io::ReadPointCloud(f.scan_path), RadToDeg(f.oxts.yaw) + noise(rng), PixelXY{p.x - x0, p.y - y0}};
+    queries.push_back(std::move(q));
+  }
+  return queries;
+}
+
+std::shared_ptr<model::EnergyNet> LoadOrCreate(const std::string& path, const std::string& arch) {
+  if (!path.empty()) {
+    auto net = model::LoadModelFile(path, torch::kCPU);
+    net->train(false);
+    return net;
+  }
+  model::ModelSpec spec;
+  spec.arch = arch;
+  torch::manual_seed(1);
+  auto net = model::CreateEnergyNet(spec, torch::kCPU);
+  net->train(false);
+  return net;
+}
+
+bool Agree(const search::SearchResult& a, const search::SearchResult& b) {
+  return std::abs(a.best.x_px - b.best.x_px) <= 1 && std::abs(a.best.y_px - b.best.y_px) <= 1 &&
+         std::abs(WrapDeg(RadToDeg(a.best.heading_rad - b.best.heading_rad))) <= 1.0 + 1e-9;
+}
+
+void Run(const BenchArgs& a) {
+  if (a.map.empty() != a.scan.empty()) Fail("--map and --scan go together");
+  if (!a.map.empty() && !a.heading_deg) Fail("--heading is required with --map and --scan");
+  if (a.queries < 1) Fail("--queries must be >= 1, got ", a.queries);
+  if (a.exhaustive_queries < 0 || a.exhaustive_queries > a.queries)
+    Fail("--exhaustive-queries must be within 0..--queries, got ", a.exhaustive_queries);
+  if (a.map_px < 64) Fail("--map-px must be >= 64, got ", a.map_px);
+  search::ValidateCascadeOptions(a.cascade);
+  const int threads = a.threads > 0 ? a.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  torch::set_num_threads(threads);
+  const auto [cpu, has_bf16] = CpuInfo();
+  const bool progress = !a.no_progress;
+
+  auto scorer = LoadOrCreate(a.model, "ecml-ct");
+  auto proposal = LoadOrCreate(a.proposal_model, "siamese");
+  if (scorer->dense()) Fail("--model ", a.model, ": a dense model; the bench's --model is the CCT scorer");
+  if (!proposal->dense()) Fail("--proposal-model ", a.proposal_model, ": not a dense model (ecml train --model siamese)");
+  const bev::BevRenderer scorer_renderer(model::BevOptionsFor(scorer->spec()));
+  const bev::BevRenderer proposal_renderer(model::BevOptionsFor(proposal->spec()));
+
+  json j;
+  j["cpu"] = cpu;
+  j["threads"] = threads;
+  const double tflops = Bf16GemmTflops();
+  j["bf16_gemm_tflops"] = tflops;
+  j["bound_pairs_per_s"] = tflops * 1e12 / 0.34e9;
+  const model::Precision fast = has_bf16 ? model::Precision::kBFloat16 : model::Precision::kFloat32;
+  j["fast_precision"] = has_bf16 ? "bf16" : "fp32";
+  j["pairs_per_s"] = {{"fp32", PairsPerSecond(*scorer, model::Precision::kFloat32)},
+                      {"fast", PairsPerSecond(*scorer, fast)}};
+  scorer->set_precision(fast);
+
+  const fs::path tmp = fs::temp_directory_path() / ("ecml-bench-" + std::to_string(::getpid()));
+  struct Cleanup {
+    fs::path dir;
+    ~Cleanup() {
+      std::error_code ec;
+      fs::remove_all(dir, ec);
+    }
+  } cleanup{tmp};
+  fs::create_directories(tmp);
+  const std::vector<Query> queries = MakeQueries(a, scorer->spec().mpp, scorer->tile_px(), tmp);
+
+  std::vector<double> t_default, t_two_stage, t_dense, t_exhaustive, refine_pairs;
+  int agree = 0;
+  std::vector<double> default_error, dense_error;
+  ProgressBar bar("bench queries", queries.size(), "queries", progress);
+  for (std::size_t i = 0; i < queries.size(); ++i) {
+    const Query& q = queries[i];
+    search::SearchOptions options;
+    options.headings = search::HeadingRange{q.prior_deg, a.heading_tolerance_deg};
+    search::CascadeOptions c = a.cascade;
+    c.proposal_temperature = proposal->spec().temperature;
+    const search::CascadeResult cascade =
+        search::LocalizeCascade(*proposal, proposal_renderer, *scorer, scorer_renderer, q.cloud, q.map, options, c);
+    t_default.push_back(cascade.result.seconds);
+    refine_pairs.push_back(static_cast<double>(cascade.stages.back().pairs));
+    options.method = search::SearchMethod::kExhaustive;
+    const search::SearchResult dense = search::Localize(*proposal, proposal_renderer, q.cloud, q.map, options);
+    t_dense.push_back(dense.seconds);
+    options.method = search::SearchMethod::kTwoStage;  // the paper's m = 3, n = 2 deg, k = 10
+    const search::SearchResult two_stage = search::Localize(*scorer, scorer_renderer, q.cloud, q.map, options);
+    t_two_stage.push_back(two_stage.seconds);
+    if (static_cast<int>(i) < a.exhaustive_queries) {
+      options.method = search::SearchMethod::kExhaustive;
+      const search::SearchResult ex = search::Localize(*scorer, scorer_renderer, q.cloud, q.map, options);
+      t_exhaustive.push_back(ex.seconds);
+      agree += Agree(cascade.result, ex);
+    }
+    if (q.truth) {
+      default_error.push_back(std::hypot(cascade.result.best.x_px - q.truth->x, cascade.result.best.y_px - q.truth->y));
+      dense_error.push_back(std::hypot(dense.best.x_px - q.truth->x, dense.best.y_px - q.truth->y));
+    }
+    bar.Advance(1);
+  }
+  bar.Finish();
+  const search::PoseGrid grid(queries[0].map.width(), queries[0].map.height(), scorer->tile_px(),
+                              search::HeadingRange{0.0, a.heading_tolerance_deg});
+  const double fast_rate = j["pairs_per_s"]["fast"].get<double>();
+  j["query_s"] = {{"default", Median(t_default)}, {"two_stage", Median(t_two_stage)}, {"dense", Median(t_dense)}};
+  if (t_exhaustive.empty()) {
+    // Not run (it takes grid size / rate): the estimate from the measured rate, marked as such.
+    j["query_s"]["exhaustive"] = static_cast<double>(grid.size()) / fast_rate;
+    j["exhaustive_estimated"] = true;
+    j["agreement_with_exhaustive"] = nullptr;
+  } else {
+    j["query_s"]["exhaustive"] = Median(t_exhaustive);
+    j["exhaustive_estimated"] = false;
+    j["agreement_with_exhaustive"] = static_cast<double>(agree) / static_cast<double>(t_exhaustive.size());
+  }
+  j["speedup_default_vs_two_stage"] = Median(t_two_stage) / Median(t_default);
+  j["default_refine_pairs"] = Median(refine_pairs);
+  j["cascade"] = {{"proposals", a.cascade.proposals}, {"radius_px", a.cascade.radius_px},
+                  {"radius_deg", a.cascade.radius_deg}, {"nms_px", a.cascade.nms_px}};
+  j["queries"] = queries.size();
+  j["map_px"] = {queries[0].map.width(), queries[0].map.height()};
+  j["headings"] = grid.num_headings();
+  j["grid_poses"] = grid.size();
+  j["models"] = {{"scorer", a.model.empty() ? "untrained ecml-ct" : a.model},
+                 {"proposal", a.proposal_model.empty() ? "untrained siamese" : a.proposal_model}};
+  if (!default_error.empty()) j["median_error_px"] = {{"default", Median(default_error)}, {"dense", Median(dense_error)}};
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  j["peak_rss_mb"] = static_cast<double>(usage.ru_maxrss) / 1024.0;
+
+  if (a.json) {
+    std::printf("%s\n", j.dump().c_str());
+    return;
+  }
+  std::printf("%s\n", j.dump(2).c_str());
+}
+
+void Setup(CLI::App& root) {
+  auto a = std::make_shared<BenchArgs>();
+  CLI::App* cmd = root.add_subcommand(
+      "bench", "Time localization on this machine: CCT pairs/s (fp32, bf16), query seconds of each search, the bf16 "
+               "GEMM bound; makes its own untrained models and scene unless given");
+  cmd->add_flag("--json", a->json, "print one JSON line");
+  cmd->add_option("--model", a->model, "the CCT scorer (.ecml); default: an untrained ECML-CT");
+  cmd->add_option("--proposal-model", a->proposal_model, "the dense proposal model (.ecml); default: an untrained siamese");
+  cmd->add_option("--map", a->map, "satellite map of the queries (with --scan and --heading); default: a procedural town");
+  cmd->add_option("--scan", a->scan, "lidar scan of the queries");
+  cmd->add_option("--heading", a->heading_deg, "heading prior of --scan, degrees counter-clockwise from east");
+  cmd->add_option("--queries", a->queries, "queries timed (medians reported)")->capture_default_str();
+  cmd->add_option("--exhaustive-queries", a->exhaustive_queries,
+                  "of them, run the exhaustive CCT on this many (slow: grid size / pairs per s each); 0: estimate it")
+      ->capture_default_str();
+  cmd->add_option("--map-px", a->map_px, "side of each procedural query map, pixels")->capture_default_str();
+  cmd->add_option("--heading-tolerance", a->heading_tolerance_deg, "prior +- this many degrees at 1 degree")
+      ->capture_default_str();
+  cmd->add_option("--threads", a->threads, "CPU threads (0: all cores)")->capture_default_str();
+  cmd->add_option("--seed", a->seed, "seed of the procedural scene and the priors")->capture_default_str();
+  cmd->add_option("--proposals", a->cascade.proposals, "cascade: N proposals")->capture_default_str();
+  cmd->add_option("--proposal-radius-px", a->cascade.radius_px, "cascade: refinement radius, pixels")->capture_default_str();
+  cmd->add_option("--proposal-radius-deg", a->cascade.radius_deg, "cascade: refinement radius, degrees")->capture_default_str();
+  cmd->add_option("--proposal-nms-px", a->cascade.nms_px, "cascade: suppression radius, pixels")->capture_default_str();
+  cmd->add_flag("--no-progress", a->no_progress, "no progress bar");
+  cmd->callback([a] { Run(*a); });
+}
+
+}  // namespace
+
+ECML_COMMAND(Setup);
+
+}  // namespace ecml::app
