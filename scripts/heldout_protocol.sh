@@ -31,7 +31,8 @@
 # configs/MODEL-cpu-budget.yaml when it exists), TRAIN (0/1, default 0), TIME_LIMIT_MIN (default 45),
 # RUN (default out/heldout-run-MODEL), MODEL_FILE (evaluated model: RUN/model.ecml after training,
 # else models/MODEL.ecml), VAL_SEARCH (two-stage; exhaustive for siamese; cascade with PROPOSAL_MODEL, a
-# dense .ecml that proposes for MODEL_FILE), TRAIN_SENSOR (fixed | random, default fixed), WAYPOINTS (default 30), BF16 (bf16 search, default true), THREADS
+# dense .ecml that proposes for MODEL_FILE), RESUME_CKPT (TRAIN=1: continue from this checkpoint when RUN has
+# none, e.g. models/siamese.ckpt), TRAIN_SENSOR (fixed | random, default fixed), WAYPOINTS (default 30), BF16 (bf16 search, default true), THREADS
 # (default 2), OUT (default out/heldout-MODEL), PLACES (default "autzen-test industrial-test
 # suburb-test").
 # Cost on the 2-core CPU: test data about 2 min, training data about 2 min (TRAIN=1 only);
@@ -164,8 +165,14 @@ if [ "$TRAIN" = 1 ]; then
   CONFIG_ARGS=()
   [ -f "$CONFIG" ] && CONFIG_ARGS=(--config "$CONFIG")
   RESUME=()
-  ls "$RUN"/ckpt_*.ckpt >/dev/null 2>&1 && RESUME=(--resume)
   mkdir -p "$RUN"
+  # Training accumulates across sessions: a fresh RUN starts from the kept checkpoint when asked
+  # (RESUME_CKPT=models/MODEL.ckpt), the data being regenerated deterministically above.
+  if [ -n "${RESUME_CKPT:-}" ] && ! ls "$RUN"/ckpt_*.ckpt >/dev/null 2>&1; then
+    [ -f "$RESUME_CKPT" ] || { echo "error: RESUME_CKPT=$RESUME_CKPT not found"; exit 1; }
+    cp "$RESUME_CKPT" "$RUN/ckpt_00000000.ckpt"
+  fi
+  ls "$RUN"/ckpt_*.ckpt >/dev/null 2>&1 && RESUME=(--resume)
   log "train $MODEL into $RUN for $TIME_LIMIT_MIN min (${CONFIG_ARGS[*]:-default config} ${RESUME[*]:-})"
   run "$ECML" train "${CONFIG_ARGS[@]}" "${TRAIN_DATA[@]}" --out "$RUN" --model "$MODEL" --threads "$THREADS" \
     --time-limit-min "$TIME_LIMIT_MIN" "${RESUME[@]}" --no-progress

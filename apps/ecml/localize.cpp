@@ -304,7 +304,7 @@ class Localizer {
     options.headings = search::HeadingRange{f.heading_deg, args_.heading_tolerance_deg};
     options.show_progress = progress;
     if (!args_.roi.empty()) options.roi = Roi(map);
-    search::SearchResult r;
+    search::SearchResult r, proposal_surface;  // the cascade's heatmap shows the proposal energy
     json stages = json::array(), cascade_json;
     double coverage = 1.0;
     if (cascade) {
@@ -314,6 +314,7 @@ class Localizer {
           search::LocalizeCascade(*proposal_, *proposal_renderer_, *net_, *renderer_, cloud, map, options, c);
       r = std::move(cr.result);
       coverage = cr.coverage;
+      proposal_surface.scored = std::move(cr.proposed);
       for (const search::SearchStage& st : cr.stages)
         stages.push_back({{"name", st.name}, {"pairs", st.pairs}, {"seconds", st.seconds}});
       cascade_json = {{"proposals", c.proposals}, {"radius_px", c.radius_px}, {"radius_deg", c.radius_deg},
@@ -344,8 +345,9 @@ class Localizer {
     // Images last, each atomically: nothing is written unless the whole frame succeeded.
     if (!args_.heatmap.empty())
       WriteImageAtomically(args_.heatmap,
-                           search::EnergyHeatmap(r, map.rgb(), options.method == search::SearchMethod::kTwoStage
-                                                                   ? options.stride_px - 1 : 0));
+                           cascade ? search::EnergyHeatmap(proposal_surface, map.rgb(), 0)
+                                   : search::EnergyHeatmap(r, map.rgb(), options.method == search::SearchMethod::kTwoStage
+                                                                             ? options.stride_px - 1 : 0));
     if (!args_.overlay.empty())
       WriteImageAtomically(args_.overlay, search::PoseOverlay(map.rgb(), renderer_->Render(cloud, r.best.heading_rad),
                                                               r.best, truth_px));
@@ -522,7 +524,7 @@ void Setup(CLI::App& root) {
       ->capture_default_str();
   cmd->add_option("--heatmap", a->heatmap,
                   "write the energy surface (minimum over heading; bright = low energy) over the map as a PNG "
-                  "(the map's working grid, north up)");
+                  "(the map's working grid, north up; with the cascade: the proposal model's surface)");
   cmd->add_option("--overlay", a->overlay,
                   "write the map with the scan's BEV at the estimate (red) and the --truth tile (green) as a PNG");
   cmd->add_option("--truth", a->truth, "ground-truth position E,N in the map's CRS, metres: adds error_m")->delimiter(',');

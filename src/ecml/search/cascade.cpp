@@ -64,7 +64,7 @@ CascadeResult CascadeSearch(const PoseEnergyFn& proposal, const PoseEnergyFn& sc
   for (int h = 0; h < grid.num_headings(); ++h)
     for (int y = grid.y_min(); y <= grid.y_max(); ++y)
       for (int x = grid.x_min(); x <= grid.x_max(); ++x) all.push_back(grid.Pose(x, y, h));
-  std::vector<ScoredPose> proposed;
+  std::vector<ScoredPose>& proposed = out.proposed;
   proposed.reserve(all.size());
   ScorePoses(proposal, all, std::max<int>(options.batch_size, static_cast<int>(std::min<std::size_t>(all.size(), 1 << 16))),
              &proposed);

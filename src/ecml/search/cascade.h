@@ -32,6 +32,7 @@ struct CascadeResult {
   SearchResult result;               ///< the scorer's poses; best = the scorer's lowest energy
   std::vector<SearchStage> stages;   ///< proposal, refine
   std::vector<GridPose> proposals;   ///< the N distinct proposal poses, best first
+  std::vector<ScoredPose> proposed;  ///< every pose of the grid with its proposal energy
   double coverage = 0;  ///< proposal posterior mass (at proposal_temperature) on the refined poses
 };
 
