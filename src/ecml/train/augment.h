@@ -30,4 +30,17 @@ struct ColourJitter {
   static ColourJitter Random(const TrainConfig::Augment& options, std::mt19937_64& rng);
 };
 
+/// Map randomization: gamma, a colour cast, blur and sensor noise, the same for every tile of one
+/// frame (the noise itself is drawn per pixel from the frame's seed).
+struct MapDegradation {
+  double gamma = 1;                 ///< image^gamma
+  double gain[3] = {1, 1, 1};       ///< per-channel gain
+  double blur_sigma_px = 0;         ///< Gaussian blur (0: none)
+  double noise_sigma = 0;           ///< additive Gaussian noise (0: none)
+  std::uint64_t noise_seed = 0;
+  /// [..., 3, H, W] in [0, 1] -> same shape, clamped to [0, 1].
+  torch::Tensor Apply(const torch::Tensor& rgb) const;
+  static MapDegradation Random(const TrainConfig::Augment& options, std::mt19937_64& rng);
+};
+
 }  // namespace ecml::train

@@ -85,6 +85,10 @@ Example ExampleFactory::MakeExample(const TrainFrame& frame, std::mt19937_64& rn
       sampler_.Sample(map, frame.cx, frame.cy, rng, &route_[static_cast<std::size_t>(frame.map_index)]);
   const JointTransform transform = JointTransform::Random(config_.augment, rng);
   const ColourJitter jitter = ColourJitter::Random(config_.augment, rng);
+  // Drawn only when on, so that configs without map randomization keep their random stream.
+  const TrainConfig::Augment& a = config_.augment;
+  const bool degrade = a.gamma > 0 || a.channel_gain > 0 || a.blur_px > 0 || a.noise > 0;
+  const MapDegradation degradation = degrade ? MapDegradation::Random(a, rng) : MapDegradation{};
 
   Example ex;
   ex.dense_radius_px = set.dense_radius_px;
@@ -98,6 +102,10 @@ Example ExampleFactory::MakeExample(const TrainFrame& frame, std::mt19937_64& rn
   const double pivot = window.mean().item<double>();
   ex.window = transform.Apply(jitter.Apply(window, pivot));
   ex.random_tiles = transform.Apply(jitter.Apply(random, pivot));
+  if (degrade) {
+    ex.window = degradation.Apply(ex.window);
+    ex.random_tiles = degradation.Apply(ex.random_tiles);
+  }
   return ex;
 }
 

@@ -36,6 +36,10 @@ void VisitFields(Config& c, Visitor&& v) {
   v("augment", "brightness", c.augment.brightness);
   v("augment", "contrast", c.augment.contrast);
   v("augment", "saturation", c.augment.saturation);
+  v("augment", "gamma", c.augment.gamma);
+  v("augment", "channel_gain", c.augment.channel_gain);
+  v("augment", "blur_px", c.augment.blur_px);
+  v("augment", "noise", c.augment.noise);
   v("optim", "lr", c.optim.lr);
   v("optim", "weight_decay", c.optim.weight_decay);
   v("optim", "loss", c.optim.loss);
@@ -196,6 +200,9 @@ void ValidateTrainConfig(const TrainConfig& c) {
   need(c.schedule.val_every >= 0, "schedule.val_every", "must be >= 0");
   need(c.schedule.log_every >= 1, "schedule.log_every", "must be >= 1");
   need(c.schedule.threads >= 1, "schedule.threads", "must be >= 1");
+  need(c.augment.gamma >= 0 && c.augment.channel_gain >= 0 && c.augment.channel_gain < 1 && c.augment.blur_px >= 0 &&
+           c.augment.noise >= 0,
+       "augment", "gamma, blur_px and noise must be >= 0, channel_gain within 0..1");
   need(c.validation.map_px >= c.model.tile_px, "validation.map_px", "must be >= model.tile_px");
   need(c.validation.search == "exhaustive" || c.validation.search == "two-stage" || c.validation.search == "cascade",
        "validation.search",

@@ -188,6 +188,7 @@ ValidationReport Validate(model::EnergyNet& net, const TrainingData& data, const
   TrainConfig plain = config;  // the objective on held-out frames: no augmentation, no noise
   plain.augment.rotate90 = plain.augment.flip = false;
   plain.augment.brightness = plain.augment.contrast = plain.augment.saturation = 0;
+  plain.augment.gamma = plain.augment.channel_gain = plain.augment.blur_px = plain.augment.noise = 0;
   plain.data.heading_noise_deg = 0;
   TrainingData view;
   view.maps = data.maps;
