@@ -17,8 +17,9 @@ if [ ! -f "$root/models/ecml-ct.ecml" ]; then
   echo "demo: no model yet (models/ecml-ct.ecml is not shipped); rendered the bundled scan's BEV to $out/bev.png"
   exit 0
 fi
-# bf16: 2-3x the pairs/s of fp32 on this CPU (bench/model_bench.cpp), same answer within its bound.
-"$ecml" localize --map "$demo/map.tif" --scan "$scan" --precision bf16 \
+# The default search: the cascade (models/siamese.ecml proposes over every pose, ECML-CT refines);
+# the default precision: bf16 where the CPU has AMX or AVX512-BF16, else fp32.
+"$ecml" localize --map "$demo/map.tif" --scan "$scan" \
   --heading "$(cat "$demo/compass_deg.txt")" --truth "$(cat "$demo/truth_en.txt")" \
   --heatmap "$out/heatmap.png" --overlay "$out/overlay.png" --json | tee "$out/result.json"
 echo "demo: result in $out/result.json, pictures in $out/{bev,heatmap,overlay}.png"

@@ -21,6 +21,7 @@
 #include <torch/torch.h>
 
 #include "command.h"
+#include "ecml/core/cpu.h"
 #include "ecml/core/error.h"
 #include "ecml/core/progress.h"
 #include "ecml/io/kitti_drive.h"
@@ -40,10 +41,11 @@ using Clock = std::chrono::steady_clock;
 struct BenchArgs {
   std::string model, proposal_model, map, scan;
   std::optional<double> heading_deg;
-  int queries = 3, exhaustive_queries = 0, map_px = 192, threads = 0;
+  int queries = 3, exhaustive_queries = 0, map_px = 192, threads = 0, rate_side = 32;
   double heading_tolerance_deg = 10.0;
   std::uint64_t seed = 1;
   bool json = false, no_progress = false;
+  std::vector<std::string> searches{"default", "dense", "two-stage"};
   search::CascadeOptions cascade;
 };
 
@@ -54,20 +56,6 @@ double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   const std::size_t h = v.size() / 2;
   return v.size() % 2 ? v[h] : 0.5 * (v[h - 1] + v[h]);
-}
-
-/// /proc/cpuinfo's model name, and whether it lists bf16 matrix instructions.
-std::pair<std::string, bool> CpuInfo() {
-  std::ifstream in("/proc/cpuinfo");
-  std::string line, name = "unknown";
-  bool bf16 = false;
-  while (std::getline(in, line)) {
-    if (line.rfind("model name", 0) == 0 && name == "unknown") name = line.substr(line.find(':') + 2);
-    if (line.rfind("flags", 0) == 0 &&
-        (line.find(" avx512_bf16") != std::string::npos || line.find(" amx_bf16") != std::string::npos))
-      bf16 = true;
-  }
-  return {name, bf16};
 }
 
 /// TFLOP/s of a 2048 x 2048 bf16 matrix product on the model's threads.
@@ -81,16 +69,16 @@ double Bf16GemmTflops() {
   return 2.0 * n * n * n * reps / Seconds(start) / 1e12;
 }
 
-/// Pairs per second of `net` scoring a window of 32 x 32 tiles (one BEV), median of 3 runs.
-double PairsPerSecond(model::EnergyNet& net, model::Precision precision) {
+/// Pairs per second of `net` scoring a window of side x side tiles (one BEV), median of 3 runs.
+double PairsPerSecond(model::EnergyNet& net, model::Precision precision, int side) {
   torch::NoGradGuard no_grad;
-  const int d = net.tile_px(), side = 32;
+  const int d = net.tile_px();
   net.set_precision(precision);
   auto lidar = torch::rand({net.lidar_channels(), d, d});
   auto window = torch::rand({3, d + side - 1, d + side - 1});
   auto top_left = torch::empty({side * side, 2}, torch::kInt64);
   for (int i = 0; i < side * side; ++i) top_left[i][0] = i % side, top_left[i][1] = i / side;
-  net.ScoreWindow(lidar, window, top_left.narrow(0, 0, 64), 256);  // warm-up
+  net.ScoreWindow(lidar, window, top_left.narrow(0, 0, std::min(64, side * side)), 256);  // warm-up
   std::vector<double> rates;
   for (int r = 0; r < 3; ++r) {
     const auto start = Clock::now();
@@ -180,9 +168,13 @@ void Run(const BenchArgs& a) {
     Fail("--exhaustive-queries must be within 0..--queries, got ", a.exhaustive_queries);
   if (a.map_px < 64) Fail("--map-px must be >= 64, got ", a.map_px);
   search::ValidateCascadeOptions(a.cascade);
+  const auto wants = [&a](const std::string& s) { return std::find(a.searches.begin(), a.searches.end(), s) != a.searches.end(); };
+  for (const std::string& s : a.searches)
+    if (s != "default" && s != "dense" && s != "two-stage") Fail("--searches: unknown search '", s, "' (default, dense, two-stage)");
   const int threads = a.threads > 0 ? a.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   torch::set_num_threads(threads);
-  const auto [cpu, has_bf16] = CpuInfo();
+  const std::string cpu = ThisCpu().name;
+  const bool has_bf16 = ThisCpu().bf16;
   const bool progress = !a.no_progress;
 
   auto scorer = LoadOrCreate(a.model, "ecml-ct");
@@ -200,8 +192,8 @@ void Run(const BenchArgs& a) {
   j["bound_pairs_per_s"] = tflops * 1e12 / 0.34e9;
   const model::Precision fast = has_bf16 ? model::Precision::kBFloat16 : model::Precision::kFloat32;
   j["fast_precision"] = has_bf16 ? "bf16" : "fp32";
-  j["pairs_per_s"] = {{"fp32", PairsPerSecond(*scorer, model::Precision::kFloat32)},
-                      {"fast", PairsPerSecond(*scorer, fast)}};
+  j["pairs_per_s"] = {{"fp32", PairsPerSecond(*scorer, model::Precision::kFloat32, a.rate_side)},
+                      {"fast", PairsPerSecond(*scorer, fast, a.rate_side)}};
   scorer->set_precision(fast);
 
   const fs::path tmp = fs::temp_directory_path() / ("ecml-bench-" + std::to_string(::getpid()));
@@ -225,25 +217,30 @@ void Run(const BenchArgs& a) {
     options.headings = search::HeadingRange{q.prior_deg, a.heading_tolerance_deg};
     search::CascadeOptions c = a.cascade;
     c.proposal_temperature = proposal->spec().temperature;
-    const search::CascadeResult cascade =
-        search::LocalizeCascade(*proposal, proposal_renderer, *scorer, scorer_renderer, q.cloud, q.map, options, c);
-    t_default.push_back(cascade.result.seconds);
-    refine_pairs.push_back(static_cast<double>(cascade.stages.back().pairs));
-    options.method = search::SearchMethod::kExhaustive;
-    const search::SearchResult dense = search::Localize(*proposal, proposal_renderer, q.cloud, q.map, options);
-    t_dense.push_back(dense.seconds);
-    options.method = search::SearchMethod::kTwoStage;  // the paper's m = 3, n = 2 deg, k = 10
-    const search::SearchResult two_stage = search::Localize(*scorer, scorer_renderer, q.cloud, q.map, options);
-    t_two_stage.push_back(two_stage.seconds);
+    search::CascadeResult cascade;
+    if (wants("default") || static_cast<int>(i) < a.exhaustive_queries) {
+      cascade =
+          search::LocalizeCascade(*proposal, proposal_renderer, *scorer, scorer_renderer, q.cloud, q.map, options, c);
+      t_default.push_back(cascade.result.seconds);
+      refine_pairs.push_back(static_cast<double>(cascade.stages.back().pairs));
+      if (q.truth)
+        default_error.push_back(std::hypot(cascade.result.best.x_px - q.truth->x, cascade.result.best.y_px - q.truth->y));
+    }
+    if (wants("dense")) {
+      options.method = search::SearchMethod::kExhaustive;
+      const search::SearchResult dense = search::Localize(*proposal, proposal_renderer, q.cloud, q.map, options);
+      t_dense.push_back(dense.seconds);
+      if (q.truth) dense_error.push_back(std::hypot(dense.best.x_px - q.truth->x, dense.best.y_px - q.truth->y));
+    }
+    if (wants("two-stage")) {
+      options.method = search::SearchMethod::kTwoStage;  // the paper's m = 3, n = 2 deg, k = 10
+      t_two_stage.push_back(search::Localize(*scorer, scorer_renderer, q.cloud, q.map, options).seconds);
+    }
     if (static_cast<int>(i) < a.exhaustive_queries) {
       options.method = search::SearchMethod::kExhaustive;
       const search::SearchResult ex = search::Localize(*scorer, scorer_renderer, q.cloud, q.map, options);
       t_exhaustive.push_back(ex.seconds);
       agree += Agree(cascade.result, ex);
-    }
-    if (q.truth) {
-      default_error.push_back(std::hypot(cascade.result.best.x_px - q.truth->x, cascade.result.best.y_px - q.truth->y));
-      dense_error.push_back(std::hypot(dense.best.x_px - q.truth->x, dense.best.y_px - q.truth->y));
     }
     bar.Advance(1);
   }
@@ -251,7 +248,9 @@ void Run(const BenchArgs& a) {
   const search::PoseGrid grid(queries[0].map.width(), queries[0].map.height(), scorer->tile_px(),
                               search::HeadingRange{0.0, a.heading_tolerance_deg});
   const double fast_rate = j["pairs_per_s"]["fast"].get<double>();
-  j["query_s"] = {{"default", Median(t_default)}, {"two_stage", Median(t_two_stage)}, {"dense", Median(t_dense)}};
+  const auto median_or_null = [](const std::vector<double>& v) { return v.empty() ? json(nullptr) : json(Median(v)); };
+  j["query_s"] = {{"default", median_or_null(t_default)}, {"two_stage", median_or_null(t_two_stage)},
+                  {"dense", median_or_null(t_dense)}};
   if (t_exhaustive.empty()) {
     // Not run (it takes grid size / rate): the estimate from the measured rate, marked as such.
     j["query_s"]["exhaustive"] = static_cast<double>(grid.size()) / fast_rate;
@@ -262,8 +261,9 @@ void Run(const BenchArgs& a) {
     j["exhaustive_estimated"] = false;
     j["agreement_with_exhaustive"] = static_cast<double>(agree) / static_cast<double>(t_exhaustive.size());
   }
-  j["speedup_default_vs_two_stage"] = Median(t_two_stage) / Median(t_default);
-  j["default_refine_pairs"] = Median(refine_pairs);
+  j["speedup_default_vs_two_stage"] =
+      t_two_stage.empty() || t_default.empty() ? json(nullptr) : json(Median(t_two_stage) / Median(t_default));
+  j["default_refine_pairs"] = median_or_null(refine_pairs);
   j["cascade"] = {{"proposals", a.cascade.proposals}, {"radius_px", a.cascade.radius_px},
                   {"radius_deg", a.cascade.radius_deg}, {"nms_px", a.cascade.nms_px}};
   j["queries"] = queries.size();
@@ -272,7 +272,8 @@ void Run(const BenchArgs& a) {
   j["grid_poses"] = grid.size();
   j["models"] = {{"scorer", a.model.empty() ? "untrained ecml-ct" : a.model},
                  {"proposal", a.proposal_model.empty() ? "untrained siamese" : a.proposal_model}};
-  if (!default_error.empty()) j["median_error_px"] = {{"default", Median(default_error)}, {"dense", Median(dense_error)}};
+  j["median_error_px"] = {{"default", default_error.empty() ? json(nullptr) : json(Median(default_error))},
+                          {"dense", dense_error.empty() ? json(nullptr) : json(Median(dense_error))}};
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
   j["peak_rss_mb"] = static_cast<double>(usage.ru_maxrss) / 1024.0;
@@ -299,10 +300,16 @@ void Setup(CLI::App& root) {
   cmd->add_option("--exhaustive-queries", a->exhaustive_queries,
                   "of them, run the exhaustive CCT on this many (slow: grid size / pairs per s each); 0: estimate it")
       ->capture_default_str();
+  cmd->add_option("--searches", a->searches, "searches timed: default (the cascade), dense, two-stage")
+      ->delimiter(',')
+      ->capture_default_str();
   cmd->add_option("--map-px", a->map_px, "side of each procedural query map, pixels")->capture_default_str();
   cmd->add_option("--heading-tolerance", a->heading_tolerance_deg, "prior +- this many degrees at 1 degree")
       ->capture_default_str();
   cmd->add_option("--threads", a->threads, "CPU threads (0: all cores)")->capture_default_str();
+  cmd->add_option("--rate-tiles", a->rate_side, "pairs/s: a window of this many x this many tiles, 3 times")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 128));
   cmd->add_option("--seed", a->seed, "seed of the procedural scene and the priors")->capture_default_str();
   cmd->add_option("--proposals", a->cascade.proposals, "cascade: N proposals")->capture_default_str();
   cmd->add_option("--proposal-radius-px", a->cascade.radius_px, "cascade: refinement radius, pixels")->capture_default_str();

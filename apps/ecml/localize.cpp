@@ -16,6 +16,7 @@
 #include <torch/torch.h>
 
 #include "command.h"
+#include "ecml/core/cpu.h"
 #include "ecml/core/error.h"
 #include "ecml/core/progress.h"
 #include "ecml/io/image_io.h"
@@ -53,7 +54,7 @@ struct LocalizeArgs {
   std::vector<int> roi;
   std::optional<double> temperature;
   int threads = 0;
-  std::string precision = "fp32";
+  std::string precision = "auto";
   // Outputs.
   bool json = false, no_progress = false;
   std::string heatmap, overlay;
@@ -273,7 +274,9 @@ class Localizer {
         a.model.empty() ? ShippedModelPath(kDefaultModel, "pass --model or train one with ecml train") : a.model;
     net_ = model::LoadModelFile(path, torch::kCPU);
     net_->train(false);
-    if (a.precision == "bf16") net_->set_precision(model::Precision::kBFloat16);
+    // auto: bf16 where the CPU has bf16 matrix instructions (AVX512-BF16, AMX), else fp32.
+    if (a.precision == "bf16" || (a.precision == "auto" && ThisCpu().bf16))
+      net_->set_precision(model::Precision::kBFloat16);
     renderer_ = std::make_unique<bev::BevRenderer>(model::BevOptionsFor(net_->spec()));
     temperature_ = a.temperature.value_or(net_->spec().temperature);
     // The cascade: a dense model proposes, the model refines. A dense model alone needs no proposals.
@@ -341,6 +344,7 @@ class Localizer {
     j["search"] = cascade ? "cascade" : net_->dense() && args_.search == "cascade" ? "exhaustive"
                                                                                   : search::SearchMethodName(options.method);
     j["stages"] = stages;
+    j["precision"] = net_->precision() == model::Precision::kBFloat16 ? "bf16" : "fp32";
     if (cascade) j["cascade"] = cascade_json;
     // Images last, each atomically: nothing is written unless the whole frame succeeded.
     if (!args_.heatmap.empty())
@@ -404,7 +408,8 @@ void CheckArgs(const LocalizeArgs& a) {
   if (!a.roi.empty() && a.roi.size() != 4) Fail("--roi takes X0,Y0,X1,Y1 (4 numbers), got ", a.roi.size());
   if (!a.truth.empty() && a.truth.size() != 2) Fail("--truth takes E,N (2 numbers), got ", a.truth.size());
   if (a.temperature && !(*a.temperature > 0)) Fail("--temperature must be > 0, got ", *a.temperature);
-  if (a.precision != "fp32" && a.precision != "bf16") Fail("--precision must be fp32 or bf16, got ", a.precision);
+  if (a.precision != "fp32" && a.precision != "bf16" && a.precision != "auto")
+    Fail("--precision must be auto, fp32 or bf16, got ", a.precision);
   if (a.search != "cascade") search::ParseSearchMethod(a.search);
   search::ValidateSearchOptions(a.options);
   search::ValidateCascadeOptions(a.cascade);
@@ -520,7 +525,8 @@ void Setup(CLI::App& root) {
   cmd->add_option("--roi", a->roi, "search only tile centres inside X0,Y0,X1,Y1 (MAP's own pixels)")->delimiter(',');
   cmd->add_option("--temperature", a->temperature, "Boltzmann temperature of the posterior (default: the model file's)");
   cmd->add_option("--threads", a->threads, "CPU threads for the model (0: LibTorch's default)")->capture_default_str();
-  cmd->add_option("--precision", a->precision, "model arithmetic: fp32 or bf16 (faster on CPUs with AMX/AVX512-BF16)")
+  cmd->add_option("--precision", a->precision,
+                  "model arithmetic: auto (bf16 where the CPU has AMX or AVX512-BF16, else fp32), fp32 or bf16")
       ->capture_default_str();
   cmd->add_option("--heatmap", a->heatmap,
                   "write the energy surface (minimum over heading; bright = low energy) over the map as a PNG "

@@ -41,9 +41,9 @@ std::string Slurp(const std::string& path) {
 
 std::string Binary() { return std::string(ECML_BINARY_DIR) + "/ecml"; }
 
-Outcome Ecml(const ecml::testing::TempDir& dir, const std::string& args) {
+Outcome EcmlCommand(const ecml::testing::TempDir& dir, const std::string& command, const std::string& args) {
   const std::string out = dir.file("stdout.txt"), err = dir.file("stderr.txt");
-  const std::string cmd = Binary() + " localize " + args + " >" + out + " 2>" + err;
+  const std::string cmd = Binary() + " " + command + " " + args + " >" + out + " 2>" + err;
   Outcome o;
   const int status = std::system(cmd.c_str());
   o.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -51,6 +51,8 @@ Outcome Ecml(const ecml::testing::TempDir& dir, const std::string& args) {
   o.err = Slurp(err);
   return o;
 }
+
+Outcome Ecml(const ecml::testing::TempDir& dir, const std::string& args) { return EcmlCommand(dir, "localize", args); }
 
 /// Width and height from a PNG's IHDR chunk.
 std::pair<int, int> PngSize(const std::string& path) {
@@ -312,6 +314,34 @@ TEST_F(LocalizeCli, WithoutAShippedModelTheErrorSaysHowToGetOne) {
   const Outcome o = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + " --heading 0");
   EXPECT_NE(o.rc, 0);
   EXPECT_NE(o.err.find("no model: pass --model or train one with ecml train"), std::string::npos) << o.err;
+}
+
+// `ecml bench` on a fresh clone: its own untrained models and procedural scene, one small query;
+// the JSON carries the contract fields of the performance issue with sane values.
+TEST(BenchCli, JsonHasTheContractFieldsOnItsOwnScene) {
+  if (!fs::exists(Binary())) GTEST_SKIP() << Binary() << " not built";
+  ecml::testing::TempDir dir;
+  const Outcome o = EcmlCommand(dir, "bench", "--json --queries 1 --map-px 72 --heading-tolerance 1 --searches default,dense "
+                                              "--rate-tiles 4 --threads 2 --no-progress");
+  ASSERT_EQ(o.rc, 0) << o.err;
+  const json j = json::parse(o.out);
+  for (const char* field : {"pairs_per_s", "query_s", "agreement_with_exhaustive", "peak_rss_mb", "threads", "cpu",
+                            "bound_pairs_per_s"})
+    EXPECT_TRUE(j.contains(field)) << field << " missing in " << o.out;
+  EXPECT_GT(j["pairs_per_s"]["fp32"].get<double>(), 0.0);
+  EXPECT_GT(j["pairs_per_s"]["fast"].get<double>(), 0.0);
+  EXPECT_GT(j["query_s"]["default"].get<double>(), 0.0);
+  EXPECT_GT(j["query_s"]["dense"].get<double>(), 0.0);
+  EXPECT_TRUE(j["query_s"]["two_stage"].is_null());  // not asked for
+  EXPECT_TRUE(j["exhaustive_estimated"].get<bool>());
+  EXPECT_GT(j["query_s"]["exhaustive"].get<double>(), 0.0);  // estimated: grid size / rate
+  EXPECT_EQ(j["grid_poses"].get<int>(), 9 * 9 * 3);
+  EXPECT_GT(j["bound_pairs_per_s"].get<double>(), 0.0);
+  EXPECT_GT(j["peak_rss_mb"].get<double>(), 10.0);
+  EXPECT_EQ(j["threads"].get<int>(), 2);
+  const Outcome bad = EcmlCommand(dir, "bench", "--searches nonsense --no-progress");
+  EXPECT_NE(bad.rc, 0);
+  EXPECT_NE(bad.err.find("unknown search 'nonsense'"), std::string::npos) << bad.err;
 }
 
 }  // namespace
