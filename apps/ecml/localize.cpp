@@ -309,12 +309,13 @@ class Localizer {
     if (!args_.roi.empty()) options.roi = Roi(map);
     search::SearchResult r, proposal_surface;  // the cascade's heatmap shows the proposal energy
     json stages = json::array(), cascade_json;
-    double coverage = 1.0;
+    double coverage = 1.0, cascade_confidence = 0.0;
     if (cascade) {
       search::CascadeOptions c = args_.cascade;
       c.proposal_temperature = proposal_->spec().temperature;
       search::CascadeResult cr =
           search::LocalizeCascade(*proposal_, *proposal_renderer_, *net_, *renderer_, cloud, map, options, c);
+      cascade_confidence = search::CascadeConfidence(cr, map.mpp(), c.proposal_temperature);
       r = std::move(cr.result);
       coverage = cr.coverage;
       proposal_surface.scored = std::move(cr.proposed);
@@ -338,9 +339,10 @@ class Localizer {
       truth_px = map.LatLonToPixel(*f.truth_lat_lon);
       error_m = search::PositionErrorM(map, PixelXY{r.best.x_px, r.best.y_px}, map.PixelToCrs(*truth_px));
     }
-    // The cascade's confidence: the scorer's posterior mass near the best pose, times the share
-    // of the proposal posterior that the scorer looked at.
-    json j = ReportJson(map, r, post, error_m, post.confidence * coverage);
+    // The cascade's confidence: the proposal posterior's mass near the best pose (the scorer's own
+    // posterior covers only the refined poses; its mass there times the coverage is reported too).
+    json j = ReportJson(map, r, post, error_m, cascade ? cascade_confidence : post.confidence);
+    if (cascade) cascade_json["refine_confidence"] = post.confidence * coverage;
     j["search"] = cascade ? "cascade" : net_->dense() && args_.search == "cascade" ? "exhaustive"
                                                                                   : search::SearchMethodName(options.method);
     j["stages"] = stages;

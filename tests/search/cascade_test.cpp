@@ -92,6 +92,28 @@ TEST(CascadeSearch, CoverageIsTheProposalMassOnTheRefinedPoses) {
   EXPECT_EQ(cr.result.scored.size(), 5u * 5u * 3u);
 }
 
+TEST(CascadeConfidence, IsTheProposalMassNearTheCascadesBestPose) {
+  // A sharp proposal well at (20, 20); the scorer puts its optimum there too, or 10 px away.
+  const PoseGrid grid(40, 40, 8, HeadingRange{0.0, 2.0});
+  SyntheticEnergy proposal, agreeing, disagreeing;
+  proposal.wells = {Well{20, 20, 0, 5.0, 1.0, 1.0}, Well{30, 20, 0, 4.9, 1.0, 1.0}};
+  agreeing.wells = {Well{20, 20, 0, 1.0, 1.0, 1.0}};
+  disagreeing.wells = {Well{30, 20, 0, 1.0, 1.0, 1.0}};
+  CascadeOptions c;
+  c.proposals = 2;
+  c.nms_px = 4;
+  const CascadeResult a = CascadeSearch(proposal.Fn(), agreeing.Fn(), grid, SearchOptions{}, c);
+  const CascadeResult d = CascadeSearch(proposal.Fn(), disagreeing.Fn(), grid, SearchOptions{}, c);
+  EXPECT_EQ(a.result.best.x_px, 20);
+  EXPECT_EQ(d.result.best.x_px, 30);
+  // At a low temperature nearly all proposal mass sits at the deeper well, 20 px: 1.83 m/px puts
+  // the other well 18 m away, outside the 5 m confidence radius.
+  EXPECT_GT(CascadeConfidence(a, 1.83, 0.05), 0.8);
+  EXPECT_LT(CascadeConfidence(d, 1.83, 0.05), 0.2);
+  const double both = CascadeConfidence(a, 1.83, 0.05) + CascadeConfidence(d, 1.83, 0.05);
+  EXPECT_LE(both, 1.0 + 1e-9);
+}
+
 TEST(CascadeSearch, InvalidOptionsAndNonFiniteEnergiesAreErrors) {
   const PoseGrid grid(20, 20, 8, HeadingRange{0.0, 1.0});
   SyntheticEnergy e;

@@ -161,8 +161,8 @@ TEST_F(LocalizeCli, TwoStageSummaryIsReadable) {
 }
 
 // The default search: the dense model scores all 17 x 17 x 3 poses, the CCT the neighbourhoods
-// of its best distinct proposals; the JSON names both stages, and the confidence includes the
-// proposal posterior's coverage.
+// of its best distinct proposals; the JSON names both stages and the proposal posterior's
+// coverage of the refined poses.
 TEST_F(LocalizeCli, CascadeIsTheDefaultAndReportsItsStages) {
   const Outcome o = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + common_ +
                                    "--json --proposals 2 --proposal-radius-px 1 --proposal-radius-deg 0 --proposal-nms-px 4");
@@ -180,7 +180,9 @@ TEST_F(LocalizeCli, CascadeIsTheDefaultAndReportsItsStages) {
   const double coverage = j["cascade"]["coverage"];
   EXPECT_GT(coverage, 0.0);
   EXPECT_LE(coverage, 1.0 + 1e-9);
-  EXPECT_LE(j["confidence"].get<double>(), coverage + 1e-9);
+  EXPECT_LE(j["cascade"]["refine_confidence"].get<double>(), coverage + 1e-9);
+  EXPECT_GE(j["confidence"].get<double>(), 0.0);
+  EXPECT_LE(j["confidence"].get<double>(), 1.0 + 1e-9);
   EXPECT_GE(j["heading_deg"].get<double>(), 19.0);
   EXPECT_LE(j["heading_deg"].get<double>(), 21.0);
   // A dense --model alone is searched exhaustively, in one stage.

@@ -8,7 +8,6 @@
 
 #include "ecml/core/error.h"
 #include "ecml/core/progress.h"
-#include "ecml/search/posterior.h"
 
 namespace ecml::search {
 namespace {
@@ -18,6 +17,24 @@ double SecondsSince(std::chrono::steady_clock::time_point start) {
 }
 
 }  // namespace
+
+double CascadeConfidence(const CascadeResult& cascade, double mpp, double proposal_temperature) {
+  SearchResult dense;
+  dense.scored = cascade.proposed;
+  const MapPose& b = cascade.result.best;
+  const double best_deg = RadToDeg(b.heading_rad);
+  bool found = false;
+  for (std::size_t i = 0; i < dense.scored.size() && !found; ++i) {
+    const ScoredPose& s = dense.scored[i];
+    if (s.x_px == b.x_px && s.y_px == b.y_px && std::abs(WrapDeg(s.heading_deg - best_deg)) < 1e-6) {
+      dense.best_index = i;
+      found = true;
+    }
+  }
+  ECML_CHECK(found, "the cascade's best pose is not among its proposal poses");
+  dense.best = b;
+  return ComputePosterior(dense, mpp, proposal_temperature).confidence;
+}
 
 void ValidateCascadeOptions(const CascadeOptions& options) {
   if (options.proposals < 1) Fail("cascade proposals ", options.proposals, ": must be >= 1");

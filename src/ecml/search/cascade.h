@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "ecml/search/posterior.h"
 #include "ecml/search/search.h"
 
 namespace ecml::search {
@@ -35,6 +36,12 @@ struct CascadeResult {
   std::vector<ScoredPose> proposed;  ///< every pose of the grid with its proposal energy
   double coverage = 0;  ///< proposal posterior mass (at proposal_temperature) on the refined poses
 };
+
+/// The cascade's confidence: the proposal posterior's mass (at cascade.proposal_temperature, which
+/// the cascade's proposal model has fitted) near the cascade's best pose, as ComputePosterior
+/// measures it. The scorer's own posterior covers only the refined poses, so its confidence
+/// says nothing about the rest of the map.
+double CascadeConfidence(const CascadeResult& cascade, double mpp, double proposal_temperature);
 
 /// Throws ecml::Error naming the option when `options` is invalid.
 void ValidateCascadeOptions(const CascadeOptions& options);

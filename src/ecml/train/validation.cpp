@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <random>
 
 #include "ecml/core/error.h"
@@ -107,7 +108,7 @@ LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& d
   search::ModelPoseEnergy energy(net, renderer, cloud, crop.rgb, options.batch_size);
   const auto energy_fn = [&energy](const std::vector<search::GridPose>& poses) { return energy(poses); };
   search::SearchResult result;
-  double coverage = 1.0;  // the cascade's share of the proposal posterior that was refined
+  std::optional<double> cascade_confidence;  // the proposal posterior's mass near the cascade's pose
   if (config.validation.search == "cascade") {
     if (!proposal || !proposal->net) Fail("validation.search cascade needs a proposal model (--proposal-model)");
     const bev::BevRenderer proposal_renderer(BevOptionsFor(proposal->net->spec()));
@@ -117,15 +118,16 @@ LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& d
     search::CascadeResult cr = search::CascadeSearch(
         [&proposal_energy](const std::vector<search::GridPose>& poses) { return proposal_energy(poses); }, energy_fn,
         grid, options, c);
+    cascade_confidence = search::CascadeConfidence(cr, net.spec().mpp, c.proposal_temperature);
     result = std::move(cr.result);
-    coverage = cr.coverage;
   } else {
     result = search::SearchEnergies(energy_fn, grid, options);
   }
   LocalizationOutcome out;
   out.scan_path = frame.scan_path;
   out.seconds = Seconds(start);
-  out.confidence = search::ComputePosterior(result, net.spec().mpp, net.spec().temperature).confidence * coverage;
+  out.confidence = cascade_confidence ? *cascade_confidence
+                                      : search::ComputePosterior(result, net.spec().mpp, net.spec().temperature).confidence;
 
   const double tx = frame.truth_px.x - crop.x0, ty = frame.truth_px.y - crop.y0;
   out.error_x_px = std::abs(result.best.x_px - tx);
