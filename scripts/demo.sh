@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The main job on the bundled defaults: localize the bundled scan in the bundled map with the
-# shipped model (models/ecml-ct.ecml), and draw the result. Called by `make demo`.
+# shipped model (models/siamese.ecml, the default of ecml localize), and draw the result. Called by
+# `make demo`.
 set -euo pipefail
 build=${1:-build}
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -13,12 +14,13 @@ scan="$demo/scan.bin"
 [ -f "$scan" ] || { echo "demo: bundled scan $scan is missing" >&2; exit 1; }
 
 "$ecml" bev --scan "$scan" --heading "$(cat "$demo/heading_deg.txt")" --out "$out/bev.png" --scale 4
-if [ ! -f "$root/models/ecml-ct.ecml" ]; then
-  echo "demo: no model yet (models/ecml-ct.ecml is not shipped); rendered the bundled scan's BEV to $out/bev.png"
+if [ ! -f "$root/models/siamese.ecml" ]; then
+  echo "demo: no model yet (models/siamese.ecml is not shipped); rendered the bundled scan's BEV to $out/bev.png"
   exit 0
 fi
-# The default search: the cascade (models/siamese.ecml proposes over every pose, ECML-CT refines);
-# the default precision: bf16 where the CPU has AMX or AVX512-BF16, else fp32.
+# The defaults: the dense model scores every pose of the map at once (with --model
+# models/ecml-ct.ecml the cascade would refine its proposals with the CCT); precision bf16 where
+# the CPU has AMX or AVX512-BF16, else fp32.
 "$ecml" localize --map "$demo/map.tif" --scan "$scan" \
   --heading "$(cat "$demo/compass_deg.txt")" --truth "$(cat "$demo/truth_en.txt")" \
   --heatmap "$out/heatmap.png" --overlay "$out/overlay.png" --json | tee "$out/result.json"

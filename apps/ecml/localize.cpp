@@ -34,7 +34,10 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-constexpr const char* kDefaultModel = "ecml-ct.ecml";
+// The dense model alone is the default: on the held-out protocol it localizes unseen places, and
+// the shipped ECML-CT's refinement made the cascade worse there (models/README.md). A CCT given
+// with --model is refined by the cascade with this same dense model's proposals.
+constexpr const char* kDefaultModel = "siamese.ecml";
 constexpr const char* kDefaultProposalModel = "siamese.ecml";
 
 struct LocalizeArgs {
@@ -483,7 +486,8 @@ void Setup(CLI::App& root) {
       ->capture_default_str();
   cmd->add_option("--oxts", a->oxts, "take the heading prior from this OXTS record's yaw (its position is ignored)");
   cmd->add_option("--model", a->model,
-                  "model file (.ecml); default: the shipped models/ecml-ct.ecml (the cascade's refining model)");
+                  "model file (.ecml); default: the shipped models/siamese.ecml (dense: every pose scored at once). "
+                  "A CCT (e.g. models/ecml-ct.ecml) refines the dense model's proposals under --search cascade");
   cmd->add_option("--search", a->search,
                   "search method: cascade (a dense model proposes over every pose, --model refines the best "
                   "--proposals neighbourhoods), two-stage (paper Sec. III-D) or exhaustive; a dense --model "

@@ -310,8 +310,8 @@ TEST_F(LocalizeCli, UnreadableModelFileIsAnError) {
 }
 
 TEST_F(LocalizeCli, WithoutAShippedModelTheErrorSaysHowToGetOne) {
-  const fs::path shipped = fs::path(ECML_SOURCE_DIR) / "models" / "ecml-ct.ecml";
-  const fs::path beside = fs::path(ECML_BINARY_DIR) / ".." / "models" / "ecml-ct.ecml";
+  const fs::path shipped = fs::path(ECML_SOURCE_DIR) / "models" / "siamese.ecml";
+  const fs::path beside = fs::path(ECML_BINARY_DIR) / ".." / "models" / "siamese.ecml";
   if (fs::exists(shipped) || fs::exists(beside)) GTEST_SKIP() << "a model is shipped: " << shipped;
   const Outcome o = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + " --heading 0");
   EXPECT_NE(o.rc, 0);
