@@ -17,8 +17,8 @@
 #   2. training (only with TRAIN=1): `ecml train` MODEL on the training folders only, for
 #      TIME_LIMIT_MIN minutes into RUN (re-running continues with --resume).
 #   3. evaluation on each held-out place under the paper protocol: WAYPOINTS (>= 30) waypoints,
-#      192-px maps with the vehicle at a random offset, compass ±10 deg, the default (two-stage)
-#      search; OUT/PLACE.json per place, OUT/table.md and OUT/table.csv (e_x, e_y, e_theta, mean
+#      192-px maps with the vehicle at a random offset, compass ±10 deg, the model's default
+#      search (VAL_SEARCH: two-stage for the CCT and CNN, exhaustive for the dense siamese); OUT/PLACE.json per place, OUT/table.md and OUT/table.csv (e_x, e_y, e_theta, mean
 #      and median error, share within 5 and 10 px, the random baseline of the same maps, the
 #      confidence calibration: share of fixes with confidence >= 0.5 within 10 px), and
 #      OUT/commands.txt with the exact commands.
