@@ -259,13 +259,7 @@ torch::Tensor EnergyNet::Normalize(const torch::Tensor& lidar, const torch::Tens
                   lidar.size(1) == lidar_channels() && sat.size(1) == 3,
               "Score: lidar [B, ", lidar_channels(), ", d, d] and sat [B, 3, d, d] expected, got ",
               lidar.sizes(), " and ", sat.sizes());
-  auto x = torch::cat({lidar.to(device_, torch::kFloat), sat.to(device_, torch::kFloat)}, 1);
-  if (spec_.mean.empty()) return x;
-  const auto c = static_cast<int64_t>(spec_.mean.size());
-  auto opts = torch::TensorOptions().dtype(torch::kFloat).device(device_);
-  auto mean = torch::tensor(spec_.mean, opts).view({1, c, 1, 1});
-  auto stdev = torch::tensor(spec_.stdev, opts).view({1, c, 1, 1});
-  return (x - mean) / stdev;
+  return NormalizeChannels(torch::cat({lidar.to(device_, torch::kFloat), sat.to(device_, torch::kFloat)}, 1), 0);
 }
 
 torch::Tensor EnergyNet::Score(const torch::Tensor& lidar, const torch::Tensor& sat) {
