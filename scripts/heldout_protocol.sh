@@ -32,7 +32,7 @@
 # RUN (default out/heldout-run-MODEL), MODEL_FILE (evaluated model: RUN/model.ecml after training,
 # else models/MODEL.ecml), VAL_SEARCH (two-stage; exhaustive for siamese; cascade with PROPOSAL_MODEL, a
 # dense .ecml that proposes for MODEL_FILE), RESUME_CKPT (TRAIN=1: continue from this checkpoint when RUN has
-# none, e.g. models/siamese.ckpt), TRAIN_SENSOR (fixed | random, default fixed), WAYPOINTS (default 30), BF16 (bf16 search, default true), THREADS
+# none, e.g. models/siamese.ckpt), DATA_ONLY (1: only write the data), TRAIN_SENSOR (fixed | random, default fixed), WAYPOINTS (default 30), BF16 (bf16 search, default true), THREADS
 # (default 2), OUT (default out/heldout-MODEL), PLACES (default "autzen-test industrial-test
 # suburb-test").
 # Cost on the 2-core CPU: test data about 2 min, training data about 2 min (TRAIN=1 only);
@@ -152,6 +152,9 @@ simulate() {  # simulate NAME ARGS...: skipped when DATA/NAME is complete
 simulate autzen-test --world "raster:$DATA/autzen-test-world" --seed 31 --drives 40 --frames 30 "${TEST_LIDAR[@]}"
 simulate industrial-test --world procedural:industrial --seed 101 --drives 4 --frames 60 "${TEST_LIDAR[@]}"
 simulate suburb-test --world procedural:suburb --seed 102 --drives 4 --frames 60 "${TEST_LIDAR[@]}"
+
+# DATA_ONLY=1: stop here (scripts/eval_heldout.sh evaluates every method on these places).
+if [ "${DATA_ONLY:-0}" = 1 ]; then log "data ready in $DATA"; exit 0; fi
 
 # 2. Training on the training places only (TRAIN=1).
 if [ "$TRAIN" = 1 ]; then

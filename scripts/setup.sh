@@ -9,6 +9,7 @@ packages=(
   nlohmann-json3-dev libcli11-dev libspdlog-dev libfmt-dev libyaml-cpp-dev libeigen3-dev
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   python3 python3-pandas python3-numpy
+  chromium  # the report test renders report.html headless
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -16,6 +16,7 @@
 #include <torch/torch.h>
 
 #include "command.h"
+#include "shipped_model.h"
 #include "ecml/core/cpu.h"
 #include "ecml/core/error.h"
 #include "ecml/core/progress.h"
@@ -75,27 +76,6 @@ struct Frame {
 
 void CheckHeading(double deg, const std::string& what) {
   if (!std::isfinite(deg) || std::abs(deg) > 360.0) Fail(what, " must be within ±360 degrees, got ", deg);
-}
-
-/// The shipped model `name` beside the executable (build/ecml -> ../models) or in the source
-/// tree; throws ecml::Error saying where it looked and what `instead` to do.
-std::string ShippedModelPath(const std::string& name, const std::string& instead) {
-  std::vector<fs::path> candidates;
-  std::error_code ec;
-  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (!ec) {
-    candidates.push_back(exe.parent_path() / ".." / "models" / name);
-    candidates.push_back(exe.parent_path() / "models" / name);
-  }
-#ifdef ECML_SOURCE_DIR
-  candidates.push_back(fs::path(ECML_SOURCE_DIR) / "models" / name);
-#endif
-  std::string looked;
-  for (const fs::path& c : candidates) {
-    if (fs::is_regular_file(c, ec)) return c.lexically_normal().string();
-    looked += (looked.empty() ? "" : ", ") + c.lexically_normal().string();
-  }
-  Fail("no model: ", instead, " (no ", name, " in ", looked, ")");
 }
 
 /// Writes an image through a temporary file in the same folder and a rename: never half-written.

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cstdio>
 #include <functional>
-#include <filesystem>
 #include <fstream>
 #include <memory>
 #include <sstream>
@@ -16,7 +15,6 @@
 
 namespace ecml::app {
 namespace {
-namespace fs = std::filesystem;
 
 struct TrainArgs {
   std::vector<std::string> drives, data_dirs;
@@ -28,31 +26,6 @@ struct TrainArgs {
   std::vector<std::pair<CLI::Option*, std::function<void(train::TrainConfig&)>>> overrides;
   std::string command_line;
 };
-
-/// DRIVE, DRIVE@MAP and SIMOUT folders -> (drive, map) sources.
-std::vector<train::DriveSource> Sources(const TrainArgs& a) {
-  std::vector<train::DriveSource> out;
-  for (const auto& d : a.drives) {
-    const auto at = d.rfind('@');
-    if (at != std::string::npos) {
-      out.push_back({d.substr(0, at), d.substr(at + 1)});
-    } else {
-      if (a.map.empty()) Fail("--drive ", d, ": no map for it (give --map MAP or --drive DRIVE@MAP)");
-      out.push_back({d, a.map});
-    }
-  }
-  for (const auto& dir : a.data_dirs) {
-    const fs::path map = fs::path(dir) / "map.tif";
-    if (!fs::exists(map)) Fail("--data ", dir, ": no map.tif in it (is it an `ecml simulate` output folder?)");
-    std::vector<std::string> drives;
-    for (const auto& e : fs::directory_iterator(dir))
-      if (e.is_directory() && e.path().filename().string().rfind("drive_", 0) == 0) drives.push_back(e.path().string());
-    if (drives.empty()) Fail("--data ", dir, ": no drive_* folders in it");
-    std::sort(drives.begin(), drives.end());
-    for (const auto& d : drives) out.push_back({d, map.string()});
-  }
-  return out;
-}
 
 /// The --evaluate-only summary line: the paper protocol's numbers against the random baseline.
 void PrintEvaluation(const std::string& model, const nlohmann::json& r) {
@@ -76,7 +49,7 @@ void Run(TrainArgs& a) {
   if (!a.config_file.empty()) config = train::LoadTrainConfig(a.config_file, config);
   for (auto& [option, apply] : a.overrides)
     if (option->count() > 0) apply(config);
-  const auto sources = Sources(a);
+  const auto sources = train::ResolveSources(a.drives, a.map, a.data_dirs);
   if (!sources.empty()) config.data.sources = sources;
   if (!a.out.empty()) config.out_dir = a.out;
   train::ValidateTrainConfig(config);

@@ -3,10 +3,12 @@
 /// simulated in it with a cheap 16-beam lidar (DIR/drive_NNNN).
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "ecml/sim/procedural_world.h"
 #include "ecml/sim/raster_world.h"
 #include "ecml/sim/simulator.h"
+#include "ecml/train/train_config.h"
 
 namespace ecml::testing {
 
@@ -37,6 +39,30 @@ inline void WriteSimulatedDrives(const std::string& dir, const SimulatedDrives& 
   options.lidar.max_range_m = 80.0;
   options.progress = false;
   sim::Simulator(options).Run(world, dir);
+}
+
+/// A tiny CCT on 32-px tiles with few candidates, on `drives` of DIR (WriteSimulatedDrives):
+/// trains in about a minute on two cores.
+inline train::TrainConfig TinyCctConfig(const std::string& dir, const std::vector<std::string>& drives,
+                                        const std::string& out) {
+  train::TrainConfig c;
+  for (const auto& d : drives) c.data.sources.push_back({dir + "/" + d, dir + "/map.tif"});
+  c.data.val_fraction = 0.2;
+  c.data.max_val_frames = 12;
+  c.model.tile_px = 32;
+  c.model.arch_options = R"({"embed_dim": 32, "conv_channels": 16, "num_layers": 1, "num_heads": 2})";
+  c.model.norm_frames = 16;
+  c.candidates.dense_radius_px = 6;
+  c.candidates.random = 24;
+  c.candidates.random_min_distance_px = 16;
+  c.optim.lr = 1e-3;
+  c.optim.score_chunk = 256;
+  c.schedule.threads = 2;
+  c.schedule.checkpoint_every = 1000;
+  c.validation.map_px = 64;
+  c.validation.heading_noise_deg = 5.0;
+  c.out_dir = out;
+  return c;
 }
 
 }  // namespace ecml::testing

@@ -38,25 +38,7 @@ class TrainerTest : public ::testing::Test {
 
   /// A tiny CCT on 32-px tiles with few candidates: trains in about a minute on two cores.
   static TrainConfig TinyConfig(const std::string& out) {
-    TrainConfig c;
-    for (const char* d : {"drive_0000", "drive_0001"})
-      c.data.sources.push_back({(dir_->path() / d).string(), (dir_->path() / "map.tif").string()});
-    c.data.val_fraction = 0.2;
-    c.data.max_val_frames = 12;
-    c.model.tile_px = 32;
-    c.model.arch_options = R"({"embed_dim": 32, "conv_channels": 16, "num_layers": 1, "num_heads": 2})";
-    c.model.norm_frames = 16;
-    c.candidates.dense_radius_px = 6;
-    c.candidates.random = 24;
-    c.candidates.random_min_distance_px = 16;
-    c.optim.lr = 1e-3;
-    c.optim.score_chunk = 256;
-    c.schedule.threads = 2;
-    c.schedule.checkpoint_every = 1000;
-    c.validation.map_px = 64;
-    c.validation.heading_noise_deg = 5.0;
-    c.out_dir = out;
-    return c;
+    return testing::TinyCctConfig(dir_->path().string(), {"drive_0000", "drive_0001"}, out);
   }
 
   static testing::TempDir* dir_;

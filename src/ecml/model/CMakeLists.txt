@@ -1,1 +1,1 @@
-ecml_module(model DEPS ecml_core ecml_bev ecml_torch nlohmann_json::nlohmann_json)
+ecml_module(model DEPS ecml_core ecml_bev ecml_torch ${OpenCV_LIBS} nlohmann_json::nlohmann_json)

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <algorithm>
+#include <filesystem>
 #include <map>
 
 #include "ecml/core/error.h"
@@ -10,6 +11,32 @@
 #include "ecml/io/point_cloud_reader.h"
 
 namespace ecml::train {
+
+std::vector<DriveSource> ResolveSources(const std::vector<std::string>& drives, const std::string& map,
+                                        const std::vector<std::string>& data_dirs) {
+  namespace fs = std::filesystem;
+  std::vector<DriveSource> out;
+  for (const auto& d : drives) {
+    const auto at = d.rfind('@');
+    if (at != std::string::npos) {
+      out.push_back({d.substr(0, at), d.substr(at + 1)});
+    } else {
+      if (map.empty()) Fail("--drive ", d, ": no map for it (give --map MAP or --drive DRIVE@MAP)");
+      out.push_back({d, map});
+    }
+  }
+  for (const auto& dir : data_dirs) {
+    const fs::path map_file = fs::path(dir) / "map.tif";
+    if (!fs::exists(map_file)) Fail("--data ", dir, ": no map.tif in it (is it an `ecml simulate` output folder?)");
+    std::vector<std::string> found;
+    for (const auto& e : fs::directory_iterator(dir))
+      if (e.is_directory() && e.path().filename().string().rfind("drive_", 0) == 0) found.push_back(e.path().string());
+    if (found.empty()) Fail("--data ", dir, ": no drive_* folders in it");
+    std::sort(found.begin(), found.end());
+    for (const auto& d : found) out.push_back({d, map_file.string()});
+  }
+  return out;
+}
 
 bev::BevOptions BevOptionsFromConfig(const TrainConfig& config) {
   bev::BevOptions o;

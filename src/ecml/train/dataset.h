@@ -36,6 +36,12 @@ struct TrainingData {
 /// out. Throws ecml::Error naming the drive or map that cannot be used.
 TrainingData LoadTrainingData(const TrainConfig& config, int margin_px);
 
+/// Command-line data -> sources: each of `drives` is DRIVE (on `map`, which must then be given)
+/// or DRIVE@MAP; each of `data_dirs` is an `ecml simulate` output folder (its drive_* folders,
+/// sorted, on its map.tif). Throws ecml::Error naming the flag and value that cannot be used.
+std::vector<DriveSource> ResolveSources(const std::vector<std::string>& drives, const std::string& map,
+                                        const std::vector<std::string>& data_dirs);
+
 /// The BEV options the config describes (channels, height reference, tile, resolution).
 bev::BevOptions BevOptionsFromConfig(const TrainConfig& config);
 

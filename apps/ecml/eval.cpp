@@ -1,0 +1,117 @@
+/// `ecml eval`: the paper's experiment (Table I and its figures) with every method of its
+/// comparison on the same waypoints, maps and priors, written as a report (eval/evaluation.h).
+#include <algorithm>
+#include <cstdio>
+#include <memory>
+#include <sstream>
+
+#include "command.h"
+#include "shipped_model.h"
+#include "ecml/core/error.h"
+#include "ecml/eval/evaluation.h"
+#include "ecml/eval/report.h"
+
+namespace ecml::app {
+namespace {
+
+struct EvalArgs {
+  std::vector<std::string> drives, data_dirs, models, sweeps;
+  std::string map, methods = "ecml-ct,ecml-cnn,siamese,rsl,canny,classifier,random";
+  eval::EvalOptions options;
+  bool no_progress = false;
+};
+
+std::vector<std::string> SplitCommas(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream in(s);
+  for (std::string item; std::getline(in, item, ',');)
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+void Run(EvalArgs& a) {
+  eval::EvalOptions& o = a.options;
+  o.sources = train::ResolveSources(a.drives, a.map, a.data_dirs);
+  if (o.sources.empty()) Fail("no test data: give --drive DRIVE --map MAP, --drive DRIVE@MAP or --data SIMOUT");
+  o.methods = SplitCommas(a.methods);
+  o.progress = !a.no_progress;
+  for (const auto& m : a.models) {
+    const auto eq = m.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == m.size())
+      Fail("--model ", m, ": expected NAME=FILE (e.g. --model ecml-ct=models/ecml-ct.ecml)");
+    o.models[m.substr(0, eq)] = m.substr(eq + 1);
+  }
+  // Learned methods without --model use the shipped model where there is one.
+  for (const auto& m : o.methods)
+    if (eval::IsLearned(m) && !o.models.count(m))
+      if (auto shipped = FindShippedModel(m + ".ecml")) o.models[m] = *shipped;
+  for (const auto& s : a.sweeps)
+    for (const auto& name : SplitCommas(s)) o.sweeps.push_back(name);
+  const bool cascade_swept = std::find(o.sweeps.begin(), o.sweeps.end(), "cascade") != o.sweeps.end();
+  if ((o.method.search == "cascade" || cascade_swept) && o.method.proposal_model.empty())
+    o.method.proposal_model = ShippedModelPath("siamese.ecml", "--search cascade needs --proposal-model");
+  const eval::EvalResult r = eval::RunEvaluation(o);
+  std::printf("%s", eval::TableMarkdown(r).c_str());
+  std::printf("\nreport: %s/report.html (%.1f s)\n", o.report_dir.c_str(), r.seconds);
+}
+
+void Setup(CLI::App& root) {
+  auto a = std::make_shared<EvalArgs>();
+  CLI::App* cmd = root.add_subcommand(
+      "eval",
+      "Evaluate localization methods under the paper's protocol (Sec. IV, Table I): waypoints spread over the "
+      "test drives, a 192-px map around each with the vehicle at a random offset, a compass prior off by up to "
+      "±10 deg; every method on the same maps and priors. Writes DIR/table.md, table.csv, speed.md, figures/, "
+      "examples/, runs/METHOD.jsonl (per waypoint) and report.html. Learned methods without --model use the "
+      "shipped models/METHOD.ecml; a method with no model is listed as skipped, with the reason.");
+  eval::EvalOptions& o = a->options;
+  cmd->add_option("--drive", a->drives, "KITTI raw drive folder, or DRIVE@MAP (repeatable)");
+  cmd->add_option("--map", a->map, "georeferenced satellite map for --drive values without @MAP");
+  cmd->add_option("--data", a->data_dirs, "`ecml simulate` output folder: its drive_* on its map.tif (repeatable)");
+  cmd->add_option("--report", o.report_dir, "report folder (created)")->required();
+  cmd->add_option("--methods", a->methods, "comma-separated methods, in table order")->capture_default_str();
+  cmd->add_option("--model", a->models, "NAME=FILE: the model file of a learned method (repeatable)");
+  cmd->add_option("--waypoints", o.protocol.waypoints, "waypoints, spread evenly over all frames")->capture_default_str();
+  cmd->add_option("--seed", o.protocol.seed, "seeds the map crops, the compass priors and `random`")->capture_default_str();
+  cmd->add_option("--map-px", o.protocol.map_px, "side of each search map, pixels (paper 192 = 351 m)")->capture_default_str();
+  cmd->add_option("--heading-noise-deg", o.protocol.heading_noise_deg,
+                  "compass prior error, uniform in ±this; searched ±this at 1 deg")->capture_default_str();
+  cmd->add_option("--tile-px", o.protocol.tile_px, "tile and BEV side, pixels (models must match)")->capture_default_str();
+  cmd->add_option("--search", o.method.search,
+                  "search of the learned methods: default (dense models exhaustive, others two-stage as the paper), "
+                  "exhaustive, two-stage, cascade (a dense --proposal-model proposes, the method refines)")
+      ->check(CLI::IsMember({"default", "exhaustive", "two-stage", "cascade"}))->capture_default_str();
+  cmd->add_option("--stride-px", o.method.stride_px, "two-stage: coarse stride m, pixels")->capture_default_str();
+  cmd->add_option("--stride-deg", o.method.stride_deg, "two-stage: coarse stride n, degrees")->capture_default_str();
+  cmd->add_option("--top-k", o.method.top_k, "two-stage: coarse poses refined")->capture_default_str();
+  cmd->add_option("--proposal-model", o.method.proposal_model,
+                  "--search cascade: the dense model that proposes (default: the shipped models/siamese.ecml)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--proposals", o.method.cascade.proposals, "--search cascade: distinct proposals refined")->capture_default_str();
+  cmd->add_option("--batch", o.method.batch, "poses per model batch")->capture_default_str();
+  cmd->add_option("--bf16", o.method.bf16, "bf16 inference of the learned methods (true/false)")->capture_default_str();
+  cmd->add_option("--threads", o.threads, "CPU threads")->capture_default_str();
+  cmd->add_option("--examples", o.examples, "the first N waypoints are drawn per method (Fig. 4)")->capture_default_str();
+  cmd->add_option("--sweep", a->sweeps,
+                  "also re-run the first --sweep-waypoints with one setting varied (comma-separated or repeated): "
+                  "map-size (96..384 px), heading-noise (0..30 deg), two-stage (m 1..8, n 1..4: Fig. 3), "
+                  "cascade (N 1..24); figures and sweeps/*.csv in the report");
+  cmd->add_option("--sweep-method", o.sweep_method, "the method swept (default: the first learned method that ran)");
+  cmd->add_option("--sweep-waypoints", o.sweep_waypoints, "waypoints per sweep setting")->capture_default_str();
+  cmd->add_flag("--resume", o.resume, "continue an interrupted run in the same --report folder (same protocol)");
+  cmd->add_flag("--no-progress", a->no_progress, "no progress bar");
+  cmd->callback([a, cmd] {
+    std::ostringstream line;
+    line << "ecml eval";
+    for (const auto* opt : cmd->get_options())
+      for (const auto& r : opt->results()) line << " " << opt->get_name() << " " << r;
+    a->options.command_line = line.str();
+    Run(*a);
+  });
+}
+
+}  // namespace
+
+ECML_COMMAND(Setup);
+
+}  // namespace ecml::app

@@ -1,0 +1,47 @@
+#pragma once
+/// The models shipped in the repository's models/ folder, found beside the executable
+/// (build/ecml -> ../models) or in the source tree.
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <system_error>
+#include <vector>
+
+#include "ecml/core/error.h"
+
+namespace ecml::app {
+
+/// Where a shipped model `name` (e.g. "siamese.ecml") is looked for, in order.
+inline std::vector<std::filesystem::path> ShippedModelCandidates(const std::string& name) {
+  namespace fs = std::filesystem;
+  std::vector<fs::path> candidates;
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    candidates.push_back(exe.parent_path() / ".." / "models" / name);
+    candidates.push_back(exe.parent_path() / "models" / name);
+  }
+#ifdef ECML_SOURCE_DIR
+  candidates.push_back(fs::path(ECML_SOURCE_DIR) / "models" / name);
+#endif
+  return candidates;
+}
+
+/// The shipped model `name`, or none when it is nowhere.
+inline std::optional<std::string> FindShippedModel(const std::string& name) {
+  std::error_code ec;
+  for (const auto& c : ShippedModelCandidates(name))
+    if (std::filesystem::is_regular_file(c, ec)) return c.lexically_normal().string();
+  return std::nullopt;
+}
+
+/// The shipped model `name`; throws ecml::Error saying where it looked and what `instead` to do.
+inline std::string ShippedModelPath(const std::string& name, const std::string& instead) {
+  if (auto found = FindShippedModel(name)) return *found;
+  std::string looked;
+  for (const auto& c : ShippedModelCandidates(name))
+    looked += (looked.empty() ? "" : ", ") + c.lexically_normal().string();
+  Fail("no model: ", instead, " (no ", name, " in ", looked, ")");
+}
+
+}  // namespace ecml::app

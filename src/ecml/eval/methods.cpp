@@ -1,0 +1,183 @@
+#include "ecml/eval/methods.h"
+
+#include <algorithm>
+#include <random>
+
+#include "ecml/core/error.h"
+#include "ecml/core/pose.h"
+#include "ecml/model/canny_energy.h"
+#include "ecml/model/model_file.h"
+#include "ecml/model/model_spec.h"
+#include "ecml/search/localize.h"
+#include "ecml/search/posterior.h"
+
+namespace ecml::eval {
+namespace {
+
+/// The Canny baseline's scores are cosines in [0, 1]; nothing is fitted, this temperature only
+/// turns them into a posterior for the confidence column (documented in the report).
+constexpr double kCannyTemperature = 0.02;
+
+search::SearchOptions BaseSearch(const MethodOptions& o, const Query& q, search::SearchMethod method) {
+  search::SearchOptions s;
+  s.method = method;
+  s.headings = q.headings;
+  s.stride_px = o.stride_px;
+  s.stride_deg = o.stride_deg;
+  s.top_k = o.top_k;
+  s.batch_size = o.batch;
+  return s;
+}
+
+std::shared_ptr<model::EnergyNet> LoadChecked(const std::string& what, const std::string& path,
+                                              const MethodOptions& o) {
+  auto net = model::LoadModelFile(path, torch::kCPU);
+  if (net->tile_px() != o.tile_px || std::abs(net->spec().mpp - o.mpp) > 1e-6)
+    Fail(what, " model ", path, ": its tiles (", net->tile_px(), " px at ", net->spec().mpp,
+         " m/px) are not the protocol's (", o.tile_px, " px at ", o.mpp, " m/px)");
+  net->train(false);
+  net->set_precision(o.bf16 ? model::Precision::kBFloat16 : model::Precision::kFloat32);
+  return net;
+}
+
+class ModelMethod final : public Method {
+ public:
+  ModelMethod(std::string name, std::string path, const MethodOptions& options)
+      : name_(std::move(name)), path_(std::move(path)), options_(options),
+        net_(LoadChecked(name_, path_, options)), renderer_(model::BevOptionsFor(net_->spec())) {
+    if (options_.search == "cascade") {
+      if (options_.proposal_model.empty()) Fail(name_, ": --search cascade needs --proposal-model (a dense model)");
+      proposal_ = LoadChecked(name_ + " proposal", options_.proposal_model, options_);
+      if (!proposal_->dense()) Fail("--proposal-model ", options_.proposal_model, ": not a dense model");
+      proposal_renderer_ = std::make_unique<bev::BevRenderer>(model::BevOptionsFor(proposal_->spec()));
+    } else if (options_.search != "default") {
+      search::ParseSearchMethod(options_.search);  // throws for an unknown name
+    }
+  }
+  const std::string& name() const override { return name_; }
+  std::string description() const override {
+    return path_ + " (" + net_->spec().arch + ", " + SearchName() + " search)";
+  }
+
+  Answer Localize(const Query& q) override {
+    torch::NoGradGuard no_grad;
+    const torch::Tensor rgb = search::ImageToTensor(q.map_rgb);
+    search::ModelPoseEnergy energy(*net_, renderer_, q.cloud, rgb, options_.batch);
+    const auto energy_fn = [&energy](const std::vector<search::GridPose>& p) { return energy(p); };
+    Answer a;
+    a.search = SearchName();
+    const double mpp = net_->spec().mpp;
+    // A dense model is the cascade's first stage already: it refines nothing, it scores everything.
+    if (options_.search == "cascade" && !net_->dense()) {
+      search::ModelPoseEnergy proposal(*proposal_, *proposal_renderer_, q.cloud, rgb, options_.batch);
+      search::CascadeOptions c = options_.cascade;
+      c.proposal_temperature = proposal_->spec().temperature;
+      search::CascadeResult cr = search::CascadeSearch(
+          [&proposal](const std::vector<search::GridPose>& p) { return proposal(p); }, energy_fn, q.grid,
+          BaseSearch(options_, q, search::SearchMethod::kExhaustive), c);
+      a.confidence = search::CascadeConfidence(cr, mpp, c.proposal_temperature);
+      a.temperature = net_->spec().temperature;
+      a.result = std::move(cr.result);
+      return a;
+    }
+    a.result = search::SearchEnergies(energy_fn, q.grid, BaseSearch(options_, q, Chosen()));
+    a.temperature = net_->spec().temperature;
+    a.confidence = search::ComputePosterior(a.result, mpp, a.temperature).confidence;
+    return a;
+  }
+
+ private:
+  search::SearchMethod Chosen() const {
+    if (options_.search == "default" || options_.search == "cascade")
+      return net_->dense() ? search::SearchMethod::kExhaustive : search::SearchMethod::kTwoStage;
+    return search::ParseSearchMethod(options_.search);
+  }
+  std::string SearchName() const {
+    return options_.search == "cascade" && !net_->dense() ? "cascade" : search::SearchMethodName(Chosen());
+  }
+
+  const std::string name_, path_;
+  const MethodOptions options_;
+  std::shared_ptr<model::EnergyNet> net_, proposal_;
+  const bev::BevRenderer renderer_;
+  std::unique_ptr<bev::BevRenderer> proposal_renderer_;
+};
+
+class CannyMethod final : public Method {
+ public:
+  explicit CannyMethod(const MethodOptions& options)
+      : options_(options), energy_(model::CannyEnergyOptions{options.tile_px}), renderer_(RendererOptions(options)) {}
+  const std::string& name() const override { return name_; }
+  std::string description() const override {
+    return std::string("nothing learned (Canny edges, normalised correlation, ") +
+           (options_.search == "two-stage" ? "two-stage" : "exhaustive") + " search)";
+  }
+  Answer Localize(const Query& q) override {
+    search::ModelPoseEnergy energy(energy_, renderer_, q.cloud, search::ImageToTensor(q.map_rgb), options_.batch);
+    // Dense, so exhaustive by default; the two-stage search when asked (its speed/accuracy sweep).
+    const search::SearchMethod method =
+        options_.search == "two-stage" ? search::SearchMethod::kTwoStage : search::SearchMethod::kExhaustive;
+    Answer a;
+    a.search = search::SearchMethodName(method);
+    a.result = search::SearchEnergies([&energy](const std::vector<search::GridPose>& p) { return energy(p); }, q.grid,
+                                      BaseSearch(options_, q, method));
+    a.temperature = kCannyTemperature;
+    a.confidence = search::ComputePosterior(a.result, options_.mpp, a.temperature).confidence;
+    return a;
+  }
+
+ private:
+  static bev::BevOptions RendererOptions(const MethodOptions& o) {
+    bev::BevOptions b;
+    b.size_px = o.tile_px;
+    b.mpp = o.mpp;
+    return b;
+  }
+  const std::string name_ = "canny";
+  const MethodOptions options_;
+  model::CannyEnergy energy_;
+  const bev::BevRenderer renderer_;
+};
+
+class RandomMethod final : public Method {
+ public:
+  const std::string& name() const override { return name_; }
+  std::string description() const override { return "a uniformly random pose of the search space (seeded)"; }
+  Answer Localize(const Query& q) override {
+    std::mt19937_64 rng(q.seed);
+    const auto pick = [&rng](int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng); };
+    const int x = pick(q.grid.x_min(), q.grid.x_max()), y = pick(q.grid.y_min(), q.grid.y_max());
+    const int h = pick(0, q.grid.num_headings() - 1);
+    Answer a;
+    a.search = "none";
+    a.result.scored.push_back({x, y, q.grid.HeadingDeg(h), 0.0f, static_cast<float>(q.grid.size())});
+    a.result.pairs_scored = 0;
+    a.result.grid_size = q.grid.size();
+    search::SetBest(&a.result);
+    a.confidence = 1.0 / static_cast<double>(q.grid.size());
+    return a;
+  }
+
+ private:
+  const std::string name_ = "random";
+};
+
+}  // namespace
+
+const std::vector<std::string>& KnownMethods() {
+  static const std::vector<std::string> names{"ecml-ct", "ecml-cnn", "siamese", "rsl", "canny", "classifier", "random"};
+  return names;
+}
+
+bool IsLearned(const std::string& name) { return name != "canny" && name != "random"; }
+
+std::unique_ptr<Method> MakeModelMethod(const std::string& name, const std::string& model_path,
+                                        const MethodOptions& options) {
+  return std::make_unique<ModelMethod>(name, model_path, options);
+}
+
+std::unique_ptr<Method> MakeCannyMethod(const MethodOptions& options) { return std::make_unique<CannyMethod>(options); }
+
+std::unique_ptr<Method> MakeRandomMethod() { return std::make_unique<RandomMethod>(); }
+
+}  // namespace ecml::eval

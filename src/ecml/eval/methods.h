@@ -1,0 +1,67 @@
+#pragma once
+/// The methods of the paper's comparison (Table I) behind one verb: localize one waypoint.
+/// Every method that scores poses does it through search::SearchEnergies over the same grid
+/// (learned models and the Canny baseline alike), so errors and timings compare fairly.
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "ecml/core/image.h"
+#include "ecml/core/point_cloud.h"
+#include "ecml/search/cascade.h"
+#include "ecml/search/search.h"
+
+namespace ecml::eval {
+
+/// One waypoint as a method sees it: the scan, the cropped map and the candidate poses.
+struct Query {
+  const PointCloud& cloud;
+  const Image& map_rgb;               ///< 3 x m x m in [0, 1]
+  const search::PoseGrid& grid;       ///< every tile centre, prior +- noise at 1 deg
+  const search::HeadingRange& headings;
+  std::uint64_t seed = 0;             ///< per waypoint (the random method)
+};
+
+struct Answer {
+  search::SearchResult result;  ///< best pose and every pose scored (one for `random`)
+  double confidence = 0;        ///< posterior mass near the best pose
+  double temperature = 0;       ///< of the posterior over `result.scored`; 0: none (random)
+  std::string search;           ///< the search that ran (exhaustive, two-stage, cascade, none)
+};
+
+class Method {
+ public:
+  virtual ~Method() = default;
+  virtual const std::string& name() const = 0;
+  /// What runs: the model file and its search, or "nothing learned".
+  virtual std::string description() const = 0;
+  virtual Answer Localize(const Query& query) = 0;
+};
+
+/// The methods `ecml eval` knows, in the paper's table order.
+const std::vector<std::string>& KnownMethods();
+/// Whether `name` needs a model file (learned methods).
+bool IsLearned(const std::string& name);
+
+struct MethodOptions {
+  std::string search = "default";  ///< default (dense: exhaustive; others: two-stage) | exhaustive | two-stage | cascade
+  int stride_px = 3, stride_deg = 2, top_k = 10;  ///< two-stage (paper: m = 3, n = 2, k = 10)
+  int batch = 64;                  ///< poses per model batch
+  bool bf16 = false;               ///< bf16 inference of model methods
+  int tile_px = 64;                ///< the protocol's tile (models must match it)
+  double mpp = 1.83;
+  std::string proposal_model;      ///< cascade: the dense model that proposes
+  search::CascadeOptions cascade;
+};
+
+/// A learned method (ecml-ct, ecml-cnn, siamese, ...) from its model file. Throws ecml::Error
+/// when the file cannot be read or its tiles differ from the protocol's.
+std::unique_ptr<Method> MakeModelMethod(const std::string& name, const std::string& model_path,
+                                        const MethodOptions& options);
+/// The Canny baseline (model/canny_energy.h), searched exhaustively like a dense model.
+std::unique_ptr<Method> MakeCannyMethod(const MethodOptions& options);
+/// A uniformly random pose of the grid (seeded by the query).
+std::unique_ptr<Method> MakeRandomMethod();
+
+}  // namespace ecml::eval

@@ -1,0 +1,1 @@
+ecml_module(report DEPS ecml_core ${OpenCV_LIBS})

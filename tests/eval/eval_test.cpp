@@ -1,0 +1,256 @@
+/// `ecml eval` end to end on a tiny simulated world: a tiny ECML-CT trained on one drive, the
+/// protocol on another drive of the same world with every method, the report, resume and
+/// determinism, the headless rendering of report.html and the CLI with the shipped models.
+#include "ecml/eval/evaluation.h"
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include "ecml/eval/report.h"
+#include "ecml/train/trainer.h"
+#include "testing.h"
+#include "train/simulated_drives.h"
+
+namespace ecml::eval {
+namespace {
+namespace fs = std::filesystem;
+
+std::string Slurp(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+const MethodRow& Row(const EvalResult& r, const std::string& name) {
+  for (const auto& row : r.rows)
+    if (row.name == name) return row;
+  throw std::runtime_error("no row " + name);
+}
+
+class EvalTest : public ::testing::Test {
+ protected:
+  /// The world and its two drives (a few seconds); the test that needs a model trains it.
+  static void SetUpTestSuite() {
+    dir_ = new testing::TempDir();
+    testing::WriteSimulatedDrives(dir_->path().string(), {});
+  }
+  /// A tiny ECML-CT trained on drive_0000 only (about a minute on two cores).
+  static std::string TrainTinyCct() {
+    train::TrainConfig c = testing::TinyCctConfig(dir_->path().string(), {"drive_0000"}, dir_->file("run"));
+    c.data.val_fraction = 0.1;
+    c.data.max_val_frames = 4;
+    c.schedule.epochs = 5;
+    c.schedule.time_limit_min = 1.5;
+    c.schedule.val_every = 1000000;
+    train::TrainRunOptions options;
+    options.progress = false;
+    train::Train(c, options);
+    return dir_->file("run/model.ecml");
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+
+  /// The protocol on the other drive: 64-px maps (32-px tiles), compass ±5 deg.
+  static EvalOptions Options(const std::string& report) {
+    EvalOptions o;
+    o.protocol.waypoints = 16;
+    o.protocol.map_px = 64;
+    o.protocol.tile_px = 32;
+    o.protocol.heading_noise_deg = 5;
+    o.protocol.seed = 3;
+    o.sources.push_back({(dir_->path() / "drive_0001").string(), (dir_->path() / "map.tif").string()});
+    o.methods = {"ecml-ct", "ecml-cnn", "canny", "random"};
+    o.method.tile_px = 32;
+    o.method.batch = 256;
+    o.report_dir = report;
+    o.progress = false;
+    o.examples = 3;
+    return o;
+  }
+
+  static testing::TempDir* dir_;
+};
+testing::TempDir* EvalTest::dir_ = nullptr;
+
+TEST_F(EvalTest, EveryMethodHasARowAndTheTrainedModelBeatsRandom) {
+  const std::string model = TrainTinyCct();
+  EvalOptions o = Options(dir_->file("report"));
+  o.models["ecml-ct"] = model;
+  const EvalResult r = RunEvaluation(o);
+  ASSERT_EQ(r.rows.size(), 4u);
+  EXPECT_EQ(r.waypoints, 16);
+  // A method without a model is a row that says so, not a missing row.
+  const MethodRow& cnn = Row(r, "ecml-cnn");
+  EXPECT_FALSE(cnn.ran);
+  EXPECT_NE(cnn.description.find("no model"), std::string::npos) << cnn.description;
+  const std::string table = Slurp(fs::path(o.report_dir) / "table.md");
+  for (const char* name : {"ecml-ct", "ecml-cnn", "canny", "random"})
+    EXPECT_NE(table.find("| " + std::string(name) + " |"), std::string::npos) << name << " missing from\n" << table;
+
+  const MethodSummary& ct = Row(r, "ecml-ct").summary;
+  const MethodSummary& random = Row(r, "random").summary;
+  const MethodSummary& canny = Row(r, "canny").summary;
+  std::printf("ecml-ct %.2f px (median %.2f, %.2f deg), canny %.2f px, random %.2f px (expected %.2f)\n",
+              ct.error_px.mean, ct.error_px.median, ct.error_deg.mean, canny.error_px.mean, random.error_px.mean,
+              random.random_error_px);
+  ASSERT_EQ(ct.waypoints + ct.skipped, 16);
+  EXPECT_LT(ct.error_px.mean, 0.5 * ct.random_error_px);
+  EXPECT_LT(ct.error_px.mean, 0.5 * random.error_px.mean);
+  // `random` lands near the mean error of a uniformly random position on the same maps.
+  EXPECT_NEAR(random.error_px.mean, random.random_error_px, 0.35 * random.random_error_px);
+  EXPECT_GT(random.error_deg.mean, 0.5);
+  // Canny needs no model and scores every pose.
+  EXPECT_EQ(canny.waypoints + canny.skipped, 16);
+  EXPECT_GT(canny.mean_pairs, 1000);
+  EXPECT_GE(ct.ssim, -1.0);
+  EXPECT_LE(ct.ssim, 1.0);
+
+  // Per-waypoint results, figures and examples exist; the HTML references only existing files.
+  for (const char* f : {"table.csv", "speed.md", "speed.csv", "report.html", "protocol.json", "runs/ecml-ct.jsonl",
+                        "figures/error_histogram.png", "figures/reliability.png", "figures/examples_ecml-ct.png",
+                        "examples/canny_w000_pose.png", "examples/canny_w000_energy.png"})
+    EXPECT_TRUE(fs::exists(fs::path(o.report_dir) / f)) << f;
+  const std::string html = Slurp(fs::path(o.report_dir) / "report.html");
+  const std::regex ref(R"re((?:src|href)="([^"]+)")re");
+  int refs = 0;
+  for (auto it = std::sregex_iterator(html.begin(), html.end(), ref); it != std::sregex_iterator(); ++it, ++refs)
+    EXPECT_TRUE(fs::exists(fs::path(o.report_dir) / (*it)[1].str())) << (*it)[1].str();
+  EXPECT_GE(refs, 6);
+
+  // Seeded: a second run gives the same table. Resume: drop the last waypoints of one method's
+  // results, continue, and the table is the same again.
+  EvalOptions again = Options(dir_->file("report2"));
+  again.models = o.models;
+  RunEvaluation(again);
+  EXPECT_EQ(Slurp(fs::path(o.report_dir) / "table.csv"), Slurp(fs::path(again.report_dir) / "table.csv"));
+  const fs::path runs = fs::path(again.report_dir) / "runs" / "canny.jsonl";
+  std::istringstream lines(Slurp(runs));
+  std::string kept, line;
+  for (int i = 0; i < 10 && std::getline(lines, line); ++i) kept += line + "\n";
+  std::ofstream(runs, std::ios::trunc) << kept << "{\"index\": 11, \"cut";  // and a line cut short
+  EvalOptions resume = again;
+  resume.resume = true;
+  const EvalResult resumed = RunEvaluation(resume);
+  EXPECT_EQ(Row(resumed, "canny").results.size(), 16u);
+  EXPECT_EQ(Slurp(fs::path(o.report_dir) / "table.csv"), Slurp(fs::path(again.report_dir) / "table.csv"));
+  // Resume refuses a folder written under another protocol.
+  EvalOptions other = resume;
+  other.protocol.seed = 4;
+  EXPECT_THROW(RunEvaluation(other), Error);
+}
+
+TEST_F(EvalTest, SweepsVaryOneSettingAndDrawTheirFigures) {
+  EvalOptions o = Options(dir_->file("sweeps"));
+  o.methods = {"canny", "random"};
+  o.protocol.waypoints = 3;
+  o.sweeps = {"heading-noise", "map-size", "two-stage"};
+  o.sweep_waypoints = 2;
+  const EvalResult r = RunEvaluation(o);
+  ASSERT_EQ(r.sweeps.size(), 3u);
+  EXPECT_EQ(r.sweeps[0].method, "canny");  // no learned method ran
+  EXPECT_EQ(r.sweeps[0].points.size(), 5u);
+  EXPECT_GE(r.sweeps[1].points.size(), 1u);
+  ASSERT_EQ(r.sweeps[2].points.size(), 32u);  // m 1..8 x n 1..4
+  // A coarser two-stage search scores fewer poses.
+  EXPECT_GT(r.sweeps[2].points[0].summary.mean_pairs, r.sweeps[2].points[7].summary.mean_pairs);
+  for (const char* f : {"sweeps/heading-noise.csv", "sweeps/two-stage.csv", "figures/sweep_two-stage.png",
+                        "figures/sweep_map-size.png"})
+    EXPECT_TRUE(fs::exists(fs::path(o.report_dir) / f)) << f;
+  o.sweeps = {"no-such-sweep"};
+  EXPECT_THROW(RunEvaluation(o), Error);
+}
+
+TEST_F(EvalTest, BadInputIsAnErrorNamingIt) {
+  EvalOptions o = Options(dir_->file("bad"));
+  o.methods = {"canny", "sift"};
+  try {
+    RunEvaluation(o);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("sift"), std::string::npos) << e.what();
+  }
+  o.methods = {"ecml-ct"};
+  o.models["ecml-ct"] = dir_->file("no_such.ecml");
+  EXPECT_THROW(RunEvaluation(o), Error);
+  o.models.clear();
+  o.models["siamese"] = dir_->file("any.ecml");  // a model for a method not asked for
+  EXPECT_THROW(RunEvaluation(o), Error);
+}
+
+TEST_F(EvalTest, WaypointResultsRoundTripThroughJson) {
+  WaypointResult r;
+  r.index = 7;
+  r.scan = "/a/b.bin";
+  r.error_px = 3.25;
+  r.heading_deg = -12.5;
+  r.pairs = 123456789;
+  r.skipped = true;
+  r.skip_reason = "no points";
+  const WaypointResult back = ResultFromJsonLine(ResultToJsonLine(r));
+  EXPECT_EQ(back.index, 7);
+  EXPECT_EQ(back.scan, r.scan);
+  EXPECT_DOUBLE_EQ(back.error_px, 3.25);
+  EXPECT_DOUBLE_EQ(back.heading_deg, -12.5);
+  EXPECT_EQ(back.pairs, 123456789);
+  EXPECT_TRUE(back.skipped);
+  EXPECT_EQ(back.skip_reason, "no points");
+}
+
+/// The report renders in a real browser (Chromium headless) and every image loads.
+TEST_F(EvalTest, ReportRendersHeadlessWithEveryImageLoaded) {
+  const char* candidates[] = {"/usr/bin/chromium", "/usr/bin/chromium-browser", "/usr/bin/google-chrome"};
+  std::string browser;
+  for (const char* c : candidates)
+    if (fs::exists(c)) browser = c;
+  if (browser.empty()) GTEST_SKIP() << "no Chromium (apt install chromium; scripts/setup.sh installs it)";
+  EvalOptions o = Options(dir_->file("report_html"));
+  o.methods = {"canny", "random"};
+  o.protocol.waypoints = 4;
+  RunEvaluation(o);
+  const std::string dom = dir_->file("dom.html");
+  const std::string cmd = browser + " --headless --no-sandbox --disable-gpu --allow-file-access-from-files "
+                          "--virtual-time-budget=10000 --dump-dom file://" +
+                          (fs::absolute(fs::path(o.report_dir)) / "report.html").string() + " > " + dom + " 2>/dev/null";
+  const int status = std::system(cmd.c_str());
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << cmd;
+  const std::string out = Slurp(dom);
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(out, m, std::regex(R"re(data-images="(\d+)")re"))) << out.substr(0, 2000);
+  EXPECT_GE(std::stoi(m[1].str()), 5);
+  EXPECT_NE(out.find("data-broken-images=\"0\""), std::string::npos) << "some images did not load";
+}
+
+/// The command line, with the shipped dense model picked up for `siamese` (64-px tiles).
+TEST_F(EvalTest, CliUsesTheShippedModelAndPrintsTheTable) {
+  const fs::path shipped = fs::path(ECML_SOURCE_DIR) / "models" / "siamese.ecml";
+  if (!fs::exists(shipped)) GTEST_SKIP() << "no shipped " << shipped;
+  const std::string report = dir_->file("cli_report");
+  const std::string cmd = std::string(ECML_BINARY_DIR) + "/ecml eval --data " + dir_->path().string() + " --report " +
+                          report + " --methods siamese,rsl,random --waypoints 3 --map-px 96 --no-progress > " +
+                          dir_->file("cli.txt") + " 2>&1";
+  const int status = std::system(cmd.c_str());
+  const std::string out = Slurp(dir_->file("cli.txt"));
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << out;
+  EXPECT_NE(out.find("| siamese | 3 |"), std::string::npos) << out;
+  EXPECT_NE(out.find("| rsl | 0 | no model"), std::string::npos) << out;
+  EXPECT_NE(Slurp(fs::path(report) / "table.md").find("siamese.ecml (siamese, exhaustive search)"), std::string::npos);
+  // A bad --model value names itself.
+  const std::string bad = std::string(ECML_BINARY_DIR) + "/ecml eval --data " + dir_->path().string() + " --report " +
+                          report + " --model ecml-ct > " + dir_->file("bad.txt") + " 2>&1";
+  const int bad_status = std::system(bad.c_str());
+  EXPECT_TRUE(WIFEXITED(bad_status) && WEXITSTATUS(bad_status) == 1);
+  EXPECT_NE(Slurp(dir_->file("bad.txt")).find("--model ecml-ct: expected NAME=FILE"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace ecml::eval
