@@ -10,6 +10,7 @@
 # (default "autzen-test industrial-test suburb-test"), METHODS (default all seven), WAYPOINTS
 # (default 30), SEARCH (search of the non-dense learned methods: cascade by default, the dense
 # shipped siamese proposing; two-stage is the paper's, about 190 s per ECML-CT query here),
+# PROPOSAL_MODEL (the dense model proposing for the cascade; default the shipped siamese),
 # MODELS (extra "--model NAME=FILE" arguments), SWEEPS (e.g. "map-size,heading-noise", on the
 # first place), THREADS (default 2), RESUME (1: continue an interrupted run).
 # The shipped ECML-CT and ECML-CNN were trained on autzen-west outside its old development region,
@@ -38,6 +39,7 @@ for place in $PLACES; do
   args=(eval --data "$DATA/$place" --report "$OUT/$place" --methods "$METHODS" --waypoints "$WAYPOINTS"
         --search "$SEARCH" --threads "$THREADS" --no-progress "${MODEL_ARGS[@]}")
   [ "${RESUME:-0}" = 1 ] && args+=(--resume)
+  [ -n "${PROPOSAL_MODEL:-}" ] && args+=(--proposal-model "$PROPOSAL_MODEL")
   [ -n "$SWEEPS" ] && [ "$first" = 1 ] && args+=(--sweep "$SWEEPS")
   first=0
   printf '%q ' "$ECML" "${args[@]}" >> "$OUT/commands.txt"; echo >> "$OUT/commands.txt"

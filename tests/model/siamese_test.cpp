@@ -113,3 +113,26 @@ TEST(Siamese, ModelFileRoundTripsAndUnknownOptionsAreRefused) {
 
 }  // namespace
 }  // namespace ecml::model
+
+namespace ecml::model {
+namespace {
+
+TEST(Siamese, TiledMapFeaturesEqualTheWholeMapPass) {
+  torch::manual_seed(5);
+  Siamese net(SiameseOptions().hidden(8).embed(4).layers(4));
+  net->eval();
+  torch::NoGradGuard no_grad;
+  const torch::Tensor map = torch::randn({1, 3, 150, 133});
+  const torch::Tensor whole = net->SatFeatures(map);
+  for (int64_t tile : {32, 64, 100}) {
+    const torch::Tensor tiled = net->SatFeatures(map, tile);
+    ASSERT_EQ(tiled.sizes(), whole.sizes());
+    EXPECT_LT((tiled - whole).abs().max().item<float>(), 1e-4f) << "tile " << tile;
+  }
+  // A margin one pixel short of the receptive radius would not be exact: the radius is the sum
+  // of the dilations 1 + 2 + 4 + 8.
+  EXPECT_EQ(net->ReceptiveRadius(), 15);
+}
+
+}  // namespace
+}  // namespace ecml::model

@@ -44,8 +44,16 @@ std::vector<torch::Tensor> ReferenceGradient(model::EnergyNet& net, const Exampl
   auto rnd = net.Score(ex.lidar.unsqueeze(0).expand({ex.random_tiles.size(0), -1, -1, -1}), ex.random_tiles);
   auto scores = torch::cat({dense, rnd});
   // Written out here, independently of Objective().
-  auto loss = loss_name == "ce" ? -torch::log_softmax(scores, 0)[ex.dense_radius_px * (side + 1)]
-                                : TileLoss(PredictedTile(ex, torch::softmax(scores, 0)), ex.true_tile(), loss_name);
+  const int64_t t = ex.dense_radius_px * (side + 1);
+  torch::Tensor loss;
+  if (loss_name == "ce") {
+    loss = -torch::log_softmax(scores, 0)[t];
+  } else if (loss_name == "bce") {  // -log sigmoid(s_true) and the mean of -log(1 - sigmoid(s_other))
+    const auto others = torch::cat({scores.slice(0, 0, t), scores.slice(0, t + 1)});
+    loss = 0.5 * (-torch::log_sigmoid(scores[t]) - torch::log_sigmoid(-others).mean());
+  } else {
+    loss = TileLoss(PredictedTile(ex, torch::softmax(scores, 0)), ex.true_tile(), loss_name);
+  }
   loss.backward();
   *loss_out = loss.item<double>();
   std::vector<torch::Tensor> grads;
@@ -105,6 +113,17 @@ TEST(ExpectedTileLoss, CrossEntropyTwoPassGradientEqualsFullAutograd) {
   const auto scores = ScoreCandidates(*net, ex, 7);
   const double expected = -torch::log_softmax(scores, 0)[24].item<double>();
   EXPECT_NEAR(ExampleLossValue(*net, ex, {"ce", 7, false}), expected, 1e-5);
+}
+
+TEST(ExpectedTileLoss, BinaryCrossEntropyTwoPassGradientEqualsFullAutograd) {
+  auto net = TinyNet(0.0);
+  net->train(false);
+  ExpectGradientsMatch(*net, RandomExample(2, 9), /*chunk=*/5, "bce");
+  // The classifier's objective falls as the true pair's logit rises above the others'.
+  const Example ex = RandomExample(1, 3);
+  const auto low = torch::tensor({0.f, 0.f, 0.f, 0.f, -2.f, 0.f, 0.f, 0.f, 0.f, 0.f, 0.f, 0.f});
+  const auto high = torch::tensor({-3.f, -3.f, -3.f, -3.f, 4.f, -3.f, -3.f, -3.f, -3.f, -3.f, -3.f, -3.f});
+  EXPECT_GT(Objective(ex, low, "bce", nullptr).item<double>(), Objective(ex, high, "bce", nullptr).item<double>() + 1.0);
 }
 
 TEST(ExpectedTileLoss, TwoPassGradientKeepsTheDropoutMasks) {

@@ -190,6 +190,36 @@ TEST_F(TrainerTest, TinyDenseSiameseBeatsRandomLocalizationOnHeldOutFrames) {
   EXPECT_TRUE(net->dense());
 }
 
+TEST_F(TrainerTest, TinyClassifierBeatsRandomLocalizationOnHeldOutFrames) {
+  // The paper's classifier baseline: a ResNet scores each pair as match / no match (binary
+  // cross-entropy, the true tile against random distant ones); its logit ranks the poses.
+  TrainConfig c = TinyConfig(dir_->file("classifier"));
+  c.model.arch = "classifier";
+  c.model.arch_options = R"({"base_channels": 16, "num_blocks": 2, "final_relu": false})";
+  c.candidates.dense_radius_px = 0;
+  c.candidates.random = 31;
+  c.optim.loss = "bce";
+  c.optim.batch_frames = 2;
+  c.schedule.epochs = 4;
+  c.schedule.time_limit_min = 1.5;
+  c.schedule.val_every = 1000000;
+  c.data.max_val_frames = 8;
+  TrainRunOptions options;
+  options.progress = false;
+  const TrainSummary s = Train(c, options);
+  ASSERT_GT(s.final_validation.frames, 5);
+  const auto& v = s.final_validation;
+  std::printf("tiny classifier: %lld steps, %.1f pairs/s; held-out error %.2f px (median %.2f), heading %.2f deg; "
+              "random %.2f px\n",
+              static_cast<long long>(s.steps_done), s.pairs_per_second, v.mean_error_px, v.median_error_px,
+              v.mean_error_deg, v.mean_random_error_px);
+  // A classifier never saw a near miss as a negative, so it ranks the neighbours of the truth
+  // poorly (the paper's classifier: 36.9 px against random's 43): a clear but smaller margin.
+  EXPECT_LT(v.mean_error_px, 0.85 * v.mean_random_error_px);
+  EXPECT_LT(v.median_error_px, 0.6 * v.mean_random_error_px);
+  EXPECT_EQ(model::ReadModelSpec((fs::path(c.out_dir) / "model.ecml").string()).arch, "classifier");
+}
+
 TEST_F(TrainerTest, ResumeGivesTheSameWeightsAsAnUninterruptedRun) {
   auto run = [&](const std::string& name, std::int64_t steps, bool resume) {
     TrainConfig c = TinyConfig(dir_->file(name));

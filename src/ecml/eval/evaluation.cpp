@@ -182,9 +182,13 @@ std::unique_ptr<Method> MakeMethod(const std::string& name, const EvalOptions& o
   if (name == "random") return MakeRandomMethod();
   const auto it = o.models.find(name);
   if (it == o.models.end() || it->second.empty()) {
-    *why_not = name == "rsl" || name == "classifier"
-                   ? "no model: ecml cannot train `" + name + "` yet; pass --model " + name + "=FILE"
-                   : "no model: pass --model " + name + "=FILE (train one with `ecml train --model " + name + "`)";
+    if (name == "rsl")
+      *why_not = "no model: ecml cannot train `rsl` yet; pass --model rsl=FILE";
+    else if (name == "classifier")
+      *why_not = "no model: pass --model classifier=FILE (train one with `ecml train --model classifier --loss bce`, "
+                 "e.g. --config configs/classifier-cpu-budget.yaml)";
+    else
+      *why_not = "no model: pass --model " + name + "=FILE (train one with `ecml train --model " + name + "`)";
     return nullptr;
   }
   return MakeModelMethod(name, it->second, o.method);

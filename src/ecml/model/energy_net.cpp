@@ -30,7 +30,7 @@ bool IsCctName(const std::string& arch) { return arch == "ecml-ct" || arch.rfind
 }  // namespace
 
 bool IsKnownArch(const std::string& arch) {
-  if (arch == "ecml-cnn" || arch == "siamese") return true;
+  if (arch == "ecml-cnn" || arch == "classifier" || arch == "siamese") return true;
   if (!IsCctName(arch)) return false;
   try {
     CctOptionsFor(arch);
@@ -152,7 +152,9 @@ int DefaultChunk(const torch::Device& device) {
 
 EnergyNet::EnergyNet(ModelSpec spec, torch::Device device) : spec_(std::move(spec)), device_(device) {
   ValidateModelSpec(spec_);
-  if (spec_.arch == "ecml-cnn") {
+  if (spec_.arch == "ecml-cnn" || spec_.arch == "classifier") {
+    // The paper's classifier baseline is a ResNet over the lidar + satellite pair whose logit is
+    // the score: ECML-CNN's network, trained with binary cross-entropy (optim.loss bce).
     cnn_ = CnnEnergy(CnnOptionsForSpec(spec_));
     module_ = cnn_.ptr();
   } else if (IsCctName(spec_.arch)) {
@@ -162,7 +164,7 @@ EnergyNet::EnergyNet(ModelSpec spec, torch::Device device) : spec_(std::move(spe
     siamese_ = Siamese(SiameseOptionsForSpec(spec_));
     module_ = siamese_.ptr();
   } else {
-    Fail("unknown model architecture '", spec_.arch, "' (ecml-ct, cct-4, cct-7, ecml-cnn, siamese)");
+    Fail("unknown model architecture '", spec_.arch, "' (ecml-ct, cct-4, cct-7, ecml-cnn, classifier, siamese)");
   }
   module_->to(device_);
   max_chunk_ = DefaultChunk(device_);
@@ -229,7 +231,8 @@ torch::Tensor EnergyNet::MapFeatures(const torch::Tensor& map) {
   if (!siamese_) return EnergyModel::MapFeatures(map);
   TORCH_CHECK(map.dim() == 3 && map.size(0) == 3, "MapFeatures: map [3, H, W] expected, got ", map.sizes());
   Bf16Autocast autocast(precision_ == Precision::kBFloat16, device_);
-  return siamese_->SatFeatures(NormalizeSat(map.unsqueeze(0)))[0];
+  // Tiles of 256 px keep a 768-px map's features under 1 GB of peak memory (ecml bench).
+  return siamese_->SatFeatures(NormalizeSat(map.unsqueeze(0)), kFeatureTilePx)[0];
 }
 
 torch::Tensor EnergyNet::ScoreAllPositions(const torch::Tensor& lidar, const torch::Tensor& features) {

@@ -32,7 +32,7 @@ enum class FirstConvMode {
 
 class EnergyNet : public EnergyModel {
  public:
-  /// Builds the module named by spec.arch ("ecml-ct", "cct-4", "cct-7", ..., "ecml-cnn", "siamese") with
+  /// Builds the module named by spec.arch ("ecml-ct", "cct-4", "cct-7", ..., "ecml-cnn", "classifier", "siamese") with
   /// spec.arch_options applied; throws ecml::Error for an unknown arch or option.
   EnergyNet(ModelSpec spec, torch::Device device);
 
@@ -90,6 +90,8 @@ class EnergyNet : public EnergyModel {
   void set_max_chunk(int pairs);
   int max_chunk() const { return max_chunk_; }
   static constexpr int kCpuChunk = 32;
+  /// Dense models compute a map's features in tiles of this side (SiameseImpl::SatFeatures).
+  static constexpr int64_t kFeatureTilePx = 256;
   static constexpr int kGpuChunk = 1024;
 
   void set_precision(Precision precision) { precision_ = precision; }

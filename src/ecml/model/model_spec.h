@@ -12,7 +12,7 @@
 namespace ecml::model {
 
 struct ModelSpec {
-  std::string arch = "ecml-ct";  ///< "ecml-ct" (= cct-2/3x2), "cct-4", "cct-7", ..., "ecml-cnn"
+  std::string arch = "ecml-ct";  ///< "ecml-ct" (= cct-2/3x2), "cct-4", "cct-7", ..., "ecml-cnn", "classifier", "siamese"
   nlohmann::json arch_options = nlohmann::json::object();  ///< overrides of the arch's options
   int tile_px = 64;              ///< d: BEV and satellite tiles are d x d
   double mpp = 1.83;             ///< metres per pixel of both

@@ -36,8 +36,26 @@ void SiameseImpl::reset() {
   log_scale = register_parameter("log_scale", torch::full({1}, std::log(options.init_scale())));
 }
 
-torch::Tensor SiameseImpl::SatFeatures(const torch::Tensor& sat) {
-  return F::normalize(sat_tower->forward(sat).to(torch::kFloat), F::NormalizeFuncOptions().dim(1));
+torch::Tensor SiameseImpl::SatFeatures(const torch::Tensor& sat, int64_t tile_px) {
+  const int64_t h = sat.size(2), w = sat.size(3);
+  if (tile_px <= 0 || (h <= tile_px && w <= tile_px))
+    return F::normalize(sat_tower->forward(sat).to(torch::kFloat), F::NormalizeFuncOptions().dim(1));
+  // Each output tile [y0, y1) x [x0, x1) from its input grown by the receptive radius (clipped
+  // at the map's edge, where the whole-map pass pads with zeros just the same).
+  const int64_t r = ReceptiveRadius();
+  torch::Tensor out;
+  for (int64_t y0 = 0; y0 < h; y0 += tile_px) {
+    for (int64_t x0 = 0; x0 < w; x0 += tile_px) {
+      const int64_t y1 = std::min(h, y0 + tile_px), x1 = std::min(w, x0 + tile_px);
+      const int64_t iy0 = std::max<int64_t>(0, y0 - r), ix0 = std::max<int64_t>(0, x0 - r);
+      const int64_t iy1 = std::min(h, y1 + r), ix1 = std::min(w, x1 + r);
+      auto part = sat_tower->forward(sat.index({Slice(), Slice(), Slice(iy0, iy1), Slice(ix0, ix1)})).to(torch::kFloat);
+      if (!out.defined()) out = torch::empty({sat.size(0), part.size(1), h, w}, part.options());
+      out.index_put_({Slice(), Slice(), Slice(y0, y1), Slice(x0, x1)},
+                     part.index({Slice(), Slice(), Slice(y0 - iy0, y1 - iy0), Slice(x0 - ix0, x1 - ix0)}));
+    }
+  }
+  return F::normalize(out, F::NormalizeFuncOptions().dim(1));
 }
 
 torch::Tensor SiameseImpl::LidarTemplates(const torch::Tensor& lidar) {

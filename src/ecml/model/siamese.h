@@ -27,8 +27,13 @@ class SiameseImpl : public torch::nn::Cloneable<SiameseImpl> {
 
   /// Normalised input [B, Cl + 3, d, d] (lidar, then RGB) -> pair scores [B].
   torch::Tensor forward(const torch::Tensor& x);
-  /// Normalised RGB [B, 3, H, W] -> unit features [B, C, H, W].
-  torch::Tensor SatFeatures(const torch::Tensor& sat);
+  /// Normalised RGB [B, 3, H, W] -> unit features [B, C, H, W]. Maps larger than `tile_px`
+  /// (0: never) are computed in tiles of that side with a margin of ReceptiveRadius(), which
+  /// gives the same features (the towers are convolutions) in bounded memory: a dilated conv
+  /// over a whole 768-px map needs a 680 MB im2col buffer.
+  torch::Tensor SatFeatures(const torch::Tensor& sat, int64_t tile_px = 0);
+  /// Pixels on each side that one output pixel of a tower sees: sum of the dilations.
+  int64_t ReceptiveRadius() const { return (int64_t{1} << options.layers()) - 1; }
   /// Normalised BEVs [T, Cl, d, d] -> templates [T, C, d, d], unit vectors times scale / d^2.
   torch::Tensor LidarTemplates(const torch::Tensor& lidar);
 

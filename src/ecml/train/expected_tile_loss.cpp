@@ -86,10 +86,20 @@ int64_t TrueCandidateIndex(const Example& example) {
 torch::Tensor Objective(const Example& example, const torch::Tensor& scores, const std::string& loss,
                         torch::Tensor* predicted_tile) {
   const auto beta = torch::softmax(scores, 0);
-  if (predicted_tile || loss != "ce") {
+  const bool tile_loss = loss != "ce" && loss != "bce";
+  if (predicted_tile || tile_loss) {
     auto predicted = PredictedTile(example, beta);
     if (predicted_tile) *predicted_tile = predicted.detach();
-    if (loss != "ce") return TileLoss(predicted, example.true_tile(), loss);
+    if (tile_loss) return TileLoss(predicted, example.true_tile(), loss);
+  }
+  if (loss == "bce") {
+    // The classifier baseline: the true pair is a match, every other candidate is not; the two
+    // classes weigh the same (one positive against hundreds of negatives).
+    const int64_t t = TrueCandidateIndex(example);
+    const auto labels = torch::zeros_like(scores).index_put_({t}, 1.0);
+    const auto per = torch::binary_cross_entropy_with_logits(scores, labels, {}, {}, torch::Reduction::None);
+    const auto negatives = (per.sum() - per[t]) / std::max<int64_t>(1, scores.size(0) - 1);
+    return 0.5 * (per[t] + negatives);
   }
   // Cross-entropy of the true tile among the candidates (InfoNCE): -log beta_true.
   return -torch::log_softmax(scores, 0)[TrueCandidateIndex(example)];

@@ -3,7 +3,9 @@
 /// Boltzmann distribution beta = softmax(scores); the predicted tile is sum_i beta_i * tile_i and
 /// the loss is its L1 (or SmoothL1) distance to the true tile. Option "ce": the cross-entropy of
 /// the true tile among the candidates, -log beta_true (InfoNCE), which penalises weight on a
-/// wrong tile however much it looks like the true one.
+/// wrong tile however much it looks like the true one. Option "bce" (the paper's classifier
+/// baseline): each candidate's score is a match logit, the true pair labelled 1 and the others 0,
+/// the positive and the mean negative term weighted equally.
 ///
 /// Memory: autograd over all 1,419 candidates at once would hold every activation. Instead the
 /// scores are computed chunk by chunk without a graph, dL/dscore is taken through the cheap
@@ -20,7 +22,7 @@
 namespace ecml::train {
 
 struct LossOptions {
-  std::string loss = "l1";  ///< l1 | smoothl1 | ce
+  std::string loss = "l1";  ///< l1 | smoothl1 | ce | bce
   int chunk = 128;          ///< candidates per forward/backward pass
   bool bf16 = false;        ///< bf16 autocast for the candidate passes
 };
@@ -37,7 +39,7 @@ torch::Tensor TileLoss(const torch::Tensor& predicted, const torch::Tensor& trut
 /// Index of the true tile among the candidates (the centre of the dense grid).
 int64_t TrueCandidateIndex(const Example& example);
 
-/// The training objective of `loss` (l1 | smoothl1 | ce) from the candidates' scores [N];
+/// The training objective of `loss` (l1 | smoothl1 | ce | bce) from the candidates' scores [N];
 /// differentiable in the scores. `predicted_tile`, when given, receives sum_i beta_i * tile_i.
 torch::Tensor Objective(const Example& example, const torch::Tensor& scores, const std::string& loss,
                         torch::Tensor* predicted_tile);

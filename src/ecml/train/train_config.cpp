@@ -190,8 +190,8 @@ void ValidateTrainConfig(const TrainConfig& c) {
   need(c.candidates.on_route >= 0, "candidates.on_route", "must be >= 0");
   need(c.candidates.dense_radius_px > 0 || c.candidates.random + c.candidates.on_route > 0, "candidates", "need at least two candidates");
   need(c.optim.lr > 0, "optim.lr", "must be > 0");
-  need(c.optim.loss == "l1" || c.optim.loss == "smoothl1" || c.optim.loss == "ce", "optim.loss",
-       "must be 'l1', 'smoothl1' or 'ce'");
+  need(c.optim.loss == "l1" || c.optim.loss == "smoothl1" || c.optim.loss == "ce" || c.optim.loss == "bce",
+       "optim.loss", "must be 'l1', 'smoothl1', 'ce' or 'bce'");
   need(c.optim.batch_frames >= 1, "optim.batch_frames", "must be >= 1");
   need(c.optim.score_chunk >= 1, "optim.score_chunk", "must be >= 1");
   need(c.schedule.epochs >= 1 || c.schedule.steps > 0, "schedule.epochs", "must be >= 1 (or set steps)");

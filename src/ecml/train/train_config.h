@@ -64,7 +64,7 @@ struct TrainConfig {
   struct Optim {
     double lr = 5e-4;                ///< Adam learning rate
     double weight_decay = 0.0;       ///< Adam weight decay
-    std::string loss = "l1";         ///< l1 (paper) | smoothl1 (authors' code)
+    std::string loss = "l1";         ///< l1 (paper) | smoothl1 (authors' code) | ce | bce (the classifier baseline)
     int batch_frames = 2;            ///< frames per optimiser step
     int score_chunk = 32;            ///< candidates per forward/backward chunk (memory bound)
     bool bf16 = false;               ///< bf16 autocast (oneDNN) for the candidate passes
