@@ -29,8 +29,8 @@ class SiameseImpl : public torch::nn::Cloneable<SiameseImpl> {
   torch::Tensor forward(const torch::Tensor& x);
   /// Normalised RGB [B, 3, H, W] -> unit features [B, C, H, W]. Maps larger than `tile_px`
   /// (0: never) are computed in tiles of that side with a margin of ReceptiveRadius(), which
-  /// gives the same features (the towers are convolutions) in bounded memory: a dilated conv
-  /// over a whole 768-px map needs a 680 MB im2col buffer.
+  /// gives the same features (the towers are convolutions) in bounded memory (an im2col of one
+  /// 32-channel 3x3 conv over a whole 768-px map is 680 MB).
   torch::Tensor SatFeatures(const torch::Tensor& sat, int64_t tile_px = 0);
   /// Pixels on each side that one output pixel of a tower sees: sum of the dilations.
   int64_t ReceptiveRadius() const { return (int64_t{1} << options.layers()) - 1; }
