@@ -18,7 +18,7 @@
 #      TIME_LIMIT_MIN minutes into RUN (re-running continues with --resume).
 #   3. evaluation on each held-out place under the paper protocol: WAYPOINTS (>= 30) waypoints,
 #      192-px maps with the vehicle at a random offset, compass ±10 deg, the model's default
-#      search (VAL_SEARCH: two-stage for the CCT and CNN, exhaustive for the dense siamese); OUT/PLACE.json per place, OUT/table.md and OUT/table.csv (e_x, e_y, e_theta, mean
+#      search (VAL_SEARCH: two-stage for the CCT and CNN, exhaustive for the dense siamese and rsl); OUT/PLACE.json per place, OUT/table.md and OUT/table.csv (e_x, e_y, e_theta, mean
 #      and median error, share within 5 and 10 px, the random baseline of the same maps, the
 #      confidence calibration: share of fixes with confidence >= 0.5 within 10 px), and
 #      OUT/commands.txt with the exact commands.
@@ -27,7 +27,7 @@
 #   TRAIN=1 MODEL=ecml-cnn TIME_LIMIT_MIN=30 scripts/heldout_protocol.sh   train, then evaluate
 #   MODEL=ecml-cnn WAYPOINTS=3 scripts/heldout_protocol.sh                  quick check, shipped model
 # Environment: ECML (binary, default build/ecml), ECML_SHARED (default ../shared), DATA (default
-# /tmp/ecml-heldout-data), MODEL (ecml-ct | ecml-cnn | siamese; default ecml-ct), CONFIG (default
+# /tmp/ecml-heldout-data), MODEL (ecml-ct | ecml-cnn | siamese | rsl | classifier; default ecml-ct), CONFIG (default
 # configs/MODEL-cpu-budget.yaml when it exists), TRAIN (0/1, default 0), TIME_LIMIT_MIN (default 45),
 # RUN (default out/heldout-run-MODEL), MODEL_FILE (evaluated model: RUN/model.ecml after training,
 # else models/MODEL.ecml), VAL_SEARCH (two-stage; exhaustive for siamese; cascade with PROPOSAL_MODEL, a
@@ -56,7 +56,7 @@ RUN=${RUN:-out/heldout-run-$MODEL}
 WAYPOINTS=${WAYPOINTS:-30}
 TRAIN_SENSOR=${TRAIN_SENSOR:-fixed}
 # The default search of each model: a dense model scores every pose at once (exhaustive).
-[ "$MODEL" = siamese ] && VAL_SEARCH=${VAL_SEARCH:-exhaustive}
+[ "$MODEL" = siamese ] || [ "$MODEL" = rsl ] && VAL_SEARCH=${VAL_SEARCH:-exhaustive}
 VAL_SEARCH=${VAL_SEARCH:-two-stage}
 PROPOSAL_MODEL=${PROPOSAL_MODEL:-}
 PROPOSAL_ARGS=()

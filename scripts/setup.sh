@@ -10,6 +10,7 @@ packages=(
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   python3 python3-pandas python3-numpy
   chromium  # the report test renders report.html headless
+  clang libclang-rt-14-dev  # libFuzzer and the sanitizers (scripts/fuzz.sh)
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -16,6 +16,12 @@ inline std::vector<CommandSetup>& CommandRegistry() {
   return registry;
 }
 
+/// Thrown by a command that finished its work but must exit with a non-zero status (e.g.
+/// `ecml localize --require-reliable` on an unreliable fix: 3); main() returns `code`.
+struct ExitStatus {
+  int code;
+};
+
 struct CommandRegistrar {
   explicit CommandRegistrar(CommandSetup setup) { CommandRegistry().push_back(setup); }
 };

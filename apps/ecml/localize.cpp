@@ -29,6 +29,7 @@
 #include "ecml/search/localize.h"
 #include "ecml/search/placed_pose.h"
 #include "ecml/search/posterior.h"
+#include "ecml/search/reliability.h"
 
 namespace ecml::app {
 namespace {
@@ -40,6 +41,9 @@ using nlohmann::json;
 // with --model is refined by the cascade with this same dense model's proposals.
 constexpr const char* kDefaultModel = "siamese.ecml";
 constexpr const char* kDefaultProposalModel = "siamese.ecml";
+
+/// The exit status of --require-reliable when a fix is unreliable (an answer, not an error: 0 otherwise).
+constexpr int kUnreliableExit = 3;
 
 struct LocalizeArgs {
   // Inputs.
@@ -60,7 +64,8 @@ struct LocalizeArgs {
   int threads = 0;
   std::string precision = "auto";
   // Outputs.
-  bool json = false, no_progress = false;
+  bool json = false, no_progress = false, require_reliable = false;
+  search::ReliabilityThresholds reliability;
   std::string heatmap, overlay;
   std::vector<double> truth;
 };
@@ -229,7 +234,9 @@ std::string Summary(const Frame& f, const json& j) {
   s << "  confidence " << j["confidence"].get<double>() << " (probability within 5 m and 3 deg); position std "
     << std::sqrt(cov[0][0].get<double>()) << " m east, " << std::sqrt(cov[1][1].get<double>())
     << " m north; entropy " << j["entropy"].get<double>() << " nats\n";
-  s << "  hypotheses";
+  s << "  reliable   " << (j["reliable"].get<bool>() ? "yes" : "NO, the fix may be wrong:");
+  for (const auto& reason : j["reasons"]) s << " " << reason.get<std::string>();
+  s << "\n  hypotheses";
   int n = 0;
   for (const auto& h : j["hypotheses"])
     s << (n++ ? ";" : "") << " " << h["probability"].get<double>() << " at (" << h["x_px"].get<double>() << ", "
@@ -331,6 +338,18 @@ class Localizer {
     j["stages"] = stages;
     j["precision"] = net_->precision() == model::Precision::kBFloat16 ? "bf16" : "fp32";
     if (cascade) j["cascade"] = cascade_json;
+    // Is it lost? The BEV at the best heading, the map's texture, the posterior's shape.
+    const search::HeadingRange& range = options.headings;
+    const double best_deg = RadToDeg(r.best.heading_rad);
+    const search::ReliabilityEvidence evidence = search::GatherReliabilityEvidence(
+        post, j["confidence"].get<double>(), renderer_->Render(cloud, r.best.heading_rad), map_texture_, best_deg,
+        range.prior_deg.value_or(best_deg), range.prior_deg ? range.tolerance_deg : 180.0);
+    const search::Reliability reliability = search::AssessReliability(evidence, args_.reliability);
+    j["reliable"] = reliability.reliable;
+    j["reasons"] = reliability.reasons;
+    j["reliability"] = {{"confidence", evidence.confidence},       {"rival_ratio", evidence.rival_ratio},
+                        {"bev_pixels", evidence.bev_pixels},       {"map_texture", evidence.map_texture},
+                        {"heading_offset_deg", evidence.heading_offset_deg}};
     // Images last, each atomically: nothing is written unless the whole frame succeeded.
     if (!args_.heatmap.empty())
       WriteImageAtomically(args_.heatmap,
@@ -352,6 +371,7 @@ class Localizer {
       o.progress = !args_.no_progress;
       map_ = geo::SatelliteMap::Load(path, o);
       map_path_ = path;
+      map_texture_ = search::MapTexture(map_.rgb());
     }
     return map_;
   }
@@ -371,6 +391,7 @@ class Localizer {
   std::unique_ptr<bev::BevRenderer> proposal_renderer_;
   double temperature_ = 1.0;
   std::string map_path_;
+  double map_texture_ = 0;
   geo::SatelliteMap map_;
 };
 
@@ -400,9 +421,10 @@ void CheckArgs(const LocalizeArgs& a) {
   search::ValidateCascadeOptions(a.cascade);
 }
 
-void RunMany(Localizer& localizer, const std::vector<Frame>& frames, bool progress) {
+/// Localizes every frame, one JSON line each; returns how many fixes were unreliable.
+std::size_t RunMany(Localizer& localizer, const std::vector<Frame>& frames, bool progress) {
   ProgressBar bar("localize", frames.size(), "frames", progress);
-  std::size_t failed = 0;
+  std::size_t failed = 0, unreliable = 0;
   for (const Frame& f : frames) {
     json j;
     try {
@@ -416,12 +438,14 @@ void RunMany(Localizer& localizer, const std::vector<Frame>& frames, bool progre
     line.update(f.extra);
     if (f.heading_deg) line["heading_prior_deg"] = *f.heading_deg;
     line.update(j);
+    if (j.contains("reliable") && !j["reliable"].get<bool>()) ++unreliable;
     std::printf("%s\n", line.dump().c_str());
     std::fflush(stdout);
     bar.Advance(1, j.contains("error_m") ? "error " + std::to_string(j["error_m"].get<double>()) + " m" : "");
   }
   bar.Finish();
   if (failed > 0) Fail(failed, " of ", frames.size(), " frames failed (see their \"error\" fields)");
+  return unreliable;
 }
 
 void Run(const LocalizeArgs& a) {
@@ -444,12 +468,19 @@ void Run(const LocalizeArgs& a) {
     frames.push_back(f);
   }
   Localizer localizer(a);
-  if (frames.size() > 1 || !a.batch.empty() || !a.drive.empty()) return RunMany(localizer, frames, !a.no_progress);
-  const json j = localizer.Run(frames[0], !a.no_progress);
-  if (a.json)
-    std::printf("%s\n", j.dump().c_str());
-  else
-    std::printf("%s", Summary(frames[0], j).c_str());
+  std::size_t unreliable = 0;
+  if (frames.size() > 1 || !a.batch.empty() || !a.drive.empty()) {
+    unreliable = RunMany(localizer, frames, !a.no_progress);
+  } else {
+    const json j = localizer.Run(frames[0], !a.no_progress);
+    if (a.json)
+      std::printf("%s\n", j.dump().c_str());
+    else
+      std::printf("%s", Summary(frames[0], j).c_str());
+    unreliable = j["reliable"].get<bool>() ? 0 : 1;
+  }
+  std::fflush(stdout);
+  if (a.require_reliable && unreliable > 0) throw ExitStatus{kUnreliableExit};
 }
 
 void Setup(CLI::App& root) {
@@ -521,6 +552,20 @@ void Setup(CLI::App& root) {
                   "write the map with the scan's BEV at the estimate (red) and the --truth tile (green) as a PNG");
   cmd->add_option("--truth", a->truth, "ground-truth position E,N in the map's CRS, metres: adds error_m")->delimiter(',');
   cmd->add_flag("--no-progress", a->no_progress, "no progress bars on stderr");
+  search::ReliabilityThresholds& t = a->reliability;
+  cmd->add_flag("--require-reliable", a->require_reliable,
+                "exit with status 3 when a fix is unreliable (\"reliable\": false; with --batch/--drive: any frame)");
+  cmd->add_option("--reliable-min-confidence", t.min_confidence, "unreliable (flat-posterior) below this confidence")
+      ->capture_default_str()->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--reliable-max-rival", t.max_rival_ratio,
+                  "unreliable (multi-modal) when the second hypothesis has this share of the first one's probability")
+      ->capture_default_str()->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--reliable-min-bev-pixels", t.min_bev_pixels,
+                  "unreliable (few-points) below this many occupied BEV pixels at the best heading")
+      ->capture_default_str()->check(CLI::NonNegativeNumber);
+  cmd->add_option("--reliable-min-texture", t.min_map_texture,
+                  "unreliable (low-texture) below this mean grey gradient of the map")
+      ->capture_default_str()->check(CLI::NonNegativeNumber);
   cmd->callback([a] { Run(*a); });
 }
 

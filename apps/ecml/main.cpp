@@ -21,6 +21,8 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
+  } catch (const ecml::app::ExitStatus& e) {
+    return e.code;
   } catch (const ecml::Error& e) {
     std::fprintf(stderr, "ecml: error: %s\n", e.what());
     return 1;

@@ -115,7 +115,8 @@ void Setup(CLI::App& root) {
   cmd->add_flag("--resume", a->resume, "continue from the newest OUT/ckpt_*.ckpt (same result as an uninterrupted run)");
   cmd->add_flag("--no-progress", a->no_progress, "no progress bar");
   Flag<std::string>(*cmd, *a, "--model", f.model.arch, "architecture: ecml-ct (CCT-2/3x2), cct-4, cct-7, ecml-cnn, siamese (dense two-tower), classifier (the paper's "
-                    "match/no-match ResNet baseline; train it with --loss bce)",
+                    "match/no-match ResNet baseline; train it with --loss bce), rsl (the paper's RSL-Net baseline: a U-Net "
+                    "generates a lidar BEV from the map, scored by normalised correlation; train it with --loss generator-l1)",
                     [](auto& c, auto& v) { c.model.arch = v; });
   Flag<std::string>(*cmd, *a, "--arch-options", f.model.arch_options,
                     "JSON object of architecture options, e.g. '{\"embed_dim\": 32}'",
@@ -141,8 +142,8 @@ void Setup(CLI::App& root) {
   Flag<int>(*cmd, *a, "--batch-frames", f.optim.batch_frames, "frames per optimiser step (default 2)",
             [](auto& c, auto& v) { c.optim.batch_frames = v; });
   Flag<double>(*cmd, *a, "--lr", f.optim.lr, "Adam learning rate (default 5e-4)", [](auto& c, auto& v) { c.optim.lr = v; });
-  Flag<std::string>(*cmd, *a, "--loss", f.optim.loss, "l1 (paper, default), smoothl1 (authors' code), ce (cross-entropy of the true tile among the candidates) or bce "
-                    "(match / no-match per candidate: the classifier baseline)",
+  Flag<std::string>(*cmd, *a, "--loss", f.optim.loss, "l1 (paper, default), smoothl1 (authors' code), ce (cross-entropy of the true tile among the candidates), bce "
+                    "(match / no-match per candidate: the classifier baseline) or generator-l1 (RSL: L1 of the generated BEV)",
                     [](auto& c, auto& v) { c.optim.loss = v; });
   Flag<int>(*cmd, *a, "--score-chunk", f.optim.score_chunk, "candidates per forward/backward pass (memory and cache; default 32)",
             [](auto& c, auto& v) { c.optim.score_chunk = v; });

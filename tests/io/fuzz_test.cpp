@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <filesystem>
+#include <map>
 #include <random>
 
 #include "cloud_files.h"
@@ -74,6 +76,17 @@ TEST(Fuzz, MutatedFilesNeverCrashTheReaders) {
   for (const auto& [name, seed] : seeds) {
     testing::WriteBytes(dir.file(name), seed);
     ASSERT_NO_THROW(ReadPointCloud(dir.file(name))) << name << " (the unmutated seed must read)";
+  }
+  // ECML_FUZZ_SEED_DIR=D also writes the seeds as the libFuzzer corpora D/<target>/ of fuzz/
+  // (scripts/fuzz.sh): the corpora are generated here, not copied from elsewhere.
+  if (const char* seed_dir = std::getenv("ECML_FUZZ_SEED_DIR")) {
+    const std::map<std::string, std::string> target_of = {
+        {".pcd", "pcd"}, {".npy", "npy"}, {".las", "las"}, {".bin", "kitti_bin"}};
+    for (const auto& [name, seed] : seeds) {
+      const std::filesystem::path folder = std::filesystem::path(seed_dir) / target_of.at(name.substr(name.size() - 4));
+      std::filesystem::create_directories(folder);
+      testing::WriteBytes((folder / name).string(), seed);
+    }
   }
   // ECML_FUZZ_TRIALS=N runs N mutations per seed (default 400, a few seconds).
   const char* env = std::getenv("ECML_FUZZ_TRIALS");

@@ -46,7 +46,9 @@ TEST(KittiTimestamp, FormatParseRoundTrip) {
 
 TEST(KittiTimestamp, BadTextNamesTheSource) {
   for (const char* bad : {"", "2011-09-26", "2011/09/26 13:02:25", "2011-13-26 13:02:25", "2011-09-26 13:02:25.",
-                          "2011-09-26 13:02:25.1234567890", "2011-09-26 13:0x:25", "2011-09-26 13:02:25 junk"})
+                          "2011-09-26 13:02:25.1234567890", "2011-09-26 13:0x:25", "2011-09-26 13:02:25 junk",
+                          // found by fuzz_kitti_drive: nanoseconds of year 2424 overflow int64
+                          "2424-05-06 10:00:08.000000000", "9999-12-31 23:59:59", "0001-01-01 00:00:00"})
     EXPECT_ERROR_WITH(ParseKittiTimestamp(bad, "stamps.txt line 3"), "stamps.txt line 3", "is not \"YYYY-MM-DD");
 }
 

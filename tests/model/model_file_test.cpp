@@ -132,6 +132,33 @@ TEST(ModelFile, CorruptTruncatedForeignAndMissingFilesAreErrors) {
   EXPECT_CONTAINS(ErrorOf([&] { LoadModelFile(dir.file("mixed"), torch::kCPU); }), "weights");
 }
 
+TEST(ModelFile, EveryFlippedByteIsRefusedWithAMessage) {
+  // Exhaustive: each byte of a small model file inverted in turn (header, spec, weights, CRC) is
+  // refused with an ecml::Error naming the file: never loaded with changed weights, never a crash.
+  testing::TempDir dir;
+  ModelSpec spec;
+  spec.arch = "siamese";
+  spec.tile_px = 8;
+  spec.arch_options = {{"hidden", 2}, {"embed", 2}, {"layers", 1}};
+  auto net = CreateEnergyNet(spec, torch::kCPU);
+  const std::string path = dir.file("small.ecml");
+  SaveModelFile(path, *net);
+  const std::string bytes = ReadBytes(path);
+  ASSERT_LT(bytes.size(), 200000u);
+  const std::string flipped_path = dir.file("flipped.ecml");
+  std::size_t refused = 0;
+  for (std::size_t i = 0; i < bytes.size(); ++i) {
+    std::string flipped = bytes;
+    flipped[i] = static_cast<char>(~flipped[i]);
+    WriteBytes(flipped_path, flipped);
+    const std::string error = ErrorOf([&] { LoadModelFile(flipped_path, torch::kCPU); });
+    if (error.find(flipped_path) != std::string::npos) ++refused;
+    else ADD_FAILURE() << "byte " << i << " of " << bytes.size() << ": " << error;
+  }
+  EXPECT_EQ(refused, bytes.size());
+  EXPECT_NO_THROW(LoadModelFile(path, torch::kCPU));  // the original still loads
+}
+
 TEST(ModelFile, OptimizerStateRoundTrip) {
   torch::manual_seed(22);
   auto net = CreateEnergyNet(TestSpec("ecml-ct"), torch::kCPU);

@@ -5,6 +5,7 @@
 
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -149,6 +150,32 @@ TEST_F(LocalizeCli, JsonReportHasTheContractFieldsInConsistentFrames) {
   EXPECT_LE(mass, 1.0 + 1e-6);
   EXPECT_EQ(PngSize(heat), std::make_pair(48, 48));
   EXPECT_EQ(PngSize(overlay), std::make_pair(48, 48));
+}
+
+TEST_F(LocalizeCli, AFixFromAFewPointsIsUnreliableAndRequireReliableMakesItExitThree) {
+  // Twelve points above the sensor: a BEV with almost nothing to match.
+  std::vector<std::array<float, 4>> sparse;
+  for (int i = 0; i < 12; ++i) sparse.push_back({-20.0f + 3.5f * i, 5.0f, 0.5f, 0.5f});
+  const std::string scan = dir_.file("sparse.bin");
+  WriteKittiBin(scan, sparse);
+  const std::string args = "--map " + map_ + " --scan " + scan + common_ + "--search exhaustive --json";
+  const Outcome o = Ecml(dir_, args);
+  ASSERT_EQ(o.rc, 0) << o.err;  // an unreliable fix is an answer, not an error
+  const json j = json::parse(o.out);
+  ASSERT_TRUE(j.contains("reliable")) << o.out;
+  EXPECT_FALSE(j["reliable"].get<bool>());
+  const auto reasons = j["reasons"].get<std::vector<std::string>>();
+  EXPECT_NE(std::find(reasons.begin(), reasons.end(), "few-points"), reasons.end()) << o.out;
+  EXPECT_LT(j["reliability"]["bev_pixels"].get<int>(), 60);
+  EXPECT_GT(j["reliability"]["map_texture"].get<double>(), 0.01);  // a random map is all texture
+  const Outcome strict = Ecml(dir_, args + " --require-reliable");
+  EXPECT_EQ(strict.rc, 3) << strict.err;
+  EXPECT_EQ(json::parse(strict.out)["reliable"], false);  // the answer is still printed
+  // The readable summary says so too.
+  const Outcome text = Ecml(dir_, "--map " + map_ + " --scan " + scan + common_ + "--search exhaustive");
+  EXPECT_NE(text.out.find("reliable   NO"), std::string::npos) << text.out;
+  // Thresholds are options, checked.
+  EXPECT_NE(Ecml(dir_, args + " --reliable-min-confidence 2").rc, 0);
 }
 
 TEST_F(LocalizeCli, TwoStageSummaryIsReadable) {

@@ -103,5 +103,40 @@ TEST(Checkpoint, CorruptionAndTruncationAreDetected) {
   EXPECT_THROW(LoadCheckpoint(dir.file("missing.ckpt")), Error);
 }
 
+TEST(Checkpoint, EveryFlippedByteIsRefusedWithAMessage) {
+  // Exhaustive: each byte of a small checkpoint (weights, Adam moments, RNG, state) inverted in
+  // turn is refused with an ecml::Error naming the file, never restored.
+  testing::TempDir dir;
+  model::ModelSpec spec;
+  spec.arch = "siamese";
+  spec.tile_px = 8;
+  spec.arch_options = {{"hidden", 2}, {"embed", 2}, {"layers", 1}};
+  auto net = model::CreateEnergyNet(spec, torch::kCPU);
+  torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(1e-3));
+  const std::string path = dir.file("small.ckpt");
+  SaveCheckpoint(path, *net, opt, {});
+  std::string bytes;
+  {
+    std::ifstream in(path, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  ASSERT_LT(bytes.size(), 400000u);
+  const std::string flipped_path = dir.file("flipped.ckpt");
+  std::size_t refused = 0;
+  for (std::size_t i = 0; i < bytes.size(); ++i) {
+    std::string flipped = bytes;
+    flipped[i] = static_cast<char>(~flipped[i]);
+    std::ofstream(flipped_path, std::ios::binary | std::ios::trunc) << flipped;
+    try {
+      LoadCheckpoint(flipped_path);
+      ADD_FAILURE() << "byte " << i << " of " << bytes.size() << ": loaded";
+    } catch (const Error& e) {
+      if (std::string(e.what()).find(flipped_path) != std::string::npos) ++refused;
+      else ADD_FAILURE() << "byte " << i << ": " << e.what();
+    }
+  }
+  EXPECT_EQ(refused, bytes.size());
+}
+
 }  // namespace
 }  // namespace ecml::train

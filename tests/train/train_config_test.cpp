@@ -61,6 +61,16 @@ TEST(TrainConfig, UnknownKeyAndBadValueAreNamed) {
     EXPECT_NE(std::string(e.what()).find("optim.batch_frames"), std::string::npos) << e.what();
   }
   EXPECT_THROW(LoadTrainConfig("/nonexistent/c.yaml"), Error);
+  // Found by fuzz_train_config: a group that is a scalar, or a list where a number belongs, is an
+  // ecml::Error naming the file (yaml-cpp's own exceptions never escape).
+  for (const char* bad : {"data: 3\n", "data:\n  frame_stride: [1, 2]\n", "data:\n  sources: 7\n", "- a\n- b\n"}) {
+    try {
+      ParseTrainConfig(bad, "c.yaml");
+      ADD_FAILURE() << "no error for " << bad;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("c.yaml"), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(TrainConfig, ValidationNamesTheField) {

@@ -41,6 +41,34 @@ class TrainerTest : public ::testing::Test {
     return testing::TinyCctConfig(dir_->path().string(), {"drive_0000", "drive_0001"}, out);
   }
 
+  /// A tiny localizer of `arch` trained for at most 1.5 minutes with `loss`, validated at the
+  /// end only (on 8 held-out frames); the caller sets its candidates and epochs.
+  static TrainConfig TinyLocalizerConfig(const std::string& arch, const std::string& arch_options,
+                                         const std::string& loss) {
+    TrainConfig c = TinyConfig(dir_->file(arch));
+    c.model.arch = arch;
+    c.model.arch_options = arch_options;
+    c.optim.loss = loss;
+    c.schedule.time_limit_min = 1.5;
+    c.schedule.val_every = 1000000;
+    c.data.max_val_frames = 8;
+    return c;
+  }
+
+  /// Trains `c` quietly and prints what its held-out validation found.
+  static ValidationReport TrainTinyAndReport(const TrainConfig& c) {
+    TrainRunOptions options;
+    options.progress = false;
+    const TrainSummary s = Train(c, options);
+    const ValidationReport& v = s.final_validation;
+    std::printf("tiny %s: %lld steps, %.1f pairs/s; held-out error %.2f px (median %.2f), heading %.2f deg; "
+                "random %.2f px; T %.3g\n",
+                c.model.arch.c_str(), static_cast<long long>(s.steps_done), s.pairs_per_second, v.mean_error_px,
+                v.median_error_px, v.mean_error_deg, v.mean_random_error_px, s.temperature);
+    EXPECT_GT(v.frames, 5);
+    return v;
+  }
+
   static testing::TempDir* dir_;
 };
 testing::TempDir* TrainerTest::dir_ = nullptr;
@@ -165,26 +193,12 @@ TEST_F(TrainerTest, TinyModelBeatsRandomLocalizationOnHeldOutFrames) {
 TEST_F(TrainerTest, TinyDenseSiameseBeatsRandomLocalizationOnHeldOutFrames) {
   // The dense two-tower energy: every position of a 64-px window is a candidate (the softmax
   // runs over the whole correlation volume), validation searches exhaustively.
-  TrainConfig c = TinyConfig(dir_->file("siamese"));
-  c.model.arch = "siamese";
-  c.model.arch_options = R"({"hidden": 16, "embed": 8, "layers": 3})";
+  TrainConfig c = TinyLocalizerConfig("siamese", R"({"hidden": 16, "embed": 8, "layers": 3})", "ce");
   c.candidates.dense_radius_px = 16;
   c.candidates.random = 8;
-  c.optim.loss = "ce";
   c.schedule.epochs = 3;
-  c.schedule.time_limit_min = 1.5;
-  c.schedule.val_every = 1000000;
-  c.data.max_val_frames = 8;
   c.validation.search = "exhaustive";
-  TrainRunOptions options;
-  options.progress = false;
-  const TrainSummary s = Train(c, options);
-  ASSERT_GT(s.final_validation.frames, 5);
-  const auto& v = s.final_validation;
-  std::printf("tiny siamese: %lld steps, %.1f pairs/s; held-out error %.2f px (median %.2f), heading %.2f deg; "
-              "random %.2f px; T %.3g\n",
-              static_cast<long long>(s.steps_done), s.pairs_per_second, v.mean_error_px, v.median_error_px,
-              v.mean_error_deg, v.mean_random_error_px, s.temperature);
+  const ValidationReport v = TrainTinyAndReport(c);
   EXPECT_LT(v.mean_error_px, 0.5 * v.mean_random_error_px);
   const auto net = model::LoadModelFile((fs::path(c.out_dir) / "model.ecml").string(), torch::kCPU);
   EXPECT_TRUE(net->dense());
@@ -193,31 +207,34 @@ TEST_F(TrainerTest, TinyDenseSiameseBeatsRandomLocalizationOnHeldOutFrames) {
 TEST_F(TrainerTest, TinyClassifierBeatsRandomLocalizationOnHeldOutFrames) {
   // The paper's classifier baseline: a ResNet scores each pair as match / no match (binary
   // cross-entropy, the true tile against random distant ones); its logit ranks the poses.
-  TrainConfig c = TinyConfig(dir_->file("classifier"));
-  c.model.arch = "classifier";
-  c.model.arch_options = R"({"base_channels": 16, "num_blocks": 2, "final_relu": false})";
+  TrainConfig c =
+      TinyLocalizerConfig("classifier", R"({"base_channels": 16, "num_blocks": 2, "final_relu": false})", "bce");
   c.candidates.dense_radius_px = 0;
   c.candidates.random = 31;
-  c.optim.loss = "bce";
   c.optim.batch_frames = 2;
   c.schedule.epochs = 4;
-  c.schedule.time_limit_min = 1.5;
-  c.schedule.val_every = 1000000;
-  c.data.max_val_frames = 8;
-  TrainRunOptions options;
-  options.progress = false;
-  const TrainSummary s = Train(c, options);
-  ASSERT_GT(s.final_validation.frames, 5);
-  const auto& v = s.final_validation;
-  std::printf("tiny classifier: %lld steps, %.1f pairs/s; held-out error %.2f px (median %.2f), heading %.2f deg; "
-              "random %.2f px\n",
-              static_cast<long long>(s.steps_done), s.pairs_per_second, v.mean_error_px, v.median_error_px,
-              v.mean_error_deg, v.mean_random_error_px);
+  const ValidationReport v = TrainTinyAndReport(c);
   // A classifier never saw a near miss as a negative, so it ranks the neighbours of the truth
   // poorly (the paper's classifier: 36.9 px against random's 43): a clear but smaller margin.
   EXPECT_LT(v.mean_error_px, 0.85 * v.mean_random_error_px);
   EXPECT_LT(v.median_error_px, 0.6 * v.mean_random_error_px);
   EXPECT_EQ(model::ReadModelSpec((fs::path(c.out_dir) / "model.ecml").string()).arch, "classifier");
+}
+
+TEST_F(TrainerTest, TinyRslBeatsRandomLocalizationOnHeldOutFrames) {
+  // The paper's RSL-Net baseline: a U-Net learns to draw the lidar BEV from the map (L1 on the
+  // true tile only, no candidate scored); the normalised correlation of the real BEV with the
+  // generated one localizes.
+  TrainConfig c = TinyLocalizerConfig("rsl", R"({"base_channels": 8, "levels": 2})", "generator-l1");
+  c.candidates.dense_radius_px = 8;
+  c.candidates.random = 0;
+  c.schedule.epochs = 6;
+  c.validation.search = "exhaustive";
+  const ValidationReport v = TrainTinyAndReport(c);
+  // The paper's RSL: 22.2 px against random's 43.
+  EXPECT_LT(v.mean_error_px, 0.7 * v.mean_random_error_px);
+  const auto net = model::LoadModelFile((fs::path(c.out_dir) / "model.ecml").string(), torch::kCPU);
+  EXPECT_TRUE(net->generative());
 }
 
 TEST_F(TrainerTest, ResumeGivesTheSameWeightsAsAnUninterruptedRun) {

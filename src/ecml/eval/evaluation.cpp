@@ -24,8 +24,10 @@
 #include "ecml/search/figures.h"
 #include "ecml/search/localize.h"
 #include "ecml/search/posterior.h"
+#include "ecml/search/reliability.h"
 #include "ecml/train/example.h"
 #include "ecml/train/tile_metrics.h"
+#include "ecml/train/validation.h"
 
 namespace ecml::eval {
 namespace fs = std::filesystem;
@@ -135,14 +137,15 @@ void WriteExamples(const fs::path& dir, const std::string& method, const Waypoin
 }  // namespace
 
 WaypointResult EvaluateWaypoint(Method& method, const train::TrainingData& data, const Waypoint& w,
-                                const EvalProtocol& protocol, const std::string& examples_dir) {
+                                const EvalProtocol& protocol, const std::string& examples_dir,
+                                const search::ReliabilityThresholds& reliability) {
   WaypointResult r;
   r.index = w.index;
   r.scan = w.frame.scan_path;
   r.truth_x_px = w.truth_x_px, r.truth_y_px = w.truth_y_px, r.truth_deg = w.truth_deg, r.prior_deg = w.prior_deg;
   const Image map_rgb = WaypointMap(data, w);
   const search::PoseGrid grid = WaypointGrid(w, protocol);
-  r.random_error_px = RandomErrorPx(grid, w.truth_x_px, w.truth_y_px);
+  r.random_error_px = train::RandomErrorPx(grid, w.truth_x_px, w.truth_y_px);
   search::HeadingRange headings;
   headings.prior_deg = w.prior_deg;
   headings.tolerance_deg = protocol.heading_noise_deg;
@@ -173,6 +176,21 @@ WaypointResult EvaluateWaypoint(Method& method, const train::TrainingData& data,
     r.ssim = train::Ssim(expected, truth);
     r.psnr_db = train::Psnr(expected, truth);
   }
+  // Would ecml localize call this fix reliable? The same evidence and thresholds.
+  if (a.temperature > 0) {
+    bev::BevOptions b;
+    b.size_px = protocol.tile_px;
+    b.mpp = protocol.mpp;
+    const search::Posterior post = search::ComputePosterior(a.result, protocol.mpp, a.temperature);
+    const search::ReliabilityEvidence e = search::GatherReliabilityEvidence(
+        post, a.confidence, bev::BevRenderer(b).Render(cloud, a.result.best.heading_rad), search::MapTexture(map_rgb),
+        r.heading_deg, w.prior_deg, protocol.heading_noise_deg);
+    const search::Reliability rel = search::AssessReliability(e, reliability);
+    r.assessed = true;
+    r.reliable = rel.reliable;
+    r.reasons = rel.reasons;
+    r.rival_ratio = e.rival_ratio, r.map_texture = e.map_texture, r.bev_pixels = e.bev_pixels;
+  }
   if (!examples_dir.empty()) WriteExamples(examples_dir, method.name(), w, map_rgb, cloud, a, protocol);
   return r;
 }
@@ -183,7 +201,8 @@ std::unique_ptr<Method> MakeMethod(const std::string& name, const EvalOptions& o
   const auto it = o.models.find(name);
   if (it == o.models.end() || it->second.empty()) {
     if (name == "rsl")
-      *why_not = "no model: ecml cannot train `rsl` yet; pass --model rsl=FILE";
+      *why_not = "no model: pass --model rsl=FILE (train one with `ecml train --model rsl --loss generator-l1`, "
+                 "e.g. --config configs/rsl-cpu-budget.yaml)";
     else if (name == "classifier")
       *why_not = "no model: pass --model classifier=FILE (train one with `ecml train --model classifier --loss bce`, "
                  "e.g. --config configs/classifier-cpu-budget.yaml)";
@@ -206,6 +225,9 @@ std::string ResultToJsonLine(const WaypointResult& r) {
                       {"pairs", r.pairs},           {"ssim", r.ssim},
                       {"psnr_db", r.psnr_db},       {"skipped", r.skipped}};
   if (r.skipped) j["skip_reason"] = r.skip_reason;
+  if (r.assessed)
+    j["reliability"] = {{"reliable", r.reliable},       {"reasons", r.reasons},         {"rival_ratio", r.rival_ratio},
+                        {"bev_pixels", r.bev_pixels}, {"map_texture", r.map_texture}};
   return j.dump();
 }
 
@@ -224,6 +246,15 @@ WaypointResult ResultFromJsonLine(const std::string& line) {
   r.pairs = j.at("pairs").get<long long>();
   r.skipped = j.at("skipped").get<bool>();
   if (r.skipped) r.skip_reason = j.value("skip_reason", "");
+  if (j.contains("reliability")) {
+    const auto& rel = j["reliability"];
+    r.assessed = true;
+    r.reliable = rel.at("reliable").get<bool>();
+    r.reasons = rel.at("reasons").get<std::vector<std::string>>();
+    r.rival_ratio = rel.at("rival_ratio").get<double>();
+    r.bev_pixels = rel.at("bev_pixels").get<int>();
+    r.map_texture = rel.at("map_texture").get<double>();
+  }
   return r;
 }
 
@@ -277,7 +308,7 @@ EvalResult RunEvaluation(const EvalOptions& o) {
     for (const auto& w : waypoints) {
       if (done.count(w.index)) continue;
       const std::string examples = w.index < o.examples ? (fs::path(o.report_dir) / "examples").string() : "";
-      WaypointResult r = EvaluateWaypoint(*method, data, w, o.protocol, examples);
+      WaypointResult r = EvaluateWaypoint(*method, data, w, o.protocol, examples, o.reliability);
       if (r.skipped) std::fprintf(stderr, "warning: %s: %s: skipped: %s\n", name.c_str(), r.scan.c_str(), r.skip_reason.c_str());
       out << ResultToJsonLine(r) << "\n" << std::flush;
       if (!r.skipped) sum_error += r.error_px, ++localized;

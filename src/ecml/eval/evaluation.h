@@ -13,6 +13,7 @@
 #include "ecml/eval/methods.h"
 #include "ecml/eval/protocol.h"
 #include "ecml/eval/summary.h"
+#include "ecml/search/reliability.h"
 
 namespace ecml::eval {
 
@@ -28,6 +29,7 @@ struct EvalOptions {
   int examples = 6;       ///< the first waypoints drawn (map, boxes, energy) per method
   int threads = 2;
   std::string command_line;  ///< recorded in the report
+  search::ReliabilityThresholds reliability;  ///< lost detection, as `ecml localize` does it
   // Sweeps (eval/sweeps.h): the protocol re-run with one setting varied (not resumable).
   std::vector<std::string> sweeps;  ///< map-size, heading-noise, two-stage, cascade
   std::string sweep_method;         ///< default: the first learned method that ran, else canny
@@ -71,9 +73,11 @@ EvalResult RunEvaluation(const EvalOptions& options);
 
 /// One waypoint with `method`: the search, its errors against the truth, the expected tile's
 /// SSIM / PSNR; the pictures of it into `examples_dir` unless empty. A scan that cannot be
-/// localized gives a skipped result (with the reason), not an error.
+/// localized gives a skipped result (with the reason), not an error. A fix with a posterior is
+/// assessed as `ecml localize` would (search::AssessReliability with `reliability`).
 WaypointResult EvaluateWaypoint(Method& method, const train::TrainingData& data, const Waypoint& waypoint,
-                                const EvalProtocol& protocol, const std::string& examples_dir);
+                                const EvalProtocol& protocol, const std::string& examples_dir,
+                                const search::ReliabilityThresholds& reliability = {});
 
 /// The method `name` as `options` configure it; nullptr with the reason in `why_not` when a
 /// learned method has no model file. Throws ecml::Error when a given model cannot be used.

@@ -2,11 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
-#include <random>
 
 #include "ecml/core/error.h"
 #include "ecml/core/pose.h"
-#include "ecml/train/example.h"
+#include "ecml/train/validation.h"
 
 namespace ecml::eval {
 
@@ -34,25 +33,19 @@ std::vector<Waypoint> PlanWaypoints(const train::TrainingData& data, const EvalP
   if (data.train.empty()) Fail("eval: no frame has a whole ", protocol.map_px, "-px map around it");
   const std::size_t total = data.train.size();
   const std::size_t n = std::min<std::size_t>(total, static_cast<std::size_t>(protocol.waypoints));
-  const int d = protocol.tile_px;
   std::vector<Waypoint> out;
   for (std::size_t k = 0; k < n; ++k) {
     Waypoint w;
     w.index = static_cast<int>(k);
     w.frame = data.train[k * total / n];
     const geo::SatelliteMap& map = *data.maps[static_cast<std::size_t>(w.frame.map_index)];
-    const int m = std::min({protocol.map_px, map.width(), map.height()}) / 2 * 2;
-    // The same draws, in the same order, as training-time validation (train/validation.cpp), so
-    // `ecml eval` and `ecml train --evaluate-only` see the same maps and priors.
-    std::mt19937_64 rng(train::MixSeed(protocol.seed, 3, k));
-    std::uniform_int_distribution<int> offset(d / 2, m - d / 2);
-    const int cx = w.frame.cx, cy = w.frame.cy;
-    w.side_px = m;
-    w.x0 = std::clamp(cx - offset(rng), std::max(0, cx + d / 2 - m), std::min(map.width() - m, cx - d / 2));
-    w.y0 = std::clamp(cy - offset(rng), std::max(0, cy + d / 2 - m), std::min(map.height() - m, cy - d / 2));
-    const double noise = std::uniform_real_distribution<double>(-1.0, 1.0)(rng) * protocol.heading_noise_deg;
+    const train::ProtocolDraw draw = train::DrawProtocolMap(map, w.frame, protocol.tile_px, protocol.map_px,
+                                                            protocol.heading_noise_deg, protocol.seed, k);
+    w.side_px = draw.side_px;
+    w.x0 = draw.x0;
+    w.y0 = draw.y0;
     w.truth_deg = RadToDeg(w.frame.yaw_rad);
-    w.prior_deg = w.truth_deg + noise;
+    w.prior_deg = w.truth_deg + draw.heading_noise_deg;
     w.truth_x_px = w.frame.truth_px.x - w.x0;
     w.truth_y_px = w.frame.truth_px.y - w.y0;
     out.push_back(std::move(w));
@@ -70,13 +63,6 @@ search::PoseGrid WaypointGrid(const Waypoint& w, const EvalProtocol& protocol) {
   headings.prior_deg = w.prior_deg;
   headings.tolerance_deg = protocol.heading_noise_deg;
   return search::PoseGrid(w.side_px, w.side_px, protocol.tile_px, headings);
-}
-
-double RandomErrorPx(const search::PoseGrid& grid, double tx, double ty) {
-  double sum = 0;
-  for (int y = grid.y_min(); y <= grid.y_max(); ++y)
-    for (int x = grid.x_min(); x <= grid.x_max(); ++x) sum += std::hypot(x - tx, y - ty);
-  return sum / static_cast<double>(grid.num_x() * grid.num_y());
 }
 
 }  // namespace ecml::eval

@@ -45,9 +45,6 @@ Image WaypointMap(const train::TrainingData& data, const Waypoint& waypoint);
 /// prior +- noise at 1 deg.
 search::PoseGrid WaypointGrid(const Waypoint& waypoint, const EvalProtocol& protocol);
 
-/// Mean distance of the grid's positions from the truth: the error of a uniformly random position.
-double RandomErrorPx(const search::PoseGrid& grid, double truth_x_px, double truth_y_px);
-
 /// Throws ecml::Error naming the field when `protocol` is invalid.
 void ValidateProtocol(const EvalProtocol& protocol);
 

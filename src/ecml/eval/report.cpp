@@ -41,8 +41,15 @@ const std::vector<std::string>& TableColumns() {
       "method", "waypoints", "skipped", "e_x px (mean / median / std)", "e_y px (mean / median / std)",
       "error px (mean / median / std)", "e_theta deg (mean / median / std)", "within 3 px", "within 5 px",
       "within 10 px", "random px", "mean confidence", "fixes conf >= 0.5", "of them within 10 px", "SSIM",
-      "PSNR dB"};
+      "PSNR dB", "wrong (> 10 px) flagged", "good fixes flagged"};
   return c;
+}
+
+/// "67% of 3": the share of `n` fixes flagged unreliable; "-" when none was assessed.
+std::string FlaggedCell(double share, int n, int assessed) {
+  if (assessed == 0) return "-";
+  if (n == 0) return "none of 0";
+  return Pct(share) + " of " + std::to_string(n);
 }
 
 /// One table row as cells (skipped methods: the reason in place of numbers).
@@ -58,7 +65,8 @@ std::vector<std::string> RowCells(const MethodRow& r) {
   return {r.name, std::to_string(s.waypoints), std::to_string(s.skipped), Triple(s.error_x_px), Triple(s.error_y_px),
           Triple(s.error_px), Triple(s.error_deg), Pct(s.within_3_px), Pct(s.within_5_px), Pct(s.within_10_px),
           Num(s.random_error_px), Num(s.mean_confidence, 3), std::to_string(s.confident_count),
-          Pct(s.confident_within_10_px), s.ssim < -0.5 ? "-" : Num(s.ssim, 3), s.psnr_db < -0.5 ? "-" : Num(s.psnr_db)};
+          Pct(s.confident_within_10_px), s.ssim < -0.5 ? "-" : Num(s.ssim, 3), s.psnr_db < -0.5 ? "-" : Num(s.psnr_db),
+          FlaggedCell(s.wrong_flagged, s.wrong, s.assessed), FlaggedCell(s.good_flagged, s.good, s.assessed)};
 }
 
 std::string CsvCell(const std::string& s) {
@@ -77,7 +85,9 @@ std::string ProtocolSentence(const EvalResult& r) {
     << "] deg searched at 1 deg, seed " << p.seed << ". Errors in map pixels; e_x east, e_y south (absolute). "
     << "random px: the mean error of a uniformly random position on the same maps. Calibration: the fixes with "
     << "confidence >= 0.5 and the share of them within 10 px. SSIM / PSNR: the posterior's expected tile "
-    << "(its 64 most probable positions) against the true tile.";
+    << "(its 64 most probable positions) against the true tile. Flagged: the fixes `ecml localize` would report "
+    << "with \"reliable\": false (flat or multi-modal posterior, few BEV points, a textureless map, the heading at "
+    << "the edge of the range), among the wrong ones (> 10 px) and among the good ones.";
   return s.str();
 }
 

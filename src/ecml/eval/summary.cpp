@@ -24,6 +24,7 @@ MethodSummary Summarize(const std::vector<WaypointResult>& results, int bins) {
   std::vector<double> px, ex, ey, deg, seconds;
   double random = 0, confidence = 0, pairs = 0, ssim = 0, psnr = 0;
   int within3 = 0, within5 = 0, within10 = 0, confident_within10 = 0, with_tiles = 0;
+  int wrong_flagged = 0, good_flagged = 0;
   m.reliability.resize(static_cast<std::size_t>(std::max(1, bins)));
   for (std::size_t b = 0; b < m.reliability.size(); ++b) {
     m.reliability[b].lo = static_cast<double>(b) / m.reliability.size();
@@ -46,7 +47,14 @@ MethodSummary Summarize(const std::vector<WaypointResult>& results, int bins) {
     bin.mean_confidence += r.confidence;
     bin.within_10_px += r.error_px <= 10;
     ++bin.count;
+    if (r.assessed) {
+      ++m.assessed;
+      if (r.error_px > 10) ++m.wrong, wrong_flagged += !r.reliable;
+      else ++m.good, good_flagged += !r.reliable;
+    }
   }
+  if (m.wrong > 0) m.wrong_flagged = wrong_flagged / static_cast<double>(m.wrong);
+  if (m.good > 0) m.good_flagged = good_flagged / static_cast<double>(m.good);
   for (auto& bin : m.reliability)
     if (bin.count > 0) bin.mean_confidence /= bin.count, bin.within_10_px /= bin.count;
   m.waypoints = static_cast<int>(px.size());

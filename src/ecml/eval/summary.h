@@ -22,6 +22,11 @@ struct WaypointResult {
   double ssim = -1, psnr_db = -1;  ///< predicted tile vs true tile; -1 when the method has none
   bool skipped = false;        ///< the scan could not be localized (no BEV point)
   std::string skip_reason;
+  /// search::AssessReliability of the fix (issue 12); `assessed` false in runs written before it.
+  bool assessed = false, reliable = true;
+  std::vector<std::string> reasons;
+  double rival_ratio = 0, map_texture = 0;
+  int bev_pixels = 0;
 };
 
 struct Stats {
@@ -51,6 +56,10 @@ struct MethodSummary {
   double mean_pairs = 0;
   double ssim = -1, psnr_db = -1;      ///< means; -1 when no waypoint has them
   std::vector<ReliabilityBin> reliability;  ///< `bins` equal bins over [0, 1]
+  /// Lost detection over the assessed waypoints: how many fixes are wrong (> 10 px) and the share
+  /// of them flagged unreliable; how many are good (<= 10 px) and the share of them flagged.
+  int assessed = 0, wrong = 0, good = 0;
+  double wrong_flagged = -1, good_flagged = -1;  ///< -1: none of that kind
 };
 
 MethodSummary Summarize(const std::vector<WaypointResult>& results, int bins = 10);

@@ -76,6 +76,8 @@ std::int64_t ParseKittiTimestamp(const std::string& text, const std::string& sou
   tm.tm_hour = digits(11, 2);
   tm.tm_min = digits(14, 2);
   tm.tm_sec = digits(17, 2);
+  // Years past 2261 overflow int64 nanoseconds; no drive was recorded before 1900.
+  if (tm.tm_year < 0 || tm.tm_year > 2200 - 1900) bad();
   if (tm.tm_mon < 0 || tm.tm_mon > 11 || tm.tm_mday < 1 || tm.tm_mday > 31 || tm.tm_hour > 23 || tm.tm_min > 59 ||
       tm.tm_sec > 60)
     bad();

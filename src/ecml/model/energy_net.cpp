@@ -30,7 +30,7 @@ bool IsCctName(const std::string& arch) { return arch == "ecml-ct" || arch.rfind
 }  // namespace
 
 bool IsKnownArch(const std::string& arch) {
-  if (arch == "ecml-cnn" || arch == "classifier" || arch == "siamese") return true;
+  if (arch == "ecml-cnn" || arch == "classifier" || arch == "siamese" || arch == "rsl") return true;
   if (!IsCctName(arch)) return false;
   try {
     CctOptionsFor(arch);
@@ -102,6 +102,20 @@ SiameseOptions SiameseOptionsForSpec(const ModelSpec& spec) {
   return o;
 }
 
+RslOptions RslOptionsForSpec(const ModelSpec& spec) {
+  RslOptions o;
+  o.lidar_channels(spec.lidar_channels()).image_size(spec.tile_px);
+  for (const auto& [key, value] : spec.arch_options.items()) {
+    if (key == "base_channels") o.base_channels(OptionValue<int64_t>(value, key, spec.arch));
+    else if (key == "levels") o.levels(OptionValue<int64_t>(value, key, spec.arch));
+    else if (key == "scale") o.scale(OptionValue<double>(value, key, spec.arch));
+    else Fail("arch_options of '", spec.arch, "': unknown option '", key, "'");
+  }
+  if (o.base_channels() < 1 || o.levels() < 1 || o.levels() > 5 || !(o.scale() > 0))
+    Fail("arch_options of '", spec.arch, "': need base_channels >= 1, 1 <= levels <= 5, scale > 0");
+  return o;
+}
+
 // ---------------------------------------------------------------------------------------------
 namespace {
 
@@ -163,8 +177,11 @@ EnergyNet::EnergyNet(ModelSpec spec, torch::Device device) : spec_(std::move(spe
   } else if (spec_.arch == "siamese") {
     siamese_ = Siamese(SiameseOptionsForSpec(spec_));
     module_ = siamese_.ptr();
+  } else if (spec_.arch == "rsl") {
+    rsl_ = Rsl(RslOptionsForSpec(spec_));
+    module_ = rsl_.ptr();
   } else {
-    Fail("unknown model architecture '", spec_.arch, "' (ecml-ct, cct-4, cct-7, ecml-cnn, classifier, siamese)");
+    Fail("unknown model architecture '", spec_.arch, "' (ecml-ct, cct-4, cct-7, ecml-cnn, classifier, siamese, rsl)");
   }
   module_->to(device_);
   max_chunk_ = DefaultChunk(device_);
@@ -202,7 +219,10 @@ torch::Tensor EnergyNet::ForwardFromFirstConv(const torch::Tensor& conv1_out) {
 
 torch::Tensor EnergyNet::Forward(const torch::Tensor& input) {
   Bf16Autocast autocast(precision_ == Precision::kBFloat16, device_);
-  auto out = cct_ ? cct_->forward(input) : cnn_ ? cnn_->forward(input) : siamese_->forward(input);
+  auto out = cct_ ? cct_->forward(input)
+             : cnn_ ? cnn_->forward(input)
+             : siamese_ ? siamese_->forward(input)
+                        : rsl_->forward(input);
   return out.to(torch::kFloat);
 }
 
@@ -228,15 +248,17 @@ torch::Tensor EnergyNet::NormalizeSat(const torch::Tensor& sat) const {
 }
 
 torch::Tensor EnergyNet::MapFeatures(const torch::Tensor& map) {
-  if (!siamese_) return EnergyModel::MapFeatures(map);
+  if (!dense()) return EnergyModel::MapFeatures(map);
   TORCH_CHECK(map.dim() == 3 && map.size(0) == 3, "MapFeatures: map [3, H, W] expected, got ", map.sizes());
   Bf16Autocast autocast(precision_ == Precision::kBFloat16, device_);
+  if (rsl_) return rsl_->Generate(NormalizeSat(map.unsqueeze(0)))[0];
   // Tiles of 256 px keep a 768-px map's features under 1 GB of peak memory (ecml bench).
   return siamese_->SatFeatures(NormalizeSat(map.unsqueeze(0)), kFeatureTilePx)[0];
 }
 
 torch::Tensor EnergyNet::ScoreAllPositions(const torch::Tensor& lidar, const torch::Tensor& features) {
-  if (!siamese_) return EnergyModel::ScoreAllPositions(lidar, features);
+  if (!dense()) return EnergyModel::ScoreAllPositions(lidar, features);
+  if (rsl_) return rsl_->ScoreAllPositions(NormalizeLidar(lidar), features);
   torch::Tensor templates;
   {
     Bf16Autocast autocast(precision_ == Precision::kBFloat16, device_);
@@ -292,7 +314,7 @@ torch::Tensor EnergyNet::ScoreWindowJoint(const torch::Tensor& lidar, const torc
 }
 
 bool EnergyNet::UsesSplitFirstConv() const {
-  if (siamese_) return false;
+  if (dense()) return false;
   switch (first_conv_mode_) {
     case FirstConvMode::kSplit: return true;
     case FirstConvMode::kJoint: return false;
@@ -308,7 +330,7 @@ torch::Tensor EnergyNet::ScoreWindow(const torch::Tensor& lidar, const torch::Te
               "ScoreWindow: lidar [", lidar_channels(), ", d, d] and window [3, H, W] expected, got ",
               lidar.sizes(), " and ", window.sizes());
   TORCH_CHECK(batch > 0, "ScoreWindow: batch must be > 0");
-  if (siamese_) return ScoreWindowDense(lidar, window, top_left);
+  if (dense()) return ScoreWindowDense(lidar, window, top_left);
   if (!UsesSplitFirstConv()) return ScoreWindowJoint(lidar, window, top_left, batch);
   Bf16Autocast autocast(precision_ == Precision::kBFloat16, device_);
   return ScoreWindowSplit(lidar, window, top_left, std::min(batch, max_chunk_)).to(torch::kFloat);

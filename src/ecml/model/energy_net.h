@@ -12,6 +12,7 @@
 #include "ecml/model/cnn_energy.h"
 #include "ecml/model/energy_model.h"
 #include "ecml/model/model_spec.h"
+#include "ecml/model/rsl.h"
 #include "ecml/model/siamese.h"
 
 namespace ecml::model {
@@ -32,7 +33,7 @@ enum class FirstConvMode {
 
 class EnergyNet : public EnergyModel {
  public:
-  /// Builds the module named by spec.arch ("ecml-ct", "cct-4", "cct-7", ..., "ecml-cnn", "classifier", "siamese") with
+  /// Builds the module named by spec.arch ("ecml-ct", "cct-4", "cct-7", ..., "ecml-cnn", "classifier", "siamese", "rsl") with
   /// spec.arch_options applied; throws ecml::Error for an unknown arch or option.
   EnergyNet(ModelSpec spec, torch::Device device);
 
@@ -56,11 +57,13 @@ class EnergyNet : public EnergyModel {
   torch::Tensor NormalizeLidar(const torch::Tensor& lidar) const;
   torch::Tensor NormalizeSat(const torch::Tensor& sat) const;
 
-  /// The Siamese is dense: MapFeatures once per map, ScoreAllPositions per heading.
-  bool dense() const override { return static_cast<bool>(siamese_); }
-  /// map [3, H, W] -> features [C, H, W] (Siamese only; differentiable).
+  /// The Siamese and RSL are dense: MapFeatures once per map, ScoreAllPositions per heading.
+  bool dense() const override { return siamese_ || rsl_; }
+  /// RSL's map features are a generated lidar BEV [Cl, H, W] in (0, 1) (optim.loss generator-l1).
+  bool generative() const { return static_cast<bool>(rsl_); }
+  /// map [3, H, W] -> features [C, H, W] (dense models only; differentiable).
   torch::Tensor MapFeatures(const torch::Tensor& map) override;
-  /// lidar [T, Cl, d, d], features [C, H, W] -> [T, H - d + 1, W - d + 1] (Siamese only).
+  /// lidar [T, Cl, d, d], features [C, H, W] -> [T, H - d + 1, W - d + 1] (dense models only).
   torch::Tensor ScoreAllPositions(const torch::Tensor& lidar, const torch::Tensor& features) override;
   /// The module's forward on an already normalised input [B, Cl + 3, d, d] -> [B].
   torch::Tensor Forward(const torch::Tensor& input);
@@ -104,6 +107,7 @@ class EnergyNet : public EnergyModel {
   Cct cct() const { return cct_; }        ///< null unless a CCT
   CnnEnergy cnn() const { return cnn_; }  ///< null unless ECML-CNN
   Siamese siamese() const { return siamese_; }  ///< null unless the Siamese
+  Rsl rsl() const { return rsl_; }              ///< null unless RSL
 
  private:
   torch::nn::Conv2d& FirstConv();
@@ -122,6 +126,7 @@ class EnergyNet : public EnergyModel {
   Cct cct_{nullptr};
   CnnEnergy cnn_{nullptr};
   Siamese siamese_{nullptr};
+  Rsl rsl_{nullptr};
   std::shared_ptr<torch::nn::Module> module_;
 };
 
@@ -131,6 +136,7 @@ std::shared_ptr<EnergyNet> CreateEnergyNet(const ModelSpec& spec, torch::Device 
 CctOptions CctOptionsForSpec(const ModelSpec& spec);
 CnnEnergyOptions CnnOptionsForSpec(const ModelSpec& spec);
 SiameseOptions SiameseOptionsForSpec(const ModelSpec& spec);
+RslOptions RslOptionsForSpec(const ModelSpec& spec);
 /// True for the architecture names EnergyNet knows.
 bool IsKnownArch(const std::string& arch);
 

@@ -50,7 +50,28 @@ auto WithAutocast(bool bf16, Fn&& fn) {
   return fn();
 }
 
+/// RSL's generator on the example's window, cut to the true tile: [Cl, d, d] in (0, 1).
+torch::Tensor GeneratedTrueTile(model::EnergyNet& net, const Example& ex, bool bf16) {
+  if (!net.generative())
+    Fail("train: loss generator-l1 needs a generative model (--model rsl), not ", net.spec().arch);
+  auto generated = WithAutocast(bf16, [&] { return net.MapFeatures(ex.window); });  // [Cl, H, W]
+  const int64_t r = ex.dense_radius_px, d = ex.tile_px();
+  using torch::indexing::Slice;
+  return generated.index({Slice(), Slice(r, r + d), Slice(r, r + d)}).to(torch::kFloat).cpu();
+}
+
 }  // namespace
+
+torch::Tensor GeneratorL1(const torch::Tensor& generated, const torch::Tensor& bev) {
+  TORCH_CHECK(generated.sizes() == bev.sizes(), "GeneratorL1: generated ", generated.sizes(), " and BEV ",
+              bev.sizes(), " differ");
+  auto error = (generated - bev.to(generated.dtype())).abs();
+  const auto occupied = bev > 0;
+  const int64_t n_occupied = occupied.sum().item<int64_t>(), n = bev.numel();
+  if (n_occupied == 0 || n_occupied == n) return error.mean();
+  // Occupied and empty pixels weigh the same in total (a BEV is mostly empty).
+  return 0.5 * (error.masked_select(occupied).mean() + error.masked_select(~occupied).mean());
+}
 
 torch::Tensor ScoreCandidates(model::EnergyNet& net, const Example& example, int chunk) {
   torch::NoGradGuard no_grad;
@@ -85,6 +106,7 @@ int64_t TrueCandidateIndex(const Example& example) {
 
 torch::Tensor Objective(const Example& example, const torch::Tensor& scores, const std::string& loss,
                         torch::Tensor* predicted_tile) {
+  if (loss == kGeneratorL1) Fail("train: loss generator-l1 is not a function of the scores (AccumulateExampleGradient)");
   const auto beta = torch::softmax(scores, 0);
   const bool tile_loss = loss != "ce" && loss != "bce";
   if (predicted_tile || tile_loss) {
@@ -109,6 +131,14 @@ ExampleLoss AccumulateExampleGradient(model::EnergyNet& net, const Example& exam
                                       double scale) {
   const auto top_left = DenseTopLeft(example.dense_radius_px);
   const int64_t n = example.candidates();
+  if (options.loss == kGeneratorL1) {
+    // RSL: the generator's BEV of the true tile against the real one; no candidate is scored.
+    auto loss = GeneratorL1(GeneratedTrueTile(net, example, options.bf16), example.lidar);
+    const double loss_value = loss.item<double>();
+    if (!std::isfinite(loss_value)) Fail("train: the loss is not finite (", loss_value, "); lower --lr?");
+    (loss * scale).backward();
+    return {loss_value, 1};
+  }
   if (net.dense()) {
     // A dense net scores the whole window in one pass of two towers: plain autograd, one graph.
     auto scores = WithAutocast(options.bf16, [&] { return ScoreRange(net, example, top_left, 0, n); });
@@ -156,6 +186,10 @@ double ExampleLossValue(model::EnergyNet& net, const Example& example, const Los
   torch::NoGradGuard no_grad;
   auto s = WithAutocast(options.bf16, [&] { return ScoreCandidates(net, example, options.chunk); });
   torch::Tensor predicted;
+  if (options.loss == kGeneratorL1) {
+    if (predicted_tile) *predicted_tile = PredictedTile(example, torch::softmax(s, 0));
+    return GeneratorL1(GeneratedTrueTile(net, example, options.bf16), example.lidar).item<double>();
+  }
   const double value = Objective(example, s, options.loss, &predicted).item<double>();
   if (predicted_tile) *predicted_tile = predicted;
   return value;

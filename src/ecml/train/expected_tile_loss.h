@@ -5,7 +5,9 @@
 /// the true tile among the candidates, -log beta_true (InfoNCE), which penalises weight on a
 /// wrong tile however much it looks like the true one. Option "bce" (the paper's classifier
 /// baseline): each candidate's score is a match logit, the true pair labelled 1 and the others 0,
-/// the positive and the mean negative term weighted equally.
+/// the positive and the mean negative term weighted equally. Option "generator-l1" (the paper's
+/// RSL baseline, --model rsl): no candidate is scored; the generator's BEV of the true tile is
+/// compared with the real BEV by L1, occupied and empty pixels weighted equally (GeneratorL1).
 ///
 /// Memory: autograd over all 1,419 candidates at once would hold every activation. Instead the
 /// scores are computed chunk by chunk without a graph, dL/dscore is taken through the cheap
@@ -21,8 +23,11 @@
 
 namespace ecml::train {
 
+/// The loss name of RSL's generator training.
+inline constexpr const char* kGeneratorL1 = "generator-l1";
+
 struct LossOptions {
-  std::string loss = "l1";  ///< l1 | smoothl1 | ce | bce
+  std::string loss = "l1";  ///< l1 | smoothl1 | ce | bce | generator-l1
   int chunk = 128;          ///< candidates per forward/backward pass
   bool bf16 = false;        ///< bf16 autocast for the candidate passes
 };
@@ -35,6 +40,10 @@ torch::Tensor PredictedTile(const Example& example, const torch::Tensor& beta);
 
 /// Tile distance of the objective (mean over pixels and channels).
 torch::Tensor TileLoss(const torch::Tensor& predicted, const torch::Tensor& truth, const std::string& loss);
+
+/// Mean |generated - bev| [Cl, d, d], the occupied (bev > 0) and the empty pixels each weighing
+/// half (a plain mean when either set is empty); differentiable in `generated`.
+torch::Tensor GeneratorL1(const torch::Tensor& generated, const torch::Tensor& bev);
 
 /// Index of the true tile among the candidates (the centre of the dense grid).
 int64_t TrueCandidateIndex(const Example& example);

@@ -100,9 +100,7 @@ struct JsonWriter {
   }
 };
 
-}  // namespace
-
-TrainConfig ParseTrainConfig(const std::string& yaml, const std::string& source, const TrainConfig& base) {
+TrainConfig ParseYamlTree(const std::string& yaml, const std::string& source, const TrainConfig& base) {
   TrainConfig config = base;
   YAML::Node root;
   try {
@@ -116,6 +114,8 @@ TrainConfig ParseTrainConfig(const std::string& yaml, const std::string& source,
   VisitFields(config, Reader{root, source, seen});
   if (root["data"] && root["data"]["sources"]) {
     seen.insert("data.sources");
+    if (!root["data"]["sources"].IsSequence())
+      Fail("config ", source, ": data.sources must be a list of {drive, map} entries");
     config.data.sources.clear();
     for (const auto& s : root["data"]["sources"]) {
       if (!s["drive"] || !s["map"]) Fail("config ", source, ": data.sources entries need 'drive' and 'map'");
@@ -137,6 +137,17 @@ TrainConfig ParseTrainConfig(const std::string& yaml, const std::string& source,
     }
   }
   return config;
+}
+
+}  // namespace
+
+TrainConfig ParseTrainConfig(const std::string& yaml, const std::string& source, const TrainConfig& base) {
+  try {
+    return ParseYamlTree(yaml, source, base);
+  } catch (const YAML::Exception& e) {
+    // A node of the wrong kind (a scalar where a group belongs, a list for a number, ...).
+    Fail("config ", source, ": ", e.what());
+  }
 }
 
 TrainConfig LoadTrainConfig(const std::string& path, const TrainConfig& base) {
@@ -190,8 +201,11 @@ void ValidateTrainConfig(const TrainConfig& c) {
   need(c.candidates.on_route >= 0, "candidates.on_route", "must be >= 0");
   need(c.candidates.dense_radius_px > 0 || c.candidates.random + c.candidates.on_route > 0, "candidates", "need at least two candidates");
   need(c.optim.lr > 0, "optim.lr", "must be > 0");
-  need(c.optim.loss == "l1" || c.optim.loss == "smoothl1" || c.optim.loss == "ce" || c.optim.loss == "bce",
-       "optim.loss", "must be 'l1', 'smoothl1', 'ce' or 'bce'");
+  need(c.optim.loss == "l1" || c.optim.loss == "smoothl1" || c.optim.loss == "ce" || c.optim.loss == "bce" ||
+           c.optim.loss == "generator-l1",
+       "optim.loss", "must be 'l1', 'smoothl1', 'ce', 'bce' or 'generator-l1'");
+  need(c.optim.loss != "generator-l1" || c.model.arch == "rsl", "optim.loss",
+       "'generator-l1' trains RSL's generator: it needs model.arch rsl");
   need(c.optim.batch_frames >= 1, "optim.batch_frames", "must be >= 1");
   need(c.optim.score_chunk >= 1, "optim.score_chunk", "must be >= 1");
   need(c.schedule.epochs >= 1 || c.schedule.steps > 0, "schedule.epochs", "must be >= 1 (or set steps)");

@@ -23,25 +23,6 @@
 namespace ecml::train {
 namespace {
 
-/// The validation map: side_px x side_px pixels of the frame's map that hold the truth tile
-/// centre at a random searchable position; (x0, y0) is its top-left on the frame's map.
-struct CroppedMap {
-  int x0 = 0, y0 = 0, side_px = 0;
-  torch::Tensor rgb;  // [3, side_px, side_px] in [0, 1]
-};
-
-CroppedMap CropAroundTruth(const geo::SatelliteMap& map, const TrainFrame& frame, int tile_px, int side_px,
-                           std::mt19937_64& rng) {
-  const int d = tile_px, m = side_px;
-  std::uniform_int_distribution<int> offset(d / 2, m - d / 2);
-  CroppedMap crop;
-  crop.side_px = m;
-  crop.x0 = std::clamp(frame.cx - offset(rng), std::max(0, frame.cx + d / 2 - m), std::min(map.width() - m, frame.cx - d / 2));
-  crop.y0 = std::clamp(frame.cy - offset(rng), std::max(0, frame.cy + d / 2 - m), std::min(map.height() - m, frame.cy - d / 2));
-  crop.rgb = search::ImageToTensor(map.Crop(crop.x0 + m / 2, crop.y0 + m / 2, m));
-  return crop;
-}
-
 /// The search of config.validation around `headings`, in batches of the score chunk.
 search::SearchOptions ValidationSearchOptions(const TrainConfig& config, const search::HeadingRange& headings) {
   search::SearchOptions options;
@@ -54,14 +35,6 @@ search::SearchOptions ValidationSearchOptions(const TrainConfig& config, const s
   options.top_k = config.validation.top_k;
   options.batch_size = config.optim.score_chunk;
   return options;
-}
-
-/// Mean distance of the grid's positions from (tx, ty): the error of a uniformly random pose.
-double RandomErrorPx(const search::PoseGrid& grid, double tx, double ty) {
-  double sum = 0;
-  for (int y = grid.y_min(); y <= grid.y_max(); ++y)
-    for (int x = grid.x_min(); x <= grid.x_max(); ++x) sum += std::hypot(x - tx, y - ty);
-  return sum / static_cast<double>(grid.num_x() * grid.num_y());
 }
 
 /// Every position of `grid` (row-major) at `heading_deg`, as one heading group of
@@ -86,15 +59,37 @@ double Seconds(std::chrono::steady_clock::time_point since) {
 
 }  // namespace
 
+ProtocolDraw DrawProtocolMap(const geo::SatelliteMap& map, const TrainFrame& frame, int tile_px, int map_px,
+                             double heading_noise_deg, std::uint64_t seed, std::uint64_t index) {
+  const int d = tile_px, m = std::min({map_px, map.width(), map.height()}) / 2 * 2;
+  std::mt19937_64 rng(MixSeed(seed, 3, index));
+  std::uniform_int_distribution<int> offset(d / 2, m - d / 2);
+  ProtocolDraw draw;
+  draw.side_px = m;
+  draw.x0 = std::clamp(frame.cx - offset(rng), std::max(0, frame.cx + d / 2 - m), std::min(map.width() - m, frame.cx - d / 2));
+  draw.y0 = std::clamp(frame.cy - offset(rng), std::max(0, frame.cy + d / 2 - m), std::min(map.height() - m, frame.cy - d / 2));
+  draw.heading_noise_deg = std::uniform_real_distribution<double>(-1.0, 1.0)(rng) * heading_noise_deg;
+  return draw;
+}
+
+double RandomErrorPx(const search::PoseGrid& grid, double truth_x_px, double truth_y_px) {
+  double sum = 0;
+  for (int y = grid.y_min(); y <= grid.y_max(); ++y)
+    for (int x = grid.x_min(); x <= grid.x_max(); ++x) sum += std::hypot(x - truth_x_px, y - truth_y_px);
+  return sum / static_cast<double>(grid.num_x() * grid.num_y());
+}
+
 LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& data, const TrainFrame& frame,
                                     const TrainConfig& config, std::uint64_t index, bool with_truth_scores,
                                     const CascadeProposal* proposal) {
   torch::NoGradGuard no_grad;
   const geo::SatelliteMap& map = *data.maps[static_cast<std::size_t>(frame.map_index)];
-  const int d = net.tile_px(), m = std::min({config.validation.map_px, map.width(), map.height()}) / 2 * 2;
-  std::mt19937_64 rng(MixSeed(config.schedule.seed, 3, index));
-  const CroppedMap crop = CropAroundTruth(map, frame, d, m, rng);
-  const double noise = std::uniform_real_distribution<double>(-1.0, 1.0)(rng) * config.validation.heading_noise_deg;
+  const int d = net.tile_px();
+  const ProtocolDraw crop = DrawProtocolMap(map, frame, d, config.validation.map_px, config.validation.heading_noise_deg,
+                                            config.schedule.seed, index);
+  const int m = crop.side_px;
+  const double noise = crop.heading_noise_deg;
+  const torch::Tensor crop_rgb = search::ImageToTensor(map.Crop(crop.x0 + m / 2, crop.y0 + m / 2, m));
   const double yaw_deg = RadToDeg(frame.yaw_rad);
   search::HeadingRange headings;
   headings.prior_deg = yaw_deg + noise;
@@ -105,14 +100,14 @@ LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& d
   const PointCloud cloud = io::ReadPointCloud(frame.scan_path);
 
   const auto start = std::chrono::steady_clock::now();
-  search::ModelPoseEnergy energy(net, renderer, cloud, crop.rgb, options.batch_size);
+  search::ModelPoseEnergy energy(net, renderer, cloud, crop_rgb, options.batch_size);
   const auto energy_fn = [&energy](const std::vector<search::GridPose>& poses) { return energy(poses); };
   search::SearchResult result;
   std::optional<double> cascade_confidence;  // the proposal posterior's mass near the cascade's pose
   if (config.validation.search == "cascade") {
     if (!proposal || !proposal->net) Fail("validation.search cascade needs a proposal model (--proposal-model)");
     const bev::BevRenderer proposal_renderer(BevOptionsFor(proposal->net->spec()));
-    search::ModelPoseEnergy proposal_energy(*proposal->net, proposal_renderer, cloud, crop.rgb, options.batch_size);
+    search::ModelPoseEnergy proposal_energy(*proposal->net, proposal_renderer, cloud, crop_rgb, options.batch_size);
     search::CascadeOptions c = proposal->options;
     c.proposal_temperature = proposal->net->spec().temperature;
     search::CascadeResult cr = search::CascadeSearch(

@@ -60,6 +60,20 @@ struct CascadeProposal {
 /// A fix counts as confident (for ValidationReport::confident_*) from this confidence on.
 inline constexpr double kConfidentAt = 0.5;
 
+/// The paper protocol's draw for one frame (seeded by (seed, index)): a side_px map (map_px, or
+/// less on a smaller map) of the frame's map at top-left (x0, y0) holding the truth tile at a
+/// uniformly random searchable position, and the compass error U[-1, 1] * heading_noise_deg.
+/// Training-time validation and `ecml eval` both draw through this, so they see the same maps.
+struct ProtocolDraw {
+  int x0 = 0, y0 = 0, side_px = 0;
+  double heading_noise_deg = 0;  ///< prior = truth + this
+};
+ProtocolDraw DrawProtocolMap(const geo::SatelliteMap& map, const TrainFrame& frame, int tile_px, int map_px,
+                             double heading_noise_deg, std::uint64_t seed, std::uint64_t index);
+
+/// Mean distance of the grid's positions from the truth: the error of a uniformly random pose.
+double RandomErrorPx(const search::PoseGrid& grid, double truth_x_px, double truth_y_px);
+
 /// Localizes `frame` on its val map (seeded by (seed, index)) with search::ModelPoseEnergy;
 /// with_truth_scores adds the exhaustive position scores at the true heading.
 LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& data, const TrainFrame& frame,
