@@ -9,6 +9,13 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
+# make test-sanitize: AddressSanitizer + UndefinedBehaviorSanitizer over everything ecml compiles.
+option(ECML_SANITIZE "build with -fsanitize=address,undefined" OFF)
+if(ECML_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
 include(EcmlWarnings)
 

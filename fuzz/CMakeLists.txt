@@ -29,7 +29,7 @@ target_link_options(ecml_fuzz_libs PUBLIC ${SANITIZE})
 target_link_libraries(ecml_fuzz_libs PUBLIC ${OpenCV_LIBS} nlohmann_json::nlohmann_json GDAL::GDAL yaml-cpp
                       Threads::Threads ${LZF_LIBRARY})
 
-foreach(target kitti_bin pcd npy las oxts kitti_drive checked_file train_config map)
+foreach(target kitti_bin pcd npy las oxts kitti_drive manifest checked_file train_config map)
   add_executable(fuzz_${target} fuzz_${target}.cpp)
   target_link_libraries(fuzz_${target} PRIVATE ecml_fuzz_libs)
   target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer)

@@ -13,7 +13,7 @@ SECONDS_EACH=${1:-45}
 FUZZ_BUILD=${FUZZ_BUILD:-build-fuzz}
 OUT=${OUT:-out/fuzz}
 RSS_LIMIT_MB=${RSS_LIMIT_MB:-2048}
-TARGETS=${TARGETS:-"kitti_bin pcd npy las oxts kitti_drive checked_file train_config map"}
+TARGETS=${TARGETS:-"kitti_bin pcd npy las oxts kitti_drive manifest checked_file train_config map"}
 command -v clang++ >/dev/null || { echo "error: clang++ not found (apt install clang libclang-rt-14-dev)"; exit 1; }
 [ -x build/ecml ] && [ -x build/tests/ecml_io_tests ] || { echo "error: build/ecml and its tests first (make build)"; exit 1; }
 
@@ -28,12 +28,13 @@ SIM="$OUT/sim"
 [ -f "$SIM/simulation.json" ] || build/ecml simulate --out "$SIM" --world procedural:suburb --seed 5 --drives 1 \
   --frames 2 --quiet > /dev/null
 drive=$(ls -d "$SIM"/drive_* | head -1)
-mkdir -p "$SEEDS/oxts" "$SEEDS/kitti_drive" "$SEEDS/map" "$SEEDS/train_config" "$SEEDS/checked_file"
+mkdir -p "$SEEDS/oxts" "$SEEDS/kitti_drive" "$SEEDS/manifest" "$SEEDS/map" "$SEEDS/train_config" "$SEEDS/checked_file"
 cp "$drive/oxts/data/0000000000.txt" "$SEEDS/oxts/"
 { head -1 "$drive/velodyne_points/timestamps.txt"; printf '\0'; cat "$drive/oxts/data/0000000000.txt"; } \
   > "$SEEDS/kitti_drive/frame"
 gdal_translate -q -outsize 24 24 "$SIM/map.tif" "$SEEDS/map/small.tif"
 cp configs/*.yaml "$SEEDS/train_config/"
+printf 'map,scan,heading_deg\nmap.tif,drive/0000000000.bin,12.5\n"m 2.tif", b.pcd ,\n' > "$SEEDS/manifest/frames.csv"
 python3 - "$SEEDS/checked_file/model" <<'PY'
 import struct, sys, zlib
 payload = b'{"arch": "siamese"}'

@@ -22,6 +22,7 @@
 #include "ecml/core/progress.h"
 #include "ecml/io/image_io.h"
 #include "ecml/io/kitti_drive.h"
+#include "ecml/io/manifest.h"
 #include "ecml/io/oxts.h"
 #include "ecml/io/point_cloud_reader.h"
 #include "ecml/model/model_file.h"
@@ -98,55 +99,17 @@ void WriteImageAtomically(const std::string& path, const Image& image) {
   }
 }
 
-std::vector<Frame> ReadManifest(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) Fail("manifest ", path, ": cannot open it");
-  const auto split = [](const std::string& line) {
-    std::vector<std::string> cells;
-    std::stringstream ss(line);
-    std::string cell;
-    while (std::getline(ss, cell, ',')) {
-      const auto b = cell.find_first_not_of(" \t\r\""), e = cell.find_last_not_of(" \t\r\"");
-      cells.push_back(b == std::string::npos ? "" : cell.substr(b, e - b + 1));
-    }
-    if (!line.empty() && line.back() == ',') cells.push_back("");
-    return cells;
-  };
-  std::string line;
-  if (!std::getline(in, line)) Fail("manifest ", path, ": empty (expected a header map,scan,heading_deg)");
-  const std::vector<std::string> header = split(line);
-  const auto column = [&](const std::string& name) -> int {
-    for (std::size_t i = 0; i < header.size(); ++i)
-      if (header[i] == name) return static_cast<int>(i);
-    return -1;
-  };
-  const int c_map = column("map"), c_scan = column("scan"), c_heading = column("heading_deg");
-  if (c_map < 0 || c_scan < 0 || c_heading < 0)
-    Fail("manifest ", path, ": the header must name the columns map, scan and heading_deg, got '", line, "'");
-  const fs::path base = fs::path(path).parent_path();
-  const auto resolve = [&](const std::string& p) { return fs::path(p).is_absolute() ? p : (base / p).string(); };
+/// The frames of a --batch manifest (io/manifest.h).
+std::vector<Frame> ManifestFrames(const std::string& path) {
   std::vector<Frame> frames;
-  for (int number = 2; std::getline(in, line); ++number) {
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    const std::vector<std::string> cells = split(line);
-    if (cells.size() != header.size())
-      Fail("manifest ", path, " line ", number, ": ", cells.size(), " columns, the header has ", header.size());
+  for (const io::ManifestEntry& e : io::ReadManifest(path)) {
     Frame f;
-    f.map = resolve(cells[static_cast<std::size_t>(c_map)]);
-    f.scan = resolve(cells[static_cast<std::size_t>(c_scan)]);
-    if (f.map.empty() || f.scan.empty()) Fail("manifest ", path, " line ", number, ": empty map or scan");
-    const std::string& h = cells[static_cast<std::size_t>(c_heading)];
-    if (!h.empty()) {
-      char* end = nullptr;
-      const double v = std::strtod(h.c_str(), &end);
-      if (end == h.c_str() || *end != '\0') Fail("manifest ", path, " line ", number, ": heading_deg '", h, "' is not a number");
-      CheckHeading(v, "manifest " + path + " line " + std::to_string(number) + ": heading_deg");
-      f.heading_deg = v;
-    }
-    f.extra["line"] = number;
+    f.map = e.map;
+    f.scan = e.scan;
+    f.heading_deg = e.heading_deg;
+    f.extra["line"] = e.line;
     frames.push_back(std::move(f));
   }
-  if (frames.empty()) Fail("manifest ", path, ": no frames");
   return frames;
 }
 
@@ -452,7 +415,7 @@ void Run(const LocalizeArgs& a) {
   CheckArgs(a);
   std::vector<Frame> frames;
   if (!a.batch.empty()) {
-    frames = ReadManifest(a.batch);
+    frames = ManifestFrames(a.batch);
   } else if (!a.drive.empty()) {
     frames = DriveFrames(a);
   } else {

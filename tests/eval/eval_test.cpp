@@ -35,13 +35,9 @@ const MethodRow& Row(const EvalResult& r, const std::string& name) {
   throw std::runtime_error("no row " + name);
 }
 
-class EvalTest : public ::testing::Test {
+/// The world and its two drives (a few seconds); the test that needs a model trains it.
+class EvalTest : public testing::SimulatedDrivesTest {
  protected:
-  /// The world and its two drives (a few seconds); the test that needs a model trains it.
-  static void SetUpTestSuite() {
-    dir_ = new testing::TempDir();
-    testing::WriteSimulatedDrives(dir_->path().string(), {});
-  }
   /// A tiny ECML-CT trained on drive_0000 only (about a minute on two cores).
   static std::string TrainTinyCct() {
     train::TrainConfig c = testing::TinyCctConfig(dir_->path().string(), {"drive_0000"}, dir_->file("run"));
@@ -54,10 +50,6 @@ class EvalTest : public ::testing::Test {
     options.progress = false;
     train::Train(c, options);
     return dir_->file("run/model.ecml");
-  }
-  static void TearDownTestSuite() {
-    delete dir_;
-    dir_ = nullptr;
   }
 
   /// The protocol on the other drive: 64-px maps (32-px tiles), compass ±5 deg.
@@ -77,10 +69,7 @@ class EvalTest : public ::testing::Test {
     o.examples = 3;
     return o;
   }
-
-  static testing::TempDir* dir_;
 };
-testing::TempDir* EvalTest::dir_ = nullptr;
 
 TEST_F(EvalTest, EveryMethodHasARowAndTheTrainedModelBeatsRandom) {
   const std::string model = TrainTinyCct();

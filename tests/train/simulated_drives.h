@@ -1,6 +1,8 @@
 #pragma once
 /// Training tests' data: a procedural world's rasters (DIR/map.tif, dsm.tif, ...) and drives
 /// simulated in it with a cheap 16-beam lidar (DIR/drive_NNNN).
+#include <gtest/gtest.h>
+
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -9,6 +11,7 @@
 #include "ecml/sim/raster_world.h"
 #include "ecml/sim/simulator.h"
 #include "ecml/train/train_config.h"
+#include "testing.h"
 
 namespace ecml::testing {
 
@@ -64,5 +67,19 @@ inline train::TrainConfig TinyCctConfig(const std::string& dir, const std::vecto
   c.out_dir = out;
   return c;
 }
+
+/// A suite whose tests share one folder of default simulated drives (dir_), made once per suite.
+class SimulatedDrivesTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new TempDir();
+    WriteSimulatedDrives(dir_->path().string(), {});
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  static inline TempDir* dir_ = nullptr;
+};
 
 }  // namespace ecml::testing

@@ -25,16 +25,8 @@ namespace ecml::train {
 namespace {
 namespace fs = std::filesystem;
 
-class TrainerTest : public ::testing::Test {
+class TrainerTest : public testing::SimulatedDrivesTest {
  protected:
-  static void SetUpTestSuite() {
-    dir_ = new testing::TempDir();
-    testing::WriteSimulatedDrives(dir_->path().string(), {});
-  }
-  static void TearDownTestSuite() {
-    delete dir_;
-    dir_ = nullptr;
-  }
 
   /// A tiny CCT on 32-px tiles with few candidates: trains in about a minute on two cores.
   static TrainConfig TinyConfig(const std::string& out) {
@@ -69,9 +61,7 @@ class TrainerTest : public ::testing::Test {
     return v;
   }
 
-  static testing::TempDir* dir_;
 };
-testing::TempDir* TrainerTest::dir_ = nullptr;
 
 TEST_F(TrainerTest, DataHasTheTruthOnTheMapAndHoldsOutTheEndOfEachDrive) {
   const TrainConfig c = TinyConfig(dir_->file("unused"));

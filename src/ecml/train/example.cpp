@@ -92,6 +92,7 @@ Example ExampleFactory::MakeExample(const TrainFrame& frame, std::mt19937_64& rn
 
   Example ex;
   ex.dense_radius_px = set.dense_radius_px;
+  ex.scan_path = frame.scan_path;
   ex.lidar = transform.Apply(ImageToTensor(RenderFrameBev(frame, renderer_, DegToRad(noise))));
   torch::Tensor window = ImageToTensor(map.Crop(set.truth_cx, set.truth_cy, set.window_px));
   const int d = config_.model.tile_px;

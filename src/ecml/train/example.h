@@ -20,6 +20,7 @@ struct Example {
   torch::Tensor window;        ///< [3, d + 2r, d + 2r]: the dense candidates; the truth is at offset (r, r)
   torch::Tensor random_tiles;  ///< [M, 3, d, d] random distant tiles
   int dense_radius_px = 0;     ///< r
+  std::string scan_path;       ///< the frame's scan (named when its loss goes wrong)
 
   int tile_px() const { return static_cast<int>(lidar.size(-1)); }
   int candidates() const { return (2 * dense_radius_px + 1) * (2 * dense_radius_px + 1) + static_cast<int>(random_tiles.size(0)); }

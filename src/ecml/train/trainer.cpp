@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -71,6 +72,27 @@ double Seconds(std::chrono::steady_clock::time_point since) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
 }
 
+/// The output folder exists (created if needed), is writable and has room for a few
+/// checkpoints: found out at start-up, not after hours of training.
+void CheckOutputFolder(const std::string& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) Fail("train: output folder ", dir, ": cannot create it (", ec.message(), ")");
+  const fs::path probe = fs::path(dir) / ".ecml-write-test";
+  {
+    std::ofstream out(probe, std::ios::binary | std::ios::trunc);
+    out << std::string(4096, '\0');
+    out.flush();
+    if (!out) Fail("train: output folder ", dir, ": not writable");
+  }
+  fs::remove(probe, ec);
+  const fs::space_info space = fs::space(dir, ec);
+  constexpr std::uintmax_t kNeed = std::uintmax_t{64} << 20;  // a few checkpoints of the largest model
+  if (!ec && space.available < kNeed)
+    Fail("train: output folder ", dir, ": only ", space.available >> 20, " MB free, training needs at least ",
+         kNeed >> 20, " MB for its checkpoints");
+}
+
 }  // namespace
 
 model::ModelSpec SpecFromConfig(const TrainConfig& config) {
@@ -101,7 +123,7 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
   if (config.validation.search == "cascade")
     Fail("train: validation.search cascade needs a proposal model: it is for --evaluate-only --proposal-model; "
          "train with exhaustive or two-stage");
-  fs::create_directories(config.out_dir);
+  CheckOutputFolder(config.out_dir);
   torch::set_num_threads(config.schedule.threads);
   const torch::Device device(config.schedule.device);
   torch::manual_seed(config.schedule.seed);
@@ -165,7 +187,13 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
 
   auto save_checkpoint = [&] {
     const std::string path = (fs::path(config.out_dir) / CheckpointName(state.step)).string();
-    SaveCheckpoint(path, *net, optimizer, state);
+    try {
+      SaveCheckpoint(path, *net, optimizer, state);  // atomic: a failed write leaves the last one whole
+    } catch (const Error& e) {
+      const std::string last = LatestCheckpoint(config.out_dir);
+      Fail("train: could not write the checkpoint of step ", state.step, " (", e.what(), "; disk full?); the last good "
+           "checkpoint is ", last.empty() ? std::string("none") : last, ": free space and continue with --resume");
+    }
     auto all = Checkpoints(config.out_dir);
     for (std::size_t i = 0; i + static_cast<std::size_t>(config.schedule.keep_checkpoints) < all.size(); ++i)
       fs::remove(all[i]);
@@ -192,7 +220,6 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
   const auto session_start = std::chrono::steady_clock::now();
   double train_seconds = 0;
   std::int64_t pairs = 0;
-  bool validated_last = false;
   {
     BatchLoader loader([&](std::int64_t s) { return factory.MakeBatch(s); }, state.step, summary.total_steps);
     ProgressBar bar("train", static_cast<std::size_t>(summary.total_steps - state.step), "steps", options.progress);
@@ -204,10 +231,21 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
       double loss = 0;
       int step_pairs = 0;
       const double scale = 1.0 / static_cast<double>(batch.examples.size());
-      for (const Example& ex : batch.examples) {
-        const ExampleLoss l = AccumulateExampleGradient(*net, ex, loss_options, scale);
-        loss += l.loss * scale;
-        step_pairs += l.pairs;
+      try {
+        for (const Example& ex : batch.examples) {
+          const ExampleLoss l = AccumulateExampleGradient(*net, ex, loss_options, scale);
+          loss += l.loss * scale;
+          step_pairs += l.pairs;
+        }
+        if (options.loss_hook) options.loss_hook(state.step, loss);
+        if (!std::isfinite(loss)) Fail("the loss is not finite (", loss, "); lower --lr?");
+      } catch (const Error& e) {
+        // Stop before the optimiser step: the weights and the last checkpoint stay good.
+        std::string frames;
+        for (const Example& ex : batch.examples) frames += (frames.empty() ? "" : ", ") + ex.scan_path;
+        const std::string last = LatestCheckpoint(config.out_dir);
+        Fail("train: step ", state.step + 1, " (frames ", frames, "): ", e.what(), "; stopped, the last good checkpoint is ",
+             last.empty() ? std::string("none (no step was saved)") : last);
       }
       optimizer.step();
       const double dt = Seconds(step_start);
@@ -215,7 +253,6 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
       pairs += step_pairs;
       state.elapsed_s += dt;
       ++state.step;
-      validated_last = false;
       const double rate = static_cast<double>(pairs) / std::max(1e-9, train_seconds);
       if (state.step % config.schedule.log_every == 0)
         log.Write({{"type", "step"},
@@ -236,7 +273,6 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
       const bool val_due = config.schedule.val_every > 0 ? state.step % config.schedule.val_every == 0 : epoch_end;
       if (val_due && !val.empty() && state.step < summary.total_steps) {
         validate(false);
-        validated_last = true;
       }
       if (epoch_end || out_of_time || state.step % config.schedule.checkpoint_every == 0 ||
           state.step == summary.total_steps)
@@ -261,7 +297,6 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
     summary.temperature = FitTemperatureMl(summary.final_validation.outcomes);
     log.Write({{"type", "temperature"}, {"step", state.step}, {"temperature", summary.temperature}});
   }
-  (void)validated_last;
   net->mutable_spec().temperature = summary.temperature;
   net->mutable_spec().info = {{"trained_steps", state.step},
                               {"train_frames", data.train.size()},

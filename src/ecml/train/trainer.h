@@ -5,6 +5,7 @@
 /// posterior temperature fit, and the final model file.
 #include <cstdint>
 #include <memory>
+#include <functional>
 #include <string>
 
 #include "ecml/model/energy_net.h"
@@ -19,6 +20,9 @@ struct TrainRunOptions {
   bool progress = true;        ///< progress bar on stderr
   bool final_validation = true;  ///< validate + fit the temperature after the last step
   std::string command_line;    ///< recorded in the model spec's info
+  /// Fault injection for tests: called with each step's mean loss before the optimiser step (it
+  /// may change it, e.g. to NaN, to exercise the non-finite-loss stop).
+  std::function<void(std::int64_t step, double& loss)> loss_hook;
 };
 
 struct TrainSummary {
