@@ -49,6 +49,9 @@ for c in (0.2, 0.3, 0.4, 0.5, 0.6, 0.7):
     for v in (0.3, 0.5, 0.7):
         flag = lambda r: r["confidence"] < c or r["reliability"]["rival_ratio"] >= v
         print(f"| {c} | {v} | {share(wrong, flag)} | {share(good, flag)} |")
+flagged = lambda r: not r["reliability"]["reliable"]
+print(f"all criteria at the defaults: wrong flagged {share(wrong, flagged)} of {len(wrong)}, "
+      f"good flagged {share(good, flagged)} of {len(good)}")
 print("the other criteria at the defaults (fixes they flag):",
       {reason: sum(reason in r["reliability"]["reasons"] for r in rows)
        for reason in ("few-points", "low-texture", "heading-at-edge")})

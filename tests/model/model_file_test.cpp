@@ -159,6 +159,23 @@ TEST(ModelFile, EveryFlippedByteIsRefusedWithAMessage) {
   EXPECT_NO_THROW(LoadModelFile(path, torch::kCPU));  // the original still loads
 }
 
+TEST(ModelSpec, AbsurdShapesAreRefusedBeforeAnythingIsAllocated) {
+  // A model file's spec is checked before the network is built: a tile, width or depth beyond
+  // the ceilings (kMaxTilePx, kMaxWidth, kMaxDepth) is an error naming it, not gigabytes.
+  ModelSpec huge_tile = TestSpec("ecml-ct");
+  huge_tile.tile_px = 100000;
+  EXPECT_CONTAINS(ErrorOf([&] { CreateEnergyNet(huge_tile, torch::kCPU); }), "larger than the limit of 1024");
+  for (const auto& [arch, key] : std::vector<std::pair<std::string, std::string>>{
+           {"ecml-ct", "embed_dim"}, {"ecml-cnn", "base_channels"}, {"siamese", "hidden"}, {"rsl", "base_channels"}}) {
+    ModelSpec s = TestSpec(arch);
+    s.arch_options = {{key, 1000000000}};
+    EXPECT_CONTAINS(ErrorOf([&] { CreateEnergyNet(s, torch::kCPU); }), "'" + key + "' is 1000000000, outside 0..4096");
+  }
+  ModelSpec deep = TestSpec("siamese");
+  deep.arch_options = {{"layers", 100000}};
+  EXPECT_CONTAINS(ErrorOf([&] { CreateEnergyNet(deep, torch::kCPU); }), "outside 0..64");
+}
+
 TEST(ModelFile, OptimizerStateRoundTrip) {
   torch::manual_seed(22);
   auto net = CreateEnergyNet(TestSpec("ecml-ct"), torch::kCPU);

@@ -3,6 +3,7 @@
 #include <ATen/autocast_mode.h>
 
 #include <algorithm>
+#include <type_traits>
 
 #include "ecml/core/error.h"
 #include "ecml/model/window_tiles.h"
@@ -18,11 +19,21 @@ namespace {
 
 template <typename T>
 T OptionValue(const nlohmann::json& j, const std::string& key, const std::string& arch) {
+  T value{};
   try {
-    return j.get<T>();
+    value = j.get<T>();
   } catch (const nlohmann::json::exception&) {
     Fail("arch_options of '", arch, "': '", key, "' has the wrong type");
   }
+  if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+    // Widths and depths alike: refused before anything is allocated.
+    const bool depth = key.find("layers") != std::string::npos || key == "levels" || key == "num_blocks" ||
+                       key == "num_down" || key == "num_heads";
+    const std::int64_t limit = depth ? kMaxDepth : kMaxWidth;
+    if (value < 0 || static_cast<std::int64_t>(value) > limit)
+      Fail("arch_options of '", arch, "': '", key, "' is ", value, ", outside 0..", limit);
+  }
+  return value;
 }
 
 bool IsCctName(const std::string& arch) { return arch == "ecml-ct" || arch.rfind("cct-", 0) == 0; }

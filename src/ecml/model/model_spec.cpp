@@ -56,6 +56,7 @@ ModelSpec ModelSpecFromJson(const json& j, const std::string& source) {
 
 void ValidateModelSpec(const ModelSpec& s, const std::string& source) {
   if (s.tile_px < 8) Fail(source, ": tile_px ", s.tile_px, " is too small (>= 8)");
+  if (s.tile_px > kMaxTilePx) Fail(source, ": tile_px ", s.tile_px, " is larger than the limit of ", kMaxTilePx);
   if (!(s.mpp > 0)) Fail(source, ": mpp must be > 0, got ", s.mpp);
   if (s.bev_channels.empty()) Fail(source, ": bev_channels is empty");
   for (const auto& name : s.bev_channels) {

@@ -4,12 +4,19 @@
 /// normalisation and temperature fitted by training.
 #include <nlohmann/json.hpp>
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
 #include "ecml/bev/bev_renderer.h"
 
 namespace ecml::model {
+
+/// Ceilings checked before a network is allocated (a hostile or broken model file must not make
+/// ecml allocate gigabytes): the tile side, any width (channels, embedding) and any depth.
+inline constexpr int kMaxTilePx = 1024;
+inline constexpr std::int64_t kMaxWidth = 4096;
+inline constexpr std::int64_t kMaxDepth = 64;
 
 struct ModelSpec {
   std::string arch = "ecml-ct";  ///< "ecml-ct" (= cct-2/3x2), "cct-4", "cct-7", ..., "ecml-cnn", "classifier", "siamese"
