@@ -17,6 +17,7 @@
 
 #include "command.h"
 #include "shipped_model.h"
+#include "ecml/core/atomic_file.h"
 #include "ecml/core/cpu.h"
 #include "ecml/core/error.h"
 #include "ecml/core/progress.h"
@@ -84,19 +85,9 @@ void CheckHeading(double deg, const std::string& what) {
   if (!std::isfinite(deg) || std::abs(deg) > 360.0) Fail(what, " must be within ±360 degrees, got ", deg);
 }
 
-/// Writes an image through a temporary file in the same folder and a rename: never half-written.
+/// Writes an image atomically (core/atomic_file.h): never half-written.
 void WriteImageAtomically(const std::string& path, const Image& image) {
-  const fs::path target(path);
-  const fs::path tmp = target.parent_path() /
-                       ("." + target.stem().string() + ".tmp" + std::to_string(getpid()) + target.extension().string());
-  try {
-    io::WriteImage(tmp.string(), image);
-    fs::rename(tmp, target);
-  } catch (...) {
-    std::error_code ec;
-    fs::remove(tmp, ec);
-    throw;
-  }
+  WriteAtomically(path, [&](const std::string& tmp) { io::WriteImage(tmp, image); });
 }
 
 /// The frames of a --batch manifest (io/manifest.h).

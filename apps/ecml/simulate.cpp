@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "command.h"
+#include "ecml/core/atomic_file.h"
 #include "ecml/core/error.h"
 #include "ecml/sim/las_world.h"
 #include "ecml/sim/procedural_world.h"
@@ -151,7 +152,7 @@ void Run(SimulateArgs a) {
                 frames, frames ? static_cast<double>(points) / frames : 0.0, seconds > 0 ? frames / seconds : 0.0,
                 a.out.c_str());
   }
-  std::ofstream((fs::path(a.out) / "simulation.json").string()) << summary.dump(2) << "\n";
+  WriteFileAtomic((fs::path(a.out) / "simulation.json").string(), summary.dump(2) + "\n");
 }
 
 void Setup(CLI::App& root) {

@@ -47,36 +47,6 @@ std::uint32_t Crc32(const void* data, std::size_t size, std::uint32_t crc) {
   return ~crc;
 }
 
-void WriteFileAtomic(const std::string& path, const std::string& bytes) {
-  const std::filesystem::path target(path);
-  if (target.has_parent_path() && !std::filesystem::is_directory(target.parent_path()))
-    Fail("cannot write ", path, ": folder ", target.parent_path().string(), " does not exist");
-  const std::string tmp = path + ".tmp." + std::to_string(getpid());
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  if (fd < 0) Fail("cannot write ", tmp, ": ", std::strerror(errno));
-  std::size_t written = 0;
-  while (written < bytes.size()) {
-    const ssize_t n = ::write(fd, bytes.data() + written, bytes.size() - written);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      const int err = errno;
-      ::close(fd);
-      std::remove(tmp.c_str());
-      Fail("cannot write ", tmp, ": ", std::strerror(err));
-    }
-    written += static_cast<std::size_t>(n);
-  }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) {
-    std::remove(tmp.c_str());
-    Fail("cannot flush ", tmp, ": ", std::strerror(errno));
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const int err = errno;
-    std::remove(tmp.c_str());
-    Fail("cannot rename ", tmp, " to ", path, ": ", std::strerror(err));
-  }
-}
-
 void WriteCheckedFile(const std::string& path, const std::string& magic, const std::string& payload) {
   std::string out = magic;
   AppendLe(out, payload.size(), 8);

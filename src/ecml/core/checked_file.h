@@ -1,17 +1,16 @@
 #pragma once
 /// Corruption-proof files for models and checkpoints: magic, payload length, payload, CRC-32.
-/// Written atomically (temporary file in the same folder, fsync, rename), so a crash never
-/// leaves a half-written file under the final name; the checksum is verified before use.
+/// Written atomically (core/atomic_file.h), so a crash never leaves a half-written file under
+/// the final name; the checksum is verified before use.
 #include <cstdint>
 #include <string>
+
+#include "ecml/core/atomic_file.h"
 
 namespace ecml {
 
 /// CRC-32 (IEEE 802.3, as zlib) of `data`.
 std::uint32_t Crc32(const void* data, std::size_t size, std::uint32_t crc = 0);
-
-/// Writes `bytes` to `path` atomically: `path`.tmp.<pid> in the same folder, fsync, rename.
-void WriteFileAtomic(const std::string& path, const std::string& bytes);
 
 /// Writes [magic][u64 length][payload][u32 crc32(payload)] atomically.
 void WriteCheckedFile(const std::string& path, const std::string& magic, const std::string& payload);

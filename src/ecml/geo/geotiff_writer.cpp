@@ -9,6 +9,7 @@
 #include <random>
 #include <vector>
 
+#include "ecml/core/atomic_file.h"
 #include "ecml/core/error.h"
 #include "ecml/geo/gdal_handles.h"
 
@@ -33,11 +34,6 @@ std::vector<float> ConvertPlane(const Image& image, int c, GeoTiffType type) {
   const float max = type == GeoTiffType::kByte ? 255.0f : 65535.0f;
   for (float& v : out) v = std::isfinite(v) ? std::round(std::clamp(v, 0.0f, 1.0f) * max) : 0.0f;
   return out;
-}
-
-std::string TempPathBeside(const std::string& path) {
-  std::random_device rd;
-  return path + ".tmp-" + std::to_string(rd()) + ".tif";
 }
 
 void WriteBands(GDALDatasetH ds, const Image& image, GeoTiffType type, const std::string& path) {
@@ -93,25 +89,20 @@ void WriteGeoTiff(const std::string& path, const Image& image, const GeoTransfor
          " x ", image.width, ")");
   EnsureGdalRegistered();
   QuietGdalErrors quiet;
-  const std::string tmp = TempPathBeside(path);
+  // What GeoTIFF tags cannot hold (some CRSs) GDAL keeps in a .aux.xml beside the file: it moves
+  // with the file (first, so the finished file never lacks it).
+  const std::string aux = path + ".aux.xml";
   std::error_code ec;
-  try {
-    WriteDataset(tmp, path, image, transform, crs_wkt_or_epsg, type);
-  } catch (...) {
-    std::filesystem::remove(tmp, ec);
-    std::filesystem::remove(tmp + ".aux.xml", ec);
-    throw;
-  }
-  // What GeoTIFF tags cannot hold (some CRSs) GDAL keeps in a .aux.xml beside the file.
-  const std::string tmp_aux = tmp + ".aux.xml", aux = path + ".aux.xml";
   std::filesystem::remove(aux, ec);
-  if (std::filesystem::exists(tmp_aux, ec)) std::filesystem::rename(tmp_aux, aux, ec);
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    std::filesystem::remove(aux, ec);
-    Fail("GeoTIFF ", path, ": cannot move the finished file into place: ", ec.message());
-  }
+  WriteAtomically(path, [&](const std::string& tmp) {
+    try {
+      WriteDataset(tmp, path, image, transform, crs_wkt_or_epsg, type);
+    } catch (...) {
+      std::filesystem::remove(tmp + ".aux.xml", ec);
+      throw;
+    }
+    if (std::filesystem::exists(tmp + ".aux.xml", ec)) std::filesystem::rename(tmp + ".aux.xml", aux, ec);
+  });
 }
 
 }  // namespace ecml::geo

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <random>
 
+#include "ecml/core/atomic_file.h"
 #include "ecml/core/error.h"
 
 namespace ecml::io::detail {
@@ -30,31 +31,7 @@ std::vector<std::uint8_t> ReadFileBytes(const std::string& path) {
 }
 
 void WriteFileAtomically(const std::string& path, const void* data, std::size_t size) {
-  namespace fs = std::filesystem;
-  const fs::path target(path);
-  const fs::path folder = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  std::error_code ec;
-  if (!fs::is_directory(folder, ec)) Fail("file ", path, ": folder ", folder.string(), " does not exist");
-  std::random_device rd;
-  const fs::path temp = folder / ("." + target.filename().string() + ".tmp" + std::to_string(getpid()) + "_" +
-                                  std::to_string(rd()));
-  {
-    std::ofstream out(temp, std::ios::binary | std::ios::trunc);
-    if (!out) Fail("file ", path, ": cannot create temporary file ", temp.string());
-    out.write(static_cast<const char*>(data), static_cast<std::streamsize>(size));
-    out.flush();
-    if (!out) {
-      out.close();
-      fs::remove(temp, ec);
-      Fail("file ", path, ": write failed (disk full?)");
-    }
-  }
-  fs::rename(temp, target, ec);
-  if (ec) {
-    std::error_code ignored;
-    fs::remove(temp, ignored);
-    Fail("file ", path, ": cannot rename temporary file into place: ", ec.message());
-  }
+  WriteFileAtomic(path, std::string(static_cast<const char*>(data), size));
 }
 
 CloudBuilder::CloudBuilder(std::size_t expected, bool has_intensity) {

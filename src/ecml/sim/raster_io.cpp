@@ -10,6 +10,7 @@
 #include <memory>
 #include <vector>
 
+#include "ecml/core/atomic_file.h"
 #include "ecml/core/error.h"
 
 namespace ecml::sim {
@@ -90,39 +91,37 @@ void WriteRaster(const std::string& path, const Image& image, const geo::GeoTran
   ECML_CHECK(!image.empty(), "empty raster for ", path);
   GDALDriver* driver = GetGDALDriverManager()->GetDriverByName("GTiff");
   ECML_CHECK(driver != nullptr, "GDAL has no GTiff driver");
-  const std::string tmp = path + ".tmp.tif";
-  char** opts = nullptr;
-  opts = CSLSetNameValue(opts, "COMPRESS", "DEFLATE");
-  opts = CSLSetNameValue(opts, "TILED", "YES");
-  if (image.channels == 3 && type == RasterType::kByte) opts = CSLSetNameValue(opts, "PHOTOMETRIC", "RGB");
-  DatasetPtr ds(driver->Create(tmp.c_str(), image.width, image.height, image.channels, ToGdal(type), opts));
-  CSLDestroy(opts);
-  if (!ds) Fail("file ", path, ": cannot create (", CPLGetLastErrorMsg(), ")");
-  std::array<double, 6> gt = transform.gt;
-  ds->SetGeoTransform(gt.data());
-  if (!crs_wkt.empty()) {
-    OGRSpatialReference srs;
-    if (srs.SetFromUserInput(crs_wkt.c_str()) != OGRERR_NONE) Fail("file ", path, ": bad CRS '", crs_wkt, "'");
-    ds->SetSpatialRef(&srs);
-  }
-  const std::size_t n = static_cast<std::size_t>(image.width) * static_cast<std::size_t>(image.height);
-  std::vector<float> buf(n);
-  for (int b = 0; b < image.channels; ++b) {
-    const float* src = image.plane(b);
-    for (std::size_t i = 0; i < n; ++i) {
-      float v = src[i];
-      if (type == RasterType::kByte) v = std::clamp(std::round(v * 255.0f), 0.0f, 255.0f);
-      if (type == RasterType::kUInt16) v = std::clamp(std::round(v), 0.0f, 65535.0f);
-      buf[i] = v;
+  WriteAtomically(path, [&](const std::string& tmp) {
+    char** opts = nullptr;
+    opts = CSLSetNameValue(opts, "COMPRESS", "DEFLATE");
+    opts = CSLSetNameValue(opts, "TILED", "YES");
+    if (image.channels == 3 && type == RasterType::kByte) opts = CSLSetNameValue(opts, "PHOTOMETRIC", "RGB");
+    DatasetPtr ds(driver->Create(tmp.c_str(), image.width, image.height, image.channels, ToGdal(type), opts));
+    CSLDestroy(opts);
+    if (!ds) Fail("file ", path, ": cannot create (", CPLGetLastErrorMsg(), ")");
+    std::array<double, 6> gt = transform.gt;
+    ds->SetGeoTransform(gt.data());
+    if (!crs_wkt.empty()) {
+      OGRSpatialReference srs;
+      if (srs.SetFromUserInput(crs_wkt.c_str()) != OGRERR_NONE) Fail("file ", path, ": bad CRS '", crs_wkt, "'");
+      ds->SetSpatialRef(&srs);
     }
-    if (ds->GetRasterBand(b + 1)->RasterIO(GF_Write, 0, 0, image.width, image.height, buf.data(), image.width,
-                                           image.height, GDT_Float32, 0, 0) != CE_None)
-      Fail("file ", path, ": cannot write band ", b + 1, " (", CPLGetLastErrorMsg(), ")");
-  }
-  ds.reset();
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) Fail("file ", path, ": cannot rename from ", tmp, " (", ec.message(), ")");
+    const std::size_t n = static_cast<std::size_t>(image.width) * static_cast<std::size_t>(image.height);
+    std::vector<float> buf(n);
+    for (int b = 0; b < image.channels; ++b) {
+      const float* src = image.plane(b);
+      for (std::size_t i = 0; i < n; ++i) {
+        float v = src[i];
+        if (type == RasterType::kByte) v = std::clamp(std::round(v * 255.0f), 0.0f, 255.0f);
+        if (type == RasterType::kUInt16) v = std::clamp(std::round(v), 0.0f, 65535.0f);
+        buf[i] = v;
+      }
+      if (ds->GetRasterBand(b + 1)->RasterIO(GF_Write, 0, 0, image.width, image.height, buf.data(), image.width,
+                                             image.height, GDT_Float32, 0, 0) != CE_None)
+        Fail("file ", path, ": cannot write band ", b + 1, " (", CPLGetLastErrorMsg(), ")");
+    }
+    ds.reset();
+  });
 }
 
 }  // namespace ecml::sim
