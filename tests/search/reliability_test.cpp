@@ -31,7 +31,7 @@ TEST(Reliability, AGoodFixIsReliableAndEachWeaknessIsNamed) {
     return r.reasons;
   };
   using V = std::vector<std::string>;
-  EXPECT_EQ(reasons_of([](auto& e) { e.confidence = 0.2; }), V{"flat-posterior"});
+  EXPECT_EQ(reasons_of([](auto& e) { e.confidence = 0.2; }), V{"flat-posterior"});  // default 0.3
   EXPECT_EQ(reasons_of([](auto& e) { e.rival_ratio = 0.8; }), V{"multi-modal"});
   EXPECT_EQ(reasons_of([](auto& e) { e.bev_pixels = 10; }), V{"few-points"});
   EXPECT_EQ(reasons_of([](auto& e) { e.map_texture = 0.001; }), V{"low-texture"});
@@ -71,7 +71,7 @@ TEST(Reliability, EvidenceCountsOccupiedPixelsAndTheRivalMode) {
   Posterior post;
   post.hypotheses = {{0, 0, 0, 0, 0.6}, {40, 40, 0, 0, 0.3}};
   const ReliabilityEvidence e = GatherReliabilityEvidence(post, 0.55, bev, 0.04, 365.0, 3.0, 10.0);
-  EXPECT_DOUBLE_EQ(e.rival_ratio, 0.5);
+  EXPECT_DOUBLE_EQ(e.rival_ratio, 0.5);  // >= the default 0.3
   EXPECT_EQ(e.bev_pixels, 2);
   EXPECT_NEAR(e.heading_offset_deg, 2.0, 1e-9);  // wrapped: 365 - 3 = 362 = 2 deg
   const Reliability r = AssessReliability(e);

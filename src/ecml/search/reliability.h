@@ -17,10 +17,12 @@
 namespace ecml::search {
 
 /// The thresholds; the defaults were chosen on validation drives of the training places (not on
-/// the held-out test places): scripts/calibrate_reliability.sh, figures in the README.
+/// the held-out test places) with the shipped siamese: scripts/calibrate_reliability.sh, where
+/// confidence 0.3 and rival ratio 0.3 flagged 24 of 26 wrong fixes (> 10 px) and 19 of 94 good
+/// ones, against 23 and 25 for 0.5 and 0.5. Figures in the README.
 struct ReliabilityThresholds {
-  double min_confidence = 0.5;    ///< flat-posterior below this confidence
-  double max_rival_ratio = 0.5;   ///< multi-modal from this ratio of the second hypothesis' probability to the first's
+  double min_confidence = 0.3;    ///< flat-posterior below this confidence
+  double max_rival_ratio = 0.3;   ///< multi-modal from this ratio of the second hypothesis' probability to the first's
   int min_bev_pixels = 60;        ///< few-points below this many occupied BEV pixels
   double min_map_texture = 0.01;  ///< low-texture below this mean grey gradient (0..1 per pixel)
   double heading_edge_deg = 0.5;  ///< heading-at-edge within this of the searched range's edge
