@@ -219,19 +219,23 @@ TEST_F(EvalTest, ReportRendersHeadlessWithEveryImageLoaded) {
   EXPECT_NE(out.find("data-broken-images=\"0\""), std::string::npos) << "some images did not load";
 }
 
-/// The command line, with the shipped dense model picked up for `siamese` (64-px tiles).
+/// The command line, with the shipped dense models picked up for `siamese` and `rsl` (64-px
+/// tiles); `classifier` is not shipped and is listed as such.
 TEST_F(EvalTest, CliUsesTheShippedModelAndPrintsTheTable) {
   const fs::path shipped = fs::path(ECML_SOURCE_DIR) / "models" / "siamese.ecml";
   if (!fs::exists(shipped)) GTEST_SKIP() << "no shipped " << shipped;
   const std::string report = dir_->file("cli_report");
   const std::string cmd = std::string(ECML_BINARY_DIR) + "/ecml eval --data " + dir_->path().string() + " --report " +
-                          report + " --methods siamese,rsl,random --waypoints 3 --map-px 96 --no-progress > " +
+                          report + " --methods siamese,rsl,classifier,random --waypoints 3 --map-px 96 --no-progress > " +
                           dir_->file("cli.txt") + " 2>&1";
   const int status = std::system(cmd.c_str());
   const std::string out = Slurp(dir_->file("cli.txt"));
   ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << out;
   EXPECT_NE(out.find("| siamese | 3 |"), std::string::npos) << out;
-  EXPECT_NE(out.find("| rsl | 0 | no model"), std::string::npos) << out;
+  if (fs::exists(shipped.parent_path() / "rsl.ecml")) {
+    EXPECT_NE(out.find("| rsl | 3 |"), std::string::npos) << out;
+  }
+  EXPECT_NE(out.find("| classifier | 0 | no model"), std::string::npos) << out;
   EXPECT_NE(Slurp(fs::path(report) / "table.md").find("siamese.ecml (siamese, exhaustive search)"), std::string::npos);
   // A bad --model value names itself.
   const std::string bad = std::string(ECML_BINARY_DIR) + "/ecml eval --data " + dir_->path().string() + " --report " +
