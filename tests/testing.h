@@ -4,8 +4,13 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <functional>
+#include <iterator>
 #include <random>
 #include <string>
+
+#include "ecml/core/error.h"
 
 namespace ecml::testing {
 
@@ -36,6 +41,29 @@ inline std::string SharedDir() {
   if (const char* env = std::getenv("ECML_SHARED"); env && std::filesystem::is_directory(env)) return env;
   const auto beside = std::filesystem::path(ECML_SOURCE_DIR).parent_path() / "shared";
   return std::filesystem::is_directory(beside) ? beside.string() : std::string();
+}
+
+/// Inverts each byte of the file at `path` in turn, writes the result to `flipped` and calls
+/// load(flipped); returns how many attempts were refused with an ecml::Error naming `flipped`
+/// (all of them, for a checksummed file); any other outcome is reported as a test failure.
+inline std::size_t CountRefusedByteFlips(const std::string& path, const std::string& flipped,
+                                         const std::function<void(const std::string&)>& load) {
+  std::ifstream in(path, std::ios::binary);
+  const std::string bytes(std::istreambuf_iterator<char>(in), {});
+  std::size_t refused = 0;
+  for (std::size_t i = 0; i < bytes.size(); ++i) {
+    std::string changed = bytes;
+    changed[i] = static_cast<char>(~changed[i]);
+    std::ofstream(flipped, std::ios::binary | std::ios::trunc) << changed;
+    try {
+      load(flipped);
+      ADD_FAILURE() << "byte " << i << " of " << bytes.size() << " flipped: loaded";
+    } catch (const Error& e) {
+      if (std::string(e.what()).find(flipped) != std::string::npos) ++refused;
+      else ADD_FAILURE() << "byte " << i << ": " << e.what();
+    }
+  }
+  return refused;
 }
 
 }  // namespace ecml::testing

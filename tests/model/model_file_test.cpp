@@ -143,19 +143,11 @@ TEST(ModelFile, EveryFlippedByteIsRefusedWithAMessage) {
   auto net = CreateEnergyNet(spec, torch::kCPU);
   const std::string path = dir.file("small.ecml");
   SaveModelFile(path, *net);
-  const std::string bytes = ReadBytes(path);
-  ASSERT_LT(bytes.size(), 200000u);
-  const std::string flipped_path = dir.file("flipped.ecml");
-  std::size_t refused = 0;
-  for (std::size_t i = 0; i < bytes.size(); ++i) {
-    std::string flipped = bytes;
-    flipped[i] = static_cast<char>(~flipped[i]);
-    WriteBytes(flipped_path, flipped);
-    const std::string error = ErrorOf([&] { LoadModelFile(flipped_path, torch::kCPU); });
-    if (error.find(flipped_path) != std::string::npos) ++refused;
-    else ADD_FAILURE() << "byte " << i << " of " << bytes.size() << ": " << error;
-  }
-  EXPECT_EQ(refused, bytes.size());
+  const std::size_t size = ReadBytes(path).size();
+  ASSERT_LT(size, 200000u);
+  EXPECT_EQ(testing::CountRefusedByteFlips(path, dir.file("flipped.ecml"),
+                                           [](const std::string& p) { LoadModelFile(p, torch::kCPU); }),
+            size);
   EXPECT_NO_THROW(LoadModelFile(path, torch::kCPU));  // the original still loads
 }
 

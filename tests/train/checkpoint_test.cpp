@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <fstream>
 
 #include "ecml/core/error.h"
@@ -115,27 +116,11 @@ TEST(Checkpoint, EveryFlippedByteIsRefusedWithAMessage) {
   torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(1e-3));
   const std::string path = dir.file("small.ckpt");
   SaveCheckpoint(path, *net, opt, {});
-  std::string bytes;
-  {
-    std::ifstream in(path, std::ios::binary);
-    bytes.assign(std::istreambuf_iterator<char>(in), {});
-  }
-  ASSERT_LT(bytes.size(), 400000u);
-  const std::string flipped_path = dir.file("flipped.ckpt");
-  std::size_t refused = 0;
-  for (std::size_t i = 0; i < bytes.size(); ++i) {
-    std::string flipped = bytes;
-    flipped[i] = static_cast<char>(~flipped[i]);
-    std::ofstream(flipped_path, std::ios::binary | std::ios::trunc) << flipped;
-    try {
-      LoadCheckpoint(flipped_path);
-      ADD_FAILURE() << "byte " << i << " of " << bytes.size() << ": loaded";
-    } catch (const Error& e) {
-      if (std::string(e.what()).find(flipped_path) != std::string::npos) ++refused;
-      else ADD_FAILURE() << "byte " << i << ": " << e.what();
-    }
-  }
-  EXPECT_EQ(refused, bytes.size());
+  const std::size_t size = std::filesystem::file_size(path);
+  ASSERT_LT(size, 400000u);
+  EXPECT_EQ(testing::CountRefusedByteFlips(path, dir.file("flipped.ckpt"),
+                                           [](const std::string& p) { LoadCheckpoint(p); }),
+            size);
 }
 
 }  // namespace

@@ -31,20 +31,9 @@ std::string Binary() { return std::string(ECML_BINARY_DIR) + "/ecml"; }
 class TrainFaults : public testing::SimulatedDrivesTest {
  protected:
 
-  /// A tiny CCT without validation, checkpointing every other step, on one thread (bitwise
-  /// reproducible).
   static TrainConfig Config(const std::string& out, std::int64_t steps) {
-    TrainConfig c = testing::TinyCctConfig(dir_->path().string(), {"drive_0000", "drive_0001"}, out);
-    c.data.val_fraction = 0;
-    c.candidates.dense_radius_px = 3;
-    c.candidates.random = 8;
-    c.schedule.steps = steps;
-    c.schedule.checkpoint_every = 2;
-    c.schedule.keep_checkpoints = 2;
-    c.schedule.threads = 1;
-    return c;
+    return testing::ResumableTinyCctConfig(dir_->path().string(), out, steps);
   }
-
 };
 
 /// Starts `ecml train` with `args` (stdout and stderr to `log`); returns its pid.

@@ -68,6 +68,22 @@ inline train::TrainConfig TinyCctConfig(const std::string& dir, const std::vecto
   return c;
 }
 
+/// TinyCctConfig without validation, checkpointing every other step (the last two kept), for
+/// `steps` steps on one thread: bitwise reproducible, for the resume and fault tests.
+inline train::TrainConfig ResumableTinyCctConfig(const std::string& dir, const std::string& out, std::int64_t steps) {
+  train::TrainConfig c = TinyCctConfig(dir, {"drive_0000", "drive_0001"}, out);
+  c.data.val_fraction = 0;
+  c.candidates.dense_radius_px = 3;
+  c.candidates.random = 8;
+  c.schedule.steps = steps;
+  c.schedule.checkpoint_every = 2;
+  c.schedule.keep_checkpoints = 2;
+  // Bitwise equality needs a fixed reduction order: with several intra-op threads LibTorch's CPU
+  // kernels may sum in another order from run to run (last-bit differences, resumed or not).
+  c.schedule.threads = 1;
+  return c;
+}
+
 /// A suite whose tests share one folder of default simulated drives (dir_), made once per suite.
 class SimulatedDrivesTest : public ::testing::Test {
  protected:

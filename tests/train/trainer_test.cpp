@@ -229,16 +229,7 @@ TEST_F(TrainerTest, TinyRslBeatsRandomLocalizationOnHeldOutFrames) {
 
 TEST_F(TrainerTest, ResumeGivesTheSameWeightsAsAnUninterruptedRun) {
   auto run = [&](const std::string& name, std::int64_t steps, bool resume) {
-    TrainConfig c = TinyConfig(dir_->file(name));
-    c.data.val_fraction = 0;  // no validation: only the training steps
-    c.candidates.dense_radius_px = 3;
-    c.candidates.random = 8;
-    c.schedule.steps = steps;
-    c.schedule.checkpoint_every = 2;
-    c.schedule.keep_checkpoints = 2;
-    // Bitwise equality needs a fixed reduction order: with several intra-op threads LibTorch's CPU
-    // kernels may sum in another order from run to run (last-bit differences, resumed or not).
-    c.schedule.threads = 1;
+    const TrainConfig c = testing::ResumableTinyCctConfig(dir_->path().string(), dir_->file(name), steps);
     TrainRunOptions o;
     o.resume = resume;
     o.progress = false;

@@ -78,12 +78,12 @@ void CheckOutputFolder(const std::string& dir) {
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) Fail("train: output folder ", dir, ": cannot create it (", ec.message(), ")");
+  // The checkpoints' own write path (temporary, fsync, rename) on a small probe.
   const fs::path probe = fs::path(dir) / ".ecml-write-test";
-  {
-    std::ofstream out(probe, std::ios::binary | std::ios::trunc);
-    out << std::string(4096, '\0');
-    out.flush();
-    if (!out) Fail("train: output folder ", dir, ": not writable");
+  try {
+    WriteFileAtomic(probe.string(), std::string(4096, '\0'));
+  } catch (const Error& e) {
+    Fail("train: output folder ", dir, ": not writable (", e.what(), ")");
   }
   fs::remove(probe, ec);
   const fs::space_info space = fs::space(dir, ec);
