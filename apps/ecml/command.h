@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 
 #include <functional>
+#include <string>
 #include <vector>
 
 namespace ecml::app {
@@ -21,6 +22,13 @@ inline std::vector<CommandSetup>& CommandRegistry() {
 struct ExitStatus {
   int code;
 };
+
+/// The process's own arguments (argv), set by main() before parsing: for commands that start
+/// copies of themselves (`ecml train --nproc`).
+inline std::vector<std::string>& RawArguments() {
+  static std::vector<std::string> arguments;
+  return arguments;
+}
 
 struct CommandRegistrar {
   explicit CommandRegistrar(CommandSetup setup) { CommandRegistry().push_back(setup); }

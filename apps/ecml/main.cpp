@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "ecml 0.1.0");
   for (auto setup : ecml::app::CommandRegistry()) setup(app);
+  ecml::app::RawArguments().assign(argv, argv + argc);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -6,10 +6,13 @@
 #include <fstream>
 #include <memory>
 #include <sstream>
+#include <thread>
 
 #include "command.h"
 #include "ecml/core/checked_file.h"
 #include "ecml/core/error.h"
+#include "ecml/core/subprocess.h"
+#include "ecml/train/distributed.h"
 #include "ecml/train/evaluate.h"
 #include "ecml/train/trainer.h"
 
@@ -18,10 +21,14 @@ namespace {
 
 struct TrainArgs {
   std::vector<std::string> drives, data_dirs;
-  std::string map, out, config_file, evaluate_model, evaluate_json, proposal_model;
+  std::string map, out, config_file, evaluate_model, evaluate_json, proposal_model, init_from;
   search::CascadeOptions cascade;
   bool resume = false, no_progress = false;
   int waypoints = 100;
+  train::DistOptions dist;  // flag values; torchrun's environment fills the ones not given
+  CLI::Option *rank_flag = nullptr, *world_flag = nullptr, *local_rank_flag = nullptr, *addr_flag = nullptr,
+              *port_flag = nullptr, *threads_flag = nullptr;
+  int nproc = 0;
   train::TrainConfig flags;  // holds the flag values; only flags given on the command line are applied
   std::vector<std::pair<CLI::Option*, std::function<void(train::TrainConfig&)>>> overrides;
   std::string command_line;
@@ -44,7 +51,65 @@ void PrintEvaluation(const std::string& model, const nlohmann::json& r) {
               calibration, r["median_seconds_per_query"].get<double>());
 }
 
+/// torchrun's environment, then the flags given on the command line.
+train::DistOptions GroupOptions(const TrainArgs& a) {
+  train::DistOptions o = train::DistOptionsFromEnvironment();
+  if (a.rank_flag->count() > 0) o.rank = a.dist.rank;
+  if (a.world_flag->count() > 0) o.world_size = a.dist.world_size;
+  if (a.local_rank_flag->count() > 0) o.local_rank = a.dist.local_rank;
+  if (a.addr_flag->count() > 0) o.master_addr = a.dist.master_addr;
+  if (a.port_flag->count() > 0) o.master_port = a.dist.master_port;
+  o.timeout_s = a.dist.timeout_s;
+  train::ValidateDistOptions(o);
+  return o;
+}
+
+/// `--nproc N`: this command line N times, minus --nproc, as ranks 0..N-1 of a local group
+/// (torchrun's variables, a free port on 127.0.0.1); fails when any rank fails.
+void LaunchLocalRanks(const TrainArgs& a) {
+  if (a.rank_flag->count() > 0 || a.world_flag->count() > 0 || a.local_rank_flag->count() > 0)
+    Fail("--nproc starts its own ranks: give it without --rank, --world-size or --local-rank");
+  std::vector<std::string> args = RawArguments();
+  std::vector<std::string> child{SelfExecutable()};
+  for (std::size_t i = 1; i < args.size(); ++i) {
+    if (args[i] == "--nproc") {
+      ++i;
+      continue;
+    }
+    if (args[i].rfind("--nproc=", 0) == 0) continue;
+    child.push_back(args[i]);
+  }
+  if (a.threads_flag->count() == 0) {  // share the cores instead of oversubscribing them
+    const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+    child.push_back("--threads");
+    child.push_back(std::to_string(std::max(1u, cores / static_cast<unsigned>(a.nproc))));
+  }
+  const std::string addr = a.addr_flag->count() > 0 ? a.dist.master_addr : "127.0.0.1";
+  const int port = a.port_flag->count() > 0 ? a.dist.master_port : train::FreeTcpPort();
+  std::vector<pid_t> ranks;
+  for (int r = 0; r < a.nproc; ++r)
+    ranks.push_back(SpawnProcess(child, {{"RANK", std::to_string(r)},
+                                         {"WORLD_SIZE", std::to_string(a.nproc)},
+                                         {"LOCAL_RANK", std::to_string(r)},
+                                         {"MASTER_ADDR", addr},
+                                         {"MASTER_PORT", std::to_string(port)}}));
+  int failed = 0;
+  for (int r = 0; r < a.nproc; ++r) {
+    const int status = WaitProcess(ranks[static_cast<std::size_t>(r)]);
+    if (status != 0) {
+      std::fprintf(stderr, "ecml train --nproc: rank %d %s %d\n", r, status < 0 ? "was killed by signal" : "exited with status",
+                   status < 0 ? -status : status);
+      if (failed == 0) failed = status < 0 ? 1 : status;
+    }
+  }
+  if (failed != 0) throw ExitStatus{failed};
+}
+
 void Run(TrainArgs& a) {
+  if (a.nproc > 1 && a.evaluate_model.empty()) {
+    LaunchLocalRanks(a);
+    return;
+  }
   train::TrainConfig config;
   if (!a.config_file.empty()) config = train::LoadTrainConfig(a.config_file, config);
   for (auto& [option, apply] : a.overrides)
@@ -69,9 +134,13 @@ void Run(TrainArgs& a) {
   if (config.out_dir.empty()) Fail("--out is required");
   train::TrainRunOptions options;
   options.resume = a.resume;
+  options.init_from = a.init_from;
   options.progress = !a.no_progress;
   options.command_line = a.command_line;
+  options.dist = GroupOptions(a);
   const train::TrainSummary s = train::Train(config, options);
+  if (s.rank != 0) return;  // rank 0 reports for the group
+  if (s.world_size > 1) std::printf("group of %d ranks: ", s.world_size);
   std::printf("trained steps %lld..%lld of %lld (%lld per epoch) on %d frames, %d held out: %.1f s, "
               "%.1f pairs/s, %.1f s per epoch%s\n",
               static_cast<long long>(s.start_step), static_cast<long long>(s.start_step + s.steps_done),
@@ -113,6 +182,11 @@ void Setup(CLI::App& root) {
   cmd->add_option("--config", a->config_file, "YAML config with any hyper-parameters (flags override it)")
       ->check(CLI::ExistingFile);
   cmd->add_flag("--resume", a->resume, "continue from the newest OUT/ckpt_*.ckpt (same result as an uninterrupted run)");
+  cmd->add_option("--init-from", a->init_from,
+                  "start from this model file's weights and normalisation (fresh optimiser, step 0); "
+                  "its architecture and input must be the config's")
+      ->check(CLI::ExistingFile)
+      ->excludes("--resume");
   cmd->add_flag("--no-progress", a->no_progress, "no progress bar");
   Flag<std::string>(*cmd, *a, "--model", f.model.arch, "architecture: ecml-ct (CCT-2/3x2), cct-4, cct-7, ecml-cnn, siamese (dense two-tower), classifier (the paper's "
                     "match/no-match ResNet baseline; train it with --loss bce), rsl (the paper's RSL-Net baseline: a U-Net "
@@ -176,8 +250,28 @@ void Setup(CLI::App& root) {
             [](auto& c, auto& v) { c.schedule.checkpoint_every = v; });
   Flag<int>(*cmd, *a, "--val-every", f.schedule.val_every, "steps between validations, 0 = each epoch (default 0)",
             [](auto& c, auto& v) { c.schedule.val_every = v; });
-  Flag<int>(*cmd, *a, "--threads", f.schedule.threads, "torch CPU threads (default 2)",
+  Flag<int>(*cmd, *a, "--threads", f.schedule.threads, "torch CPU threads (default 2; per rank in a group)",
             [](auto& c, auto& v) { c.schedule.threads = v; });
+  a->threads_flag = a->overrides.back().first;
+  // Data-parallel training over c10d/Gloo, with torchrun's conventions.
+  a->rank_flag = cmd->add_option("--rank", a->dist.rank, "this process's rank in a training group (else $RANK; default 0)");
+  a->world_flag = cmd->add_option("--world-size", a->dist.world_size,
+                                  "ranks in the training group (else $WORLD_SIZE; default 1: no group)");
+  a->local_rank_flag = cmd->add_option("--local-rank", a->dist.local_rank,
+                                       "rank on this host, picks cuda:N with --device cuda (else $LOCAL_RANK; default 0)");
+  a->addr_flag = cmd->add_option("--master-addr", a->dist.master_addr,
+                                 "host of rank 0, where the group meets (else $MASTER_ADDR; default 127.0.0.1)");
+  a->port_flag = cmd->add_option("--master-port", a->dist.master_port,
+                                 "TCP port of rank 0's rendezvous store (else $MASTER_PORT; default 29500)")
+                     ->check(CLI::Range(1, 65535));
+  cmd->add_option("--dist-timeout-s", a->dist.timeout_s,
+                  "a rank that waits this long for the others (rendezvous, all-reduce) stops with an error")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 86400.0));
+  cmd->add_option("--nproc", a->nproc,
+                  "start this many local ranks of a training group on this machine (each with --threads cores/N "
+                  "unless --threads is given)")
+      ->check(CLI::Range(1, 256));
   Flag<std::string>(*cmd, *a, "--device", f.schedule.device, "cpu (default), cuda or cuda:N",
                     [](auto& c, auto& v) { c.schedule.device = v; });
   cmd->add_option("--evaluate-only", a->evaluate_model,

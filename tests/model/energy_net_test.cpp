@@ -74,6 +74,35 @@ TEST(EnergyNet, ScoreIsDifferentiable) {
   EXPECT_GT(net->cct()->convs[0]->weight.grad().abs().sum().item<float>(), 0.0f);
 }
 
+TEST(EnergyNet, ShiftInvariantParametersGetNoGradientFromASoftmax) {
+  // In double precision the gradients that training zeroes are zero up to rounding, while every
+  // other parameter learns; with the score itself as the loss (no softmax) only the pooling bias
+  // stays blind.
+  torch::manual_seed(12);
+  auto net = CreateEnergyNet(SpecWithStats("ecml-ct"), torch::kCPU);
+  net->module().to(torch::kFloat64);
+  net->train(false);  // no dropout: the same function for every candidate
+  const auto lidar = torch::rand({1, 1, 64, 64}, torch::kFloat64).expand({6, 1, 64, 64});
+  const auto input = torch::cat({lidar, torch::rand({6, 3, 64, 64}, torch::kFloat64)}, 1);  // normalised pairs
+  for (const bool softmax : {true, false}) {
+    SCOPED_TRACE(softmax ? "softmax over candidates" : "raw score");
+    net->module().zero_grad();
+    const auto scores = net->cct()->forward(input);  // in double (Forward returns float)
+    const auto loss = softmax ? -torch::log_softmax(scores, 0)[0] : scores[0];
+    loss.backward();
+    const auto invariant = net->ShiftInvariantParameters(softmax);
+    EXPECT_EQ(invariant.size(), softmax ? 3u : 1u);
+    for (const auto& p : net->parameters()) {
+      bool listed = false;
+      for (const auto& q : invariant) listed = listed || q.is_same(p);
+      const double g = p.grad().abs().max().item<double>();
+      if (listed) EXPECT_LT(g, 1e-12) << "a listed parameter of " << p.numel() << " values learns";
+      else if (p.numel() > 1) EXPECT_GT(g, 1e-9) << "an unlisted parameter of " << p.numel() << " values has no gradient";
+    }
+  }
+  EXPECT_TRUE(CreateEnergyNet(SpecWithStats("siamese"), torch::kCPU)->ShiftInvariantParameters(true).empty());
+}
+
 TEST(EnergyNet, ChunkedScoreEqualsOneForwardAndKeepsGradients) {
   torch::manual_seed(12);
   for (const char* arch : {"ecml-ct", "ecml-cnn"}) {

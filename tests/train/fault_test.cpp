@@ -5,8 +5,6 @@
 /// reported at start-up.
 #include <gtest/gtest.h>
 #include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
@@ -16,6 +14,7 @@
 #include <thread>
 
 #include "ecml/core/error.h"
+#include "ecml/core/subprocess.h"
 #include "ecml/model/model_file.h"
 #include "ecml/train/checkpoint.h"
 #include "ecml/train/trainer.h"
@@ -38,26 +37,12 @@ class TrainFaults : public testing::SimulatedDrivesTest {
 
 /// Starts `ecml train` with `args` (stdout and stderr to `log`); returns its pid.
 pid_t Spawn(const std::vector<std::string>& args, const std::string& log) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    std::FILE* f = std::freopen(log.c_str(), "a", stdout);
-    if (f) dup2(fileno(stdout), fileno(stderr));
-    std::vector<char*> argv;
-    const std::string binary = Binary();
-    argv.push_back(const_cast<char*>(binary.c_str()));
-    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    execv(binary.c_str(), argv.data());
-    _exit(127);
-  }
-  return pid;
+  std::vector<std::string> argv{Binary()};
+  argv.insert(argv.end(), args.begin(), args.end());
+  return SpawnProcess(argv, {}, log);
 }
 
-int WaitFor(pid_t pid) {
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
-}
+int WaitFor(pid_t pid) { return WaitProcess(pid); }
 
 std::string ReadFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

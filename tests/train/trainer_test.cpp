@@ -202,7 +202,12 @@ TEST_F(TrainerTest, TinyClassifierBeatsRandomLocalizationOnHeldOutFrames) {
   c.candidates.dense_radius_px = 0;
   c.candidates.random = 31;
   c.optim.batch_frames = 2;
-  c.schedule.epochs = 4;
+  // At the CCT's lr 1e-3 and 4 epochs the tiny classifier was at chance on one seed in three
+  // (measured over seeds 1-3); at 3e-4 for 16 epochs every seed beat both bars with room
+  // (mean 2.3-8.1 px, median 1.8-4.7 px, random 17-19 px), validated on 12 frames, not 8.
+  c.optim.lr = 3e-4;
+  c.schedule.epochs = 16;
+  c.data.max_val_frames = 12;
   const ValidationReport v = TrainTinyAndReport(c);
   // A classifier never saw a near miss as a negative, so it ranks the neighbours of the truth
   // poorly (the paper's classifier: 36.9 px against random's 43): a clear but smaller margin.
@@ -262,6 +267,46 @@ TEST_F(TrainerTest, ResumeGivesTheSameWeightsAsAnUninterruptedRun) {
     FAIL() << "no error";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("no checkpoint"), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(TrainerTest, InitFromStartsFromAModelFilesWeightsAndNormalisation) {
+  TrainRunOptions o;
+  o.progress = false;
+  o.final_validation = false;
+  Train(testing::ResumableTinyCctConfig(dir_->path().string(), dir_->file("first"), 3), o);
+  const std::string first = dir_->file("first") + "/model.ecml";
+  // One more step from the first run's weights: Adam's first step moves each weight by at most
+  // about lr, so the second model is the first one nudged, not a fresh initialisation.
+  TrainConfig c = testing::ResumableTinyCctConfig(dir_->path().string(), dir_->file("second"), 1);
+  c.optim.lr = 1e-4;
+  o.init_from = first;
+  Train(c, o);
+  auto a = model::LoadModelFile(first, torch::kCPU);
+  auto b = model::LoadModelFile(dir_->file("second") + "/model.ecml", torch::kCPU);
+  EXPECT_EQ(a->spec().mean, b->spec().mean);
+  EXPECT_EQ(a->spec().stdev, b->spec().stdev);
+  EXPECT_EQ(b->spec().info["init_from"]["trained_steps"].get<std::int64_t>(), 3);
+  EXPECT_EQ(b->spec().info["trained_steps"].get<std::int64_t>(), 1);
+  const auto pa = a->parameters(), pb = b->parameters();
+  ASSERT_EQ(pa.size(), pb.size());
+  double moved = 0, spread = 0;
+  for (std::size_t i = 0; i < pa.size(); ++i) {
+    moved = std::max(moved, (pa[i] - pb[i]).abs().max().item<double>());
+    spread = std::max(spread, pa[i].abs().max().item<double>());
+  }
+  EXPECT_LE(moved, 1.5e-4);
+  EXPECT_GT(spread, 1e-2);  // the weights are not all (near) zero, so "moved" means something
+  // Another architecture or input is an error naming the file and the difference.
+  TrainConfig other = testing::ResumableTinyCctConfig(dir_->path().string(), dir_->file("third"), 1);
+  other.model.tile_px = 40;
+  try {
+    Train(other, o);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(first), std::string::npos) << what;
+    EXPECT_NE(what.find("tile_px is 32 but the config's is 40"), std::string::npos) << what;
   }
 }
 

@@ -207,6 +207,20 @@ std::shared_ptr<EnergyNet> CreateEnergyNet(const ModelSpec& spec, torch::Device 
   return std::make_shared<EnergyNet>(spec, device);
 }
 
+std::vector<torch::Tensor> EnergyNet::ShiftInvariantParameters(bool candidate_softmax) const {
+  std::vector<torch::Tensor> out;
+  if (cct_) {
+    out.push_back(cct_->attention_pool->bias);
+    if (candidate_softmax) {
+      // The final norm's bias b reaches every candidate's score only as the same fc.w . b: the
+      // pooling weights sum to one, and its pooling logits gain the same pool.w . b per token.
+      out.push_back(cct_->norm->bias);
+      out.push_back(cct_->fc->bias);
+    }
+  }
+  return out;
+}
+
 int64_t EnergyNet::parameter_count() const {
   int64_t n = 0;
   for (const auto& p : module_->parameters()) n += p.numel();

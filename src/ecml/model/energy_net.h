@@ -76,6 +76,15 @@ class EnergyNet : public EnergyModel {
   std::shared_ptr<torch::nn::Module> module_ptr() { return module_; }
   std::vector<torch::Tensor> parameters() const { return module_->parameters(); }
   int64_t parameter_count() const;
+  /// Parameters whose exact gradient is zero because a softmax is blind to a constant added to
+  /// all its inputs: the CCT's sequence-pooling bias (a softmax over tokens), and with
+  /// `candidate_softmax` (losses over a softmax of the candidates' scores) its score bias and
+  /// final norm's bias (both add the same constant to every candidate's score). What
+  /// backward leaves in their gradients is rounding noise of cancelling sums, which Adam (dividing
+  /// by its own running magnitude) turns into a random walk of the size of the learning rate;
+  /// training zeroes them, so that the result does not depend on the order of the sums (threads,
+  /// ranks).
+  std::vector<torch::Tensor> ShiftInvariantParameters(bool candidate_softmax) const;
   void train(bool on = true) { module_->train(on); }
   bool is_training() const { return module_->is_training(); }
   void to(torch::Device device);

@@ -28,8 +28,7 @@ std::string GetBlock(const std::string& in, std::size_t& pos, const std::string&
 
 }  // namespace
 
-void SaveCheckpoint(const std::string& path, model::EnergyNet& net, torch::optim::Optimizer& optimizer,
-                    const CheckpointState& state) {
+std::string CheckpointPayload(model::EnergyNet& net, torch::optim::Optimizer& optimizer, const CheckpointState& state) {
   nlohmann::json header;
   header["step"] = state.step;
   header["elapsed_s"] = state.elapsed_s;
@@ -46,11 +45,19 @@ void SaveCheckpoint(const std::string& path, model::EnergyNet& net, torch::optim
   PutBlock(payload, model::SerializeModule(net.module()));
   PutBlock(payload, model::SerializeOptimizer(optimizer));
   PutBlock(payload, rng_bytes);
-  WriteCheckedFile(path, kCheckpointMagic, payload);
+  return payload;
+}
+
+void SaveCheckpoint(const std::string& path, model::EnergyNet& net, torch::optim::Optimizer& optimizer,
+                    const CheckpointState& state) {
+  WriteCheckedFile(path, kCheckpointMagic, CheckpointPayload(net, optimizer, state));
 }
 
 LoadedCheckpoint LoadCheckpoint(const std::string& path) {
-  const std::string payload = ReadCheckedFile(path, kCheckpointMagic);
+  return ParseCheckpointPayload(ReadCheckedFile(path, kCheckpointMagic), path);
+}
+
+LoadedCheckpoint ParseCheckpointPayload(const std::string& payload, const std::string& path) {
   std::size_t pos = 0;
   LoadedCheckpoint out;
   nlohmann::json header;

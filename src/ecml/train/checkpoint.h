@@ -37,9 +37,14 @@ struct LoadedCheckpoint {
   std::string module_bytes, optimizer_bytes, rng_bytes;
 };
 
+/// What SaveCheckpoint writes inside its checked file (for sharing a state in memory).
+std::string CheckpointPayload(model::EnergyNet& net, torch::optim::Optimizer& optimizer, const CheckpointState& state);
+
 /// Reads and verifies `path`; throws ecml::Error naming the file when it is missing, corrupt,
 /// truncated or not a checkpoint.
 LoadedCheckpoint LoadCheckpoint(const std::string& path);
+/// A CheckpointPayload read back; `source` names it in errors.
+LoadedCheckpoint ParseCheckpointPayload(const std::string& payload, const std::string& source);
 
 /// Loads weights, optimizer state and the CPU RNG state into a net built from `loaded.spec`.
 void RestoreCheckpoint(const LoadedCheckpoint& loaded, model::EnergyNet& net, torch::optim::Optimizer& optimizer,

@@ -46,17 +46,21 @@ std::int64_t ExampleFactory::steps_per_epoch() const {
   return std::max<std::int64_t>(1, static_cast<std::int64_t>(data_.train.size()) / config_.optim.batch_frames);
 }
 
-Batch ExampleFactory::MakeBatch(std::int64_t step) const {
+Batch ExampleFactory::MakeBatch(std::int64_t step, int shard, int shards) const {
+  ECML_CHECK(shards >= 1 && shard >= 0 && shard < shards, "shard ", shard, " of ", shards);
   const std::int64_t per_epoch = steps_per_epoch();
   const std::int64_t epoch = step / per_epoch, within = step % per_epoch;
   std::vector<std::size_t> order(data_.train.size());
   std::iota(order.begin(), order.end(), 0);
   std::mt19937_64 shuffle_rng(MixSeed(config_.schedule.seed, 1, static_cast<std::uint64_t>(epoch)));
   std::shuffle(order.begin(), order.end(), shuffle_rng);
-  std::mt19937_64 rng(MixSeed(config_.schedule.seed, 2, static_cast<std::uint64_t>(step)));
+  const std::uint64_t step_seed = MixSeed(config_.schedule.seed, 2, static_cast<std::uint64_t>(step));
   Batch batch;
   batch.step = step;
-  for (int i = 0; i < config_.optim.batch_frames; ++i) {
+  batch.global_examples = config_.optim.batch_frames;
+  for (int i = shard; i < config_.optim.batch_frames; i += shards) {
+    // Each example has its own stream, so that any shard makes exactly its part of the batch.
+    std::mt19937_64 rng(MixSeed(step_seed, 3, static_cast<std::uint64_t>(i)));
     const std::size_t k = static_cast<std::size_t>(within * config_.optim.batch_frames + i) % order.size();
     // A frame that cannot make an example (a scan with no point above the BEV's height threshold,
     // e.g. open desert) is replaced by the next one of the epoch's order: deterministic, so a
@@ -65,6 +69,7 @@ Batch ExampleFactory::MakeBatch(std::int64_t step) const {
       const TrainFrame& frame = data_.train[order[(k + tries) % order.size()]];
       try {
         batch.examples.push_back(MakeExample(frame, rng));
+        batch.examples.back().index = i;
         break;
       } catch (const Error& e) {
         if (tries + 1 >= order.size()) throw;

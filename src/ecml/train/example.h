@@ -21,6 +21,7 @@ struct Example {
   torch::Tensor random_tiles;  ///< [M, 3, d, d] random distant tiles
   int dense_radius_px = 0;     ///< r
   std::string scan_path;       ///< the frame's scan (named when its loss goes wrong)
+  int index = 0;               ///< place in its step's batch (all shards together)
 
   int tile_px() const { return static_cast<int>(lidar.size(-1)); }
   int candidates() const { return (2 * dense_radius_px + 1) * (2 * dense_radius_px + 1) + static_cast<int>(random_tiles.size(0)); }
@@ -30,7 +31,8 @@ struct Example {
 
 struct Batch {
   std::int64_t step = 0;
-  std::vector<Example> examples;
+  std::vector<Example> examples;  ///< this shard's part of the step's batch
+  int global_examples = 0;        ///< examples of the whole step, all shards together
 };
 
 /// Image [C, H, W] -> float tensor [C, H, W] (a copy).
@@ -43,8 +45,10 @@ class ExampleFactory {
 
   std::int64_t steps_per_epoch() const;
   /// The batch of optimiser step `step`: frames in a per-epoch permutation, candidates and
-  /// augmentation from an RNG seeded by (seed, step) alone.
-  Batch MakeBatch(std::int64_t step) const;
+  /// augmentation of example i from an RNG seeded by (seed, step, i) alone. With `shards` > 1
+  /// only the examples i = shard, shard + shards, ... (a distributed sampler: the ranks of a
+  /// group together make exactly the batch of one process).
+  Batch MakeBatch(std::int64_t step, int shard = 0, int shards = 1) const;
   /// One augmented example of `frame`.
   Example MakeExample(const TrainFrame& frame, std::mt19937_64& rng) const;
 

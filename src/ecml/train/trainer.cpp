@@ -93,6 +93,45 @@ void CheckOutputFolder(const std::string& dir) {
          kNeed >> 20, " MB for its checkpoints");
 }
 
+/// The ranks of a group must train on the same data with the same hyper-parameters (paths,
+/// threads and the output folder may differ from host to host).
+void CheckSameRun(ProcessGroup& group, const TrainConfig& config, const TrainingData& data) {
+  TrainConfig comparable = config;
+  comparable.out_dir.clear();
+  comparable.data.sources.clear();
+  comparable.schedule.threads = 0;
+  comparable.schedule.device.clear();
+  std::uint64_t frames = 1469598103934665603ull;  // FNV-1a over the frames' maps and tile centres
+  for (const TrainFrame& f : data.train)
+    for (const int v : {f.map_index, f.cx, f.cy}) {
+      frames ^= static_cast<std::uint64_t>(static_cast<std::uint32_t>(v));
+      frames *= 1099511628211ull;
+    }
+  const nlohmann::json mine = {{"config", TrainConfigToJson(comparable)},
+                               {"train_frames", data.train.size()},
+                               {"frames_hash", std::to_string(frames)}};
+  const nlohmann::json theirs = nlohmann::json::parse(group.ShareFromRoot("run", mine.dump()));
+  if (theirs["train_frames"] != mine["train_frames"] || theirs["frames_hash"] != mine["frames_hash"])
+    Fail("distributed training, rank ", group.rank(), ": its training data (", data.train.size(),
+         " frames) differ from rank 0's (", theirs["train_frames"].get<std::size_t>(),
+         " frames, or other positions): every rank must read the same drives and maps");
+  if (theirs["config"] != mine["config"])
+    Fail("distributed training, rank ", group.rank(), ": its training config differs from rank 0's (",
+         nlohmann::json::diff(theirs["config"], mine["config"]).dump(), "): start every rank with the same options");
+}
+
+/// The gradients summed over the group (each example's loss is already scaled by the group's
+/// batch size, so the sum is the mean over the group's batch). Parameters that got no gradient
+/// on a rank take part as zeros, so that every rank sends the same buckets.
+void AllReduceGradients(ProcessGroup& group, model::EnergyNet& net) {
+  std::vector<torch::Tensor> grads;
+  for (torch::Tensor& p : net.parameters()) {
+    if (!p.grad().defined()) p.mutable_grad() = torch::zeros_like(p);
+    grads.push_back(p.grad());
+  }
+  group.AllReduceSum(grads);
+}
+
 }  // namespace
 
 model::ModelSpec SpecFromConfig(const TrainConfig& config) {
@@ -117,15 +156,60 @@ std::string LatestCheckpoint(const std::string& dir) {
   return all.empty() ? std::string() : all.back().string();
 }
 
+namespace {
+
+/// The model file of --init-from, checked against the config's spec: the same architecture
+/// (options included) and the same input, so that its weights and normalisation fit.
+std::shared_ptr<model::EnergyNet> LoadInitModel(const std::string& path, const model::ModelSpec& want,
+                                                torch::Device device) {
+  auto net = model::LoadModelFile(path, device);
+  const model::ModelSpec& have = net->spec();
+  auto differ = [&](const char* what, const std::string& a, const std::string& b) {
+    if (a != b)
+      Fail("train --init-from ", path, ": its ", what, " is ", a, " but the config's is ", b,
+           " (train with the model's settings, or without --init-from)");
+  };
+  differ("architecture", have.arch, want.arch);
+  differ("arch_options", have.arch_options.dump(), want.arch_options.dump());
+  differ("tile_px", std::to_string(have.tile_px), std::to_string(want.tile_px));
+  differ("mpp", std::to_string(have.mpp), std::to_string(want.mpp));
+  differ("bev_channels", nlohmann::json(have.bev_channels).dump(), nlohmann::json(want.bev_channels).dump());
+  differ("height_reference", have.height_reference, want.height_reference);
+  differ("min_height_m", std::to_string(have.min_height_m), std::to_string(want.min_height_m));
+  return net;
+}
+
+/// Copies the parameters and buffers of `from` into `to` (same architecture).
+void CopyWeights(model::EnergyNet& from, model::EnergyNet& to) {
+  torch::NoGradGuard no_grad;
+  const auto a = from.parameters(), b = to.parameters();
+  const auto ab = from.module().buffers(), bb = to.module().buffers();
+  if (a.size() != b.size() || ab.size() != bb.size())
+    Fail("train --init-from: the model file's network does not match the configured one");
+  for (std::size_t i = 0; i < a.size(); ++i) b[i].copy_(a[i]);
+  for (std::size_t i = 0; i < ab.size(); ++i) bb[i].copy_(ab[i]);
+}
+
+}  // namespace
+
 TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
   ValidateTrainConfig(config);
   if (config.out_dir.empty()) Fail("train: no output folder (--out)");
   if (config.validation.search == "cascade")
     Fail("train: validation.search cascade needs a proposal model: it is for --evaluate-only --proposal-model; "
          "train with exhaustive or two-stage");
-  CheckOutputFolder(config.out_dir);
+  // The group first, so that a misconfigured one fails before minutes of data loading.
+  std::unique_ptr<ProcessGroup> group;
+  if (options.dist.distributed()) group = std::make_unique<ProcessGroup>(options.dist);
+  const bool root = !group || group->root();
+  if (group && config.optim.batch_frames < group->size())
+    Fail("train: optim.batch_frames (--batch-frames) is ", config.optim.batch_frames, " but the group has ", group->size(),
+         " ranks: each rank needs at least one frame per step");
+  if (root) CheckOutputFolder(config.out_dir);
   torch::set_num_threads(config.schedule.threads);
-  const torch::Device device(config.schedule.device);
+  std::string device_name = config.schedule.device;
+  if (group && device_name == "cuda") device_name += ":" + std::to_string(options.dist.local_rank);
+  const torch::Device device(device_name);
   torch::manual_seed(config.schedule.seed);
 
   // Data and the model's spec (normalisation from the training data, or from the checkpoint).
@@ -133,62 +217,101 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
   std::vector<TrainFrame> val = data.val;
   if (config.validation.frames > 0 && val.size() > static_cast<std::size_t>(config.validation.frames))
     val.resize(static_cast<std::size_t>(config.validation.frames));
+  if (group) CheckSameRun(*group, config, data);
   std::optional<LoadedCheckpoint> loaded;
   std::string resume_path;
-  if (options.resume) {
+  if (root && options.resume) {
     resume_path = LatestCheckpoint(config.out_dir);
     if (resume_path.empty()) Fail("train --resume: no checkpoint (ckpt_*.ckpt) in ", config.out_dir);
     loaded = LoadCheckpoint(resume_path);
   }
-  model::ModelSpec spec = loaded ? loaded->spec : SpecFromConfig(config);
-  if (!loaded) {
-    const Normalization norm = ComputeNormalization(data, config, config.model.norm_frames);
-    spec.mean = norm.mean;
-    spec.stdev = norm.stdev;
-  }
-  auto net = model::CreateEnergyNet(spec, device);
-  net->set_precision(config.optim.bf16 ? model::Precision::kBFloat16 : model::Precision::kFloat32);
-  torch::optim::Adam optimizer(net->parameters(),
-                               torch::optim::AdamOptions(config.optim.lr).weight_decay(config.optim.weight_decay));
   CheckpointState state;
   state.config = TrainConfigToJson(config);
   state.config_yaml = TrainConfigToYaml(config);
-  if (loaded) {
-    RestoreCheckpoint(*loaded, *net, optimizer, resume_path);
-    state.step = loaded->state.step;
-    state.elapsed_s = loaded->state.elapsed_s;
-    state.best_val = loaded->state.best_val;
-    state.has_best = loaded->state.has_best;
-    state.extra = loaded->state.extra;
+  std::shared_ptr<model::EnergyNet> net;
+  std::unique_ptr<torch::optim::Adam> optimizer;
+  auto build = [&](const model::ModelSpec& spec) {
+    net = model::CreateEnergyNet(spec, device);
+    net->set_precision(config.optim.bf16 ? model::Precision::kBFloat16 : model::Precision::kFloat32);
+    optimizer = std::make_unique<torch::optim::Adam>(
+        net->parameters(), torch::optim::AdamOptions(config.optim.lr).weight_decay(config.optim.weight_decay));
+  };
+  auto restore = [&](const LoadedCheckpoint& from, const std::string& source) {
+    RestoreCheckpoint(from, *net, *optimizer, source);
+    state.step = from.state.step;
+    state.elapsed_s = from.state.elapsed_s;
+    state.best_val = from.state.best_val;
+    state.has_best = from.state.has_best;
+    state.extra = from.state.extra;
+  };
+  if (root) {
+    std::shared_ptr<model::EnergyNet> init;
+    if (!loaded && !options.init_from.empty()) init = LoadInitModel(options.init_from, SpecFromConfig(config), device);
+    model::ModelSpec spec = loaded ? loaded->spec : init ? init->spec() : SpecFromConfig(config);
+    if (!loaded && !init) {
+      const Normalization norm = ComputeNormalization(data, config, config.model.norm_frames);
+      spec.mean = norm.mean;
+      spec.stdev = norm.stdev;
+    }
+    if (init) spec.info = nlohmann::json::object();
+    build(spec);
+    if (loaded) restore(*loaded, resume_path);
+    if (init) {
+      CopyWeights(*init, *net);
+      const nlohmann::json& info = init->spec().info;
+      state.extra["init_from"] = {{"file", options.init_from},
+                                  {"trained_steps", info.value("trained_steps", std::int64_t{0})},
+                                  {"train_seconds", info.value("train_seconds", 0.0)}};
+    }
+  }
+  if (group) {
+    // Every rank starts from rank 0's state: spec (normalisation), weights, optimiser, step.
+    const std::string payload =
+        group->ShareFromRoot("start", root ? CheckpointPayload(*net, *optimizer, state) : std::string());
+    if (!root) {
+      const LoadedCheckpoint start = ParseCheckpointPayload(payload, "rank 0's start state");
+      build(start.spec);
+      restore(start, "rank 0's start state");
+    }
+    std::vector<torch::Tensor> tensors = net->parameters();
+    for (const auto& b : net->module().buffers()) tensors.push_back(b);
+    group->Broadcast(tensors);
   }
   net->train(true);
 
   const ExampleFactory factory(data, config);
   TrainSummary summary;
+  summary.rank = group ? group->rank() : 0;
+  summary.world_size = group ? group->size() : 1;
   summary.steps_per_epoch = factory.steps_per_epoch();
   summary.total_steps = config.schedule.steps > 0 ? config.schedule.steps : config.schedule.epochs * summary.steps_per_epoch;
   summary.start_step = state.step;
   summary.train_frames = static_cast<int>(data.train.size());
   summary.val_frames = static_cast<int>(val.size());
-  WriteFileAtomic((fs::path(config.out_dir) / "config.yaml").string(), state.config_yaml);
-  JsonlLog log((fs::path(config.out_dir) / "train_log.jsonl").string());
-  log.Write({{"type", "start"},
-             {"step", state.step},
-             {"resumed_from", resume_path},
-             {"train_frames", data.train.size()},
-             {"val_frames", val.size()},
-             {"skipped_near_border", data.skipped_near_border},
-             {"steps_per_epoch", summary.steps_per_epoch},
-             {"total_steps", summary.total_steps},
-             {"parameters", net->parameter_count()},
-             {"mean", spec.mean},
-             {"stdev", spec.stdev},
-             {"config", state.config}});
+  std::optional<JsonlLog> log;  // rank 0 alone writes the output folder
+  if (root) {
+    WriteFileAtomic((fs::path(config.out_dir) / "config.yaml").string(), state.config_yaml);
+    log.emplace((fs::path(config.out_dir) / "train_log.jsonl").string());
+    log->Write({{"type", "start"},
+                {"step", state.step},
+                {"resumed_from", resume_path},
+                {"init_from", options.init_from},
+                {"world_size", summary.world_size},
+                {"train_frames", data.train.size()},
+                {"val_frames", val.size()},
+                {"skipped_near_border", data.skipped_near_border},
+                {"steps_per_epoch", summary.steps_per_epoch},
+                {"total_steps", summary.total_steps},
+                {"parameters", net->parameter_count()},
+                {"mean", net->spec().mean},
+                {"stdev", net->spec().stdev},
+                {"config", state.config}});
+  }
 
   auto save_checkpoint = [&] {
     const std::string path = (fs::path(config.out_dir) / CheckpointName(state.step)).string();
     try {
-      SaveCheckpoint(path, *net, optimizer, state);  // atomic: a failed write leaves the last one whole
+      SaveCheckpoint(path, *net, *optimizer, state);  // atomic: a failed write leaves the last one whole
     } catch (const Error& e) {
       const std::string last = LatestCheckpoint(config.out_dir);
       Fail("train: could not write the checkpoint of step ", state.step, " (", e.what(), "; disk full?); the last good "
@@ -205,77 +328,104 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
     line["step"] = state.step;
     line["epoch"] = static_cast<double>(state.step) / static_cast<double>(summary.steps_per_epoch);
     line["elapsed_s"] = state.elapsed_s;
-    log.Write(line);
+    log->Write(line);
     state.extra["history"].push_back(line);
     if (report.frames > 0 && (!state.has_best || report.mean_error_px < state.best_val)) {
       state.best_val = report.mean_error_px;
       state.has_best = true;
-      SaveCheckpoint((fs::path(config.out_dir) / "best.ckpt").string(), *net, optimizer, state);
+      SaveCheckpoint((fs::path(config.out_dir) / "best.ckpt").string(), *net, *optimizer, state);
       model::SaveModelFile((fs::path(config.out_dir) / "best.ecml").string(), *net);
     }
     return report;
   };
 
   const LossOptions loss_options{config.optim.loss, config.optim.score_chunk, config.optim.bf16};
+  const bool candidate_softmax = config.optim.loss != "bce" && config.optim.loss != kGeneratorL1;
+  std::vector<torch::Tensor> shift_invariant = net->ShiftInvariantParameters(candidate_softmax);
   const auto session_start = std::chrono::steady_clock::now();
   double train_seconds = 0;
   std::int64_t pairs = 0;
   {
-    BatchLoader loader([&](std::int64_t s) { return factory.MakeBatch(s); }, state.step, summary.total_steps);
-    ProgressBar bar("train", static_cast<std::size_t>(summary.total_steps - state.step), "steps", options.progress);
+    const int shard = summary.rank, shards = summary.world_size;
+    BatchLoader loader([&](std::int64_t s) { return factory.MakeBatch(s, shard, shards); }, state.step,
+                       summary.total_steps);
+    ProgressBar bar("train", static_cast<std::size_t>(summary.total_steps - state.step), "steps", options.progress && root);
     while (state.step < summary.total_steps) {
       const Batch batch = loader.Next();
       ECML_CHECK(batch.step == state.step, "batch ", batch.step, " for step ", state.step);
       const auto step_start = std::chrono::steady_clock::now();
-      optimizer.zero_grad();
+      optimizer->zero_grad();
       double loss = 0;
-      int step_pairs = 0;
-      const double scale = 1.0 / static_cast<double>(batch.examples.size());
+      double step_pairs = 0;
+      // Each example's share of the step's mean, whichever rank makes it.
+      const double scale = 1.0 / static_cast<double>(batch.global_examples);
+      std::string frames;
+      for (const Example& ex : batch.examples) frames += (frames.empty() ? "" : ", ") + ex.scan_path;
+      auto stop = [&](const std::string& why) {
+        // Stop before the optimiser step: the weights and the last checkpoint stay good.
+        const std::string last = root ? LatestCheckpoint(config.out_dir) : std::string("on rank 0");
+        Fail("train: step ", state.step + 1, " (frames ", frames, "): ", why, "; stopped, the last good checkpoint is ",
+             last.empty() ? std::string("none (no step was saved)") : last);
+      };
       try {
         for (const Example& ex : batch.examples) {
+          // The model's own randomness (dropout, stochastic depth) per example too, so that a
+          // group draws what one process draws.
+          torch::manual_seed(MixSeed(MixSeed(config.schedule.seed, 4, static_cast<std::uint64_t>(state.step)), 5,
+                                     static_cast<std::uint64_t>(ex.index)));
           const ExampleLoss l = AccumulateExampleGradient(*net, ex, loss_options, scale);
           loss += l.loss * scale;
           step_pairs += l.pairs;
         }
         if (options.loss_hook) options.loss_hook(state.step, loss);
-        if (!std::isfinite(loss)) Fail("the loss is not finite (", loss, "); lower --lr?");
+        if (!group && !std::isfinite(loss)) Fail("the loss is not finite (", loss, "); lower --lr?");
       } catch (const Error& e) {
-        // Stop before the optimiser step: the weights and the last checkpoint stay good.
-        std::string frames;
-        for (const Example& ex : batch.examples) frames += (frames.empty() ? "" : ", ") + ex.scan_path;
-        const std::string last = LatestCheckpoint(config.out_dir);
-        Fail("train: step ", state.step + 1, " (frames ", frames, "): ", e.what(), "; stopped, the last good checkpoint is ",
-             last.empty() ? std::string("none (no step was saved)") : last);
+        stop(e.what());
       }
-      optimizer.step();
+      for (torch::Tensor& p : shift_invariant)
+        if (p.grad().defined()) p.mutable_grad().zero_();
+      bool out_of_time = config.schedule.time_limit_min > 0 &&
+                         Seconds(session_start) > 60.0 * config.schedule.time_limit_min;
+      if (group) {
+        // The group's gradient, loss and pairs, and one decision to stop, shared by every rank.
+        AllReduceGradients(*group, *net);
+        torch::Tensor totals = torch::tensor({loss, step_pairs, out_of_time ? 1.0 : 0.0,
+                                              std::isfinite(loss) ? 0.0 : 1.0}, torch::kFloat64);
+        group->AllReduceSum({totals});
+        loss = totals[0].item<double>();
+        step_pairs = totals[1].item<double>();
+        out_of_time = totals[2].item<double>() > 0;
+        if (totals[3].item<double>() > 0 || !std::isfinite(loss))
+          stop("the loss of the group is not finite (" + std::to_string(loss) + "); lower --lr?");
+      }
+      optimizer->step();
       const double dt = Seconds(step_start);
       train_seconds += dt;
-      pairs += step_pairs;
+      pairs += static_cast<std::int64_t>(step_pairs);
       state.elapsed_s += dt;
       ++state.step;
       const double rate = static_cast<double>(pairs) / std::max(1e-9, train_seconds);
-      if (state.step % config.schedule.log_every == 0)
-        log.Write({{"type", "step"},
-                   {"step", state.step},
-                   {"epoch", static_cast<double>(state.step) / static_cast<double>(summary.steps_per_epoch)},
-                   {"loss", loss},
-                   {"pairs", step_pairs},
-                   {"step_s", dt},
-                   {"pairs_per_s", rate},
-                   {"elapsed_s", state.elapsed_s}});
+      if (log && state.step % config.schedule.log_every == 0)
+        log->Write({{"type", "step"},
+                    {"step", state.step},
+                    {"epoch", static_cast<double>(state.step) / static_cast<double>(summary.steps_per_epoch)},
+                    {"loss", loss},
+                    {"pairs", static_cast<std::int64_t>(step_pairs)},
+                    {"step_s", dt},
+                    {"pairs_per_s", rate},
+                    {"elapsed_s", state.elapsed_s}});
       std::ostringstream status;
       status << std::fixed << std::setprecision(4) << "loss " << loss << std::setprecision(1) << " | " << rate
              << " pairs/s | epoch " << (state.step - 1) / summary.steps_per_epoch + 1;
       bar.Advance(1, status.str());
       const bool epoch_end = state.step % summary.steps_per_epoch == 0;
-      const bool out_of_time = config.schedule.time_limit_min > 0 &&
-                               Seconds(session_start) > 60.0 * config.schedule.time_limit_min;
       const bool val_due = config.schedule.val_every > 0 ? state.step % config.schedule.val_every == 0 : epoch_end;
       if (val_due && !val.empty() && state.step < summary.total_steps) {
-        validate(false);
+        if (root) validate(false);
+        if (group) group->WaitForRoot("validated/" + std::to_string(state.step));
       }
-      if (epoch_end || out_of_time || state.step % config.schedule.checkpoint_every == 0 ||
-          state.step == summary.total_steps)
+      if (root && (epoch_end || out_of_time || state.step % config.schedule.checkpoint_every == 0 ||
+                   state.step == summary.total_steps))
         save_checkpoint();
       if (out_of_time) {
         summary.stopped_by_time_limit = true;
@@ -290,12 +440,14 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
   summary.seconds_per_epoch = summary.steps_done > 0 ? train_seconds / static_cast<double>(summary.steps_done) *
                                                            static_cast<double>(summary.steps_per_epoch)
                                                      : 0.0;
+  if (options.on_finish) options.on_finish(*net);
+  if (!root) return summary;  // rank 0 validates and writes the model
 
   // Final validation, the posterior temperature (maximum likelihood on held-out frames), model file.
   if (options.final_validation && !val.empty()) {
     summary.final_validation = validate(true);
     summary.temperature = FitTemperatureMl(summary.final_validation.outcomes);
-    log.Write({{"type", "temperature"}, {"step", state.step}, {"temperature", summary.temperature}});
+    log->Write({{"type", "temperature"}, {"step", state.step}, {"temperature", summary.temperature}});
   }
   net->mutable_spec().temperature = summary.temperature;
   net->mutable_spec().info = {{"trained_steps", state.step},
@@ -304,10 +456,11 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
                               {"command", options.command_line},
                               {"config", state.config},
                               {"validation", ReportJson(summary.final_validation)}};
+  if (state.extra.contains("init_from")) net->mutable_spec().info["init_from"] = state.extra["init_from"];
   summary.model_path = (fs::path(config.out_dir) / "model.ecml").string();
   model::SaveModelFile(summary.model_path, *net);
   save_checkpoint();
-  log.Write({{"type", "end"},
+  log->Write({{"type", "end"},
              {"step", state.step},
              {"session_train_s", summary.seconds},
              {"pairs_per_s", summary.pairs_per_second},

@@ -10,6 +10,7 @@
 
 #include "ecml/model/energy_net.h"
 #include "ecml/model/model_spec.h"
+#include "ecml/train/distributed.h"
 #include "ecml/train/train_config.h"
 #include "ecml/train/validation.h"
 
@@ -17,12 +18,24 @@ namespace ecml::train {
 
 struct TrainRunOptions {
   bool resume = false;         ///< continue from the newest OUT/ckpt_*.ckpt
+  /// Warm start (when not resuming): a model file whose weights and normalisation the new run
+  /// starts from, with a fresh optimiser at step 0. Its architecture and input (tile, resolution,
+  /// BEV channels and heights) must be the config's. Training then accumulates across sessions
+  /// from a shipped model.ecml even where only its checkpoint of an earlier step was kept.
+  std::string init_from;
   bool progress = true;        ///< progress bar on stderr
   bool final_validation = true;  ///< validate + fit the temperature after the last step
   std::string command_line;    ///< recorded in the model spec's info
   /// Fault injection for tests: called with each step's mean loss before the optimiser step (it
   /// may change it, e.g. to NaN, to exercise the non-finite-loss stop).
   std::function<void(std::int64_t step, double& loss)> loss_hook;
+  /// Data-parallel group (torchrun's conventions): every rank makes its shard of each step's
+  /// batch, gradients are summed over the group, rank 0 alone validates and writes the output
+  /// folder. A group trains the same trajectory as one process with the same config, whatever
+  /// its size (so a group may resume with another size).
+  DistOptions dist;
+  /// Called by every rank with its final weights (tests compare the ranks).
+  std::function<void(model::EnergyNet& net)> on_finish;
 };
 
 struct TrainSummary {
@@ -34,7 +47,8 @@ struct TrainSummary {
   int train_frames = 0, val_frames = 0;
   ValidationReport final_validation;
   double temperature = 1.0;
-  std::string model_path;      ///< OUT/model.ecml
+  std::string model_path;      ///< OUT/model.ecml (rank 0 only)
+  int rank = 0, world_size = 1;
 };
 
 /// The spec of a new model for `config` (no normalisation yet).
