@@ -32,7 +32,8 @@
 # RUN (default out/heldout-run-MODEL), MODEL_FILE (evaluated model: RUN/model.ecml after training,
 # else models/MODEL.ecml), VAL_SEARCH (two-stage; exhaustive for siamese; cascade with PROPOSAL_MODEL, a
 # dense .ecml that proposes for MODEL_FILE), RESUME_CKPT (TRAIN=1: continue from this checkpoint when RUN has
-# none, e.g. models/siamese.ckpt), DATA_ONLY (1: only write the data), TRAIN_SENSOR (fixed | random, default fixed), WAYPOINTS (default 30), BF16 (bf16 search, default true), THREADS
+# none, e.g. models/siamese.ckpt), INIT_FROM (TRAIN=1: else start from this model file's weights with a fresh
+# optimiser, e.g. models/siamese.ecml when its checkpoint is of an earlier step), DATA_ONLY (1: only write the data), TRAIN_SENSOR (fixed | random, default fixed), WAYPOINTS (default 30), BF16 (bf16 search, default true), THREADS
 # (default 2), OUT (default out/heldout-MODEL), PLACES (default "autzen-test industrial-test
 # suburb-test").
 # Cost on the 2-core CPU: test data about 2 min, training data about 2 min (TRAIN=1 only);
@@ -176,6 +177,11 @@ if [ "$TRAIN" = 1 ]; then
     cp "$RESUME_CKPT" "$RUN/ckpt_00000000.ckpt"
   fi
   ls "$RUN"/ckpt_*.ckpt >/dev/null 2>&1 && RESUME=(--resume)
+  # ... or from a kept model file (INIT_FROM=models/MODEL.ecml: its weights, a fresh optimiser).
+  if [ -n "${INIT_FROM:-}" ] && [ ${#RESUME[@]} = 0 ]; then
+    [ -f "$INIT_FROM" ] || { echo "error: INIT_FROM=$INIT_FROM not found"; exit 1; }
+    RESUME=(--init-from "$INIT_FROM")
+  fi
   log "train $MODEL into $RUN for $TIME_LIMIT_MIN min (${CONFIG_ARGS[*]:-default config} ${RESUME[*]:-})"
   run "$ECML" train "${CONFIG_ARGS[@]}" "${TRAIN_DATA[@]}" --out "$RUN" --model "$MODEL" --threads "$THREADS" \
     --time-limit-min "$TIME_LIMIT_MIN" "${RESUME[@]}" --no-progress

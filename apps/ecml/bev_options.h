@@ -7,12 +7,13 @@
 #include <vector>
 
 #include "ecml/bev/bev_renderer.h"
+#include "ecml/core/defaults.h"
 
 namespace ecml::app {
 
 struct BevFlags {
-  int size_px = 64;
-  double mpp = 1.83;
+  int size_px = kDefaultTilePx;
+  double mpp = kDefaultMpp;
   std::vector<std::string> channels{"occupancy"};
   std::string height_reference = "sensor";
   double min_height_m = 0.0;

@@ -142,9 +142,9 @@ json PoseJson(const search::PlacedPose& p) {
   return j;
 }
 
-/// The contract of issue 5: x_px, y_px (MAP's own grid), easting, northing, crs, lat, lon,
-/// heading_deg, energy, confidence, covariance_m2, heading_std_deg, entropy, hypotheses,
-/// pairs_scored, seconds (and error_m with a truth).
+/// The JSON contract, field by field with units in the README ("ecml localize --json"): x_px,
+/// y_px (MAP's own grid), easting, northing, crs, lat, lon, heading_deg, energy, confidence,
+/// covariance_m2, heading_std_deg, entropy, hypotheses, pairs_scored, seconds (and error_m).
 json ReportJson(const geo::SatelliteMap& map, const search::SearchResult& r, const search::Posterior& post,
                 const std::optional<double>& error_m, double confidence) {
   json j = PoseJson(search::PlacePose(map, r.best.x_px, r.best.y_px, RadToDeg(r.best.heading_rad)));

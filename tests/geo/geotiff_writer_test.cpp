@@ -110,6 +110,17 @@ TEST(GeoTiffWriter, ByteAndUInt16ScaleUnitRange) {
   }
 }
 
+TEST(GeoTiffWriter, RawUInt16KeepsCounts) {
+  testing::TempDir dir;
+  Image counts(1, 1, 6);
+  counts.data = {0.0f, 7.0f, 12.6f, 70000.0f, -3.0f, std::nanf("")};
+  const std::string path = dir.file("density.tif");
+  WriteGeoTiff(path, counts, GeoTransform::NorthUp(10, 20, 1.83), "EPSG:32610", GeoTiffType::kUInt16Raw);
+  const ReadBack r = Read(path);
+  EXPECT_EQ(r.type, GDT_UInt16);
+  EXPECT_EQ(r.planes[0], (std::vector<double>{0, 7, 13, 65535, 0, 0}));
+}
+
 TEST(GeoTiffWriter, FourByteBandsAreRgba) {
   ecml::testing::TempDir dir;
   const std::string path = dir.file("rgba.tif");

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <set>
 #include <sstream>
 
 #include "ecml/geo/geotiff_writer.h"
@@ -150,6 +151,40 @@ TEST_F(LocalizeCli, JsonReportHasTheContractFieldsInConsistentFrames) {
   EXPECT_LE(mass, 1.0 + 1e-6);
   EXPECT_EQ(PngSize(heat), std::make_pair(48, 48));
   EXPECT_EQ(PngSize(overlay), std::make_pair(48, 48));
+}
+
+/// The backticked names in the first column of the README's `ecml localize --json` table.
+std::set<std::string> ReadmeContractFields() {
+  std::ifstream in(std::string(ECML_SOURCE_DIR) + "/README.md");
+  std::string line;
+  bool inside = false;
+  std::set<std::string> fields;
+  while (std::getline(in, line)) {
+    if (line.rfind("## ", 0) == 0) inside = line.find("ecml localize --json") != std::string::npos;
+    if (!inside || line.rfind("| `", 0) != 0) continue;
+    const std::string first = line.substr(1, line.find('|', 1) - 1);
+    for (std::size_t a = first.find('`'); a != std::string::npos;) {
+      const std::size_t b = first.find('`', a + 1);
+      if (b == std::string::npos) break;
+      fields.insert(first.substr(a + 1, b - a - 1));
+      a = first.find('`', b + 1);
+    }
+  }
+  return fields;
+}
+
+TEST_F(LocalizeCli, JsonFieldsAreExactlyTheReadmesContract) {
+  const std::set<std::string> documented = ReadmeContractFields();
+  ASSERT_GE(documented.size(), 20u) << "the README's contract table was not found";
+  // The default cascade with a truth on a georeferenced map writes every documented field.
+  const double te = kEast0 + 24.5 * kMpp, tn = kNorth0 - 20.0 * kMpp;
+  const Outcome o = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + common_ + "--json --proposals 2 --truth " +
+                                   std::to_string(te) + "," + std::to_string(tn));
+  ASSERT_EQ(o.rc, 0) << o.err;
+  const json j = json::parse(o.out);
+  for (const std::string& field : documented) EXPECT_TRUE(j.contains(field)) << field << " missing in " << o.out;
+  for (const auto& [key, value] : j.items())
+    EXPECT_TRUE(documented.count(key)) << key << " is written but not in the README's contract table";
 }
 
 TEST_F(LocalizeCli, AFixFromAFewPointsIsUnreliableAndRequireReliableMakesItExitThree) {

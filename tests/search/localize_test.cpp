@@ -8,6 +8,7 @@
 
 #include "ecml/core/error.h"
 #include "ecml/model/energy_net.h"
+#include "ecml/model/image_tensor.h"
 #include "ecml/search/placed_pose.h"
 #include "ecml/search/posterior.h"
 
@@ -154,8 +155,8 @@ TEST(Localize, EnergyNetWindowEnergiesEqualItsScoreOnCroppedTiles) {
   EXPECT_GT(*std::max_element(e.begin(), e.end()) - *std::min_element(e.begin(), e.end()), 1e-3);
   torch::NoGradGuard no_grad;
   for (std::size_t i = 0; i < poses.size(); ++i) {
-    const auto bev = ImageToTensor(renderer.Render(scan, DegToRad(poses[i].heading_deg))).unsqueeze(0);
-    const auto tile = ImageToTensor(map.Crop(poses[i].x_px, poses[i].y_px, 64)).unsqueeze(0);
+    const auto bev = model::ImageToTensor(renderer.Render(scan, DegToRad(poses[i].heading_deg))).unsqueeze(0);
+    const auto tile = model::ImageToTensor(map.Crop(poses[i].x_px, poses[i].y_px, 64)).unsqueeze(0);
     EXPECT_NEAR(e[i], -net->Score(bev, tile).item<float>(), 1e-4) << "pose " << i;
   }
 }

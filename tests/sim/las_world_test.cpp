@@ -10,6 +10,7 @@
 #include <fstream>
 #include <vector>
 
+#include "ecml/geo/geotiff_writer.h"
 #include "ecml/sim/raster_io.h"
 #include "ecml/sim/raster_world.h"
 #include "sim_worlds.h"
@@ -72,7 +73,7 @@ TEST(LasWorld, RasterizesASurveyOntoTheOrthophotoGrid) {
   // Orthophoto: 200 x 200 cells at 0.5 m, EPSG:32610, north-west corner (490000, 4879100).
   World ortho = testing::FlatWorld(200, 200);
   ortho.transform = geo::GeoTransform{{490000.0, 0.5, 0, 4879100.0, 0, -0.5}};
-  WriteRaster(tmp.file("ortho.tif"), ortho.rgb, ortho.transform, "EPSG:32610", RasterType::kByte);
+  geo::WriteGeoTiff(tmp.file("ortho.tif"), ortho.rgb, ortho.transform, "EPSG:32610", geo::GeoTiffType::kByte);
   // Survey: ground at 100 m every 0.25 m over 60 x 60 m, a 10 x 10 m roof at 108 m.
   std::vector<LasPoint> pts;
   for (double y = 4879020.125; y < 4879080; y += 0.25)
@@ -111,7 +112,7 @@ TEST(LasWorld, RasterizesASurveyOntoTheOrthophotoGrid) {
 TEST(LasWorld, NoOverlapIsAnError) {
   ecml::testing::TempDir tmp;
   World ortho = testing::FlatWorld(50, 50);
-  WriteRaster(tmp.file("ortho.tif"), ortho.rgb, ortho.transform, "EPSG:32610", RasterType::kByte);
+  geo::WriteGeoTiff(tmp.file("ortho.tif"), ortho.rgb, ortho.transform, "EPSG:32610", geo::GeoTiffType::kByte);
   WriteLas(tmp.file("far.las"), {{500000, 4800000, 1, 1}, {500010, 4800010, 2, 1}}, 32610);
   LasRasterOptions o;
   o.verbose = false;

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "ecml/geo/geotiff_writer.h"
 #include "ecml/sim/lidar_raycaster.h"
 #include "ecml/sim/raster_io.h"
 #include "ecml/sim/route_planner.h"
@@ -146,7 +147,7 @@ TEST(RasterWorld, MissingOrMismatchedFilesAreNamed) {
   ecml::testing::TempDir tmp;
   WriteFolder(tmp.path().string());
   const World other = testing::FlatWorld(60, 80);
-  WriteRaster(tmp.file("dtm.tif"), other.dtm, other.transform, other.crs_wkt, RasterType::kFloat32);
+  geo::WriteGeoTiff(tmp.file("dtm.tif"), other.dtm, other.transform, other.crs_wkt, geo::GeoTiffType::kFloat32);
   try {
     LoadRasterWorld(tmp.path().string());
     FAIL() << "no error";

@@ -12,6 +12,7 @@
 #include "ecml/core/error.h"
 #include "ecml/core/pose.h"
 #include "ecml/io/point_cloud_reader.h"
+#include "ecml/model/image_tensor.h"
 #include "ecml/model/model_spec.h"
 #include "ecml/search/localize.h"
 #include "ecml/sim/procedural_world.h"
@@ -156,8 +157,8 @@ TEST_F(ValidationTest, ReportIsConsistentAndTruthScoresAreTheModelsScoreOfTheTru
     const auto& map = *data.maps[static_cast<std::size_t>(f.map_index)];
     torch::NoGradGuard no_grad;
     net->train(false);
-    const auto lidar = search::ImageToTensor(renderer.Render(io::ReadPointCloud(f.scan_path), f.yaw_rad)).unsqueeze(0);
-    const auto tile = search::ImageToTensor(map.Crop(f.cx, f.cy, d)).unsqueeze(0);
+    const auto lidar = model::ImageToTensor(renderer.Render(io::ReadPointCloud(f.scan_path), f.yaw_rad)).unsqueeze(0);
+    const auto tile = model::ImageToTensor(map.Crop(f.cx, f.cy, d)).unsqueeze(0);
     const float direct = net->Score(lidar, tile).item<float>();
     EXPECT_NEAR(o.truth_heading_scores[static_cast<std::size_t>(o.truth_index)], direct, 1e-4f * (1 + std::abs(direct)))
         << "frame " << i;

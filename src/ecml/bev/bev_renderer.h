@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "ecml/core/defaults.h"
 #include "ecml/core/image.h"
 #include "ecml/core/point_cloud.h"
 
@@ -30,8 +31,8 @@ HeightReference ParseHeightReference(const std::string& name);
 std::string HeightReferenceName(HeightReference reference);
 
 struct BevOptions {
-  int size_px = 64;                 ///< d: output is d x d
-  double mpp = 1.83;                ///< metres per BEV pixel (must equal the map's)
+  int size_px = kDefaultTilePx;     ///< d: output is d x d
+  double mpp = kDefaultMpp;         ///< metres per BEV pixel (must equal the map's)
   std::vector<BevChannel> channels{BevChannel::kOccupancy};
   HeightReference height_reference = HeightReference::kSensor;
   double min_height_m = 0.0;        ///< keep points strictly above this height

@@ -21,6 +21,7 @@
 #include "ecml/eval/sweeps.h"
 #include "ecml/io/image_io.h"
 #include "ecml/io/point_cloud_reader.h"
+#include "ecml/model/image_tensor.h"
 #include "ecml/search/figures.h"
 #include "ecml/search/localize.h"
 #include "ecml/search/posterior.h"
@@ -171,7 +172,7 @@ WaypointResult EvaluateWaypoint(Method& method, const train::TrainingData& data,
   r.confidence = a.confidence;
   r.pairs = static_cast<long long>(a.result.pairs_scored);
   torch::Tensor expected, truth;
-  if (ExpectedAndTrueTiles(a, search::ImageToTensor(map_rgb), protocol.tile_px, w.frame.cx - w.x0,
+  if (ExpectedAndTrueTiles(a, model::ImageToTensor(map_rgb), protocol.tile_px, w.frame.cx - w.x0,
                            w.frame.cy - w.y0, &expected, &truth)) {
     r.ssim = train::Ssim(expected, truth);
     r.psnr_db = train::Psnr(expected, truth);

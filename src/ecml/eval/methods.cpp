@@ -6,6 +6,7 @@
 #include "ecml/core/error.h"
 #include "ecml/core/pose.h"
 #include "ecml/model/canny_energy.h"
+#include "ecml/model/image_tensor.h"
 #include "ecml/model/model_file.h"
 #include "ecml/model/model_spec.h"
 #include "ecml/search/localize.h"
@@ -61,7 +62,7 @@ class ModelMethod final : public Method {
 
   Answer Localize(const Query& q) override {
     torch::NoGradGuard no_grad;
-    const torch::Tensor rgb = search::ImageToTensor(q.map_rgb);
+    const torch::Tensor rgb = model::ImageToTensor(q.map_rgb);
     search::ModelPoseEnergy energy(*net_, renderer_, q.cloud, rgb, options_.batch);
     const auto energy_fn = [&energy](const std::vector<search::GridPose>& p) { return energy(p); };
     Answer a;
@@ -113,7 +114,7 @@ class CannyMethod final : public Method {
            (options_.search == "two-stage" ? "two-stage" : "exhaustive") + " search)";
   }
   Answer Localize(const Query& q) override {
-    search::ModelPoseEnergy energy(energy_, renderer_, q.cloud, search::ImageToTensor(q.map_rgb), options_.batch);
+    search::ModelPoseEnergy energy(energy_, renderer_, q.cloud, model::ImageToTensor(q.map_rgb), options_.batch);
     // Dense, so exhaustive by default; the two-stage search when asked (its speed/accuracy sweep).
     const search::SearchMethod method =
         options_.search == "two-stage" ? search::SearchMethod::kTwoStage : search::SearchMethod::kExhaustive;

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "ecml/core/defaults.h"
 #include "ecml/core/image.h"
 #include "ecml/core/point_cloud.h"
 #include "ecml/search/cascade.h"
@@ -49,8 +50,8 @@ struct MethodOptions {
   int stride_px = 3, stride_deg = 2, top_k = 10;  ///< two-stage (paper: m = 3, n = 2, k = 10)
   int batch = 64;                  ///< poses per model batch
   bool bf16 = false;               ///< bf16 inference of model methods
-  int tile_px = 64;                ///< the protocol's tile (models must match it)
-  double mpp = 1.83;
+  int tile_px = kDefaultTilePx;    ///< the protocol's tile (models must match it)
+  double mpp = kDefaultMpp;
   std::string proposal_model;      ///< cascade: the dense model that proposes
   search::CascadeOptions cascade;
 };

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "ecml/core/defaults.h"
 #include "ecml/core/image.h"
 #include "ecml/search/pose_grid.h"
 #include "ecml/train/dataset.h"
@@ -18,8 +19,8 @@ struct EvalProtocol {
   int map_px = 192;               ///< side of the cropped search map (351 m at 1.83 m/px)
   double heading_noise_deg = 10;  ///< compass prior error, uniform in +-this; searched +-this at 1 deg
   std::uint64_t seed = 1;         ///< crops and priors
-  int tile_px = 64;               ///< the tile (and BEV) side all methods use
-  double mpp = 1.83;              ///< metres per pixel
+  int tile_px = kDefaultTilePx;   ///< the tile (and BEV) side all methods use
+  double mpp = kDefaultMpp;       ///< metres per pixel
 };
 
 /// One query of the protocol.

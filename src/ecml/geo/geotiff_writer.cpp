@@ -19,7 +19,8 @@ namespace {
 GDALDataType ToGdal(GeoTiffType type) {
   switch (type) {
     case GeoTiffType::kByte: return GDT_Byte;
-    case GeoTiffType::kUInt16: return GDT_UInt16;
+    case GeoTiffType::kUInt16:
+    case GeoTiffType::kUInt16Raw: return GDT_UInt16;
     case GeoTiffType::kFloat32: return GDT_Float32;
   }
   return GDT_Float32;
@@ -31,6 +32,10 @@ std::vector<float> ConvertPlane(const Image& image, int c, GeoTiffType type) {
   const std::size_t n = static_cast<std::size_t>(image.width) * static_cast<std::size_t>(image.height);
   std::vector<float> out(src, src + n);
   if (type == GeoTiffType::kFloat32) return out;
+  if (type == GeoTiffType::kUInt16Raw) {
+    for (float& v : out) v = std::isfinite(v) ? std::round(std::clamp(v, 0.0f, 65535.0f)) : 0.0f;
+    return out;
+  }
   const float max = type == GeoTiffType::kByte ? 255.0f : 65535.0f;
   for (float& v : out) v = std::isfinite(v) ? std::round(std::clamp(v, 0.0f, 1.0f) * max) : 0.0f;
   return out;

@@ -11,6 +11,7 @@ namespace ecml::geo {
 enum class GeoTiffType {
   kByte,     ///< values in [0, 1] scaled to 0..255 (clamped, rounded)
   kUInt16,   ///< values in [0, 1] scaled to 0..65535 (clamped, rounded)
+  kUInt16Raw,  ///< counts written as they are (rounded, clamped to 0..65535), e.g. a point density
   kFloat32,  ///< values written as they are
 };
 

@@ -6,6 +6,7 @@
 #include <optional>
 #include <string>
 
+#include "ecml/core/defaults.h"
 #include "ecml/core/image.h"
 #include "ecml/core/pose.h"
 #include "ecml/geo/geo_transform.h"
@@ -13,7 +14,7 @@
 namespace ecml::geo {
 
 struct MapLoadOptions {
-  double mpp = 1.83;                 ///< working resolution, metres per pixel
+  double mpp = kDefaultMpp;          ///< working resolution, metres per pixel
   std::optional<double> source_mpp;  ///< --map-mpp: metres per pixel of a plain image (no CRS; a world
                                      ///< file without CRS is then ignored); unused when georeferenced
   bool progress = true;              ///< show a progress bar while warping large rasters
@@ -77,7 +78,7 @@ class SatelliteMap {
  private:
   struct Projections;  // PROJ/OGR transforms (created once per map, shared by copies)
   Image rgb_;
-  double mpp_ = 1.83;
+  double mpp_ = kDefaultMpp;
   GeoTransform transform_;
   std::string crs_wkt_;
   std::string source_path_;

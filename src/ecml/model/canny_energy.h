@@ -7,12 +7,13 @@
 /// (OpenCV matchTemplate), so it plugs into the same search code as the learned models.
 #include <torch/torch.h>
 
+#include "ecml/core/defaults.h"
 #include "ecml/model/energy_model.h"
 
 namespace ecml::model {
 
 struct CannyEnergyOptions {
-  int tile_px = 64;            ///< d: BEV and tile side
+  int tile_px = kDefaultTilePx; ///< d: BEV and tile side
   double blur_sigma_px = 1.0;  ///< Gaussian smoothing of the images before Canny and of the edges after
   double low_ratio = 0.66;     ///< Canny thresholds: ratio x the median grey level of the image...
   double high_ratio = 1.33;    ///< ... (the common automatic choice); BEVs use fixed 0.2 / 0.5

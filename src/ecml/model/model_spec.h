@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "ecml/bev/bev_renderer.h"
+#include "ecml/core/defaults.h"
 
 namespace ecml::model {
 
@@ -21,8 +22,8 @@ inline constexpr std::int64_t kMaxDepth = 64;
 struct ModelSpec {
   std::string arch = "ecml-ct";  ///< "ecml-ct" (= cct-2/3x2), "cct-4", "cct-7", ..., "ecml-cnn", "classifier", "siamese"
   nlohmann::json arch_options = nlohmann::json::object();  ///< overrides of the arch's options
-  int tile_px = 64;              ///< d: BEV and satellite tiles are d x d
-  double mpp = 1.83;             ///< metres per pixel of both
+  int tile_px = kDefaultTilePx;  ///< d: BEV and satellite tiles are d x d
+  double mpp = kDefaultMpp;      ///< metres per pixel of both
   std::vector<std::string> bev_channels{"occupancy"};  ///< occupancy, max_height, intensity, density
   std::string height_reference = "sensor";             ///< "sensor" (paper: z > 0) or "ground"
   double min_height_m = 0.0;     ///< BEV keeps points strictly above this height

@@ -5,15 +5,10 @@
 #include <cmath>
 
 #include "ecml/core/error.h"
+#include "ecml/model/image_tensor.h"
 #include "ecml/search/pose_grid.h"
 
 namespace ecml::search {
-
-torch::Tensor ImageToTensor(const Image& image) {
-  return torch::from_blob(const_cast<float*>(image.data.data()),
-                          {image.channels, image.height, image.width}, torch::kFloat32)
-      .clone();
-}
 
 namespace {
 
@@ -23,7 +18,7 @@ torch::Tensor RgbAtRendererResolution(const geo::SatelliteMap& map, const bev::B
   if (std::abs(map.mpp() - mpp) > 1e-6 * mpp)
     Fail("map ", map.source_path().empty() ? std::string("(in memory)") : map.source_path(), ": ",
          map.mpp(), " m/px, but the model works at ", mpp, " m/px");
-  return ImageToTensor(map.rgb());
+  return model::ImageToTensor(map.rgb());
 }
 
 }  // namespace
@@ -68,7 +63,7 @@ const torch::Tensor& ModelPoseEnergy::Bev(double heading_deg) {
   auto it = bevs_.find(heading_deg);
   if (it == bevs_.end())
     it = bevs_.emplace(heading_deg,
-                       ImageToTensor(renderer_.Render(cloud_, DegToRad(heading_deg))).to(model_.device()))
+                       model::ImageToTensor(renderer_.Render(cloud_, DegToRad(heading_deg))).to(model_.device()))
              .first;
   return it->second;
 }

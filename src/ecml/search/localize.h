@@ -71,7 +71,4 @@ CascadeResult LocalizeCascade(model::EnergyModel& proposal, const bev::BevRender
                               const PointCloud& cloud, const geo::SatelliteMap& map, const SearchOptions& options,
                               const CascadeOptions& cascade);
 
-/// An Image (C x H x W floats) as a tensor [C, H, W] (a copy).
-torch::Tensor ImageToTensor(const Image& image);
-
 }  // namespace ecml::search

@@ -1,14 +1,12 @@
 #pragma once
-/// GeoTIFF input/output of the simulator's rasters through GDAL (float32 surfaces, uint16
-/// density, 8-bit RGB images), always on the same north-up grid.
+/// GeoTIFF input of the simulator's rasters through GDAL (float32 surfaces, uint16 density,
+/// 8-bit RGB images), always on the same north-up grid; geo::WriteGeoTiff writes them.
 #include <string>
 
 #include "ecml/core/image.h"
 #include "ecml/geo/geo_transform.h"
 
 namespace ecml::sim {
-
-enum class RasterType { kByte, kUInt16, kFloat32 };
 
 /// A raster read from disk: its bands as an Image (raw values, bytes not rescaled), its grid and CRS.
 struct Raster {
@@ -27,9 +25,5 @@ struct RasterWindow {
 Raster ReadRaster(const std::string& path, const RasterWindow& window = {});
 /// Size, grid and CRS of `path` without reading pixels.
 Raster ReadRasterInfo(const std::string& path);
-
-/// Writes `image` as a tiled, deflate-compressed GeoTIFF. kByte maps [0, 1] to 0..255.
-void WriteRaster(const std::string& path, const Image& image, const geo::GeoTransform& transform,
-                 const std::string& crs_wkt, RasterType type);
 
 }  // namespace ecml::sim

@@ -122,7 +122,8 @@ void WriteWorldRasters(const World& world, const std::string& dir, const std::st
   }
   // Density is a count per cell (uint16 as it is, not scaled from [0, 1]).
   if (!world.density.empty())
-    WriteRaster((root / "density.tif").string(), world.density, world.transform, world.crs_wkt, RasterType::kUInt16);
+    geo::WriteGeoTiff((root / "density.tif").string(), world.density, world.transform, world.crs_wkt,
+                      GeoTiffType::kUInt16Raw);
 }
 
 }  // namespace ecml::sim

@@ -8,12 +8,13 @@
 #include <random>
 #include <vector>
 
+#include "ecml/core/defaults.h"
 #include "ecml/geo/satellite_map.h"
 
 namespace ecml::train {
 
 struct CandidateOptions {
-  int tile_px = 64;                 ///< d
+  int tile_px = kDefaultTilePx;     ///< d
   int dense_radius_px = 16;         ///< r
   int random = 330;                 ///< random distant tiles
   int random_min_distance_px = 32;  ///< Chebyshev distance of a random tile centre from the truth, at least

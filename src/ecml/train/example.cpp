@@ -7,6 +7,7 @@
 
 #include "ecml/core/error.h"
 #include "ecml/core/pose.h"
+#include "ecml/model/image_tensor.h"
 #include "ecml/train/augment.h"
 
 namespace ecml::train {
@@ -19,12 +20,6 @@ std::uint64_t MixSeed(std::uint64_t seed, std::uint64_t a, std::uint64_t b) {
     return x ^ (x >> 31);
   };
   return splitmix(splitmix(splitmix(seed) ^ a) ^ (b * 0xD6E8FEB86659FD93ull));
-}
-
-torch::Tensor ImageToTensor(const Image& image) {
-  return torch::from_blob(const_cast<float*>(image.data.data()), {image.channels, image.height, image.width},
-                          torch::kFloat32)
-      .clone();
 }
 
 torch::Tensor Example::true_tile() const {
@@ -98,12 +93,12 @@ Example ExampleFactory::MakeExample(const TrainFrame& frame, std::mt19937_64& rn
   Example ex;
   ex.dense_radius_px = set.dense_radius_px;
   ex.scan_path = frame.scan_path;
-  ex.lidar = transform.Apply(ImageToTensor(RenderFrameBev(frame, renderer_, DegToRad(noise))));
-  torch::Tensor window = ImageToTensor(map.Crop(set.truth_cx, set.truth_cy, set.window_px));
+  ex.lidar = transform.Apply(model::ImageToTensor(RenderFrameBev(frame, renderer_, DegToRad(noise))));
+  torch::Tensor window = model::ImageToTensor(map.Crop(set.truth_cx, set.truth_cy, set.window_px));
   const int d = config_.model.tile_px;
   std::vector<torch::Tensor> tiles;
   tiles.reserve(set.random.size());
-  for (const auto& c : set.random) tiles.push_back(ImageToTensor(map.Crop(c.cx, c.cy, d)));
+  for (const auto& c : set.random) tiles.push_back(model::ImageToTensor(map.Crop(c.cx, c.cy, d)));
   torch::Tensor random = tiles.empty() ? torch::zeros({0, 3, d, d}) : torch::stack(tiles);
   const double pivot = window.mean().item<double>();
   ex.window = transform.Apply(jitter.Apply(window, pivot));

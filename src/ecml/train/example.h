@@ -35,9 +35,6 @@ struct Batch {
   int global_examples = 0;        ///< examples of the whole step, all shards together
 };
 
-/// Image [C, H, W] -> float tensor [C, H, W] (a copy).
-torch::Tensor ImageToTensor(const Image& image);
-
 /// Builds the batches of a training run.
 class ExampleFactory {
  public:

@@ -8,6 +8,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "ecml/core/defaults.h"
+
 namespace ecml::train {
 
 /// One source of training frames: a KITTI raw drive and the georeferenced map it drives on.
@@ -30,8 +32,8 @@ struct TrainConfig {
   struct Model {
     std::string arch = "ecml-ct";    ///< ecml-ct | ecml-cnn | any arch CreateEnergyNet knows
     std::string arch_options = "{}"; ///< JSON object of architecture options (e.g. {"embed_dim": 32})
-    int tile_px = 64;                ///< d: BEV and tile side, pixels
-    double mpp = 1.83;               ///< metres per pixel of BEV and map
+    int tile_px = kDefaultTilePx;    ///< d: BEV and tile side, pixels
+    double mpp = kDefaultMpp;        ///< metres per pixel of BEV and map
     std::vector<std::string> bev_channels{"occupancy"};  ///< occupancy | max_height | intensity | density
     std::string height_reference = "sensor";  ///< sensor | ground
     double min_height_m = 0.0;       ///< points above this height are rendered

@@ -11,6 +11,7 @@
 #include "ecml/core/pose.h"
 #include "ecml/core/progress.h"
 #include "ecml/io/point_cloud_reader.h"
+#include "ecml/model/image_tensor.h"
 #include "ecml/model/model_spec.h"
 #include "ecml/search/localize.h"
 #include "ecml/search/posterior.h"
@@ -89,7 +90,7 @@ LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& d
                                             config.schedule.seed, index);
   const int m = crop.side_px;
   const double noise = crop.heading_noise_deg;
-  const torch::Tensor crop_rgb = search::ImageToTensor(map.Crop(crop.x0 + m / 2, crop.y0 + m / 2, m));
+  const torch::Tensor crop_rgb = model::ImageToTensor(map.Crop(crop.x0 + m / 2, crop.y0 + m / 2, m));
   const double yaw_deg = RadToDeg(frame.yaw_rad);
   search::HeadingRange headings;
   headings.prior_deg = yaw_deg + noise;

@@ -1,0 +1,12 @@
+#pragma once
+/// The paper's working constants, in one place: every default of a resolution or a tile size
+/// refers here, so that a change (or a reader of the code) meets them once.
+
+namespace ecml {
+
+/// Metres per pixel of the BEV and the satellite map (paper Sec. IV: 1.83 m/px).
+inline constexpr double kDefaultMpp = 1.83;
+/// Side of the BEV and of the satellite tile, pixels (paper: 64 x 64).
+inline constexpr int kDefaultTilePx = 64;
+
+}  // namespace ecml
