@@ -1,5 +1,6 @@
-// `ecml localize` end to end: real files (GeoTIFF map, KITTI .bin scan, .ecml model) written by
-// the test, the built CLI run on them, its JSON checked against the contract of issue 5.
+// `ecml localize` and `ecml bench` end to end: real files (GeoTIFF map, KITTI .bin scan, .ecml
+// model) written by the test, the built CLI run on them, its JSON checked against the README's
+// contract.
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -21,7 +22,7 @@
 #include "ecml/model/model_file.h"
 #include "testing.h"
 
-namespace ecml::search {
+namespace ecml::app {
 namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -409,4 +410,4 @@ TEST(BenchCli, JsonHasTheContractFieldsOnItsOwnScene) {
 }
 
 }  // namespace
-}  // namespace ecml::search
+}  // namespace ecml::app
