@@ -59,10 +59,28 @@ TEST(EnergyNet, NormalisationIsAppliedInsideScore) {
   auto expected = net->cct()->forward((x - mean) / stdev);
   EXPECT_TRUE(torch::allclose(net->Score(lidar, sat), expected, 1e-5, 1e-6));
   // Without statistics the input goes in unchanged, which scores differently.
-  net->mutable_spec().mean.clear();
-  net->mutable_spec().stdev.clear();
+  ModelSpec plain = net->spec();
+  plain.mean.clear();
+  plain.stdev.clear();
+  net->set_spec(plain, "test");
   EXPECT_TRUE(torch::allclose(net->Score(lidar, sat), net->cct()->forward(x), 1e-5, 1e-6));
   EXPECT_GT((net->Score(lidar, sat) - expected).abs().max().item<float>(), 1e-4f);
+  // A spec of another network, or an invalid one, is refused and the net keeps its own.
+  ModelSpec other = net->spec();
+  other.tile_px = 40;
+  try {
+    net->set_spec(other, "test spec");
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("test spec: describes another network than this one (tile_px: 64 vs 40)"),
+              std::string::npos)
+        << e.what();
+  }
+  ModelSpec cold = net->spec();
+  cold.temperature = 0;
+  EXPECT_THROW(net->set_spec(cold, "test spec"), Error);
+  EXPECT_EQ(net->spec().tile_px, 64);
+  EXPECT_EQ(net->spec().temperature, 1.0);
 }
 
 TEST(EnergyNet, ScoreIsDifferentiable) {
@@ -96,8 +114,11 @@ TEST(EnergyNet, ShiftInvariantParametersGetNoGradientFromASoftmax) {
       bool listed = false;
       for (const auto& q : invariant) listed = listed || q.is_same(p);
       const double g = p.grad().abs().max().item<double>();
-      if (listed) EXPECT_LT(g, 1e-12) << "a listed parameter of " << p.numel() << " values learns";
-      else if (p.numel() > 1) EXPECT_GT(g, 1e-9) << "an unlisted parameter of " << p.numel() << " values has no gradient";
+      if (listed) {
+        EXPECT_LT(g, 1e-12) << "a listed parameter of " << p.numel() << " values learns";
+      } else if (p.numel() > 1) {
+        EXPECT_GT(g, 1e-9) << "an unlisted parameter of " << p.numel() << " values has no gradient";
+      }
     }
   }
   EXPECT_TRUE(CreateEnergyNet(SpecWithStats("siamese"), torch::kCPU)->ShiftInvariantParameters(true).empty());

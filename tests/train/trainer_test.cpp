@@ -306,7 +306,7 @@ TEST_F(TrainerTest, InitFromStartsFromAModelFilesWeightsAndNormalisation) {
   } catch (const Error& e) {
     const std::string what = e.what();
     EXPECT_NE(what.find(first), std::string::npos) << what;
-    EXPECT_NE(what.find("tile_px is 32 but the config's is 40"), std::string::npos) << what;
+    EXPECT_NE(what.find("differ in tile_px: 32 vs 40"), std::string::npos) << what;
   }
 }
 

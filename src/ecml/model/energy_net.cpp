@@ -198,6 +198,13 @@ EnergyNet::EnergyNet(ModelSpec spec, torch::Device device) : spec_(std::move(spe
   max_chunk_ = DefaultChunk(device_);
 }
 
+void EnergyNet::set_spec(const ModelSpec& spec, const std::string& source) {
+  ValidateModelSpec(spec, source);
+  const std::string difference = NetworkDifference(spec_, spec);
+  if (!difference.empty()) Fail(source, ": describes another network than this one (", difference, ")");
+  spec_ = spec;
+}
+
 void EnergyNet::set_max_chunk(int pairs) {
   if (pairs < 1) Fail("max chunk ", pairs, ": must be >= 1 pair");
   max_chunk_ = pairs;

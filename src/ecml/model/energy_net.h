@@ -110,8 +110,10 @@ class EnergyNet : public EnergyModel {
   Precision precision() const { return precision_; }
 
   const ModelSpec& spec() const { return spec_; }
-  /// Changes to mean/stdev take effect at the next Score; arch/tile changes need a new net.
-  ModelSpec& mutable_spec() { return spec_; }
+  /// Replaces the spec (normalisation, temperature, info) after ValidateModelSpec; throws
+  /// ecml::Error naming `source` when it describes another network or input (NetworkDifference:
+  /// those need a new net). Takes effect at the next Score.
+  void set_spec(const ModelSpec& spec, const std::string& source);
 
   Cct cct() const { return cct_; }        ///< null unless a CCT
   CnnEnergy cnn() const { return cnn_; }  ///< null unless ECML-CNN

@@ -90,4 +90,19 @@ bev::BevOptions BevOptionsFor(const ModelSpec& s) {
   return o;
 }
 
+std::string NetworkDifference(const ModelSpec& a, const ModelSpec& b) {
+  const std::pair<const char*, std::pair<std::string, std::string>> fields[] = {
+      {"arch", {a.arch, b.arch}},
+      {"arch_options", {a.arch_options.dump(), b.arch_options.dump()}},
+      {"tile_px", {std::to_string(a.tile_px), std::to_string(b.tile_px)}},
+      {"mpp", {nlohmann::json(a.mpp).dump(), nlohmann::json(b.mpp).dump()}},
+      {"bev_channels", {nlohmann::json(a.bev_channels).dump(), nlohmann::json(b.bev_channels).dump()}},
+      {"height_reference", {a.height_reference, b.height_reference}},
+      {"min_height_m", {nlohmann::json(a.min_height_m).dump(), nlohmann::json(b.min_height_m).dump()}},
+  };
+  for (const auto& [name, values] : fields)
+    if (values.first != values.second) return std::string(name) + ": " + values.first + " vs " + values.second;
+  return "";
+}
+
 }  // namespace ecml::model

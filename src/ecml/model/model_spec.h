@@ -42,6 +42,10 @@ ModelSpec ModelSpecFromJson(const nlohmann::json& json, const std::string& sourc
 /// Checks names, sizes and values; throws ecml::Error naming `source`.
 void ValidateModelSpec(const ModelSpec& spec, const std::string& source = "model spec");
 
+/// "" when `a` and `b` describe the same network and input (architecture and its options, tile,
+/// resolution, BEV channels and heights), else the first difference, as "tile_px: 32 vs 40".
+std::string NetworkDifference(const ModelSpec& a, const ModelSpec& b);
+
 /// The BEV the model was trained on: size, resolution, channels, height threshold.
 bev::BevOptions BevOptionsFor(const ModelSpec& spec);
 

@@ -84,7 +84,7 @@ void RestoreCheckpoint(const LoadedCheckpoint& loaded, model::EnergyNet& net, to
                        const std::string& source) {
   model::DeserializeModule(net.module(), loaded.module_bytes, source, net.device());
   model::DeserializeOptimizer(optimizer, loaded.optimizer_bytes, source);
-  net.mutable_spec() = loaded.spec;
+  net.set_spec(loaded.spec, source);
   auto generator = at::detail::getDefaultCPUGenerator();
   const torch::Tensor current = generator.get_state();
   if (static_cast<std::size_t>(current.numel()) != loaded.rng_bytes.size())

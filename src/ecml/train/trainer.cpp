@@ -163,19 +163,10 @@ namespace {
 std::shared_ptr<model::EnergyNet> LoadInitModel(const std::string& path, const model::ModelSpec& want,
                                                 torch::Device device) {
   auto net = model::LoadModelFile(path, device);
-  const model::ModelSpec& have = net->spec();
-  auto differ = [&](const char* what, const std::string& a, const std::string& b) {
-    if (a != b)
-      Fail("train --init-from ", path, ": its ", what, " is ", a, " but the config's is ", b,
-           " (train with the model's settings, or without --init-from)");
-  };
-  differ("architecture", have.arch, want.arch);
-  differ("arch_options", have.arch_options.dump(), want.arch_options.dump());
-  differ("tile_px", std::to_string(have.tile_px), std::to_string(want.tile_px));
-  differ("mpp", std::to_string(have.mpp), std::to_string(want.mpp));
-  differ("bev_channels", nlohmann::json(have.bev_channels).dump(), nlohmann::json(want.bev_channels).dump());
-  differ("height_reference", have.height_reference, want.height_reference);
-  differ("min_height_m", std::to_string(have.min_height_m), std::to_string(want.min_height_m));
+  const std::string difference = model::NetworkDifference(net->spec(), want);
+  if (!difference.empty())
+    Fail("train --init-from ", path, ": the model file and the config differ in ", difference,
+         " (train with the model's settings, or without --init-from)");
   return net;
 }
 
@@ -449,14 +440,16 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
     summary.temperature = FitTemperatureMl(summary.final_validation.outcomes);
     log->Write({{"type", "temperature"}, {"step", state.step}, {"temperature", summary.temperature}});
   }
-  net->mutable_spec().temperature = summary.temperature;
-  net->mutable_spec().info = {{"trained_steps", state.step},
+  model::ModelSpec trained = net->spec();
+  trained.temperature = summary.temperature;
+  trained.info = {{"trained_steps", state.step},
                               {"train_frames", data.train.size()},
                               {"train_seconds", state.elapsed_s},
                               {"command", options.command_line},
                               {"config", state.config},
                               {"validation", ReportJson(summary.final_validation)}};
-  if (state.extra.contains("init_from")) net->mutable_spec().info["init_from"] = state.extra["init_from"];
+  if (state.extra.contains("init_from")) trained.info["init_from"] = state.extra["init_from"];
+  net->set_spec(trained, "the trained model");
   summary.model_path = (fs::path(config.out_dir) / "model.ecml").string();
   model::SaveModelFile(summary.model_path, *net);
   save_checkpoint();
