@@ -170,15 +170,19 @@ std::shared_ptr<model::EnergyNet> LoadInitModel(const std::string& path, const m
   return net;
 }
 
-/// Copies the parameters and buffers of `from` into `to` (same architecture).
+/// The parameters, then the buffers: everything a network's weights are.
+std::vector<torch::Tensor> WeightTensors(model::EnergyNet& net) {
+  std::vector<torch::Tensor> tensors = net.parameters();
+  for (const auto& b : net.module().buffers()) tensors.push_back(b);
+  return tensors;
+}
+
+/// Copies the weights of `from` into `to` (same architecture).
 void CopyWeights(model::EnergyNet& from, model::EnergyNet& to) {
   torch::NoGradGuard no_grad;
-  const auto a = from.parameters(), b = to.parameters();
-  const auto ab = from.module().buffers(), bb = to.module().buffers();
-  if (a.size() != b.size() || ab.size() != bb.size())
-    Fail("train --init-from: the model file's network does not match the configured one");
+  const auto a = WeightTensors(from), b = WeightTensors(to);
+  if (a.size() != b.size()) Fail("train --init-from: the model file's network does not match the configured one");
   for (std::size_t i = 0; i < a.size(); ++i) b[i].copy_(a[i]);
-  for (std::size_t i = 0; i < ab.size(); ++i) bb[i].copy_(ab[i]);
 }
 
 }  // namespace
@@ -236,15 +240,15 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
     state.extra = from.state.extra;
   };
   if (root) {
+    const model::ModelSpec configured = SpecFromConfig(config);
     std::shared_ptr<model::EnergyNet> init;
-    if (!loaded && !options.init_from.empty()) init = LoadInitModel(options.init_from, SpecFromConfig(config), device);
-    model::ModelSpec spec = loaded ? loaded->spec : init ? init->spec() : SpecFromConfig(config);
+    if (!loaded && !options.init_from.empty()) init = LoadInitModel(options.init_from, configured, device);
+    model::ModelSpec spec = loaded ? loaded->spec : init ? init->spec() : configured;
     if (!loaded && !init) {
       const Normalization norm = ComputeNormalization(data, config, config.model.norm_frames);
       spec.mean = norm.mean;
       spec.stdev = norm.stdev;
     }
-    if (init) spec.info = nlohmann::json::object();
     build(spec);
     if (loaded) restore(*loaded, resume_path);
     if (init) {
@@ -264,8 +268,7 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
       build(start.spec);
       restore(start, "rank 0's start state");
     }
-    std::vector<torch::Tensor> tensors = net->parameters();
-    for (const auto& b : net->module().buffers()) tensors.push_back(b);
+    std::vector<torch::Tensor> tensors = WeightTensors(*net);
     group->Broadcast(tensors);
   }
   net->train(true);
