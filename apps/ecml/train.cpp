@@ -213,9 +213,22 @@ void Setup(CLI::App& root) {
             "distant candidate tiles centred on other training frames' positions, per frame (default 0): "
             "negatives that a 'vehicles are on roads' prior cannot tell from the truth",
             [](auto& c, auto& v) { c.candidates.on_route = v; });
+  Flag<bool>(*cmd, *a, "--candidates-mask-off-map", f.candidates.mask_off_map,
+             "let the dense window reach past the map's border, its tiles off the map masked out of the loss, so that "
+             "frames near a border stay in training with a wide window (true/false, default false)",
+             [](auto& c, auto& v) { c.candidates.mask_off_map = v; });
   Flag<int>(*cmd, *a, "--batch-frames", f.optim.batch_frames, "frames per optimiser step (default 2)",
             [](auto& c, auto& v) { c.optim.batch_frames = v; });
   Flag<double>(*cmd, *a, "--lr", f.optim.lr, "Adam learning rate (default 5e-4)", [](auto& c, auto& v) { c.optim.lr = v; });
+  Flag<std::string>(*cmd, *a, "--lr-schedule", f.optim.lr_schedule,
+                    "constant (default) or cosine: the learning rate falls from --lr to --lr-min over the run's total steps",
+                    [](auto& c, auto& v) { c.optim.lr_schedule = v; });
+  Flag<double>(*cmd, *a, "--lr-min", f.optim.lr_min, "the cosine schedule's last learning rate (default 0)",
+               [](auto& c, auto& v) { c.optim.lr_min = v; });
+  Flag<double>(*cmd, *a, "--ema-decay", f.optim.ema_decay,
+               "exponential moving average of the weights, e.g. 0.999 (default 0 = none): validation, best.ecml and "
+               "model.ecml use the average, model-raw.ecml the last weights",
+               [](auto& c, auto& v) { c.optim.ema_decay = v; });
   Flag<std::string>(*cmd, *a, "--loss", f.optim.loss, "l1 (paper, default), smoothl1 (authors' code), ce (cross-entropy of the true tile among the candidates), bce "
                     "(match / no-match per candidate: the classifier baseline) or generator-l1 (RSL: L1 of the generated BEV)",
                     [](auto& c, auto& v) { c.optim.loss = v; });

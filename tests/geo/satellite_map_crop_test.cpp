@@ -57,6 +57,31 @@ TEST(SatelliteMapCrop, TileFitsExactlyUpToTheBorders) {
   EXPECT_NE(ErrorOf([&] { map.Crop(50, 40, 0); }).find("tile size must be positive"), std::string::npos);
 }
 
+TEST(SatelliteMapCrop, PaddedTileKeepsTheMapsPixelsAndFillsTheRestWithTheirMeanColour) {
+  const SatelliteMap map = SatelliteMap::FromImage(Indexed(70, 100), 1.83, GeoTransform::NorthUp(0, 0, 1.83), "");
+  const int d = 20;
+  // Inside: the same as Crop.
+  const Image inside = map.CropPadded(50, 40, d), plain = map.Crop(50, 40, d);
+  EXPECT_EQ(inside.data, plain.data);
+  // Over the top-left corner: rows and columns 0..4 of the map are pixels 5..9 of the tile.
+  const Image corner = map.CropPadded(5, 5, d);
+  for (int c = 0; c < 3; ++c) {
+    double sum = 0;
+    for (int y = 0; y < 15; ++y)
+      for (int x = 0; x < 15; ++x) sum += c * 1000000 + y * 1000 + x;
+    const float mean = static_cast<float>(sum / 225.0);
+    for (int y = 0; y < d; ++y)
+      for (int x = 0; x < d; ++x) {
+        const bool on_map = y >= 5 && x >= 5;
+        ASSERT_EQ(corner.at(c, y, x), on_map ? static_cast<float>(c * 1000000 + (y - 5) * 1000 + (x - 5)) : mean)
+            << c << " " << y << " " << x;
+      }
+  }
+  // Wholly off the map: an error naming the tile.
+  const std::string message = ErrorOf([&] { map.CropPadded(-20, 40, d); });
+  EXPECT_NE(message.find("lies wholly outside the 100 x 70 px map"), std::string::npos) << message;
+}
+
 TEST(SatelliteMapCrop, FromImageIsGeoreferencedWithIdentitySource) {
   const GeoTransform gt = GeoTransform::NorthUp(500123.0, 4700456.0, 1.83);
   const SatelliteMap map = SatelliteMap::FromImage(Image(3, 40, 50, 0.5f), 1.83, gt, "EPSG:32633");

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <string>
 
 #include "ecml/train/augment.h"
@@ -141,6 +142,42 @@ TEST(ExpectedTileLoss, Bf16StaysCloseToFloat32) {
   const double fp32 = ExampleLossValue(*net, ex, {"l1", 16, false});
   const double bf16 = ExampleLossValue(*net, ex, {"l1", 16, true});
   EXPECT_NEAR(bf16, fp32, 0.02 * std::max(1e-3, fp32));
+}
+
+TEST(ExpectedTileLoss, CandidatesOffTheMapTakeNoPartInAnyLoss) {
+  Example ex = RandomExample(3, 5);
+  const int side = 7, t = 3 * side + 3;
+  // The left two columns of the dense grid are off the map.
+  ex.dense_valid = torch::ones({side * side}, torch::kBool);
+  for (int y = 0; y < side; ++y)
+    for (int x = 0; x < 2; ++x) ex.dense_valid[y * side + x] = false;
+  const torch::Tensor mask = ex.candidate_mask();
+  ASSERT_EQ(mask.size(0), ex.candidates());
+  EXPECT_EQ(mask.sum().item<int64_t>(), ex.candidates() - 2 * side);
+  torch::manual_seed(5);
+  const torch::Tensor scores = torch::randn({ex.candidates()});
+  // Whatever the masked candidates score, no loss changes, and none of them gets a gradient.
+  const torch::Tensor wild = scores.masked_fill(mask.logical_not(), 1e4);
+  for (const std::string loss : {"ce", "l1", "smoothl1", "bce"}) {
+    const double a = Objective(ex, scores, loss, nullptr).item<double>();
+    const torch::Tensor s = wild.clone().requires_grad_(true);
+    const torch::Tensor b = Objective(ex, s, loss, nullptr);
+    b.backward();
+    EXPECT_NEAR(a, b.item<double>(), 1e-6) << loss;
+    EXPECT_TRUE(std::isfinite(a)) << loss;
+    EXPECT_EQ(s.grad().masked_select(mask.logical_not()).abs().max().item<double>(), 0.0) << loss;
+    EXPECT_TRUE(torch::isfinite(s.grad()).all().item<bool>()) << loss;
+  }
+  // The cross-entropy is the one over the valid candidates alone.
+  const torch::Tensor valid_scores = scores.masked_select(mask);
+  const int64_t t_valid = mask.slice(0, 0, t).sum().item<int64_t>();
+  EXPECT_NEAR(Objective(ex, scores, "ce", nullptr).item<double>(),
+              -torch::log_softmax(valid_scores, 0)[t_valid].item<double>(), 1e-6);
+  // Without a mask the masked-out candidates would count.
+  Example unmasked = ex;
+  unmasked.dense_valid = torch::Tensor();
+  EXPECT_GT(std::abs(Objective(unmasked, wild, "ce", nullptr).item<double>() -
+                     Objective(ex, wild, "ce", nullptr).item<double>()), 1.0);
 }
 
 TEST(JointTransform, KeepsTheTrueTileAtTheWindowCentre) {

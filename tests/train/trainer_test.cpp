@@ -6,18 +6,24 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 #include <limits>
+#include <random>
+#include <optional>
 
 #include "ecml/io/point_cloud_reader.h"
+#include "ecml/model/image_tensor.h"
 #include "ecml/model/model_file.h"
 #include "ecml/model/model_spec.h"
 #include "ecml/search/localize.h"
 #include "ecml/sim/procedural_world.h"
 #include "ecml/sim/raster_world.h"
 #include "ecml/sim/simulator.h"
+#include "ecml/train/augment.h"
 #include "ecml/train/checkpoint.h"
 #include "ecml/train/dataset.h"
 #include "ecml/train/evaluate.h"
+#include "ecml/train/example.h"
 #include "simulated_drives.h"
 #include "testing.h"
 
@@ -308,6 +314,109 @@ TEST_F(TrainerTest, InitFromStartsFromAModelFilesWeightsAndNormalisation) {
     EXPECT_NE(what.find(first), std::string::npos) << what;
     EXPECT_NE(what.find("differ in tile_px: 32 vs 40"), std::string::npos) << what;
   }
+}
+
+TEST_F(TrainerTest, WeightAverageIsTheShippedModelAndResumesExactlyWithTheCosineSchedule) {
+  auto run = [&](const std::string& name, std::int64_t steps, bool resume) {
+    TrainConfig c = testing::ResumableTinyCctConfig(dir_->path().string(), dir_->file(name), steps);
+    c.schedule.steps = 6;  // the schedule runs over 6 steps; the split run is cut off after `steps`
+    c.optim.ema_decay = 0.9;
+    c.optim.lr_schedule = "cosine";
+    c.optim.lr_min = c.optim.lr / 10;
+    TrainRunOptions o;
+    o.resume = resume;
+    o.progress = false;
+    o.final_validation = false;
+    if (steps < 6) o.loss_hook = [steps](std::int64_t step, double) {
+      if (step >= steps) throw Error("cut off here");
+    };
+    return Train(c, o);
+  };
+  run("avg-whole", 6, false);
+  EXPECT_THROW(run("avg-split", 3, false), Error);
+  const TrainSummary resumed = run("avg-split", 6, true);
+  EXPECT_EQ(resumed.start_step, 2);  // the last checkpoint before the cut (checkpoint_every 2)
+  auto load = [&](const std::string& run_name, const std::string& file) {
+    return model::LoadModelFile(dir_->file(run_name) + "/" + file, torch::kCPU);
+  };
+  for (const std::string file : {"model.ecml", "model-raw.ecml"}) {
+    auto a = load("avg-whole", file), b = load("avg-split", file);
+    const auto pa = a->parameters(), pb = b->parameters();
+    ASSERT_EQ(pa.size(), pb.size());
+    for (std::size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i], pb[i])) << file << " parameter " << i;
+  }
+  auto average = load("avg-whole", "model.ecml"), raw = load("avg-whole", "model-raw.ecml");
+  EXPECT_EQ(average->spec().info["weights"], "average");
+  EXPECT_EQ(average->spec().info["weight_average"]["updates"].get<std::int64_t>(), 6);
+  EXPECT_EQ(raw->spec().info["weights"], "last");
+  double differ = 0;
+  for (std::size_t i = 0; i < raw->parameters().size(); ++i)
+    differ = std::max(differ, (raw->parameters()[i] - average->parameters()[i]).abs().max().item<double>());
+  EXPECT_GT(differ, 0.0);
+  // The log's learning rate falls from lr at the first step to lr_min at the last.
+  std::vector<double> lrs;
+  std::ifstream log(dir_->file("avg-whole") + "/train_log.jsonl");
+  for (std::string line; std::getline(log, line);) {
+    const auto j = nlohmann::json::parse(line);
+    if (j["type"] == "step") lrs.push_back(j["lr"].get<double>());
+  }
+  ASSERT_EQ(lrs.size(), 6u);
+  const double lr = testing::ResumableTinyCctConfig(dir_->path().string(), "unused", 1).optim.lr;
+  EXPECT_DOUBLE_EQ(lrs.front(), lr);
+  EXPECT_NEAR(lrs.back(), lr / 10, 1e-12);
+  for (std::size_t i = 1; i < lrs.size(); ++i) EXPECT_LT(lrs[i], lrs[i - 1]);
+}
+
+TEST_F(TrainerTest, MaskOffMapKeepsBorderFramesAndMasksExactlyTheDenseTilesThatLeaveTheMap) {
+  TrainConfig c = TinyConfig(dir_->file("unused"));
+  const int r = 24;
+  c.candidates.dense_radius_px = r;
+  c.augment.brightness = c.augment.contrast = c.augment.saturation = 0;  // the crop's pixels (to rounding)
+  const TrainingData whole_windows = LoadTrainingData(c, r);
+  c.candidates.mask_off_map = true;
+  const TrainingData data = LoadTrainingData(c, 0);
+  ASSERT_GT(data.train.size(), whole_windows.train.size());
+  const ExampleFactory factory(data, c);
+  const int d = c.model.tile_px, window = d + 2 * r, side = 2 * r + 1;
+  int checked = 0;
+  std::mt19937_64 rng(7);
+  for (const TrainFrame& frame : data.train) {
+    const geo::SatelliteMap& map = *data.maps[static_cast<std::size_t>(frame.map_index)];
+    if (map.TileFits(frame.cx, frame.cy, window) || checked >= 12) continue;
+    Example ex;
+    try {
+      ex = factory.MakeExample(frame, rng);
+    } catch (const Error&) {
+      continue;  // a scan with no point above the sensor
+    }
+    ASSERT_TRUE(ex.dense_valid.defined());
+    ASSERT_EQ(ex.dense_valid.size(0), side * side);
+    // Which of the 8 joint transforms the example drew: the one that turns the plain crop into its window.
+    const torch::Tensor plain = model::ImageToTensor(map.CropPadded(frame.cx, frame.cy, window));
+    torch::Tensor on_map = torch::zeros({1, window, window});
+    const int x0 = frame.cx - window / 2, y0 = frame.cy - window / 2;
+    for (int y = 0; y < window; ++y)
+      for (int x = 0; x < window; ++x)
+        if (x0 + x >= 0 && x0 + x < map.width() && y0 + y >= 0 && y0 + y < map.height()) on_map[0][y][x] = 1.0f;
+    std::optional<JointTransform> drawn;
+    for (int k = 0; k < 4; ++k)
+      for (const bool flip : {false, true})
+        if (!drawn && torch::allclose(JointTransform{k, flip}.Apply(plain), ex.window, 0, 1e-6))
+          drawn = JointTransform{k, flip};
+    ASSERT_TRUE(drawn.has_value());
+    const torch::Tensor turned = drawn->Apply(on_map);
+    int invalid = 0;
+    for (int i = 0; i < side * side; ++i) {
+      const int x = i % side, y = i / side;  // the dense tile's top-left in the window
+      const bool whole = turned.slice(1, y, y + d).slice(2, x, x + d).min().item<float>() > 0.5f;
+      EXPECT_EQ(ex.dense_valid[i].item<bool>(), whole) << frame.scan_path << " tile " << i;
+      invalid += !whole;
+    }
+    EXPECT_GT(invalid, 0);
+    EXPECT_TRUE(ex.dense_valid[r * side + r].item<bool>());  // the truth is always a candidate
+    ++checked;
+  }
+  EXPECT_GE(checked, 3);
 }
 
 }  // namespace

@@ -242,4 +242,28 @@ Image SatelliteMap::Crop(int cx, int cy, int d) const {
   return tile;
 }
 
+Image SatelliteMap::CropPadded(int cx, int cy, int d) const {
+  if (TileFits(cx, cy, d)) return Crop(cx, cy, d);
+  const int x0 = cx - d / 2, y0 = cy - d / 2;
+  const int ax = std::max(0, x0), ay = std::max(0, y0);
+  const int bx = std::min(width(), x0 + d), by = std::min(height(), y0 + d);
+  if (d <= 0 || ax >= bx || ay >= by)
+    Fail("map ", source_path_.empty() ? "(image)" : source_path_, ": the ", d, " x ", d,
+         " px tile centred at pixel (", cx, ", ", cy, ") lies wholly outside the ", width(), " x ", height(), " px map");
+  Image tile(rgb_.channels, d, d);
+  for (int c = 0; c < rgb_.channels; ++c) {
+    double sum = 0;
+    for (int y = ay; y < by; ++y)
+      for (int x = ax; x < bx; ++x) sum += rgb_.data[rgb_.Index(c, y, x)];
+    const float mean = static_cast<float>(sum / (static_cast<double>(bx - ax) * static_cast<double>(by - ay)));
+    for (int y = 0; y < d; ++y)
+      for (int x = 0; x < d; ++x) {
+        const int mx = x0 + x, my = y0 + y;
+        const bool inside = mx >= ax && mx < bx && my >= ay && my < by;
+        tile.data[tile.Index(c, y, x)] = inside ? rgb_.data[rgb_.Index(c, my, mx)] : mean;
+      }
+  }
+  return tile;
+}
+
 }  // namespace ecml::geo

@@ -70,6 +70,9 @@ class SatelliteMap {
   /// The d x d tile whose centre is the pixel corner (cx, cy): rows cy-d/2 .. cy-d/2+d-1.
   /// Throws ecml::Error when the tile does not lie inside the map.
   Image Crop(int cx, int cy, int d) const;
+  /// The same tile where it may reach past the border: the pixels outside the map take the mean
+  /// colour of those inside. Throws ecml::Error when no pixel of it is on the map.
+  Image CropPadded(int cx, int cy, int d) const;
   /// True when Crop(cx, cy, d) is inside the map.
   bool TileFits(int cx, int cy, int d) const;
   /// Throws ecml::Error naming the map when it is smaller than one d x d tile.

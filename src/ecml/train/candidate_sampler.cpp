@@ -26,9 +26,21 @@ CandidateSet CandidateSampler::Sample(const geo::SatelliteMap& map, int cx, int 
   set.truth_cy = cy;
   set.dense_radius_px = options_.dense_radius_px;
   set.window_px = d + 2 * options_.dense_radius_px;
-  if (!map.TileFits(cx, cy, set.window_px))
+  if (options_.mask_off_map) {
+    if (!map.TileFits(cx, cy, d))
+      Fail("candidates: the true ", d, "-px tile around pixel (", cx, ", ", cy, ") leaves the ", map.width(), " x ",
+           map.height(), " map");
+    if (!map.TileFits(cx, cy, set.window_px)) {
+      set.dense_valid.resize(static_cast<std::size_t>(set.dense_count()));
+      for (int i = 0; i < set.dense_count(); ++i) {
+        const CandidateSet::Centre c = set.dense(i);
+        set.dense_valid[static_cast<std::size_t>(i)] = map.TileFits(c.cx, c.cy, d);
+      }
+    }
+  } else if (!map.TileFits(cx, cy, set.window_px)) {
     Fail("candidates: the ", set.window_px, "-px window around pixel (", cx, ", ", cy, ") leaves the ",
          map.width(), " x ", map.height(), " map");
+  }
   // Tile centres that fit: cx in [d/2, W - d/2], cy likewise.
   const int lo_x = d / 2, hi_x = map.width() - d / 2, lo_y = d / 2, hi_y = map.height() - d / 2;
   std::uniform_int_distribution<int> ux(lo_x, hi_x), uy(lo_y, hi_y);

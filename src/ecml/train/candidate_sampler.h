@@ -19,6 +19,10 @@ struct CandidateOptions {
   int random = 330;                 ///< random distant tiles
   int random_min_distance_px = 32;  ///< Chebyshev distance of a random tile centre from the truth, at least
   int on_route = 0;                 ///< distant tiles centred on other frames' positions (same distance rule)
+  /// The window may reach past the map's border (only the true tile must fit): the dense tiles
+  /// that leave the map are not candidates (CandidateSet::dense_valid), so frames near a border
+  /// keep a wide window instead of being dropped.
+  bool mask_off_map = false;
 };
 
 /// Candidate tiles as tile-centre pixel corners on the map.
@@ -30,6 +34,8 @@ struct CandidateSet {
     int cx = 0, cy = 0;
   };
   std::vector<Centre> random;       ///< centres of the random tiles, then of the on-route tiles
+  /// mask_off_map: per dense tile (row-major), whether it lies on the map; empty = all do.
+  std::vector<bool> dense_valid;
 
   int dense_count() const { return (2 * dense_radius_px + 1) * (2 * dense_radius_px + 1); }
   /// Centre of dense tile i (row-major over dy, then dx, both from -r to r).

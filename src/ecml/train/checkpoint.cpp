@@ -28,7 +28,8 @@ std::string GetBlock(const std::string& in, std::size_t& pos, const std::string&
 
 }  // namespace
 
-std::string CheckpointPayload(model::EnergyNet& net, torch::optim::Optimizer& optimizer, const CheckpointState& state) {
+std::string CheckpointPayload(model::EnergyNet& net, torch::optim::Optimizer& optimizer, const CheckpointState& state,
+                              WeightAverage* average) {
   nlohmann::json header;
   header["step"] = state.step;
   header["elapsed_s"] = state.elapsed_s;
@@ -38,6 +39,7 @@ std::string CheckpointPayload(model::EnergyNet& net, torch::optim::Optimizer& op
   header["config_yaml"] = state.config_yaml;
   header["extra"] = state.extra;
   header["spec"] = model::ToJson(net.spec());
+  if (average) header["average_updates"] = average->updates();
   const torch::Tensor rng = at::detail::getDefaultCPUGenerator().get_state().contiguous();
   std::string rng_bytes(static_cast<const char*>(rng.data_ptr()), static_cast<std::size_t>(rng.numel()));
   std::string payload;
@@ -45,12 +47,13 @@ std::string CheckpointPayload(model::EnergyNet& net, torch::optim::Optimizer& op
   PutBlock(payload, model::SerializeModule(net.module()));
   PutBlock(payload, model::SerializeOptimizer(optimizer));
   PutBlock(payload, rng_bytes);
+  if (average) PutBlock(payload, average->Serialize());  // optional: checkpoints before it end here
   return payload;
 }
 
 void SaveCheckpoint(const std::string& path, model::EnergyNet& net, torch::optim::Optimizer& optimizer,
-                    const CheckpointState& state) {
-  WriteCheckedFile(path, kCheckpointMagic, CheckpointPayload(net, optimizer, state));
+                    const CheckpointState& state, WeightAverage* average) {
+  WriteCheckedFile(path, kCheckpointMagic, CheckpointPayload(net, optimizer, state, average));
 }
 
 LoadedCheckpoint LoadCheckpoint(const std::string& path) {
@@ -70,6 +73,7 @@ LoadedCheckpoint ParseCheckpointPayload(const std::string& payload, const std::s
     out.state.config = header.at("config");
     out.state.config_yaml = header.at("config_yaml").get<std::string>();
     out.state.extra = header.at("extra");
+    out.average_updates = header.value("average_updates", std::int64_t{0});
   } catch (const nlohmann::json::exception& e) {
     Fail("checkpoint ", path, ": bad header (", e.what(), ")");
   }
@@ -77,6 +81,8 @@ LoadedCheckpoint ParseCheckpointPayload(const std::string& payload, const std::s
   out.module_bytes = GetBlock(payload, pos, path, "weights");
   out.optimizer_bytes = GetBlock(payload, pos, path, "optimizer state");
   out.rng_bytes = GetBlock(payload, pos, path, "RNG state");
+  if (header.contains("average_updates")) out.average_bytes = GetBlock(payload, pos, path, "weight average");
+  if (pos != payload.size()) Fail("checkpoint ", path, ": ", payload.size() - pos, " bytes after the last block");
   return out;
 }
 

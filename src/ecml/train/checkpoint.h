@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "ecml/model/energy_net.h"
+#include "ecml/train/weight_average.h"
 
 namespace ecml::train {
 
@@ -26,19 +27,22 @@ struct CheckpointState {
   nlohmann::json extra = nlohmann::json::object();  ///< free-form (validation history, ...)
 };
 
-/// Writes net (spec + weights), optimizer and state to `path`.
+/// Writes net (spec + weights), optimizer, state and, when given, the weight average to `path`.
 void SaveCheckpoint(const std::string& path, model::EnergyNet& net, torch::optim::Optimizer& optimizer,
-                    const CheckpointState& state);
+                    const CheckpointState& state, WeightAverage* average = nullptr);
 
 /// A checkpoint read back: its spec and bytes, to be applied with RestoreCheckpoint.
 struct LoadedCheckpoint {
   CheckpointState state;
   model::ModelSpec spec;
   std::string module_bytes, optimizer_bytes, rng_bytes;
+  std::string average_bytes;         ///< the weight average's weights; empty when it had none
+  std::int64_t average_updates = 0;  ///< its update count
 };
 
 /// What SaveCheckpoint writes inside its checked file (for sharing a state in memory).
-std::string CheckpointPayload(model::EnergyNet& net, torch::optim::Optimizer& optimizer, const CheckpointState& state);
+std::string CheckpointPayload(model::EnergyNet& net, torch::optim::Optimizer& optimizer, const CheckpointState& state,
+                              WeightAverage* average = nullptr);
 
 /// Reads and verifies `path`; throws ecml::Error naming the file when it is missing, corrupt,
 /// truncated or not a checkpoint.

@@ -27,12 +27,18 @@ torch::Tensor Example::true_tile() const {
   return window.slice(1, r, r + d).slice(2, r, r + d);
 }
 
+torch::Tensor Example::candidate_mask() const {
+  if (!dense_valid.defined()) return {};
+  return torch::cat({dense_valid, torch::ones({random_tiles.size(0)}, torch::kBool)});
+}
+
 ExampleFactory::ExampleFactory(const TrainingData& data, const TrainConfig& config)
     : data_(data),
       config_(config),
       renderer_(BevOptionsFromConfig(config)),
       sampler_(CandidateOptions{config.model.tile_px, config.candidates.dense_radius_px, config.candidates.random,
-                                config.candidates.random_min_distance_px, config.candidates.on_route}),
+                                config.candidates.random_min_distance_px, config.candidates.on_route,
+                                config.candidates.mask_off_map}),
       route_(data.maps.size()) {
   for (const TrainFrame& f : data_.train) route_[static_cast<std::size_t>(f.map_index)].push_back({f.cx, f.cy});
 }
@@ -94,14 +100,24 @@ Example ExampleFactory::MakeExample(const TrainFrame& frame, std::mt19937_64& rn
   ex.dense_radius_px = set.dense_radius_px;
   ex.scan_path = frame.scan_path;
   ex.lidar = transform.Apply(model::ImageToTensor(RenderFrameBev(frame, renderer_, DegToRad(noise))));
-  torch::Tensor window = model::ImageToTensor(map.Crop(set.truth_cx, set.truth_cy, set.window_px));
+  torch::Tensor window = model::ImageToTensor(set.dense_valid.empty() ? map.Crop(set.truth_cx, set.truth_cy, set.window_px)
+                                                                       : map.CropPadded(set.truth_cx, set.truth_cy, set.window_px));
   const int d = config_.model.tile_px;
   std::vector<torch::Tensor> tiles;
   tiles.reserve(set.random.size());
   for (const auto& c : set.random) tiles.push_back(model::ImageToTensor(map.Crop(c.cx, c.cy, d)));
   torch::Tensor random = tiles.empty() ? torch::zeros({0, 3, d, d}) : torch::stack(tiles);
+  // The jitter's pivot: the mean of the true tile's surroundings that are on the map (the filler
+  // off the map is their mean colour already).
   const double pivot = window.mean().item<double>();
   ex.window = transform.Apply(jitter.Apply(window, pivot));
+  if (!set.dense_valid.empty()) {
+    // The mask is the dense grid's image: it turns and flips with the window.
+    const int side = 2 * set.dense_radius_px + 1;
+    torch::Tensor valid = torch::empty({side * side}, torch::kBool);
+    for (int i = 0; i < side * side; ++i) valid[i] = static_cast<bool>(set.dense_valid[static_cast<std::size_t>(i)]);
+    ex.dense_valid = transform.Apply(valid.reshape({1, side, side})).reshape({side * side});
+  }
   ex.random_tiles = transform.Apply(jitter.Apply(random, pivot));
   if (degrade) {
     ex.window = degradation.Apply(ex.window);

@@ -20,11 +20,16 @@ struct Example {
   torch::Tensor window;        ///< [3, d + 2r, d + 2r]: the dense candidates; the truth is at offset (r, r)
   torch::Tensor random_tiles;  ///< [M, 3, d, d] random distant tiles
   int dense_radius_px = 0;     ///< r
+  /// [(2r+1)^2] bool, row-major like the dense grid: the dense tiles that are candidates (on the
+  /// map); undefined when all are. The window's pixels off the map are filler.
+  torch::Tensor dense_valid;
   std::string scan_path;       ///< the frame's scan (named when its loss goes wrong)
   int index = 0;               ///< place in its step's batch (all shards together)
 
   int tile_px() const { return static_cast<int>(lidar.size(-1)); }
   int candidates() const { return (2 * dense_radius_px + 1) * (2 * dense_radius_px + 1) + static_cast<int>(random_tiles.size(0)); }
+  /// [candidates()] bool: which candidates count (the dense mask, then the random tiles); undefined when all do.
+  torch::Tensor candidate_mask() const;
   /// The true tile [3, d, d] (the centre of the window).
   torch::Tensor true_tile() const;
 };

@@ -3,6 +3,7 @@
 #include <ATen/autocast_mode.h>
 
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "ecml/core/error.h"
@@ -107,6 +108,24 @@ int64_t TrueCandidateIndex(const Example& example) {
 torch::Tensor Objective(const Example& example, const torch::Tensor& scores, const std::string& loss,
                         torch::Tensor* predicted_tile) {
   if (loss == kGeneratorL1) Fail("train: loss generator-l1 is not a function of the scores (AccumulateExampleGradient)");
+  // Candidates off the map (a window past the border) take no part: zero weight in the softmax.
+  const torch::Tensor mask = example.candidate_mask();
+  if (mask.defined()) {
+    const torch::Tensor valid = mask.to(scores.device());
+    const torch::Tensor masked = scores.masked_fill(valid.logical_not(), -std::numeric_limits<float>::infinity());
+    if (loss == "bce") {
+      // The classifier's mean over the negatives counts the valid ones only.
+      const int64_t t = TrueCandidateIndex(example);
+      const auto labels = torch::zeros_like(scores).index_put_({t}, 1.0);
+      const auto per = torch::binary_cross_entropy_with_logits(scores, labels, {}, {}, torch::Reduction::None) *
+                       valid.to(scores.scalar_type());
+      const auto negatives = (per.sum() - per[t]) / std::max<int64_t>(1, valid.sum().item<int64_t>() - 1);
+      return 0.5 * (per[t] + negatives);
+    }
+    Example unmasked_view = example;
+    unmasked_view.dense_valid = torch::Tensor();
+    return Objective(unmasked_view, masked, loss, predicted_tile);
+  }
   const auto beta = torch::softmax(scores, 0);
   const bool tile_loss = loss != "ce" && loss != "bce";
   if (predicted_tile || tile_loss) {

@@ -31,6 +31,7 @@ void VisitFields(Config& c, Visitor&& v) {
   v("candidates", "random", c.candidates.random);
   v("candidates", "random_min_distance_px", c.candidates.random_min_distance_px);
   v("candidates", "on_route", c.candidates.on_route);
+  v("candidates", "mask_off_map", c.candidates.mask_off_map);
   v("augment", "rotate90", c.augment.rotate90);
   v("augment", "flip", c.augment.flip);
   v("augment", "brightness", c.augment.brightness);
@@ -46,6 +47,9 @@ void VisitFields(Config& c, Visitor&& v) {
   v("optim", "batch_frames", c.optim.batch_frames);
   v("optim", "score_chunk", c.optim.score_chunk);
   v("optim", "bf16", c.optim.bf16);
+  v("optim", "lr_schedule", c.optim.lr_schedule);
+  v("optim", "lr_min", c.optim.lr_min);
+  v("optim", "ema_decay", c.optim.ema_decay);
   v("schedule", "epochs", c.schedule.epochs);
   v("schedule", "steps", c.schedule.steps);
   v("schedule", "time_limit_min", c.schedule.time_limit_min);
@@ -206,6 +210,10 @@ void ValidateTrainConfig(const TrainConfig& c) {
        "optim.loss", "must be 'l1', 'smoothl1', 'ce', 'bce' or 'generator-l1'");
   need(c.optim.loss != "generator-l1" || c.model.arch == "rsl", "optim.loss",
        "'generator-l1' trains RSL's generator: it needs model.arch rsl");
+  need(c.optim.lr_schedule == "constant" || c.optim.lr_schedule == "cosine", "optim.lr_schedule",
+       "must be 'constant' or 'cosine'");
+  need(c.optim.lr_min >= 0 && c.optim.lr_min <= c.optim.lr, "optim.lr_min", "must be within 0..optim.lr");
+  need(c.optim.ema_decay >= 0 && c.optim.ema_decay < 1, "optim.ema_decay", "must be in [0, 1) (0 = no average)");
   need(c.optim.batch_frames >= 1, "optim.batch_frames", "must be >= 1");
   need(c.optim.score_chunk >= 1, "optim.score_chunk", "must be >= 1");
   need(c.schedule.epochs >= 1 || c.schedule.steps > 0, "schedule.epochs", "must be >= 1 (or set steps)");

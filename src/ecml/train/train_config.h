@@ -46,6 +46,10 @@ struct TrainConfig {
     int random = 330;                ///< plus this many random tiles elsewhere on the map
     int random_min_distance_px = 32; ///< random tiles are at least this far (Chebyshev) from the truth
     int on_route = 0;                ///< plus this many distant tiles centred on other training frames
+    /// The dense window may reach past the map's border: its tiles that leave the map are masked
+    /// out of the loss, and frames need only their own tile on the map (a wide window keeps the
+    /// frames near borders instead of dropping them).
+    bool mask_off_map = false;
   } candidates;
 
   /// Augmentation of the lidar-satellite pair (all seeded).
@@ -70,6 +74,13 @@ struct TrainConfig {
     int batch_frames = 2;            ///< frames per optimiser step
     int score_chunk = 32;            ///< candidates per forward/backward chunk (memory bound)
     bool bf16 = false;               ///< bf16 autocast (oneDNN) for the candidate passes
+    std::string lr_schedule = "constant"; ///< constant | cosine (lr to lr_min over the run's total steps)
+    double lr_min = 0.0;             ///< cosine: the learning rate at the last step
+    /// Exponential moving average of the weights (0 = off; e.g. 0.999, about the last 1,000
+    /// steps): validation, best.ecml and model.ecml use the average, model-raw.ecml the last
+    /// weights. Its warm-up decay min(ema_decay, (1 + n) / (10 + n)) after n updates lets it
+    /// start anywhere.
+    double ema_decay = 0.0;
   } optim;
 
   /// Schedule: how long, how often.

@@ -170,19 +170,23 @@ std::shared_ptr<model::EnergyNet> LoadInitModel(const std::string& path, const m
   return net;
 }
 
-/// The parameters, then the buffers: everything a network's weights are.
-std::vector<torch::Tensor> WeightTensors(model::EnergyNet& net) {
-  std::vector<torch::Tensor> tensors = net.parameters();
-  for (const auto& b : net.module().buffers()) tensors.push_back(b);
-  return tensors;
-}
-
 /// Copies the weights of `from` into `to` (same architecture).
 void CopyWeights(model::EnergyNet& from, model::EnergyNet& to) {
   torch::NoGradGuard no_grad;
   const auto a = WeightTensors(from), b = WeightTensors(to);
   if (a.size() != b.size()) Fail("train --init-from: the model file's network does not match the configured one");
   for (std::size_t i = 0; i < a.size(); ++i) b[i].copy_(a[i]);
+}
+
+/// The learning rate of optimiser step `step` (0-based) of `total`.
+double LearningRate(const TrainConfig::Optim& optim, std::int64_t step, std::int64_t total) {
+  if (optim.lr_schedule != "cosine" || total <= 1) return optim.lr;
+  const double t = std::clamp(static_cast<double>(step) / static_cast<double>(total - 1), 0.0, 1.0);
+  return optim.lr_min + (optim.lr - optim.lr_min) * 0.5 * (1.0 + std::cos(M_PI * t));
+}
+
+void SetLearningRate(torch::optim::Optimizer& optimizer, double lr) {
+  for (auto& group : optimizer.param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
 }
 
 }  // namespace
@@ -208,7 +212,8 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
   torch::manual_seed(config.schedule.seed);
 
   // Data and the model's spec (normalisation from the training data, or from the checkpoint).
-  const TrainingData data = LoadTrainingData(config, config.candidates.dense_radius_px);
+  // A window that may reach past the border (candidates.mask_off_map) needs only the frame's tile on the map.
+  const TrainingData data = LoadTrainingData(config, config.candidates.mask_off_map ? 0 : config.candidates.dense_radius_px);
   std::vector<TrainFrame> val = data.val;
   if (config.validation.frames > 0 && val.size() > static_cast<std::size_t>(config.validation.frames))
     val.resize(static_cast<std::size_t>(config.validation.frames));
@@ -272,6 +277,16 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
     group->Broadcast(tensors);
   }
   net->train(true);
+  // The weight average (rank 0 alone: it validates and writes), continued from the checkpoint.
+  std::optional<WeightAverage> average;
+  if (root && config.optim.ema_decay > 0) {
+    average.emplace(*net, config.optim.ema_decay);
+    if (loaded && !loaded->average_bytes.empty())
+      average->Restore(loaded->average_bytes, loaded->average_updates, resume_path);
+  }
+  WeightAverage* const average_ptr = average ? &*average : nullptr;
+  // What validation scores and the model files hold: the average when there is one.
+  model::EnergyNet& shipped = average ? average->net() : *net;
 
   const ExampleFactory factory(data, config);
   TrainSummary summary;
@@ -305,7 +320,7 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
   auto save_checkpoint = [&] {
     const std::string path = (fs::path(config.out_dir) / CheckpointName(state.step)).string();
     try {
-      SaveCheckpoint(path, *net, *optimizer, state);  // atomic: a failed write leaves the last one whole
+      SaveCheckpoint(path, *net, *optimizer, state, average_ptr);  // atomic: a failed write leaves the last one whole
     } catch (const Error& e) {
       const std::string last = LatestCheckpoint(config.out_dir);
       Fail("train: could not write the checkpoint of step ", state.step, " (", e.what(), "; disk full?); the last good "
@@ -316,7 +331,7 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
       fs::remove(all[i]);
   };
   auto validate = [&](bool with_truth_scores) {
-    ValidationReport report = Validate(*net, data, val, config, with_truth_scores, options.progress);
+    ValidationReport report = Validate(shipped, data, val, config, with_truth_scores, options.progress);
     nlohmann::json line = ReportJson(report);
     line["type"] = "val";
     line["step"] = state.step;
@@ -327,8 +342,8 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
     if (report.frames > 0 && (!state.has_best || report.mean_error_px < state.best_val)) {
       state.best_val = report.mean_error_px;
       state.has_best = true;
-      SaveCheckpoint((fs::path(config.out_dir) / "best.ckpt").string(), *net, *optimizer, state);
-      model::SaveModelFile((fs::path(config.out_dir) / "best.ecml").string(), *net);
+      SaveCheckpoint((fs::path(config.out_dir) / "best.ckpt").string(), *net, *optimizer, state, average_ptr);
+      model::SaveModelFile((fs::path(config.out_dir) / "best.ecml").string(), shipped);
     }
     return report;
   };
@@ -392,7 +407,10 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
         if (totals[3].item<double>() > 0 || !std::isfinite(loss))
           stop("the loss of the group is not finite (" + std::to_string(loss) + "); lower --lr?");
       }
+      const double lr = LearningRate(config.optim, state.step, summary.total_steps);
+      SetLearningRate(*optimizer, lr);
       optimizer->step();
+      if (average) average->Update(*net);
       const double dt = Seconds(step_start);
       train_seconds += dt;
       pairs += static_cast<std::int64_t>(step_pairs);
@@ -407,6 +425,7 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
                     {"pairs", static_cast<std::int64_t>(step_pairs)},
                     {"step_s", dt},
                     {"pairs_per_s", rate},
+                    {"lr", lr},
                     {"elapsed_s", state.elapsed_s}});
       std::ostringstream status;
       status << std::fixed << std::setprecision(4) << "loss " << loss << std::setprecision(1) << " | " << rate
@@ -452,9 +471,21 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
                               {"config", state.config},
                               {"validation", ReportJson(summary.final_validation)}};
   if (state.extra.contains("init_from")) trained.info["init_from"] = state.extra["init_from"];
-  net->set_spec(trained, "the trained model");
   summary.model_path = (fs::path(config.out_dir) / "model.ecml").string();
-  model::SaveModelFile(summary.model_path, *net);
+  if (average) {
+    // model.ecml holds the average (validated, temperature fitted on it); model-raw.ecml the last
+    // weights with the same spec, to compare the two on held-out places.
+    model::ModelSpec raw = trained;
+    raw.info["weights"] = "last";
+    net->set_spec(raw, "the trained model's last weights");
+    model::SaveModelFile((fs::path(config.out_dir) / "model-raw.ecml").string(), *net);
+    trained.info["weights"] = "average";
+    trained.info["weight_average"] = {{"decay", average->decay()}, {"updates", average->updates()}};
+    average->net().set_spec(trained, "the trained model");
+  } else {
+    net->set_spec(trained, "the trained model");
+  }
+  model::SaveModelFile(summary.model_path, shipped);
   save_checkpoint();
   log->Write({{"type", "end"},
              {"step", state.step},
