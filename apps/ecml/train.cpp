@@ -7,6 +7,7 @@
 #include <memory>
 #include <sstream>
 #include <thread>
+#include <type_traits>
 
 #include "command.h"
 #include "ecml/core/checked_file.h"
@@ -156,12 +157,19 @@ void Run(TrainArgs& a) {
   std::printf("model: %s\n", s.model_path.c_str());
 }
 
-/// Registers a flag that, when given, overrides one config field.
-template <typename T>
-void Flag(CLI::App& cmd, TrainArgs& a, const std::string& name, T& holder, const std::string& help,
-          std::function<void(train::TrainConfig&, const T&)> apply) {
+/// Registers a flag that, when given, overrides one config field (named once, as group and
+/// field of TrainConfig); its help shows the field's default from the config struct.
+template <typename Group, typename T>
+CLI::Option* Flag(CLI::App& cmd, TrainArgs& a, const std::string& name, Group train::TrainConfig::*group,
+                  T Group::*field, const std::string& help) {
+  T& holder = a.flags.*group.*field;
   CLI::Option* o = cmd.add_option(name, holder, help);
-  a.overrides.emplace_back(o, [&holder, apply](train::TrainConfig& c) { apply(c, holder); });
+  if constexpr (std::is_same_v<T, bool>)
+    o->default_str(holder ? "true" : "false");  // as the flag is written (CLI11 would show 0/1)
+  else
+    o->capture_default_str();
+  a.overrides.emplace_back(o, [group, field, &holder](train::TrainConfig& c) { c.*group.*field = holder; });
+  return o;
 }
 
 void Setup(CLI::App& root) {
@@ -174,7 +182,7 @@ void Setup(CLI::App& root) {
       "map.tif); all may repeat. Writes OUT/model.ecml, OUT/best.ecml, OUT/ckpt_*.ckpt, OUT/config.yaml "
       "and OUT/train_log.jsonl. Defaults come from --config FILE (YAML, groups data/model/candidates/"
       "augment/optim/schedule/validation as in OUT/config.yaml); flags override it.");
-  auto& f = a->flags;
+  using C = train::TrainConfig;  // flags name their config field as &C::group, &C::Group::field
   cmd->add_option("--drive", a->drives, "KITTI raw drive folder, or DRIVE@MAP (repeatable)");
   cmd->add_option("--map", a->map, "georeferenced satellite map for --drive values without @MAP");
   cmd->add_option("--data", a->data_dirs, "`ecml simulate` output folder: its drive_* with its map.tif (repeatable)");
@@ -188,90 +196,69 @@ void Setup(CLI::App& root) {
       ->check(CLI::ExistingFile)
       ->excludes("--resume");
   cmd->add_flag("--no-progress", a->no_progress, "no progress bar");
-  Flag<std::string>(*cmd, *a, "--model", f.model.arch, "architecture: ecml-ct (CCT-2/3x2), cct-4, cct-7, ecml-cnn, siamese (dense two-tower), classifier (the paper's "
-                    "match/no-match ResNet baseline; train it with --loss bce), rsl (the paper's RSL-Net baseline: a U-Net "
-                    "generates a lidar BEV from the map, scored by normalised correlation; train it with --loss generator-l1)",
-                    [](auto& c, auto& v) { c.model.arch = v; });
-  Flag<std::string>(*cmd, *a, "--arch-options", f.model.arch_options,
-                    "JSON object of architecture options, e.g. '{\"embed_dim\": 32}'",
-                    [](auto& c, auto& v) { c.model.arch_options = v; });
-  Flag<int>(*cmd, *a, "--tile-px", f.model.tile_px, "tile and BEV side d, pixels (default 64)",
-            [](auto& c, auto& v) { c.model.tile_px = v; });
-  Flag<std::vector<std::string>>(*cmd, *a, "--bev-channels", f.model.bev_channels,
-                                 "BEV channels: occupancy max_height intensity density (default occupancy)",
-                                 [](auto& c, auto& v) { c.model.bev_channels = v; });
-  Flag<int>(*cmd, *a, "--epochs", f.schedule.epochs, "passes over the training frames (default 10)",
-            [](auto& c, auto& v) { c.schedule.epochs = v; });
-  Flag<std::int64_t>(*cmd, *a, "--steps", f.schedule.steps, "optimiser steps in total (overrides --epochs)",
-                     [](auto& c, auto& v) { c.schedule.steps = v; });
-  Flag<int>(*cmd, *a, "--candidates-dense-radius", f.candidates.dense_radius_px,
-            "dense 1-px candidate grid of (2r+1)^2 tiles around the truth, r in pixels (default 16)",
-            [](auto& c, auto& v) { c.candidates.dense_radius_px = v; });
-  Flag<int>(*cmd, *a, "--candidates-random", f.candidates.random, "random distant candidate tiles per frame (default 330)",
-            [](auto& c, auto& v) { c.candidates.random = v; });
-  Flag<int>(*cmd, *a, "--candidates-on-route", f.candidates.on_route,
-            "distant candidate tiles centred on other training frames' positions, per frame (default 0): "
-            "negatives that a 'vehicles are on roads' prior cannot tell from the truth",
-            [](auto& c, auto& v) { c.candidates.on_route = v; });
-  Flag<bool>(*cmd, *a, "--candidates-mask-off-map", f.candidates.mask_off_map,
-             "let the dense window reach past the map's border, its tiles off the map masked out of the loss, so that "
-             "frames near a border stay in training with a wide window (true/false, default false)",
-             [](auto& c, auto& v) { c.candidates.mask_off_map = v; });
-  Flag<int>(*cmd, *a, "--batch-frames", f.optim.batch_frames, "frames per optimiser step (default 2)",
-            [](auto& c, auto& v) { c.optim.batch_frames = v; });
-  Flag<double>(*cmd, *a, "--lr", f.optim.lr, "Adam learning rate (default 5e-4)", [](auto& c, auto& v) { c.optim.lr = v; });
-  Flag<std::string>(*cmd, *a, "--lr-schedule", f.optim.lr_schedule,
-                    "constant (default) or cosine: the learning rate falls from --lr to --lr-min over the run's total steps",
-                    [](auto& c, auto& v) { c.optim.lr_schedule = v; });
-  Flag<double>(*cmd, *a, "--lr-min", f.optim.lr_min, "the cosine schedule's last learning rate (default 0)",
-               [](auto& c, auto& v) { c.optim.lr_min = v; });
-  Flag<double>(*cmd, *a, "--ema-decay", f.optim.ema_decay,
-               "exponential moving average of the weights, e.g. 0.999 (default 0 = none): validation, best.ecml and "
-               "model.ecml use the average, model-raw.ecml the last weights",
-               [](auto& c, auto& v) { c.optim.ema_decay = v; });
-  Flag<std::string>(*cmd, *a, "--loss", f.optim.loss, "l1 (paper, default), smoothl1 (authors' code), ce (cross-entropy of the true tile among the candidates), bce "
-                    "(match / no-match per candidate: the classifier baseline) or generator-l1 (RSL: L1 of the generated BEV)",
-                    [](auto& c, auto& v) { c.optim.loss = v; });
-  Flag<int>(*cmd, *a, "--score-chunk", f.optim.score_chunk, "candidates per forward/backward pass (memory and cache; default 32)",
-            [](auto& c, auto& v) { c.optim.score_chunk = v; });
-  Flag<bool>(*cmd, *a, "--bf16", f.optim.bf16, "bf16 autocast for the candidate passes (true/false)",
-             [](auto& c, auto& v) { c.optim.bf16 = v; });
-  Flag<double>(*cmd, *a, "--val-fraction", f.data.val_fraction,
-               "share of each drive held out for validation, its last frames (default 0.1)",
-               [](auto& c, auto& v) { c.data.val_fraction = v; });
-  Flag<int>(*cmd, *a, "--val-frames", f.validation.frames, "validation frames per evaluation, 0 = all held out (default 0)",
-            [](auto& c, auto& v) { c.validation.frames = v; });
-  Flag<int>(*cmd, *a, "--frame-stride", f.data.frame_stride, "use every n-th frame of each drive (default 1)",
-            [](auto& c, auto& v) { c.data.frame_stride = v; });
-  Flag<int>(*cmd, *a, "--val-map-px", f.validation.map_px,
-            "side of the validation map cropped around the truth, pixels (paper 192; default 192)",
-            [](auto& c, auto& v) { c.validation.map_px = v; });
-  Flag<double>(*cmd, *a, "--val-heading-noise-deg", f.validation.heading_noise_deg,
-               "validation heading prior noise, ±degrees (paper 10)",
-               [](auto& c, auto& v) { c.validation.heading_noise_deg = v; });
-  Flag<std::string>(*cmd, *a, "--val-search", f.validation.search, "validation search: two-stage (default), exhaustive or cascade (--evaluate-only with --proposal-model)",
-                    [](auto& c, auto& v) { c.validation.search = v; });
-  Flag<double>(*cmd, *a, "--heading-noise-deg", f.data.heading_noise_deg,
-               "uniform ±noise added to the OXTS yaw of training BEVs, degrees (default 0)",
-               [](auto& c, auto& v) { c.data.heading_noise_deg = v; });
-  Flag<std::uint64_t>(*cmd, *a, "--seed", f.schedule.seed, "seed of data order, candidates, augmentation, init (default 1)",
-                      [](auto& c, auto& v) { c.schedule.seed = v; });
-  Flag<double>(*cmd, *a, "--time-limit-min", f.schedule.time_limit_min,
-               "stop after this many minutes with a checkpoint, 0 = none (continue with --resume)",
-               [](auto& c, auto& v) { c.schedule.time_limit_min = v; });
-  Flag<int>(*cmd, *a, "--checkpoint-every", f.schedule.checkpoint_every, "steps between checkpoints (default 50)",
-            [](auto& c, auto& v) { c.schedule.checkpoint_every = v; });
-  Flag<int>(*cmd, *a, "--val-every", f.schedule.val_every, "steps between validations, 0 = each epoch (default 0)",
-            [](auto& c, auto& v) { c.schedule.val_every = v; });
-  Flag<int>(*cmd, *a, "--threads", f.schedule.threads, "torch CPU threads (default 2; per rank in a group)",
-            [](auto& c, auto& v) { c.schedule.threads = v; });
-  a->threads_flag = a->overrides.back().first;
+  Flag(*cmd, *a, "--model", &C::model, &C::Model::arch,
+       "architecture: ecml-ct (CCT-2/3x2), cct-4, cct-7, ecml-cnn, siamese (dense two-tower), classifier (the paper's "
+       "match/no-match ResNet baseline; train it with --loss bce), rsl (the paper's RSL-Net baseline: a U-Net "
+       "generates a lidar BEV from the map, scored by normalised correlation; train it with --loss generator-l1)");
+  Flag(*cmd, *a, "--arch-options", &C::model, &C::Model::arch_options,
+       "JSON object of architecture options, e.g. '{\"embed_dim\": 32}'");
+  Flag(*cmd, *a, "--tile-px", &C::model, &C::Model::tile_px, "tile and BEV side d, pixels");
+  Flag(*cmd, *a, "--bev-channels", &C::model, &C::Model::bev_channels,
+       "BEV channels: occupancy max_height intensity density");
+  Flag(*cmd, *a, "--epochs", &C::schedule, &C::Schedule::epochs, "passes over the training frames");
+  Flag(*cmd, *a, "--steps", &C::schedule, &C::Schedule::steps, "optimiser steps in total (overrides --epochs)");
+  Flag(*cmd, *a, "--candidates-dense-radius", &C::candidates, &C::Candidates::dense_radius_px,
+       "dense 1-px candidate grid of (2r+1)^2 tiles around the truth, r in pixels");
+  Flag(*cmd, *a, "--candidates-random", &C::candidates, &C::Candidates::random,
+       "random distant candidate tiles per frame");
+  Flag(*cmd, *a, "--candidates-on-route", &C::candidates, &C::Candidates::on_route,
+       "distant candidate tiles centred on other training frames' positions, per frame: "
+       "negatives that a 'vehicles are on roads' prior cannot tell from the truth");
+  Flag(*cmd, *a, "--candidates-mask-off-map", &C::candidates, &C::Candidates::mask_off_map,
+       "let the dense window reach past the map's border, its tiles off the map masked out of the loss, so that "
+       "frames near a border stay in training with a wide window (true/false)");
+  Flag(*cmd, *a, "--batch-frames", &C::optim, &C::Optim::batch_frames, "frames per optimiser step");
+  Flag(*cmd, *a, "--lr", &C::optim, &C::Optim::lr, "Adam learning rate");
+  Flag(*cmd, *a, "--lr-schedule", &C::optim, &C::Optim::lr_schedule,
+       "constant or cosine: the learning rate falls from --lr to --lr-min over the run's total steps");
+  Flag(*cmd, *a, "--lr-min", &C::optim, &C::Optim::lr_min, "the cosine schedule's last learning rate");
+  Flag(*cmd, *a, "--ema-decay", &C::optim, &C::Optim::ema_decay,
+       "exponential moving average of the weights, e.g. 0.999: validation, best.ecml and "
+       "model.ecml use the average, model-raw.ecml the last weights");
+  Flag(*cmd, *a, "--loss", &C::optim, &C::Optim::loss,
+       "l1 (paper), smoothl1 (authors' code), ce (cross-entropy of the true tile among the candidates), bce "
+       "(match / no-match per candidate: the classifier baseline) or generator-l1 (RSL: L1 of the generated BEV)");
+  Flag(*cmd, *a, "--score-chunk", &C::optim, &C::Optim::score_chunk,
+       "candidates per forward/backward pass (memory and cache)");
+  Flag(*cmd, *a, "--bf16", &C::optim, &C::Optim::bf16, "bf16 autocast for the candidate passes (true/false)");
+  Flag(*cmd, *a, "--val-fraction", &C::data, &C::Data::val_fraction,
+       "share of each drive held out for validation, its last frames");
+  Flag(*cmd, *a, "--val-frames", &C::validation, &C::Validation::frames,
+       "validation frames per evaluation, 0 = all held out");
+  Flag(*cmd, *a, "--frame-stride", &C::data, &C::Data::frame_stride, "use every n-th frame of each drive");
+  Flag(*cmd, *a, "--val-map-px", &C::validation, &C::Validation::map_px,
+       "side of the validation map cropped around the truth, pixels (paper 192)");
+  Flag(*cmd, *a, "--val-heading-noise-deg", &C::validation, &C::Validation::heading_noise_deg,
+       "validation heading prior noise, ±degrees (paper 10)");
+  Flag(*cmd, *a, "--val-search", &C::validation, &C::Validation::search,
+       "validation search: two-stage, exhaustive or cascade (--evaluate-only with --proposal-model)");
+  Flag(*cmd, *a, "--heading-noise-deg", &C::data, &C::Data::heading_noise_deg,
+       "uniform ±noise added to the OXTS yaw of training BEVs, degrees");
+  Flag(*cmd, *a, "--seed", &C::schedule, &C::Schedule::seed, "seed of data order, candidates, augmentation, init");
+  Flag(*cmd, *a, "--time-limit-min", &C::schedule, &C::Schedule::time_limit_min,
+       "stop after this many minutes with a checkpoint, 0 = none (continue with --resume)");
+  Flag(*cmd, *a, "--checkpoint-every", &C::schedule, &C::Schedule::checkpoint_every, "steps between checkpoints");
+  Flag(*cmd, *a, "--val-every", &C::schedule, &C::Schedule::val_every, "steps between validations, 0 = each epoch");
+  a->threads_flag =
+      Flag(*cmd, *a, "--threads", &C::schedule, &C::Schedule::threads, "torch CPU threads (per rank in a group)");
   // Data-parallel training over c10d/Gloo, with torchrun's conventions.
-  a->rank_flag = cmd->add_option("--rank", a->dist.rank, "this process's rank in a training group (else $RANK; default 0)");
+  a->rank_flag =
+      cmd->add_option("--rank", a->dist.rank, "this process's rank in a training group (else $RANK; default 0)");
   a->world_flag = cmd->add_option("--world-size", a->dist.world_size,
                                   "ranks in the training group (else $WORLD_SIZE; default 1: no group)");
-  a->local_rank_flag = cmd->add_option("--local-rank", a->dist.local_rank,
-                                       "rank on this host, picks cuda:N with --device cuda (else $LOCAL_RANK; default 0)");
+  a->local_rank_flag =
+      cmd->add_option("--local-rank", a->dist.local_rank,
+                      "rank on this host, picks cuda:N with --device cuda (else $LOCAL_RANK; default 0)");
   a->addr_flag = cmd->add_option("--master-addr", a->dist.master_addr,
                                  "host of rank 0, where the group meets (else $MASTER_ADDR; default 127.0.0.1)");
   a->port_flag = cmd->add_option("--master-port", a->dist.master_port,
@@ -285,8 +272,8 @@ void Setup(CLI::App& root) {
                   "start this many local ranks of a training group on this machine (each with --threads cores/N "
                   "unless --threads is given)")
       ->check(CLI::Range(1, 256));
-  Flag<std::string>(*cmd, *a, "--device", f.schedule.device, "cpu (default), cuda or cuda:N",
-                    [](auto& c, auto& v) { c.schedule.device = v; });
+  Flag(*cmd, *a, "--device", &C::schedule, &C::Schedule::device,
+       "cpu, cuda or cuda:N");
   cmd->add_option("--evaluate-only", a->evaluate_model,
                   "evaluate this model file on the drives under the paper protocol (no training; --bf16 true for a bf16 search)")
       ->check(CLI::ExistingFile);

@@ -15,6 +15,7 @@
 #include "ecml/bev/bev_renderer.h"
 #include "ecml/core/checked_file.h"
 #include "ecml/core/error.h"
+#include "ecml/core/log.h"
 #include "ecml/core/pose.h"
 #include "ecml/core/progress.h"
 #include "ecml/eval/report.h"
@@ -110,7 +111,7 @@ std::map<int, WaypointResult> ReadDone(const fs::path& file, const std::vector<W
       r = ResultFromJsonLine(line);
     } catch (const std::exception& e) {
       // A line cut by an interruption is the last one; it is simply redone.
-      std::fprintf(stderr, "warning: %s:%d: unreadable (%s); that waypoint is redone\n", file.c_str(), number, e.what());
+      log::Warn(file, ":", number, ": unreadable (", e.what(), "); that waypoint is redone");
       continue;
     }
     if (r.index < 0 || r.index >= static_cast<int>(waypoints.size()) ||
@@ -293,7 +294,7 @@ EvalResult RunEvaluation(const EvalOptions& o) {
     std::unique_ptr<Method> method = MakeMethod(name, o, &why_not);
     if (!method) {
       row.description = why_not;
-      std::fprintf(stderr, "%s: skipped: %s\n", name.c_str(), why_not.c_str());
+      log::Warn(name, ": skipped: ", why_not);
       result.rows.push_back(std::move(row));
       continue;
     }
@@ -310,7 +311,7 @@ EvalResult RunEvaluation(const EvalOptions& o) {
       if (done.count(w.index)) continue;
       const std::string examples = w.index < o.examples ? (fs::path(o.report_dir) / "examples").string() : "";
       WaypointResult r = EvaluateWaypoint(*method, data, w, o.protocol, examples, o.reliability);
-      if (r.skipped) std::fprintf(stderr, "warning: %s: %s: skipped: %s\n", name.c_str(), r.scan.c_str(), r.skip_reason.c_str());
+      if (r.skipped) log::Warn(name, ": ", r.scan, ": skipped: ", r.skip_reason);
       out << ResultToJsonLine(r) << "\n" << std::flush;
       if (!r.skipped) sum_error += r.error_px, ++localized;
       char status[96];

@@ -4,11 +4,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 #include <memory>
 
 #include "ecml/core/error.h"
+#include "ecml/core/log.h"
 #include "ecml/io/point_cloud_reader.h"
 #include "ecml/sim/raster_io.h"
 
@@ -111,7 +111,7 @@ World BuildWorldFromLas(const std::string& las_path, const std::string& ortho_pa
   std::unique_ptr<OGRCoordinateTransformation> to_ortho;
   if (cloud.crs_wkt.empty()) {
     if (options.verbose)
-      std::fprintf(stderr, "note: %s states no CRS; assuming the orthophoto's\n", las_path.c_str());
+      log::Info(las_path, " states no CRS; assuming the orthophoto's");
   } else {
     if (las_srs.SetFromUserInput(cloud.crs_wkt.c_str()) != OGRERR_NONE)
       Fail("file ", las_path, ": its CRS '", cloud.crs_wkt.substr(0, 60), "' is not one OGR understands");
@@ -122,8 +122,8 @@ World BuildWorldFromLas(const std::string& las_path, const std::string& ortho_pa
     if (!las_srs.IsSame(&ortho_srs) && !to_ortho)
       Fail("file ", las_path, ": no transformation from its CRS to the orthophoto's");
     if (options.verbose && std::abs(z_to_m - 1.0) > 1e-9)
-      std::fprintf(stderr, "note: %s is in %s; heights scaled by %.10g to metres\n", las_path.c_str(),
-                   las_srs.GetAttrValue("UNIT") ? las_srs.GetAttrValue("UNIT") : "non-metre units", z_to_m);
+      log::Info(las_path, " is in ", las_srs.GetAttrValue("UNIT") ? las_srs.GetAttrValue("UNIT") : "non-metre units",
+                "; heights scaled by ", z_to_m, " to metres");
   }
   std::vector<double> xs(cloud.size()), ys(cloud.size());
   for (std::size_t i = 0; i < cloud.size(); ++i) xs[i] = cloud.points[i].x, ys[i] = cloud.points[i].y;

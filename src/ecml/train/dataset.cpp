@@ -1,12 +1,12 @@
 #include "ecml/train/dataset.h"
 
 #include <cmath>
-#include <cstdio>
 #include <algorithm>
 #include <filesystem>
 #include <map>
 
 #include "ecml/core/error.h"
+#include "ecml/core/log.h"
 #include "ecml/io/kitti_drive.h"
 #include "ecml/io/point_cloud_reader.h"
 
@@ -91,8 +91,8 @@ TrainingData LoadTrainingData(const TrainConfig& config, int margin_px) {
       if (inside_map == 0)
         Fail("drive ", source.drive, ": no frame lies inside map ", source.map, " (is it the right map?)");
       ++data.skipped_drives;
-      std::fprintf(stderr, "warning: drive %s: all %zu frames are within %d px of the border of map %s; skipped\n",
-                   source.drive.c_str(), drive.frames.size(), margin_px, source.map.c_str());
+      log::Warn("drive ", source.drive, ": all ", drive.frames.size(), " frames are within ", margin_px,
+                " px of the border of map ", source.map, "; skipped");
       continue;
     }
     // The held-out block is the end of the drive: places the training frames did not see.

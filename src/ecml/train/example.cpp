@@ -2,10 +2,10 @@
 
 #include <algorithm>
 #include <atomic>
-#include <cstdio>
 #include <numeric>
 
 #include "ecml/core/error.h"
+#include "ecml/core/log.h"
 #include "ecml/core/pose.h"
 #include "ecml/model/image_tensor.h"
 #include "ecml/train/augment.h"
@@ -76,7 +76,7 @@ Batch ExampleFactory::MakeBatch(std::int64_t step, int shard, int shards) const 
         if (tries + 1 >= order.size()) throw;
         static std::atomic<int> warned{0};
         if (warned.fetch_add(1) < 10)
-          std::fprintf(stderr, "warning: %s: skipped in training: %s\n", frame.scan_path.c_str(), e.what());
+          log::Warn(frame.scan_path, ": skipped in training: ", e.what());
       }
     }
   }

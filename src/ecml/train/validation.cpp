@@ -3,11 +3,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <optional>
 #include <random>
 
 #include "ecml/core/error.h"
+#include "ecml/core/log.h"
 #include "ecml/core/pose.h"
 #include "ecml/core/progress.h"
 #include "ecml/io/point_cloud_reader.h"
@@ -199,7 +199,7 @@ ValidationReport Validate(model::EnergyNet& net, const TrainingData& data, const
     try {
       report.outcomes.push_back(LocalizeOneShot(net, data, frames[i], config, i, with_truth_scores, proposal));
     } catch (const Error& e) {
-      std::fprintf(stderr, "warning: %s: skipped in validation: %s\n", frames[i].scan_path.c_str(), e.what());
+      log::Warn(frames[i].scan_path, ": skipped in validation: ", e.what());
       ++report.skipped;
       bar.Advance(1);
       continue;
