@@ -35,7 +35,8 @@
 # none, e.g. models/siamese.ckpt), INIT_FROM (TRAIN=1: else start from this model file's weights with a fresh
 # optimiser, e.g. models/siamese.ecml when its checkpoint is of an earlier step), DATA_ONLY (1: only write the data), TRAIN_SENSOR (fixed | random, default fixed), WAYPOINTS (default 30), BF16 (bf16 search, default true), THREADS
 # (default 2), OUT (default out/heldout-MODEL), PLACES (default "autzen-test industrial-test
-# suburb-test").
+# suburb-test"), EXTRA_SEEDS (TRAIN=1: N more procedural training worlds of each training kind, suburb,
+# town and forest, seeds 201.., 2 drives of 90 frames each; default 0: more places, never a test seed or kind).
 # Cost on the 2-core CPU: test data about 2 min, training data about 2 min (TRAIN=1 only);
 # ECML-CNN bf16 about 15 s per waypoint, ECML-CT bf16 about 2 min per waypoint (30 waypoints on
 # three places: about 3 hours; use a smaller WAYPOINTS for a quick check, not for a result).
@@ -164,8 +165,18 @@ if [ "$TRAIN" = 1 ]; then
   simulate "town-train$SUFFIX" --world procedural:town --seed 23 --drives 2 --frames 90 "${TRAIN_LIDAR[@]}"
   simulate "forest-train$SUFFIX" --world procedural:forest --seed 24 --drives 2 --frames 90 "${TRAIN_LIDAR[@]}"
   simulate "desert-train$SUFFIX" --world procedural:desert --seed 25 --drives 2 --frames 90 "${TRAIN_LIDAR[@]}"
+  TRAIN_PLACES=(autzen-train suburb-train town-train forest-train desert-train)
+  for ((i = 1; i <= ${EXTRA_SEEDS:-0}; i++)); do
+    offset=0
+    for kind in suburb town forest; do
+      offset=$((offset + 1))
+      seed=$((200 + 3 * (i - 1) + offset))
+      simulate "$kind-train-$seed$SUFFIX" --world "procedural:$kind" --seed "$seed" --drives 2 --frames 90 "${TRAIN_LIDAR[@]}"
+      TRAIN_PLACES+=("$kind-train-$seed")
+    done
+  done
   TRAIN_DATA=()
-  for d in autzen-train suburb-train town-train forest-train desert-train; do TRAIN_DATA+=(--data "$DATA/$d$SUFFIX"); done
+  for d in "${TRAIN_PLACES[@]}"; do TRAIN_DATA+=(--data "$DATA/$d$SUFFIX"); done
   CONFIG_ARGS=()
   [ -f "$CONFIG" ] && CONFIG_ARGS=(--config "$CONFIG")
   RESUME=()
