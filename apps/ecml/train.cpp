@@ -23,6 +23,7 @@ namespace {
 struct TrainArgs {
   std::vector<std::string> drives, data_dirs;
   std::string map, out, config_file, evaluate_model, evaluate_json, proposal_model, init_from;
+  std::vector<std::string> ensemble_with;
   search::CascadeOptions cascade;
   bool resume = false, no_progress = false;
   int waypoints = 100;
@@ -126,6 +127,7 @@ void Run(TrainArgs& a) {
     options.waypoints = a.waypoints;
     options.progress = !a.no_progress;
     options.proposal_model_path = a.proposal_model;
+    options.ensemble_paths = a.ensemble_with;
     options.cascade = a.cascade;
     const nlohmann::json result = train::EvaluateModel(config, options);
     PrintEvaluation(a.evaluate_model, result);
@@ -279,6 +281,10 @@ void Setup(CLI::App& root) {
       ->check(CLI::ExistingFile);
   cmd->add_option("--waypoints", a->waypoints, "--evaluate-only: frames evaluated, spread over the drives (paper 100)")
       ->capture_default_str();
+  cmd->add_option("--ensemble-with", a->ensemble_with,
+                  "--evaluate-only: pool these model files' energies with the evaluated model's (an ensemble: the "
+                  "mean of each model's energy over its temperature; repeatable; same tiles and BEV input)")
+      ->check(CLI::ExistingFile);
   cmd->add_option("--evaluate-json", a->evaluate_json, "--evaluate-only: write the errors (per frame too) to this JSON file");
   cmd->add_option("--proposal-model", a->proposal_model,
                   "--evaluate-only with --val-search cascade: the dense proposal model (.ecml, --model siamese)")

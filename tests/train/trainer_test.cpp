@@ -198,6 +198,37 @@ TEST_F(TrainerTest, TinyDenseSiameseBeatsRandomLocalizationOnHeldOutFrames) {
   EXPECT_LT(v.mean_error_px, 0.5 * v.mean_random_error_px);
   const auto net = model::LoadModelFile((fs::path(c.out_dir) / "model.ecml").string(), torch::kCPU);
   EXPECT_TRUE(net->dense());
+
+  // An ensemble pools the members' energies over their temperatures and reads the posterior at
+  // temperature 1: a model pooled with itself finds the same poses with the same confidences.
+  EvaluateOptions eo;
+  eo.model_path = (fs::path(c.out_dir) / "model.ecml").string();
+  eo.waypoints = 6;
+  eo.progress = false;
+  const nlohmann::json alone = EvaluateModel(c, eo);
+  eo.ensemble_paths = {eo.model_path};
+  const nlohmann::json pooled = EvaluateModel(c, eo);
+  EXPECT_EQ(pooled["ensemble_with"], nlohmann::json::array({eo.model_path}));
+  ASSERT_EQ(alone["frames"].size(), pooled["frames"].size());
+  for (std::size_t i = 0; i < alone["frames"].size(); ++i) {
+    EXPECT_EQ(alone["frames"][i]["x_px"], pooled["frames"][i]["x_px"]) << i;
+    EXPECT_EQ(alone["frames"][i]["y_px"], pooled["frames"][i]["y_px"]) << i;
+    EXPECT_NEAR(alone["frames"][i]["confidence"].get<double>(), pooled["frames"][i]["confidence"].get<double>(), 1e-5)
+        << i;
+  }
+  // A member that reads other tiles is refused, naming its file.
+  model::ModelSpec other = net->spec();
+  other.tile_px = 40;
+  auto wrong = model::CreateEnergyNet(other, torch::kCPU);
+  const std::string wrong_path = dir_->file("ensemble-40px.ecml");
+  model::SaveModelFile(wrong_path, *wrong);
+  eo.ensemble_paths = {wrong_path};
+  try {
+    EvaluateModel(c, eo);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--ensemble-with " + wrong_path), std::string::npos) << e.what();
+  }
 }
 
 TEST_F(TrainerTest, TinyClassifierBeatsRandomLocalizationOnHeldOutFrames) {

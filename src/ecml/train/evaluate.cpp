@@ -42,8 +42,26 @@ nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions
     proposal.net = proposal_net.get();
     proposal.options = options.cascade;
   }
-  ValidationReport report =
-      Validate(*net, data, frames, config, false, options.progress, /*with_objective=*/false, &proposal);
+  std::vector<std::shared_ptr<model::EnergyNet>> members;
+  EnsembleMembers ensemble;
+  for (const std::string& path : options.ensemble_paths) {
+    if (config.validation.search == "cascade")
+      Fail("--ensemble-with ", path, ": an ensemble is searched exhaustively or in two stages, not as the cascade's scorer");
+    auto member = model::LoadModelFile(path, torch::Device(config_in.schedule.device));
+    const model::ModelSpec &a = member->spec(), &b = net->spec();
+    if (a.tile_px != b.tile_px || a.mpp != b.mpp || a.bev_channels != b.bev_channels ||
+        a.height_reference != b.height_reference || a.min_height_m != b.min_height_m)
+      Fail("--ensemble-with ", path, ": its input (", a.tile_px, " px tiles at ", a.mpp, " m/px, BEV ",
+           a.bev_channels.size(), " channel(s), heights from the ", a.height_reference,
+           ") is not the evaluated model's (", b.tile_px, " px at ", b.mpp, " m/px, ", b.bev_channels.size(),
+           " channel(s), from the ", b.height_reference, "): an ensemble's members read the same BEV and tiles");
+    member->set_precision(net->precision());
+    member->train(false);
+    ensemble.push_back(member.get());
+    members.push_back(std::move(member));
+  }
+  ValidationReport report = Validate(*net, data, frames, config, false, options.progress, /*with_objective=*/false,
+                                     &proposal, ensemble.empty() ? nullptr : &ensemble);
   nlohmann::json j = {{"model", options.model_path},
                       {"waypoints", report.frames},
                       {"skipped", report.skipped},
@@ -52,6 +70,7 @@ nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions
                       {"search", config.validation.search},
                       {"proposal_model", options.proposal_model_path.empty() ? nlohmann::json(nullptr)
                                                                             : nlohmann::json(options.proposal_model_path)},
+                      {"ensemble_with", options.ensemble_paths},
                       {"bf16", config.optim.bf16},
                       {"mean_error_px", report.mean_error_px},
                       {"median_error_px", report.median_error_px},

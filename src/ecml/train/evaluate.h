@@ -18,6 +18,9 @@ struct EvaluateOptions {
   bool progress = true;
   std::string proposal_model_path;  ///< validation.search cascade: the dense proposal model
   search::CascadeOptions cascade;   ///< validation.search cascade: N, r, suppression
+  /// Model files pooled with model_path's (an ensemble, validation.h): the same tile size,
+  /// resolution and BEV input; exhaustive or two-stage search.
+  std::vector<std::string> ensemble_paths;
 };
 
 /// Localizes `waypoints` frames of config.data.sources with the model; config.validation sets

@@ -82,7 +82,7 @@ double RandomErrorPx(const search::PoseGrid& grid, double truth_x_px, double tru
 
 LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& data, const TrainFrame& frame,
                                     const TrainConfig& config, std::uint64_t index, bool with_truth_scores,
-                                    const CascadeProposal* proposal) {
+                                    const CascadeProposal* proposal, const EnsembleMembers* ensemble) {
   torch::NoGradGuard no_grad;
   const geo::SatelliteMap& map = *data.maps[static_cast<std::size_t>(frame.map_index)];
   const int d = net.tile_px();
@@ -102,10 +102,28 @@ LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& d
 
   const auto start = std::chrono::steady_clock::now();
   search::ModelPoseEnergy energy(net, renderer, cloud, crop_rgb, options.batch_size);
-  const auto energy_fn = [&energy](const std::vector<search::GridPose>& poses) { return energy(poses); };
+  std::vector<std::unique_ptr<search::ModelPoseEnergy>> members;  // an ensemble's other models
+  if (ensemble)
+    for (model::EnergyNet* other : *ensemble)
+      members.push_back(std::make_unique<search::ModelPoseEnergy>(*other, renderer, cloud, crop_rgb, options.batch_size));
+  const auto energy_fn = [&](const std::vector<search::GridPose>& poses) {
+    std::vector<float> e = energy(poses);
+    if (members.empty()) return e;
+    const float k = static_cast<float>(members.size() + 1);
+    const float t = static_cast<float>(net.spec().temperature);
+    for (float& v : e) v /= t * k;
+    for (std::size_t j = 0; j < members.size(); ++j) {
+      const std::vector<float> em = (*members[j])(poses);
+      const float tm = static_cast<float>((*ensemble)[j]->spec().temperature);
+      for (std::size_t i = 0; i < e.size(); ++i) e[i] += em[i] / (tm * k);
+    }
+    return e;
+  };
+  const double temperature = members.empty() ? net.spec().temperature : 1.0;
   search::SearchResult result;
   std::optional<double> cascade_confidence;  // the proposal posterior's mass near the cascade's pose
   if (config.validation.search == "cascade") {
+    if (!members.empty()) Fail("validation: an ensemble cannot be the cascade's scorer (search exhaustive or two-stage)");
     if (!proposal || !proposal->net) Fail("validation.search cascade needs a proposal model (--proposal-model)");
     const bev::BevRenderer proposal_renderer(BevOptionsFor(proposal->net->spec()));
     search::ModelPoseEnergy proposal_energy(*proposal->net, proposal_renderer, cloud, crop_rgb, options.batch_size);
@@ -123,7 +141,7 @@ LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& d
   out.scan_path = frame.scan_path;
   out.seconds = Seconds(start);
   out.confidence = cascade_confidence ? *cascade_confidence
-                                      : search::ComputePosterior(result, net.spec().mpp, net.spec().temperature).confidence;
+                                      : search::ComputePosterior(result, net.spec().mpp, temperature).confidence;
 
   const double tx = frame.truth_px.x - crop.x0, ty = frame.truth_px.y - crop.y0;
   out.error_x_px = std::abs(result.best.x_px - tx);
@@ -137,7 +155,7 @@ LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& d
   out.truth_x_px = tx;
   out.truth_y_px = ty;
   if (with_truth_scores) {
-    const std::vector<float> energies = energy(AllPositionsAt(grid, yaw_deg));
+    const std::vector<float> energies = energy_fn(AllPositionsAt(grid, yaw_deg));
     for (float e : energies) out.truth_heading_scores.push_back(-e);
     out.truth_index = (frame.cy - crop.y0 - grid.y_min()) * grid.num_x() + (frame.cx - crop.x0 - grid.x_min());
   }
@@ -178,7 +196,7 @@ void SummarizeOutcomes(ValidationReport& report) {
 
 ValidationReport Validate(model::EnergyNet& net, const TrainingData& data, const std::vector<TrainFrame>& frames,
                           const TrainConfig& config, bool with_truth_scores, bool progress,
-                          bool with_objective, const CascadeProposal* proposal) {
+                          bool with_objective, const CascadeProposal* proposal, const EnsembleMembers* ensemble) {
   const auto start = std::chrono::steady_clock::now();
   const bool was_training = net.is_training();
   net.train(false);
@@ -197,7 +215,7 @@ ValidationReport Validate(model::EnergyNet& net, const TrainingData& data, const
     // A frame that cannot be localized (its scan has no point above the BEV's height threshold)
     // is skipped with a warning and counted; the statistics are over the others.
     try {
-      report.outcomes.push_back(LocalizeOneShot(net, data, frames[i], config, i, with_truth_scores, proposal));
+      report.outcomes.push_back(LocalizeOneShot(net, data, frames[i], config, i, with_truth_scores, proposal, ensemble));
     } catch (const Error& e) {
       log::Warn(frames[i].scan_path, ": skipped in validation: ", e.what());
       ++report.skipped;

@@ -57,6 +57,12 @@ struct CascadeProposal {
   search::CascadeOptions options;   ///< its proposal_temperature is taken from the net's spec
 };
 
+/// Other models pooled with the evaluated one (an ensemble): the search scores the mean of the
+/// members' temperature-scaled energies, (1/K) sum_k E_k / T_k, and the posterior is taken at
+/// temperature 1 (log-linear pooling of the members' posteriors). The members read the same BEV
+/// and tiles as the evaluated net (the caller checks), in eval mode.
+using EnsembleMembers = std::vector<model::EnergyNet*>;
+
 /// A fix counts as confident (for ValidationReport::confident_*) from this confidence on.
 inline constexpr double kConfidentAt = 0.5;
 
@@ -78,7 +84,7 @@ double RandomErrorPx(const search::PoseGrid& grid, double truth_x_px, double tru
 /// with_truth_scores adds the exhaustive position scores at the true heading.
 LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& data, const TrainFrame& frame,
                                     const TrainConfig& config, std::uint64_t index, bool with_truth_scores,
-                                    const CascadeProposal* proposal = nullptr);
+                                    const CascadeProposal* proposal = nullptr, const EnsembleMembers* ensemble = nullptr);
 
 /// Fills the localization statistics of `report` (frames, errors, shares, confidence,
 /// calibration, timing) from report.outcomes; the objective fields are left alone.
@@ -87,7 +93,8 @@ void SummarizeOutcomes(ValidationReport& report);
 /// Evaluates the net (in eval mode; its train mode is restored) on `frames`.
 ValidationReport Validate(model::EnergyNet& net, const TrainingData& data, const std::vector<TrainFrame>& frames,
                           const TrainConfig& config, bool with_truth_scores, bool progress,
-                          bool with_objective = true, const CascadeProposal* proposal = nullptr);
+                          bool with_objective = true, const CascadeProposal* proposal = nullptr,
+                          const EnsembleMembers* ensemble = nullptr);
 
 /// Maximum-likelihood Boltzmann temperature of the true positions over the frames' exhaustive
 /// position energies at the true heading (search::FitTemperature); 1 when no frame has them.
