@@ -36,7 +36,9 @@
 # optimiser, e.g. models/siamese.ecml when its checkpoint is of an earlier step), DATA_ONLY (1: only write the data), TRAIN_SENSOR (fixed | random, default fixed), WAYPOINTS (default 30), BF16 (bf16 search, default true), THREADS
 # (default 2), OUT (default out/heldout-MODEL), PLACES (default "autzen-test industrial-test
 # suburb-test"), EXTRA_SEEDS (TRAIN=1: N more procedural training worlds of each training kind, suburb,
-# town and forest, seeds 201.., 2 drives of 90 frames each; default 0: more places, never a test seed or kind).
+# town and forest, seeds 201.., 2 drives of 90 frames each; default 0: more places, never a test seed or kind),
+# ENSEMBLE_WITH (model files pooled with MODEL_FILE's energies in the evaluation, space-separated:
+# `ecml train --evaluate-only --ensemble-with`; default none).
 # Cost on the 2-core CPU: test data about 2 min, training data about 2 min (TRAIN=1 only);
 # ECML-CNN bf16 about 15 s per waypoint, ECML-CT bf16 about 2 min per waypoint (30 waypoints on
 # three places: about 3 hours; use a smaller WAYPOINTS for a quick check, not for a result).
@@ -66,6 +68,11 @@ if [ "$VAL_SEARCH" = cascade ]; then
   [ -f "$PROPOSAL_MODEL" ] || { echo "error: VAL_SEARCH=cascade needs PROPOSAL_MODEL (a dense .ecml), got '$PROPOSAL_MODEL'"; exit 1; }
   PROPOSAL_ARGS=(--proposal-model "$PROPOSAL_MODEL")
 fi
+ENSEMBLE_ARGS=()
+for f in ${ENSEMBLE_WITH:-}; do
+  [ -f "$f" ] || { echo "error: ENSEMBLE_WITH: $f not found"; exit 1; }
+  ENSEMBLE_ARGS+=(--ensemble-with "$f")
+done
 BF16=${BF16:-true}
 THREADS=${THREADS:-2}
 OUT=${OUT:-out/heldout-$MODEL}
@@ -209,7 +216,7 @@ MODEL_FILE=${MODEL_FILE:-$DEFAULT_MODEL_FILE}
 for place in $PLACES; do
   log "evaluate $MODEL_FILE on $place ($WAYPOINTS waypoints)"
   run "$ECML" train --evaluate-only "$MODEL_FILE" --data "$DATA/$place" --waypoints "$WAYPOINTS" \
-    --val-map-px 192 --val-heading-noise-deg 10 --val-search "$VAL_SEARCH" "${PROPOSAL_ARGS[@]}" --bf16 "$BF16" --threads "$THREADS" --no-progress \
+    --val-map-px 192 --val-heading-noise-deg 10 --val-search "$VAL_SEARCH" "${PROPOSAL_ARGS[@]}" "${ENSEMBLE_ARGS[@]}" --bf16 "$BF16" --threads "$THREADS" --no-progress \
     --evaluate-json "$OUT/$place.json"
 done
 
