@@ -105,27 +105,15 @@ int64_t TrueCandidateIndex(const Example& example) {
   return r * side + r;
 }
 
-torch::Tensor Objective(const Example& example, const torch::Tensor& scores, const std::string& loss,
+torch::Tensor Objective(const Example& example, const torch::Tensor& scores_in, const std::string& loss,
                         torch::Tensor* predicted_tile) {
   if (loss == kGeneratorL1) Fail("train: loss generator-l1 is not a function of the scores (AccumulateExampleGradient)");
-  // Candidates off the map (a window past the border) take no part: zero weight in the softmax.
-  const torch::Tensor mask = example.candidate_mask();
-  if (mask.defined()) {
-    const torch::Tensor valid = mask.to(scores.device());
-    const torch::Tensor masked = scores.masked_fill(valid.logical_not(), -std::numeric_limits<float>::infinity());
-    if (loss == "bce") {
-      // The classifier's mean over the negatives counts the valid ones only.
-      const int64_t t = TrueCandidateIndex(example);
-      const auto labels = torch::zeros_like(scores).index_put_({t}, 1.0);
-      const auto per = torch::binary_cross_entropy_with_logits(scores, labels, {}, {}, torch::Reduction::None) *
-                       valid.to(scores.scalar_type());
-      const auto negatives = (per.sum() - per[t]) / std::max<int64_t>(1, valid.sum().item<int64_t>() - 1);
-      return 0.5 * (per[t] + negatives);
-    }
-    Example unmasked_view = example;
-    unmasked_view.dense_valid = torch::Tensor();
-    return Objective(unmasked_view, masked, loss, predicted_tile);
-  }
+  // Candidates off the map (a window past the border) take no part: zero weight in the softmax,
+  // and no place among the classifier's negatives.
+  torch::Tensor valid = example.candidate_mask();
+  if (valid.defined()) valid = valid.to(scores_in.device());
+  const torch::Tensor scores =
+      valid.defined() ? scores_in.masked_fill(valid.logical_not(), -std::numeric_limits<float>::infinity()) : scores_in;
   const auto beta = torch::softmax(scores, 0);
   const bool tile_loss = loss != "ce" && loss != "bce";
   if (predicted_tile || tile_loss) {
@@ -137,9 +125,14 @@ torch::Tensor Objective(const Example& example, const torch::Tensor& scores, con
     // The classifier baseline: the true pair is a match, every other candidate is not; the two
     // classes weigh the same (one positive against hundreds of negatives).
     const int64_t t = TrueCandidateIndex(example);
-    const auto labels = torch::zeros_like(scores).index_put_({t}, 1.0);
-    const auto per = torch::binary_cross_entropy_with_logits(scores, labels, {}, {}, torch::Reduction::None);
-    const auto negatives = (per.sum() - per[t]) / std::max<int64_t>(1, scores.size(0) - 1);
+    const auto labels = torch::zeros_like(scores_in).index_put_({t}, 1.0);
+    auto per = torch::binary_cross_entropy_with_logits(scores_in, labels, {}, {}, torch::Reduction::None);
+    int64_t count = scores_in.size(0);
+    if (valid.defined()) {
+      per = per * valid.to(per.scalar_type());
+      count = valid.sum().item<int64_t>();
+    }
+    const auto negatives = (per.sum() - per[t]) / std::max<int64_t>(1, count - 1);
     return 0.5 * (per[t] + negatives);
   }
   // Cross-entropy of the true tile among the candidates (InfoNCE): -log beta_true.

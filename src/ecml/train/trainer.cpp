@@ -170,14 +170,6 @@ std::shared_ptr<model::EnergyNet> LoadInitModel(const std::string& path, const m
   return net;
 }
 
-/// Copies the weights of `from` into `to` (same architecture).
-void CopyWeights(model::EnergyNet& from, model::EnergyNet& to) {
-  torch::NoGradGuard no_grad;
-  const auto a = WeightTensors(from), b = WeightTensors(to);
-  if (a.size() != b.size()) Fail("train --init-from: the model file's network does not match the configured one");
-  for (std::size_t i = 0; i < a.size(); ++i) b[i].copy_(a[i]);
-}
-
 /// The learning rate of optimiser step `step` (0-based) of `total`.
 double LearningRate(const TrainConfig::Optim& optim, std::int64_t step, std::int64_t total) {
   if (optim.lr_schedule != "cosine" || total <= 1) return optim.lr;
@@ -257,7 +249,7 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
     build(spec);
     if (loaded) restore(*loaded, resume_path);
     if (init) {
-      CopyWeights(*init, *net);
+      CopyWeights(*init, *net, "train --init-from " + options.init_from);
       const nlohmann::json& info = init->spec().info;
       state.extra["init_from"] = {{"file", options.init_from},
                                   {"trained_steps", info.value("trained_steps", std::int64_t{0})},

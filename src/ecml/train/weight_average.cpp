@@ -13,14 +13,18 @@ std::vector<torch::Tensor> WeightTensors(model::EnergyNet& net) {
   return tensors;
 }
 
+void CopyWeights(model::EnergyNet& from, model::EnergyNet& to, const std::string& what) {
+  torch::NoGradGuard no_grad;
+  const auto a = WeightTensors(from), b = WeightTensors(to);
+  if (a.size() != b.size()) Fail(what, ": the networks do not match (", a.size(), " and ", b.size(), " weight tensors)");
+  for (std::size_t i = 0; i < a.size(); ++i) b[i].copy_(a[i]);
+}
+
 WeightAverage::WeightAverage(model::EnergyNet& net, double decay)
     : net_(model::CreateEnergyNet(net.spec(), net.device())), decay_(decay) {
   if (!(decay >= 0 && decay < 1)) Fail("weight average: the decay must be in [0, 1), got ", decay);
   net_->set_precision(net.precision());
-  torch::NoGradGuard no_grad;
-  const auto from = WeightTensors(net), to = WeightTensors(*net_);
-  ECML_CHECK(from.size() == to.size(), "weight average: ", from.size(), " weight tensors, the copy has ", to.size());
-  for (std::size_t i = 0; i < from.size(); ++i) to[i].copy_(from[i]);
+  CopyWeights(net, *net_, "weight average");
   net_->train(false);
 }
 

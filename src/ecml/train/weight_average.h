@@ -17,6 +17,8 @@ namespace ecml::train {
 
 /// The parameters, then the buffers: everything a network's weights are.
 std::vector<torch::Tensor> WeightTensors(model::EnergyNet& net);
+/// Copies the weights of `from` into `to`; throws ecml::Error naming `what` when their networks differ.
+void CopyWeights(model::EnergyNet& from, model::EnergyNet& to, const std::string& what);
 
 class WeightAverage {
  public:
