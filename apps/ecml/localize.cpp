@@ -3,6 +3,7 @@
 /// posterior of Eq. 3; batch modes load the model once and write one JSON line per frame.
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -27,6 +28,7 @@
 #include "ecml/io/oxts.h"
 #include "ecml/io/point_cloud_reader.h"
 #include "ecml/model/model_file.h"
+#include "ecml/search/ensemble.h"
 #include "ecml/search/figures.h"
 #include "ecml/search/localize.h"
 #include "ecml/search/placed_pose.h"
@@ -43,6 +45,9 @@ using nlohmann::json;
 // with --model is refined by the cascade with this same dense model's proposals.
 constexpr const char* kDefaultModel = "siamese.ecml";
 constexpr const char* kDefaultProposalModel = "siamese.ecml";
+// ... pooled with the models of this folder beside it (an ensemble of four on the held-out
+// protocol: 3.79 / 7.32 / 4.44 px against 5.01 / 10.68 / 3.62 for siamese.ecml alone).
+constexpr const char* kDefaultEnsemble = "siamese-ensemble";
 
 /// The exit status of --require-reliable when a fix is unreliable (an answer, not an error: 0 otherwise).
 constexpr int kUnreliableExit = 3;
@@ -50,6 +55,7 @@ constexpr int kUnreliableExit = 3;
 struct LocalizeArgs {
   // Inputs.
   std::string map, scan, model, proposal_model, oxts, batch, drive;
+  std::vector<std::string> ensemble_with;  // model files or folders of them, pooled with --model
   std::optional<double> map_mpp;
   // Heading prior.
   std::optional<double> heading_deg;
@@ -66,7 +72,7 @@ struct LocalizeArgs {
   int threads = 0;
   std::string precision = "auto";
   // Outputs.
-  bool json = false, no_progress = false, require_reliable = false;
+  bool json = false, no_progress = false, require_reliable = false, no_ensemble = false;
   search::ReliabilityThresholds reliability;
   std::string heatmap, overlay;
   std::vector<double> truth;
@@ -124,6 +130,26 @@ std::vector<Frame> DriveFrames(const LocalizeArgs& a) {
     frames.push_back(std::move(f));
   }
   return frames;
+}
+
+/// --ensemble-with: each model file as given, each folder as its *.ecml files in name order.
+std::vector<std::string> EnsembleFiles(const std::vector<std::string>& given) {
+  std::vector<std::string> files;
+  for (const std::string& g : given) {
+    std::error_code ec;
+    if (!fs::is_directory(g, ec)) {
+      files.push_back(g);
+      continue;
+    }
+    std::vector<std::string> in_folder;
+    for (const fs::directory_entry& e : fs::directory_iterator(g, ec))
+      if (e.path().extension() == ".ecml") in_folder.push_back(e.path().string());
+    if (ec) Fail("--ensemble-with ", g, ": cannot list the folder: ", ec.message());
+    if (in_folder.empty()) Fail("--ensemble-with ", g, ": a folder without .ecml model files");
+    std::sort(in_folder.begin(), in_folder.end());
+    files.insert(files.end(), in_folder.begin(), in_folder.end());
+  }
+  return files;
 }
 
 json PoseJson(const search::PlacedPose& p) {
@@ -206,6 +232,9 @@ std::string Summary(const Frame& f, const json& j) {
     s << ")";
   }
   s << "\n";
+  if (!j["ensemble_with"].empty())
+    s << "  ensemble   " << j["ensemble_with"].size() + 1 << " models' energies pooled (temperature "
+      << j["temperature"].get<double>() << ")\n";
   if (j.contains("error_m")) s << "  error      " << j["error_m"].get<double>() << " m from the truth\n";
   return s.str();
 }
@@ -222,7 +251,31 @@ class Localizer {
     if (a.precision == "bf16" || (a.precision == "auto" && ThisCpu().bf16))
       net_->set_precision(model::Precision::kBFloat16);
     renderer_ = std::make_unique<bev::BevRenderer>(model::BevOptionsFor(net_->spec()));
-    temperature_ = a.temperature.value_or(net_->spec().temperature);
+    // An ensemble: the other models' energies pooled with this one's (search/ensemble.h).
+    std::vector<std::string> ensemble = a.ensemble_with;
+    if (a.model.empty() && ensemble.empty() && !a.no_ensemble) {
+      std::error_code ec;
+      const fs::path shipped = fs::path(path).parent_path() / kDefaultEnsemble;
+      if (fs::is_directory(shipped, ec)) ensemble.push_back(shipped.lexically_normal().string());
+    }
+    ensemble_files_ = EnsembleFiles(ensemble);
+    if (!ensemble_files_.empty()) {
+      if (a.search == "cascade" && !net_->dense())
+        Fail("--ensemble-with pools energies searched exhaustively or in two stages, not the cascade's scorer: "
+             "pass --search two-stage or exhaustive, or a dense --model (", path, " is a ", net_->spec().arch, ")");
+      members_.push_back({net_.get(), renderer_.get(), net_->spec().temperature, path});
+      for (const std::string& file : ensemble_files_) {
+        std::shared_ptr<model::EnergyNet> other = model::LoadModelFile(file, torch::kCPU);
+        other->train(false);
+        other->set_precision(net_->precision());
+        member_renderers_.push_back(std::make_unique<bev::BevRenderer>(model::BevOptionsFor(other->spec())));
+        members_.push_back({other.get(), member_renderers_.back().get(), other->spec().temperature, file});
+        member_nets_.push_back(std::move(other));
+      }
+      search::CheckEnsembleMembers(members_);  // names the file whose tiles differ
+    }
+    // The pooled energies are already over each member's temperature: the ensemble's posterior is at 1.
+    temperature_ = a.temperature.value_or(members_.empty() ? net_->spec().temperature : 1.0);
     // The cascade: a dense model proposes, the model refines. A dense model alone needs no proposals.
     if (a.search == "cascade" && !net_->dense()) {
       const std::string proposal_path =
@@ -268,8 +321,14 @@ class Localizer {
       cascade_json = {{"proposals", c.proposals}, {"radius_px", c.radius_px}, {"radius_deg", c.radius_deg},
                       {"nms_px", c.nms_px}, {"coverage", coverage}};
     } else {
-      r = search::Localize(*net_, *renderer_, cloud, map, options);
-      stages.push_back({{"name", net_->dense() ? "dense" : search::SearchMethodName(options.method)},
+      bool all_dense = net_->dense();
+      if (members_.empty()) {
+        r = search::Localize(*net_, *renderer_, cloud, map, options);
+      } else {
+        r = search::LocalizeEnsemble(members_, cloud, map, options);
+        for (const search::EnsembleMember& m : members_) all_dense = all_dense && m.model->dense();
+      }
+      stages.push_back({{"name", all_dense ? "dense" : search::SearchMethodName(options.method)},
                         {"pairs", r.pairs_scored}, {"seconds", r.seconds}});
     }
     const search::Posterior post = search::ComputePosterior(r, map.mpp(), temperature_);
@@ -292,6 +351,7 @@ class Localizer {
     j["stages"] = stages;
     j["precision"] = net_->precision() == model::Precision::kBFloat16 ? "bf16" : "fp32";
     if (cascade) j["cascade"] = cascade_json;
+    j["ensemble_with"] = ensemble_files_;  // empty: --model alone
     // Is it lost? The BEV at the best heading, the map's texture, the posterior's shape.
     const search::HeadingRange& range = options.headings;
     const double best_deg = RadToDeg(r.best.heading_rad);
@@ -343,6 +403,10 @@ class Localizer {
   std::unique_ptr<bev::BevRenderer> renderer_;
   std::shared_ptr<model::EnergyNet> proposal_;  // the cascade's dense proposal model
   std::unique_ptr<bev::BevRenderer> proposal_renderer_;
+  std::vector<std::string> ensemble_files_;  // --ensemble-with, folders expanded
+  std::vector<std::shared_ptr<model::EnergyNet>> member_nets_;
+  std::vector<std::unique_ptr<bev::BevRenderer>> member_renderers_;
+  std::vector<search::EnsembleMember> members_;  // --model first, then the files; empty: no ensemble
   double temperature_ = 1.0;
   std::string map_path_;
   double map_texture_ = 0;
@@ -451,13 +515,23 @@ void Setup(CLI::App& root) {
       ->capture_default_str();
   cmd->add_option("--oxts", a->oxts, "take the heading prior from this OXTS record's yaw (its position is ignored)");
   cmd->add_option("--model", a->model,
-                  "model file (.ecml); default: the shipped models/siamese.ecml (dense: every pose scored at once). "
+                  "model file (.ecml); default: the shipped models/siamese.ecml (dense: every pose scored at once) "
+                  "pooled with the shipped ensemble models/siamese-ensemble/ (see --no-ensemble). "
                   "A CCT (e.g. models/ecml-ct.ecml) refines the dense model's proposals under --search cascade");
   cmd->add_option("--search", a->search,
                   "search method: cascade (a dense model proposes over every pose, --model refines the best "
                   "--proposals neighbourhoods), two-stage (paper Sec. III-D) or exhaustive; a dense --model "
                   "(siamese) alone is searched exhaustively under cascade")
       ->capture_default_str();
+  cmd->add_option("--ensemble-with", a->ensemble_with,
+                  "pool these models' energies with --model's (an ensemble: the mean of each model's energy over "
+                  "its temperature, posterior at temperature 1; repeatable; a folder stands for its .ecml files, "
+                  "e.g. models/siamese-ensemble); the models must share tile size and resolution")
+      ->check(CLI::ExistingPath);
+  cmd->add_flag("--no-ensemble", a->no_ensemble,
+                "without --model: the shipped models/siamese.ecml alone, not pooled with models/siamese-ensemble/ "
+                "(about 3x faster, less accurate on unseen places)")
+      ->excludes("--ensemble-with");
   cmd->add_option("--proposal-model", a->proposal_model,
                   "cascade: the dense proposal model (.ecml, ecml train --model siamese); default: the shipped "
                   "models/siamese.ecml");

@@ -264,6 +264,90 @@ TEST_F(LocalizeCli, CascadeIsTheDefaultAndReportsItsStages) {
   EXPECT_NE(bad.err.find("the cascade's proposals need a dense one"), std::string::npos) << bad.err;
 }
 
+TEST_F(LocalizeCli, EnsembleWithPoolsEnergiesOverTemperaturesAndNamesAMismatchedFile) {
+  const std::string args = "--map " + map_ + " --scan " + scan_ + " --heading 20 --heading-tolerance 1 --threads 1 "
+                           "--no-progress --json --search exhaustive --model " + model_;
+  const Outcome alone = Ecml(dir_, args);
+  ASSERT_EQ(alone.rc, 0) << alone.err;
+  const json a = json::parse(alone.out);
+  EXPECT_EQ(a["ensemble_with"], json::array());
+  // A model pooled with itself (once as a file, once through a folder holding only it): the
+  // mean of E / T equals E / T, so the posterior at temperature 1 is the model's own at T.
+  const fs::path folder = dir_.file("members");
+  fs::create_directories(folder);
+  fs::copy_file(model_, folder / "copy.ecml");
+  std::ofstream(folder / "notes.txt") << "not a model\n";
+  const Outcome pooled = Ecml(dir_, args + " --ensemble-with " + model_ + " --ensemble-with " + folder.string());
+  ASSERT_EQ(pooled.rc, 0) << pooled.err;
+  const json p = json::parse(pooled.out);
+  EXPECT_EQ(p["ensemble_with"], json::array({model_, (folder / "copy.ecml").string()}));
+  EXPECT_EQ(p["x_px"], a["x_px"]);
+  EXPECT_EQ(p["y_px"], a["y_px"]);
+  EXPECT_EQ(p["heading_deg"], a["heading_deg"]);
+  EXPECT_DOUBLE_EQ(p["temperature"].get<double>(), 1.0);
+  EXPECT_NEAR(p["energy"].get<double>(), a["energy"].get<double>() / 0.05, 1e-3 * std::abs(a["energy"].get<double>() / 0.05));
+  EXPECT_NEAR(p["confidence"].get<double>(), a["confidence"].get<double>(), 1e-4);
+  EXPECT_NEAR(p["entropy"].get<double>(), a["entropy"].get<double>(), 1e-3);
+  EXPECT_EQ(p["pairs_scored"], a["pairs_scored"]);
+  // The readable summary says an ensemble ran.
+  const Outcome summary = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + " --heading 20 --heading-tolerance 1 "
+                                     "--threads 1 --no-progress --search exhaustive --model " + model_ +
+                                     " --ensemble-with " + model_);
+  ASSERT_EQ(summary.rc, 0) << summary.err;
+  EXPECT_NE(summary.out.find("2 models' energies pooled"), std::string::npos) << summary.out;
+  // A member of another tile size is refused, naming its file.
+  model::ModelSpec wide;
+  wide.tile_px = 40;
+  const std::string wrong = dir_.file("tile40.ecml");
+  model::SaveModelFile(wrong, *model::CreateEnergyNet(wide, torch::kCPU));
+  const Outcome bad = Ecml(dir_, args + " --ensemble-with " + wrong);
+  EXPECT_NE(bad.rc, 0);
+  EXPECT_NE(bad.err.find(wrong), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("40 px"), std::string::npos) << bad.err;
+  // A CCT pooled under the cascade is refused with what to do instead; a folder without models too.
+  const Outcome cascade = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + common_ + "--ensemble-with " + model_);
+  EXPECT_NE(cascade.rc, 0);
+  EXPECT_NE(cascade.err.find("--search two-stage or exhaustive"), std::string::npos) << cascade.err;
+  const fs::path empty = dir_.file("empty");
+  fs::create_directories(empty);
+  const Outcome none = Ecml(dir_, args + " --ensemble-with " + empty.string());
+  EXPECT_NE(none.rc, 0);
+  EXPECT_NE(none.err.find("without .ecml model files"), std::string::npos) << none.err;
+  // --no-ensemble is the shipped model alone: it cannot be combined with --ensemble-with.
+  const Outcome both = Ecml(dir_, args + " --no-ensemble --ensemble-with " + model_);
+  EXPECT_NE(both.rc, 0);
+}
+
+TEST_F(LocalizeCli, TheDefaultIsTheShippedEnsembleAndFindsTheBundledScene) {
+  const fs::path models = fs::path(ECML_SOURCE_DIR) / "models", demo = fs::path(ECML_SOURCE_DIR) / "data" / "demo";
+  if (!fs::exists(models / "siamese.ecml") || !fs::is_directory(models / "siamese-ensemble"))
+    GTEST_SKIP() << "no shipped ensemble in " << models;
+  const auto word = [](const fs::path& p) {  // the file's one value, without its newline
+    std::string v = Slurp(p.string());
+    v.erase(v.find_last_not_of(" \r\n") + 1);
+    return v;
+  };
+  const std::string args = "--map " + (demo / "map.tif").string() + " --scan " + (demo / "scan.bin").string() +
+                           " --heading " + word(demo / "compass_deg.txt") + " --truth " +
+                           word(demo / "truth_en.txt") + " --threads 1 --no-progress --json";
+  const Outcome o = Ecml(dir_, args);
+  ASSERT_EQ(o.rc, 0) << o.err;
+  const json j = json::parse(o.out);
+  std::size_t members = 0;
+  for (const auto& e : fs::directory_iterator(models / "siamese-ensemble")) members += e.path().extension() == ".ecml";
+  ASSERT_EQ(j["ensemble_with"].size(), members) << o.out;
+  EXPECT_GE(members, 1u);
+  EXPECT_DOUBLE_EQ(j["temperature"].get<double>(), 1.0);
+  EXPECT_LT(j["error_m"].get<double>(), 10.0) << o.out;  // the demo scene is a suburb no training used
+  EXPECT_TRUE(j["reliable"].get<bool>()) << o.out;
+  // --no-ensemble: the shipped model alone.
+  const Outcome single = Ecml(dir_, args + " --no-ensemble");
+  ASSERT_EQ(single.rc, 0) << single.err;
+  const json s1 = json::parse(single.out);
+  EXPECT_EQ(s1["ensemble_with"], json::array());
+  EXPECT_NE(s1["temperature"].get<double>(), 1.0);
+}
+
 TEST_F(LocalizeCli, BatchWritesOneJsonLinePerFrame) {
   const std::string manifest = dir_.file("frames.csv");
   std::ofstream(manifest) << "map,scan,heading_deg\nmap.tif,scan.bin,20\nplain.tif,scan.bin,\n" << map_ << ",scan.bin,-90\n";

@@ -9,6 +9,7 @@
 #include "ecml/core/error.h"
 #include "ecml/model/energy_net.h"
 #include "ecml/model/image_tensor.h"
+#include "ecml/search/ensemble.h"
 #include "ecml/search/placed_pose.h"
 #include "ecml/search/posterior.h"
 
@@ -28,6 +29,23 @@ class TemplateModel : public model::EnergyModel {
   int tile_px() const override { return kTile; }
   int lidar_channels() const override { return 1; }
   torch::Device device() const override { return torch::kCPU; }
+};
+
+/// Another energy of the same tiles: score = minus the tile's mean grey, whatever the BEV (a model
+/// that has learnt a map prior, "open ground", and nothing else); `tile` lets a test give it
+/// another tile size.
+class DarkTileModel : public model::EnergyModel {
+ public:
+  explicit DarkTileModel(int tile = kTile) : tile_(tile) {}
+  torch::Tensor Score(const torch::Tensor& /*lidar*/, const torch::Tensor& sat) override {
+    return -sat.mean({1, 2, 3});
+  }
+  int tile_px() const override { return tile_; }
+  int lidar_channels() const override { return 1; }
+  torch::Device device() const override { return torch::kCPU; }
+
+ private:
+  int tile_;
 };
 
 /// A map of random 4-7 px squares (1 = building, 0 = ground) in all three channels.
@@ -245,6 +263,65 @@ TEST(Localize, ResolutionMismatchIsAnError) {
   } catch (const Error& e) {
     EXPECT_STREQ(e.what(), "map (in memory): 1.83 m/px, but the model works at 0.5 m/px");
   }
+}
+
+TEST(Ensemble, PooledEnergyIsTheMeanOfEachMembersEnergyOverItsTemperature) {
+  TemplateModel match;
+  DarkTileModel dark;
+  const auto renderer = Renderer();
+  const Scene scene = MakeScene(6);
+  const std::vector<EnsembleMember> members{{&match, &renderer, 0.5, "match"}, {&dark, &renderer, 2.0, "dark"}};
+  EnsemblePoseEnergy pooled(members, scene.scan, scene.map, 5);
+  ModelPoseEnergy e_match(match, renderer, scene.scan, scene.map, 5), e_dark(dark, renderer, scene.scan, scene.map, 5);
+  const PoseGrid grid(scene.map.width(), scene.map.height(), kTile, HeadingRange{20.0, 2.0});
+  const std::vector<GridPose> poses{grid.Pose(8, 8, 0), grid.Pose(48, 40, 2), grid.Pose(scene.cx, scene.cy, 1),
+                                    grid.Pose(30, 12, 4)};
+  const std::vector<float> p = pooled(poses), a = e_match(poses), b = e_dark(poses);
+  ASSERT_EQ(p.size(), poses.size());
+  for (std::size_t i = 0; i < poses.size(); ++i)
+    EXPECT_NEAR(p[i], (a[i] / 0.5 + b[i] / 2.0) / 2.0, 1e-6) << "pose " << i;
+  EXPECT_GT(std::abs(b[0] - b[1]) + std::abs(b[1] - b[3]), 1e-3);  // the second member is not constant
+}
+
+TEST(Ensemble, ACoolerMatchingMemberOutweighsAMapPrior) {
+  torch::set_num_threads(1);
+  TemplateModel match;
+  DarkTileModel dark;
+  const auto renderer = Renderer();
+  for (std::uint32_t seed : {1u, 2u}) {
+    const Scene scene = MakeScene(seed);
+    SearchOptions options;
+    options.method = SearchMethod::kExhaustive;
+    options.headings = HeadingRange{20.0, 10.0};
+    // The map prior alone picks the darkest tile; pooled with the matching model at a far lower
+    // temperature, the true tile wins.
+    const SearchResult prior = LocalizeEnsemble({{&dark, &renderer, 1.0, "dark"}}, scene.scan, scene.map, options);
+    EXPECT_FALSE(prior.best.x_px == scene.cx && prior.best.y_px == scene.cy) << "seed " << seed;
+    const SearchResult r = LocalizeEnsemble({{&match, &renderer, 0.001, "match"}, {&dark, &renderer, 1.0, "dark"}},
+                                            scene.scan, scene.map, options);
+    EXPECT_EQ(r.best.x_px, scene.cx) << "seed " << seed;
+    EXPECT_EQ(r.best.y_px, scene.cy) << "seed " << seed;
+    EXPECT_EQ(r.pairs_scored, 41u * 33u * 21u);
+  }
+}
+
+TEST(Ensemble, MembersOfAnotherTileSizeOrWithoutATemperatureAreRefusedByName) {
+  TemplateModel match;
+  DarkTileModel other_tile(kTile + 8);
+  const auto renderer = Renderer();
+  const auto refused = [](const std::vector<EnsembleMember>& members, const std::string& needle) {
+    try {
+      CheckEnsembleMembers(members);
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+      return;
+    }
+    ADD_FAILURE() << "accepted; expected an error naming " << needle;
+  };
+  refused({{&match, &renderer, 1.0, "a.ecml"}, {&other_tile, &renderer, 1.0, "b.ecml"}}, "b.ecml: its tiles (24 px");
+  refused({{&match, &renderer, 0.0, "cold.ecml"}}, "cold.ecml: temperature 0");
+  refused({}, "at least one model");
+  EXPECT_NO_THROW(CheckEnsembleMembers({{&match, &renderer, 1.0, "a.ecml"}, {&match, &renderer, 3.0, "c.ecml"}}));
 }
 
 }  // namespace

@@ -120,16 +120,12 @@ std::vector<float> ModelPoseEnergy::operator()(const std::vector<GridPose>& pose
   return energies;
 }
 
-namespace {
-
 void CheckMapHoldsATile(const geo::SatelliteMap& map, int d) {
   if (map.width() < d || map.height() < d)
     Fail("map ", map.source_path().empty() ? std::string("(in memory)") : map.source_path(), ": ",
          map.width(), " x ", map.height(), " px at ", map.mpp(), " m/px is smaller than one ", d,
          " x ", d, " px tile (", d * map.mpp(), " m)");
 }
-
-}  // namespace
 
 SearchResult Localize(model::EnergyModel& model, const bev::BevRenderer& renderer, const PointCloud& cloud,
                       const geo::SatelliteMap& map, const SearchOptions& options) {

@@ -56,6 +56,9 @@ class ModelPoseEnergy {
   std::map<double, torch::Tensor> dense_;      // dense models: heading -> scores (CPU, fp32)
 };
 
+/// Throws ecml::Error naming the map when it is smaller than one tile_px x tile_px tile.
+void CheckMapHoldsATile(const geo::SatelliteMap& map, int tile_px);
+
 /// Searches `map` for the pose of `cloud`. Throws ecml::Error for user errors (map smaller than
 /// one tile, resolution mismatch, empty scan, bad options).
 SearchResult Localize(model::EnergyModel& model, const bev::BevRenderer& renderer, const PointCloud& cloud,

@@ -48,13 +48,10 @@ nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions
     if (config.validation.search == "cascade")
       Fail("--ensemble-with ", path, ": an ensemble is searched exhaustively or in two stages, not as the cascade's scorer");
     auto member = model::LoadModelFile(path, torch::Device(config_in.schedule.device));
-    const model::ModelSpec &a = member->spec(), &b = net->spec();
-    if (a.tile_px != b.tile_px || a.mpp != b.mpp || a.bev_channels != b.bev_channels ||
-        a.height_reference != b.height_reference || a.min_height_m != b.min_height_m)
-      Fail("--ensemble-with ", path, ": its input (", a.tile_px, " px tiles at ", a.mpp, " m/px, BEV ",
-           a.bev_channels.size(), " channel(s), heights from the ", a.height_reference,
-           ") is not the evaluated model's (", b.tile_px, " px at ", b.mpp, " m/px, ", b.bev_channels.size(),
-           " channel(s), from the ", b.height_reference, "): an ensemble's members read the same BEV and tiles");
+    if (member->tile_px() != net->tile_px() || member->spec().mpp != net->spec().mpp)
+      Fail("--ensemble-with ", path, ": its tiles (", member->tile_px(), " px at ", member->spec().mpp,
+           " m/px) are not the evaluated model's (", net->tile_px(), " px at ", net->spec().mpp,
+           " m/px): an ensemble's members score the same poses on the same map pixels");
     member->set_precision(net->precision());
     member->train(false);
     ensemble.push_back(member.get());

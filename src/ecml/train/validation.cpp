@@ -13,6 +13,7 @@
 #include "ecml/io/point_cloud_reader.h"
 #include "ecml/model/image_tensor.h"
 #include "ecml/model/model_spec.h"
+#include "ecml/search/ensemble.h"
 #include "ecml/search/localize.h"
 #include "ecml/search/posterior.h"
 #include "ecml/search/search.h"
@@ -101,29 +102,30 @@ LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& d
   const PointCloud cloud = io::ReadPointCloud(frame.scan_path);
 
   const auto start = std::chrono::steady_clock::now();
-  search::ModelPoseEnergy energy(net, renderer, cloud, crop_rgb, options.batch_size);
-  std::vector<std::unique_ptr<search::ModelPoseEnergy>> members;  // an ensemble's other models
-  if (ensemble)
-    for (model::EnergyNet* other : *ensemble)
-      members.push_back(std::make_unique<search::ModelPoseEnergy>(*other, renderer, cloud, crop_rgb, options.batch_size));
-  const auto energy_fn = [&](const std::vector<search::GridPose>& poses) {
-    std::vector<float> e = energy(poses);
-    if (members.empty()) return e;
-    const float k = static_cast<float>(members.size() + 1);
-    const float t = static_cast<float>(net.spec().temperature);
-    for (float& v : e) v /= t * k;
-    for (std::size_t j = 0; j < members.size(); ++j) {
-      const std::vector<float> em = (*members[j])(poses);
-      const float tm = static_cast<float>((*ensemble)[j]->spec().temperature);
-      for (std::size_t i = 0; i < e.size(); ++i) e[i] += em[i] / (tm * k);
+  // The evaluated model alone, or pooled with the ensemble's other models (search/ensemble.h).
+  std::optional<search::ModelPoseEnergy> single;
+  std::optional<search::EnsemblePoseEnergy> pooled;
+  std::vector<std::unique_ptr<bev::BevRenderer>> member_renderers;
+  const bool is_ensemble = ensemble && !ensemble->empty();
+  if (is_ensemble) {
+    std::vector<search::EnsembleMember> members{{&net, &renderer, net.spec().temperature, "the evaluated model"}};
+    for (model::EnergyNet* other : *ensemble) {
+      member_renderers.push_back(std::make_unique<bev::BevRenderer>(BevOptionsFor(other->spec())));
+      members.push_back({other, member_renderers.back().get(), other->spec().temperature,
+                         "ensemble member " + std::to_string(members.size())});
     }
-    return e;
+    pooled.emplace(members, cloud, crop_rgb, options.batch_size);
+  } else {
+    single.emplace(net, renderer, cloud, crop_rgb, options.batch_size);
+  }
+  const auto energy_fn = [&](const std::vector<search::GridPose>& poses) {
+    return pooled ? (*pooled)(poses) : (*single)(poses);
   };
-  const double temperature = members.empty() ? net.spec().temperature : 1.0;
+  const double temperature = is_ensemble ? 1.0 : net.spec().temperature;
   search::SearchResult result;
   std::optional<double> cascade_confidence;  // the proposal posterior's mass near the cascade's pose
   if (config.validation.search == "cascade") {
-    if (!members.empty()) Fail("validation: an ensemble cannot be the cascade's scorer (search exhaustive or two-stage)");
+    if (is_ensemble) Fail("validation: an ensemble cannot be the cascade's scorer (search exhaustive or two-stage)");
     if (!proposal || !proposal->net) Fail("validation.search cascade needs a proposal model (--proposal-model)");
     const bev::BevRenderer proposal_renderer(BevOptionsFor(proposal->net->spec()));
     search::ModelPoseEnergy proposal_energy(*proposal->net, proposal_renderer, cloud, crop_rgb, options.batch_size);

@@ -57,10 +57,10 @@ struct CascadeProposal {
   search::CascadeOptions options;   ///< its proposal_temperature is taken from the net's spec
 };
 
-/// Other models pooled with the evaluated one (an ensemble): the search scores the mean of the
-/// members' temperature-scaled energies, (1/K) sum_k E_k / T_k, and the posterior is taken at
-/// temperature 1 (log-linear pooling of the members' posteriors). The members read the same BEV
-/// and tiles as the evaluated net (the caller checks), in eval mode.
+/// Other models pooled with the evaluated one (an ensemble, search/ensemble.h): the search scores
+/// the mean of the members' temperature-scaled energies, (1/K) sum_k E_k / T_k, and the posterior
+/// is taken at temperature 1 (log-linear pooling of the members' posteriors). The members score
+/// the evaluated net's tiles (same size and resolution), each from its own BEV, in eval mode.
 using EnsembleMembers = std::vector<model::EnergyNet*>;
 
 /// A fix counts as confident (for ValidationReport::confident_*) from this confidence on.
