@@ -21,12 +21,14 @@
 #include <torch/torch.h>
 
 #include "command.h"
+#include "shipped_model.h"
 #include "ecml/core/cpu.h"
 #include "ecml/core/error.h"
 #include "ecml/core/progress.h"
 #include "ecml/io/kitti_drive.h"
 #include "ecml/io/point_cloud_reader.h"
 #include "ecml/model/model_file.h"
+#include "ecml/search/ensemble.h"
 #include "ecml/search/localize.h"
 #include "ecml/sim/procedural_world.h"
 #include "ecml/sim/raster_world.h"
@@ -40,6 +42,7 @@ using Clock = std::chrono::steady_clock;
 
 struct BenchArgs {
   std::string model, proposal_model, map, scan;
+  std::vector<std::string> ensemble_with;  // dense models pooled with --proposal-model ("ensemble")
   std::optional<double> heading_deg;
   int queries = 3, exhaustive_queries = 0, map_px = 192, threads = 0, rate_side = 32;
   double heading_tolerance_deg = 10.0;
@@ -183,6 +186,24 @@ void Run(const BenchArgs& a) {
   if (!proposal->dense()) Fail("--proposal-model ", a.proposal_model, ": not a dense model (ecml train --model siamese)");
   const bev::BevRenderer scorer_renderer(model::BevOptionsFor(scorer->spec()));
   const bev::BevRenderer proposal_renderer(model::BevOptionsFor(proposal->spec()));
+  // The ensemble (ecml localize's default with the shipped models): the proposal model pooled with these.
+  const std::vector<std::string> ensemble_files = ModelFilesIn(a.ensemble_with, "--ensemble-with");
+  std::vector<std::shared_ptr<model::EnergyNet>> member_nets;
+  std::vector<std::unique_ptr<bev::BevRenderer>> member_renderers;
+  std::vector<search::EnsembleMember> members;
+  if (!ensemble_files.empty()) {
+    members.push_back({proposal.get(), &proposal_renderer, proposal->spec().temperature, a.proposal_model});
+    for (const std::string& file : ensemble_files) {
+      auto net = model::LoadModelFile(file, torch::kCPU);
+      net->train(false);
+      net->set_precision(proposal->precision());
+      if (!net->dense()) Fail("--ensemble-with ", file, ": not a dense model (ecml train --model siamese)");
+      member_renderers.push_back(std::make_unique<bev::BevRenderer>(model::BevOptionsFor(net->spec())));
+      members.push_back({net.get(), member_renderers.back().get(), net->spec().temperature, file});
+      member_nets.push_back(std::move(net));
+    }
+    search::CheckEnsembleMembers(members);
+  }
 
   json j;
   j["cpu"] = cpu;
@@ -207,9 +228,9 @@ void Run(const BenchArgs& a) {
   fs::create_directories(tmp);
   const std::vector<Query> queries = MakeQueries(a, scorer->spec().mpp, scorer->tile_px(), tmp);
 
-  std::vector<double> t_default, t_two_stage, t_dense, t_exhaustive, refine_pairs;
+  std::vector<double> t_default, t_two_stage, t_dense, t_ensemble, t_exhaustive, refine_pairs;
   int agree = 0;
-  std::vector<double> default_error, dense_error;
+  std::vector<double> default_error, dense_error, ensemble_error;
   ProgressBar bar("bench queries", queries.size(), "queries", progress);
   for (std::size_t i = 0; i < queries.size(); ++i) {
     const Query& q = queries[i];
@@ -232,6 +253,12 @@ void Run(const BenchArgs& a) {
       t_dense.push_back(dense.seconds);
       if (q.truth) dense_error.push_back(std::hypot(dense.best.x_px - q.truth->x, dense.best.y_px - q.truth->y));
     }
+    if (!members.empty()) {
+      options.method = search::SearchMethod::kExhaustive;
+      const search::SearchResult pooled = search::LocalizeEnsemble(members, q.cloud, q.map, options);
+      t_ensemble.push_back(pooled.seconds);
+      if (q.truth) ensemble_error.push_back(std::hypot(pooled.best.x_px - q.truth->x, pooled.best.y_px - q.truth->y));
+    }
     if (wants("two-stage")) {
       options.method = search::SearchMethod::kTwoStage;  // the paper's m = 3, n = 2 deg, k = 10
       t_two_stage.push_back(search::Localize(*scorer, scorer_renderer, q.cloud, q.map, options).seconds);
@@ -250,7 +277,7 @@ void Run(const BenchArgs& a) {
   const double fast_rate = j["pairs_per_s"]["fast"].get<double>();
   const auto median_or_null = [](const std::vector<double>& v) { return v.empty() ? json(nullptr) : json(Median(v)); };
   j["query_s"] = {{"default", median_or_null(t_default)}, {"two_stage", median_or_null(t_two_stage)},
-                  {"dense", median_or_null(t_dense)}};
+                  {"dense", median_or_null(t_dense)}, {"ensemble", median_or_null(t_ensemble)}};
   if (t_exhaustive.empty()) {
     // Not run (it takes grid size / rate): the estimate from the measured rate, marked as such.
     j["query_s"]["exhaustive"] = static_cast<double>(grid.size()) / fast_rate;
@@ -271,9 +298,10 @@ void Run(const BenchArgs& a) {
   j["headings"] = grid.num_headings();
   j["grid_poses"] = grid.size();
   j["models"] = {{"scorer", a.model.empty() ? "untrained ecml-ct" : a.model},
-                 {"proposal", a.proposal_model.empty() ? "untrained siamese" : a.proposal_model}};
-  j["median_error_px"] = {{"default", default_error.empty() ? json(nullptr) : json(Median(default_error))},
-                          {"dense", dense_error.empty() ? json(nullptr) : json(Median(dense_error))}};
+                 {"proposal", a.proposal_model.empty() ? "untrained siamese" : a.proposal_model},
+                 {"ensemble_with", ensemble_files}};
+  j["median_error_px"] = {{"default", median_or_null(default_error)}, {"dense", median_or_null(dense_error)},
+                          {"ensemble", median_or_null(ensemble_error)}};
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
   j["peak_rss_mb"] = static_cast<double>(usage.ru_maxrss) / 1024.0;
@@ -293,6 +321,10 @@ void Setup(CLI::App& root) {
   cmd->add_flag("--json", a->json, "print one JSON line");
   cmd->add_option("--model", a->model, "the CCT scorer (.ecml); default: an untrained ECML-CT");
   cmd->add_option("--proposal-model", a->proposal_model, "the dense proposal model (.ecml); default: an untrained siamese");
+  cmd->add_option("--ensemble-with", a->ensemble_with,
+                  "also time the ensemble: --proposal-model pooled with these dense models (files or folders, "
+                  "e.g. models/siamese-ensemble; ecml localize's default), searched exhaustively")
+      ->check(CLI::ExistingPath);
   cmd->add_option("--map", a->map, "satellite map of the queries (with --scan and --heading); default: a procedural town");
   cmd->add_option("--scan", a->scan, "lidar scan of the queries");
   cmd->add_option("--heading", a->heading_deg, "heading prior of --scan, degrees counter-clockwise from east");

@@ -132,26 +132,6 @@ std::vector<Frame> DriveFrames(const LocalizeArgs& a) {
   return frames;
 }
 
-/// --ensemble-with: each model file as given, each folder as its *.ecml files in name order.
-std::vector<std::string> EnsembleFiles(const std::vector<std::string>& given) {
-  std::vector<std::string> files;
-  for (const std::string& g : given) {
-    std::error_code ec;
-    if (!fs::is_directory(g, ec)) {
-      files.push_back(g);
-      continue;
-    }
-    std::vector<std::string> in_folder;
-    for (const fs::directory_entry& e : fs::directory_iterator(g, ec))
-      if (e.path().extension() == ".ecml") in_folder.push_back(e.path().string());
-    if (ec) Fail("--ensemble-with ", g, ": cannot list the folder: ", ec.message());
-    if (in_folder.empty()) Fail("--ensemble-with ", g, ": a folder without .ecml model files");
-    std::sort(in_folder.begin(), in_folder.end());
-    files.insert(files.end(), in_folder.begin(), in_folder.end());
-  }
-  return files;
-}
-
 json PoseJson(const search::PlacedPose& p) {
   json j;
   j["x_px"] = p.source_px.x;
@@ -258,7 +238,7 @@ class Localizer {
       const fs::path shipped = fs::path(path).parent_path() / kDefaultEnsemble;
       if (fs::is_directory(shipped, ec)) ensemble.push_back(shipped.lexically_normal().string());
     }
-    ensemble_files_ = EnsembleFiles(ensemble);
+    ensemble_files_ = ModelFilesIn(ensemble, "--ensemble-with");
     if (!ensemble_files_.empty()) {
       if (a.search == "cascade" && !net_->dense())
         Fail("--ensemble-with pools energies searched exhaustively or in two stages, not the cascade's scorer: "

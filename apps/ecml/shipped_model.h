@@ -1,6 +1,7 @@
 #pragma once
 /// The models shipped in the repository's models/ folder, found beside the executable
 /// (build/ecml -> ../models) or in the source tree.
+#include <algorithm>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -42,6 +43,28 @@ inline std::string ShippedModelPath(const std::string& name, const std::string& 
   for (const auto& c : ShippedModelCandidates(name))
     looked += (looked.empty() ? "" : ", ") + c.lexically_normal().string();
   Fail("no model: ", instead, " (no ", name, " in ", looked, ")");
+}
+
+/// Model files given on the command line (`flag`, for messages): each file as given, each folder
+/// as its *.ecml files in name order. Throws ecml::Error for a folder without model files.
+inline std::vector<std::string> ModelFilesIn(const std::vector<std::string>& given, const std::string& flag) {
+  namespace fs = std::filesystem;
+  std::vector<std::string> files;
+  for (const std::string& g : given) {
+    std::error_code ec;
+    if (!fs::is_directory(g, ec)) {
+      files.push_back(g);
+      continue;
+    }
+    std::vector<std::string> in_folder;
+    for (const fs::directory_entry& e : fs::directory_iterator(g, ec))
+      if (e.path().extension() == ".ecml") in_folder.push_back(e.path().string());
+    if (ec) Fail(flag, " ", g, ": cannot list the folder: ", ec.message());
+    if (in_folder.empty()) Fail(flag, " ", g, ": a folder without .ecml model files");
+    std::sort(in_folder.begin(), in_folder.end());
+    files.insert(files.end(), in_folder.begin(), in_folder.end());
+  }
+  return files;
 }
 
 }  // namespace ecml::app

@@ -488,6 +488,19 @@ TEST(BenchCli, JsonHasTheContractFieldsOnItsOwnScene) {
   EXPECT_GT(j["bound_pairs_per_s"].get<double>(), 0.0);
   EXPECT_GT(j["peak_rss_mb"].get<double>(), 10.0);
   EXPECT_EQ(j["threads"].get<int>(), 2);
+  EXPECT_TRUE(j["query_s"]["ensemble"].is_null());  // no --ensemble-with
+  // --ensemble-with: the proposal model pooled with a dense model file is timed as "ensemble".
+  model::ModelSpec dense;
+  dense.arch = "siamese";
+  torch::manual_seed(4);
+  const std::string member = dir.file("member.ecml");
+  model::SaveModelFile(member, *model::CreateEnergyNet(dense, torch::kCPU));
+  const Outcome e = EcmlCommand(dir, "bench", "--json --queries 1 --map-px 72 --heading-tolerance 1 --searches dense "
+                                              "--rate-tiles 2 --threads 1 --no-progress --ensemble-with " + member);
+  ASSERT_EQ(e.rc, 0) << e.err;
+  const json je = json::parse(e.out);
+  EXPECT_GT(je["query_s"]["ensemble"].get<double>(), 0.0);
+  EXPECT_EQ(je["models"]["ensemble_with"], json::array({member}));
   const Outcome bad = EcmlCommand(dir, "bench", "--searches nonsense --no-progress");
   EXPECT_NE(bad.rc, 0);
   EXPECT_NE(bad.err.find("unknown search 'nonsense'"), std::string::npos) << bad.err;
