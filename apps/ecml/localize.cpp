@@ -70,6 +70,7 @@ struct LocalizeArgs {
   std::vector<int> roi;
   std::optional<double> temperature;
   int threads = 0;
+  int test_time_turns = 1;  // views per model: 1, 2 or 4 quarter turns of map and scan
   std::string precision = "auto";
   // Outputs.
   bool json = false, no_progress = false, require_reliable = false, no_ensemble = false;
@@ -212,9 +213,9 @@ std::string Summary(const Frame& f, const json& j) {
     s << ")";
   }
   s << "\n";
-  if (!j["ensemble_with"].empty())
-    s << "  ensemble   " << j["ensemble_with"].size() + 1 << " models' energies pooled (temperature "
-      << j["temperature"].get<double>() << ")\n";
+  if (!j["ensemble_with"].empty() || j["test_time_turns"].get<int>() > 1)
+    s << "  ensemble   " << j["ensemble_with"].size() + 1 << " model(s) x " << j["test_time_turns"].get<int>()
+      << " view(s), energies pooled (temperature " << j["temperature"].get<double>() << ")\n";
   if (j.contains("error_m")) s << "  error      " << j["error_m"].get<double>() << " m from the truth\n";
   return s.str();
 }
@@ -239,9 +240,10 @@ class Localizer {
       if (fs::is_directory(shipped, ec)) ensemble.push_back(shipped.lexically_normal().string());
     }
     ensemble_files_ = ModelFilesIn(ensemble, "--ensemble-with");
-    if (!ensemble_files_.empty()) {
+    if (!ensemble_files_.empty() || a.test_time_turns > 1) {
       if (a.search == "cascade" && !net_->dense())
-        Fail("--ensemble-with pools energies searched exhaustively or in two stages, not the cascade's scorer: "
+        Fail(ensemble_files_.empty() ? "--test-time-turns" : "--ensemble-with",
+             " pools energies searched exhaustively or in two stages, not the cascade's scorer: "
              "pass --search two-stage or exhaustive, or a dense --model (", path, " is a ", net_->spec().arch, ")");
       members_.push_back({net_.get(), renderer_.get(), net_->spec().temperature, path});
       for (const std::string& file : ensemble_files_) {
@@ -253,6 +255,7 @@ class Localizer {
         member_nets_.push_back(std::move(other));
       }
       search::CheckEnsembleMembers(members_);  // names the file whose tiles differ
+      members_ = search::WithQuarterTurns(members_, a.test_time_turns);
     }
     // The pooled energies are already over each member's temperature: the ensemble's posterior is at 1.
     temperature_ = a.temperature.value_or(members_.empty() ? net_->spec().temperature : 1.0);
@@ -332,6 +335,7 @@ class Localizer {
     j["precision"] = net_->precision() == model::Precision::kBFloat16 ? "bf16" : "fp32";
     if (cascade) j["cascade"] = cascade_json;
     j["ensemble_with"] = ensemble_files_;  // empty: --model alone
+    j["test_time_turns"] = args_.test_time_turns;
     // Is it lost? The BEV at the best heading, the map's texture, the posterior's shape.
     const search::HeadingRange& range = options.headings;
     const double best_deg = RadToDeg(r.best.heading_rad);
@@ -508,6 +512,11 @@ void Setup(CLI::App& root) {
                   "its temperature, posterior at temperature 1; repeatable; a folder stands for its .ecml files, "
                   "e.g. models/siamese-ensemble); the models must share tile size and resolution")
       ->check(CLI::ExistingPath);
+  cmd->add_option("--test-time-turns", a->test_time_turns,
+                  "also score the map and scan turned by quarter turns and pool the views' energies (1: none, 2: "
+                  "and the half turn, 4: every quarter turn; test-time augmentation at N times the cost)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({1, 2, 4}));
   cmd->add_flag("--no-ensemble", a->no_ensemble,
                 "without --model: the shipped models/siamese.ecml alone, not pooled with models/siamese-ensemble/ "
                 "(about 3x faster, less accurate on unseen places)")

@@ -244,6 +244,9 @@ void Setup(CLI::App& root) {
        "validation heading prior noise, ±degrees (paper 10)");
   Flag(*cmd, *a, "--val-search", &C::validation, &C::Validation::search,
        "validation search: two-stage, exhaustive or cascade (--evaluate-only with --proposal-model)");
+  Flag(*cmd, *a, "--val-test-time-turns", &C::validation, &C::Validation::test_time_turns,
+       "validation: pool each model's energies over the map and scan turned by 0..N-1 quarter turns (1, 2 or 4; "
+       "test-time augmentation, N times the cost)");
   Flag(*cmd, *a, "--heading-noise-deg", &C::data, &C::Data::heading_noise_deg,
        "uniform ±noise added to the OXTS yaw of training BEVs, degrees");
   Flag(*cmd, *a, "--seed", &C::schedule, &C::Schedule::seed, "seed of data order, candidates, augmentation, init");

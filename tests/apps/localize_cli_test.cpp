@@ -294,7 +294,17 @@ TEST_F(LocalizeCli, EnsembleWithPoolsEnergiesOverTemperaturesAndNamesAMismatched
                                      "--threads 1 --no-progress --search exhaustive --model " + model_ +
                                      " --ensemble-with " + model_);
   ASSERT_EQ(summary.rc, 0) << summary.err;
-  EXPECT_NE(summary.out.find("2 models' energies pooled"), std::string::npos) << summary.out;
+  EXPECT_NE(summary.out.find("2 model(s) x 1 view(s), energies pooled"), std::string::npos) << summary.out;
+  // Test-time turns: the model alone seen four ways, each view one more dense pass per heading.
+  const Outcome turned = Ecml(dir_, args + " --test-time-turns 4");
+  ASSERT_EQ(turned.rc, 0) << turned.err;
+  const json t = json::parse(turned.out);
+  EXPECT_EQ(t["test_time_turns"], 4);
+  EXPECT_EQ(t["ensemble_with"], json::array());
+  EXPECT_DOUBLE_EQ(t["temperature"].get<double>(), 1.0);
+  EXPECT_EQ(t["pairs_scored"], a["pairs_scored"]);
+  EXPECT_EQ(a["test_time_turns"], 1);
+  EXPECT_NE(Ecml(dir_, args + " --test-time-turns 3").rc, 0);
   // A member of another tile size is refused, naming its file.
   model::ModelSpec wide;
   wide.tile_px = 40;

@@ -324,5 +324,61 @@ TEST(Ensemble, MembersOfAnotherTileSizeOrWithoutATemperatureAreRefusedByName) {
   EXPECT_NO_THROW(CheckEnsembleMembers({{&match, &renderer, 1.0, "a.ecml"}, {&match, &renderer, 3.0, "c.ecml"}}));
 }
 
+TEST(Ensemble, TurnedViewsOfARotationInvariantEnergyScoreEveryPoseAlike) {
+  // The template energy compares BEV and tile pixel by pixel: turning both the map and the scan's
+  // heading by quarter turns must leave every pose's energy unchanged, which pins the pose mapping.
+  TemplateModel match;
+  const auto renderer = Renderer();
+  const Scene scene = MakeScene(7);
+  const PoseGrid grid(scene.map.width(), scene.map.height(), kTile, HeadingRange{scene.heading_deg, 3.0});
+  std::vector<GridPose> poses;
+  for (int h = 0; h < grid.num_headings(); ++h)
+    for (int y = grid.y_min(); y <= grid.y_max(); y += 2)
+      for (int x = grid.x_min(); x <= grid.x_max(); x += 3) poses.push_back(grid.Pose(x, y, h));
+  ModelPoseEnergy plain(match, renderer, scene.scan, scene.map, 9);
+  const std::vector<float> e0 = plain(poses);
+  for (int turns = 1; turns <= 3; ++turns) {
+    EnsemblePoseEnergy turned({{&match, &renderer, 1.0, "turned", turns}}, scene.scan, scene.map, 9);
+    const std::vector<float> e = turned(poses);
+    int differ = 0;
+    for (std::size_t i = 0; i < poses.size(); ++i) differ += std::abs(e[i] - e0[i]) > 1e-5f;
+    EXPECT_EQ(differ, 0) << turns << " quarter turns, " << poses.size() << " poses";
+  }
+  // The truth is still the best pose with all four views pooled.
+  SearchOptions options;
+  options.method = SearchMethod::kExhaustive;
+  options.headings = HeadingRange{scene.heading_deg, 2.0};
+  const SearchResult r =
+      LocalizeEnsemble(WithQuarterTurns({{&match, &renderer, 1.0, "match"}}, 4), scene.scan, scene.map, options);
+  EXPECT_EQ(r.best.x_px, scene.cx);
+  EXPECT_EQ(r.best.y_px, scene.cy);
+}
+
+TEST(Ensemble, QuarterTurnsMapPosesExactlyAndExpandMembers) {
+  const GridPose p{5, 9, 2, 30.0};
+  const GridPose one = TurnPose(p, 40, 30, 1);
+  EXPECT_EQ(one.x_px, 9);
+  EXPECT_EQ(one.y_px, 35);  // 40 - 5: the map's east edge becomes its top
+  EXPECT_DOUBLE_EQ(one.heading_deg, 120.0);
+  EXPECT_EQ(one.heading_index, 2);
+  const GridPose two = TurnPose(p, 40, 30, 2);
+  EXPECT_EQ(two.x_px, 35);
+  EXPECT_EQ(two.y_px, 21);
+  const GridPose four = TurnPose(p, 40, 30, 4);
+  EXPECT_EQ(four.x_px, p.x_px);
+  EXPECT_EQ(four.y_px, p.y_px);
+  EXPECT_DOUBLE_EQ(four.heading_deg, 390.0);
+  TemplateModel match;
+  const auto renderer = Renderer();
+  const std::vector<EnsembleMember> base{{&match, &renderer, 1.0, "a"}, {&match, &renderer, 2.0, "b"}};
+  const auto views = WithQuarterTurns(base, 2);
+  ASSERT_EQ(views.size(), 4u);
+  EXPECT_EQ(views[0].quarter_turns, 0);
+  EXPECT_EQ(views[1].quarter_turns, 2);
+  EXPECT_EQ(views[3].name, "b");
+  EXPECT_EQ(WithQuarterTurns(base, 4).size(), 8u);
+  EXPECT_THROW(WithQuarterTurns(base, 3), Error);
+}
+
 }  // namespace
 }  // namespace ecml::search

@@ -27,11 +27,27 @@ TEST(TrainConfig, YamlRoundTripKeepsEveryField) {
   c.schedule.seed = 18446744073709551615ull;
   c.validation.map_px = 96;
   c.validation.search = "exhaustive";
+  c.validation.test_time_turns = 4;
   c.out_dir = "/tmp/out";
   const TrainConfig back = ParseTrainConfig(TrainConfigToYaml(c), "round trip");
   EXPECT_EQ(TrainConfigToJson(back), TrainConfigToJson(c));
   EXPECT_EQ(back.schedule.seed, 18446744073709551615ull);
   EXPECT_EQ(back.data.sources.size(), 2u);
+}
+
+TEST(TrainConfig, TestTimeTurnsAreOneTwoOrFour) {
+  TrainConfig c;
+  for (int turns : {1, 2, 4}) {
+    c.validation.test_time_turns = turns;
+    EXPECT_NO_THROW(ValidateTrainConfig(c)) << turns;
+  }
+  c.validation.test_time_turns = 3;
+  try {
+    ValidateTrainConfig(c);
+    FAIL() << "3 accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("validation.test_time_turns"), std::string::npos) << e.what();
+  }
 }
 
 TEST(TrainConfig, FileOverridesOnlyWhatItSets) {

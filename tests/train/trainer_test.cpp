@@ -216,6 +216,15 @@ TEST_F(TrainerTest, TinyDenseSiameseBeatsRandomLocalizationOnHeldOutFrames) {
     EXPECT_NEAR(alone["frames"][i]["confidence"].get<double>(), pooled["frames"][i]["confidence"].get<double>(), 1e-5)
         << i;
   }
+  // Test-time turns: the trained model seen from four turned views still localizes (its training
+  // turned windows too), and the report says how it was searched.
+  TrainConfig turned = c;
+  turned.validation.test_time_turns = 4;
+  eo.ensemble_paths.clear();
+  const nlohmann::json views = EvaluateModel(turned, eo);
+  EXPECT_EQ(views["test_time_turns"], 4);
+  EXPECT_EQ(alone["test_time_turns"], 1);
+  EXPECT_LT(views["mean_error_px"].get<double>(), 0.5 * views["mean_random_error_px"].get<double>());
   // A member that reads other tiles is refused, naming its file.
   model::ModelSpec other = net->spec();
   other.tile_px = 40;

@@ -1,9 +1,11 @@
 #include "ecml/search/ensemble.h"
 
 #include <chrono>
+#include <utility>
 #include <cmath>
 
 #include "ecml/core/error.h"
+#include "ecml/model/image_tensor.h"
 #include "ecml/search/pose_grid.h"
 
 namespace ecml::search {
@@ -15,12 +17,40 @@ void CheckEnsembleMembers(const std::vector<EnsembleMember>& members) {
     ECML_CHECK(m.model && m.renderer, "ensemble member ", m.name, " without a model or renderer");
     if (!(m.temperature > 0) || !std::isfinite(m.temperature))
       Fail("ensemble member ", m.name, ": temperature ", m.temperature, " (must be > 0)");
+    if (m.quarter_turns < 0 || m.quarter_turns > 3)
+      Fail("ensemble member ", m.name, ": quarter_turns ", m.quarter_turns, " (must be 0..3)");
     const double mpp = m.renderer->options().mpp, first_mpp = first.renderer->options().mpp;
     if (m.model->tile_px() != first.model->tile_px() || std::abs(mpp - first_mpp) > 1e-9 * first_mpp)
       Fail("ensemble member ", m.name, ": its tiles (", m.model->tile_px(), " px at ", mpp,
            " m/px) are not those of ", first.name, " (", first.model->tile_px(), " px at ", first_mpp,
            " m/px): an ensemble's members score the same poses on the same map pixels");
   }
+}
+
+std::vector<EnsembleMember> WithQuarterTurns(const std::vector<EnsembleMember>& members, int turns) {
+  if (turns != 1 && turns != 2 && turns != 4) Fail("test-time turns must be 1, 2 or 4, got ", turns);
+  std::vector<EnsembleMember> out;
+  for (const EnsembleMember& m : members)
+    for (int k = 0; k < turns; ++k) {
+      EnsembleMember v = m;
+      v.quarter_turns = (m.quarter_turns + k * (4 / turns)) % 4;
+      out.push_back(v);
+    }
+  return out;
+}
+
+GridPose TurnPose(const GridPose& pose, int width, int height, int quarter_turns) {
+  GridPose p = pose;
+  for (int k = 0; k < quarter_turns; ++k) {
+    // One counter-clockwise turn of a w x h image: the corner point (u, v) goes to (v, w - u),
+    // the image becomes h x w, and east turns into north (+90 degrees).
+    const int x = p.x_px;
+    p.x_px = p.y_px;
+    p.y_px = width - x;
+    std::swap(width, height);
+    p.heading_deg += 90.0;
+  }
+  return p;
 }
 
 namespace {
@@ -38,21 +68,46 @@ std::vector<float> Scales(const std::vector<EnsembleMember>& members) {
 EnsemblePoseEnergy::EnsemblePoseEnergy(const std::vector<EnsembleMember>& members, const PointCloud& cloud,
                                        const torch::Tensor& rgb, int batch_size)
     : scale_(Scales(members)) {
-  for (const EnsembleMember& m : members)
-    energies_.push_back(std::make_unique<ModelPoseEnergy>(*m.model, *m.renderer, cloud, rgb, batch_size));
+  ECML_CHECK(rgb.dim() == 3 && rgb.size(0) == 3, "map tensor ", rgb.sizes(), ": [3, H, W] expected");
+  width_ = static_cast<int>(rgb.size(2));
+  height_ = static_cast<int>(rgb.size(1));
+  for (const EnsembleMember& m : members) {
+    // Turned views share nothing with the unturned one: each is a ModelPoseEnergy of its own map.
+    const torch::Tensor view = m.quarter_turns ? torch::rot90(rgb, m.quarter_turns, {1, 2}).contiguous() : rgb;
+    energies_.push_back(std::make_unique<ModelPoseEnergy>(*m.model, *m.renderer, cloud, view, batch_size));
+    turns_.push_back(m.quarter_turns);
+  }
 }
+
+namespace {
+
+/// The map's RGB [3, H, W] when its resolution is the members' (each renderer checks it again).
+torch::Tensor MapRgb(const std::vector<EnsembleMember>& members, const geo::SatelliteMap& map) {
+  CheckEnsembleMembers(members);
+  const double mpp = members.front().renderer->options().mpp;
+  if (std::abs(map.mpp() - mpp) > 1e-6 * mpp)
+    Fail("map ", map.source_path().empty() ? std::string("(in memory)") : map.source_path(), ": ", map.mpp(),
+         " m/px, but the ensemble works at ", mpp, " m/px");
+  return model::ImageToTensor(map.rgb());
+}
+
+}  // namespace
 
 EnsemblePoseEnergy::EnsemblePoseEnergy(const std::vector<EnsembleMember>& members, const PointCloud& cloud,
                                        const geo::SatelliteMap& map, int batch_size)
-    : scale_(Scales(members)) {
-  for (const EnsembleMember& m : members)
-    energies_.push_back(std::make_unique<ModelPoseEnergy>(*m.model, *m.renderer, cloud, map, batch_size));
-}
+    : EnsemblePoseEnergy(members, cloud, MapRgb(members, map), batch_size) {}
 
 std::vector<float> EnsemblePoseEnergy::operator()(const std::vector<GridPose>& poses) {
   std::vector<float> pooled(poses.size(), 0.0f);
+  std::vector<GridPose> turned;
   for (std::size_t k = 0; k < energies_.size(); ++k) {
-    const std::vector<float> e = (*energies_[k])(poses);
+    const std::vector<GridPose>* view = &poses;
+    if (turns_[k]) {
+      turned.clear();
+      for (const GridPose& p : poses) turned.push_back(TurnPose(p, width_, height_, turns_[k]));
+      view = &turned;
+    }
+    const std::vector<float> e = (*energies_[k])(*view);
     for (std::size_t i = 0; i < pooled.size(); ++i) pooled[i] += e[i] * scale_[k];
   }
   return pooled;

@@ -7,6 +7,9 @@
 /// Dividing each member's energy by its own posterior temperature puts every member on the
 /// scale its own softmax sees, so the pooled posterior at temperature 1 is the normalised product
 /// of the members' posteriors to the power 1/K (log-linear pooling).
+/// A member may also see the map and the scan turned by quarter turns (test-time augmentation):
+/// the same model on the map rotated by 90 k degrees counter-clockwise and the scan drawn at
+/// heading + 90 k scores each pose from another view, since neither tower is rotation-invariant.
 #include <torch/torch.h>
 
 #include <memory>
@@ -29,7 +32,18 @@ struct EnsembleMember {
   const bev::BevRenderer* renderer = nullptr;
   double temperature = 1.0;
   std::string name;  ///< for messages: the model file, say
+  /// The view: the map turned by quarter_turns x 90 degrees counter-clockwise (0..3), the
+  /// headings by as much; every pose is mapped into the turned map and scored there.
+  int quarter_turns = 0;
 };
+
+/// `members`, each repeated at 0, 1, .., turns - 1 quarter turns (turns 1: as given; 2: also the
+/// half turn; 4: every quarter turn). Throws ecml::Error unless turns is 1, 2 or 4.
+std::vector<EnsembleMember> WithQuarterTurns(const std::vector<EnsembleMember>& members, int turns);
+
+/// The pose of a W x H map's grid in the map turned by `quarter_turns` x 90 degrees
+/// counter-clockwise: tile centres (pixel corners) map exactly, (x, y) -> (y, W - x) per turn.
+GridPose TurnPose(const GridPose& pose, int width, int height, int quarter_turns);
 
 /// Throws ecml::Error naming the member when the members do not score the same poses: every
 /// member needs the first one's tile size (the pose grid) and resolution (the map's pixels).
@@ -53,6 +67,8 @@ class EnsemblePoseEnergy {
  private:
   std::vector<std::unique_ptr<ModelPoseEnergy>> energies_;
   std::vector<float> scale_;  // 1 / (K T_k)
+  std::vector<int> turns_;    // each member's quarter turns
+  int width_ = 0, height_ = 0;  // of the map as given
 };
 
 /// Localize (localize.h) with an ensemble's pooled energy; the caller takes the posterior at

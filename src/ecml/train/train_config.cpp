@@ -67,6 +67,7 @@ void VisitFields(Config& c, Visitor&& v) {
   v("validation", "stride_deg", c.validation.stride_deg);
   v("validation", "top_k", c.validation.top_k);
   v("validation", "frames", c.validation.frames);
+  v("validation", "test_time_turns", c.validation.test_time_turns);
 }
 
 struct Reader {
@@ -229,6 +230,8 @@ void ValidateTrainConfig(const TrainConfig& c) {
   need(c.validation.search == "exhaustive" || c.validation.search == "two-stage" || c.validation.search == "cascade",
        "validation.search",
        "must be 'exhaustive', 'two-stage' or 'cascade' (with a proposal model)");
+  need(c.validation.test_time_turns == 1 || c.validation.test_time_turns == 2 || c.validation.test_time_turns == 4,
+       "validation.test_time_turns", "must be 1, 2 or 4");
   need(c.validation.stride_px >= 1 && c.validation.stride_deg >= 1 && c.validation.top_k >= 1, "validation",
        "stride_px, stride_deg and top_k must be >= 1");
 }

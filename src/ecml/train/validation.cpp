@@ -106,15 +106,17 @@ LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& d
   std::optional<search::ModelPoseEnergy> single;
   std::optional<search::EnsemblePoseEnergy> pooled;
   std::vector<std::unique_ptr<bev::BevRenderer>> member_renderers;
-  const bool is_ensemble = ensemble && !ensemble->empty();
+  // Test-time turns pool the views of each model like an ensemble's members.
+  const int turns = config.validation.test_time_turns;
+  const bool is_ensemble = (ensemble && !ensemble->empty()) || turns > 1;
   if (is_ensemble) {
     std::vector<search::EnsembleMember> members{{&net, &renderer, net.spec().temperature, "the evaluated model"}};
-    for (model::EnergyNet* other : *ensemble) {
+    for (model::EnergyNet* other : ensemble ? *ensemble : EnsembleMembers{}) {
       member_renderers.push_back(std::make_unique<bev::BevRenderer>(BevOptionsFor(other->spec())));
       members.push_back({other, member_renderers.back().get(), other->spec().temperature,
                          "ensemble member " + std::to_string(members.size())});
     }
-    pooled.emplace(members, cloud, crop_rgb, options.batch_size);
+    pooled.emplace(search::WithQuarterTurns(members, turns), cloud, crop_rgb, options.batch_size);
   } else {
     single.emplace(net, renderer, cloud, crop_rgb, options.batch_size);
   }
@@ -125,7 +127,8 @@ LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& d
   search::SearchResult result;
   std::optional<double> cascade_confidence;  // the proposal posterior's mass near the cascade's pose
   if (config.validation.search == "cascade") {
-    if (is_ensemble) Fail("validation: an ensemble cannot be the cascade's scorer (search exhaustive or two-stage)");
+    if (is_ensemble)
+      Fail("validation: an ensemble or test-time turns cannot be the cascade's scorer (search exhaustive or two-stage)");
     if (!proposal || !proposal->net) Fail("validation.search cascade needs a proposal model (--proposal-model)");
     const bev::BevRenderer proposal_renderer(BevOptionsFor(proposal->net->spec()));
     search::ModelPoseEnergy proposal_energy(*proposal->net, proposal_renderer, cloud, crop_rgb, options.batch_size);
