@@ -17,6 +17,7 @@
 #include <torch/torch.h>
 
 #include "command.h"
+#include "localize_report.h"
 #include "shipped_model.h"
 #include "ecml/core/atomic_file.h"
 #include "ecml/core/cpu.h"
@@ -133,93 +134,6 @@ std::vector<Frame> DriveFrames(const LocalizeArgs& a) {
   return frames;
 }
 
-json PoseJson(const search::PlacedPose& p) {
-  json j;
-  j["x_px"] = p.source_px.x;
-  j["y_px"] = p.source_px.y;
-  if (p.crs) {
-    j["easting"] = p.crs->easting;
-    j["northing"] = p.crs->northing;
-  }
-  if (p.lat_lon) {
-    j["lat"] = p.lat_lon->lat;
-    j["lon"] = p.lat_lon->lon;
-  }
-  j["heading_deg"] = p.heading_deg;
-  return j;
-}
-
-/// The JSON contract, field by field with units in the README ("ecml localize --json"): x_px,
-/// y_px (MAP's own grid), easting, northing, crs, lat, lon, heading_deg, energy, confidence,
-/// covariance_m2, heading_std_deg, entropy, hypotheses, pairs_scored, seconds (and error_m).
-json ReportJson(const geo::SatelliteMap& map, const search::SearchResult& r, const search::Posterior& post,
-                const std::optional<double>& error_m, double confidence) {
-  json j = PoseJson(search::PlacePose(map, r.best.x_px, r.best.y_px, RadToDeg(r.best.heading_rad)));
-  if (map.georeferenced()) j["crs"] = map.crs_name();
-  j["energy"] = r.energy;
-  j["confidence"] = confidence;
-  j["covariance_m2"] = {{post.covariance_m2[0], post.covariance_m2[1]}, {post.covariance_m2[2], post.covariance_m2[3]}};
-  j["heading_std_deg"] = post.heading_std_deg;
-  j["entropy"] = post.entropy;
-  j["hypotheses"] = json::array();
-  for (const search::Hypothesis& h : post.hypotheses) {
-    json hj = PoseJson(search::PlacePose(map, h.x_px, h.y_px, h.heading_deg));
-    hj["energy"] = h.energy;
-    hj["probability"] = h.probability;
-    j["hypotheses"].push_back(hj);
-  }
-  j["pairs_scored"] = r.pairs_scored;
-  j["seconds"] = r.seconds;
-  j["temperature"] = post.temperature;
-  if (error_m) j["error_m"] = *error_m;
-  return j;
-}
-
-std::string Summary(const Frame& f, const json& j) {
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(2);
-  s << f.scan << " on " << f.map << "\n";
-  s << "  position   x " << j["x_px"].get<double>() << " px, y " << j["y_px"].get<double>() << " px (map pixels)";
-  if (j.contains("easting"))
-    s << "  |  E " << j["easting"].get<double>() << "  N " << j["northing"].get<double>() << " ("
-      << j["crs"].get<std::string>() << ")";
-  if (j.contains("lat")) {
-    s.precision(7);
-    s << "  |  lat " << j["lat"].get<double>() << "  lon " << j["lon"].get<double>();
-    s.precision(2);
-  }
-  s << "\n  heading    " << j["heading_deg"].get<double>() << " deg counter-clockwise from east, std "
-    << j["heading_std_deg"].get<double>() << " deg\n";
-  const auto& cov = j["covariance_m2"];
-  s << "  confidence " << j["confidence"].get<double>() << " (probability within 5 m and 3 deg); position std "
-    << std::sqrt(cov[0][0].get<double>()) << " m east, " << std::sqrt(cov[1][1].get<double>())
-    << " m north; entropy " << j["entropy"].get<double>() << " nats\n";
-  s << "  reliable   " << (j["reliable"].get<bool>() ? "yes" : "NO, the fix may be wrong:");
-  for (const auto& reason : j["reasons"]) s << " " << reason.get<std::string>();
-  s << "\n  hypotheses";
-  int n = 0;
-  for (const auto& h : j["hypotheses"])
-    s << (n++ ? ";" : "") << " " << h["probability"].get<double>() << " at (" << h["x_px"].get<double>() << ", "
-      << h["y_px"].get<double>() << ") px " << h["heading_deg"].get<double>() << " deg";
-  s << "\n  search     " << j["search"].get<std::string>() << ", " << j["pairs_scored"].get<std::size_t>()
-    << " poses scored in " << j["seconds"].get<double>() << " s, energy " << j["energy"].get<double>();
-  if (j["stages"].size() > 1) {
-    s << " (";
-    int k = 0;
-    for (const auto& st : j["stages"])
-      s << (k++ ? ", " : "") << st["name"].get<std::string>() << " " << st["pairs"].get<std::size_t>() << " in "
-        << st["seconds"].get<double>() << " s";
-    s << ")";
-  }
-  s << "\n";
-  if (!j["ensemble_with"].empty() || j["test_time_turns"].get<int>() > 1)
-    s << "  ensemble   " << j["ensemble_with"].size() + 1 << " model(s) x " << j["test_time_turns"].get<int>()
-      << " view(s), energies pooled (temperature " << j["temperature"].get<double>() << ")\n";
-  if (j.contains("error_m")) s << "  error      " << j["error_m"].get<double>() << " m from the truth\n";
-  return s.str();
-}
-
 class Localizer {
  public:
   explicit Localizer(const LocalizeArgs& a) : args_(a) {
@@ -276,8 +190,8 @@ class Localizer {
     }
   }
 
-  /// Localizes one frame: its JSON report, and the images when asked for.
-  json Run(const Frame& f, bool progress) {
+  /// Localizes one frame: its report, and the images when asked for.
+  LocalizeReport Run(const Frame& f, bool progress) {
     const geo::SatelliteMap& map = Map(f.map);
     const PointCloud cloud = io::ReadPointCloud(f.scan);
     search::SearchOptions options = args_.options;
@@ -288,8 +202,8 @@ class Localizer {
     options.show_progress = progress;
     if (!args_.roi.empty()) options.roi = Roi(map);
     search::SearchResult r, proposal_surface;  // the cascade's heatmap shows the proposal energy
-    json stages = json::array(), cascade_json;
-    double coverage = 1.0, cascade_confidence = 0.0;
+    LocalizeReport report;
+    double cascade_confidence = 0.0;
     if (cascade) {
       search::CascadeOptions c = args_.cascade;
       c.proposal_temperature = proposal_->spec().temperature;
@@ -297,12 +211,9 @@ class Localizer {
           search::LocalizeCascade(*proposal_, *proposal_renderer_, *net_, *renderer_, cloud, map, options, c);
       cascade_confidence = search::CascadeConfidence(cr, map.mpp(), c.proposal_temperature);
       r = std::move(cr.result);
-      coverage = cr.coverage;
       proposal_surface.scored = std::move(cr.proposed);
-      for (const search::SearchStage& st : cr.stages)
-        stages.push_back({{"name", st.name}, {"pairs", st.pairs}, {"seconds", st.seconds}});
-      cascade_json = {{"proposals", c.proposals}, {"radius_px", c.radius_px}, {"radius_deg", c.radius_deg},
-                      {"nms_px", c.nms_px}, {"coverage", coverage}};
+      report.stages = cr.stages;
+      report.cascade = CascadeReport{c.proposals, c.radius_px, c.radius_deg, c.nms_px, cr.coverage, 0.0};
     } else {
       bool all_dense = net_->dense();
       if (members_.empty()) {
@@ -311,43 +222,42 @@ class Localizer {
         r = search::LocalizeEnsemble(members_, cloud, map, options);
         for (const search::EnsembleMember& m : members_) all_dense = all_dense && m.model->dense();
       }
-      stages.push_back({{"name", all_dense ? "dense" : search::SearchMethodName(options.method)},
-                        {"pairs", r.pairs_scored}, {"seconds", r.seconds}});
+      report.stages.push_back({all_dense ? "dense" : search::SearchMethodName(options.method), r.pairs_scored, r.seconds});
     }
     const search::Posterior post = search::ComputePosterior(r, map.mpp(), temperature_);
 
     std::optional<PixelXY> truth_px;
-    std::optional<double> error_m;
     if (f.truth_crs) {
       truth_px = map.CrsToPixel(*f.truth_crs);
-      error_m = search::PositionErrorM(map, PixelXY{r.best.x_px, r.best.y_px}, *f.truth_crs);
+      report.error_m = search::PositionErrorM(map, PixelXY{r.best.x_px, r.best.y_px}, *f.truth_crs);
     } else if (f.truth_lat_lon && map.georeferenced()) {
       truth_px = map.LatLonToPixel(*f.truth_lat_lon);
-      error_m = search::PositionErrorM(map, PixelXY{r.best.x_px, r.best.y_px}, map.PixelToCrs(*truth_px));
+      report.error_m = search::PositionErrorM(map, PixelXY{r.best.x_px, r.best.y_px}, map.PixelToCrs(*truth_px));
     }
+    report.best = search::PlacePose(map, r.best.x_px, r.best.y_px, RadToDeg(r.best.heading_rad));
+    if (map.georeferenced()) report.crs = map.crs_name();
+    report.energy = r.energy;
     // The cascade's confidence: the proposal posterior's mass near the best pose (the scorer's own
     // posterior covers only the refined poses; its mass there times the coverage is reported too).
-    json j = ReportJson(map, r, post, error_m, cascade ? cascade_confidence : post.confidence);
-    if (cascade) cascade_json["refine_confidence"] = post.confidence * coverage;
-    j["search"] = cascade ? "cascade" : net_->dense() && args_.search == "cascade" ? "exhaustive"
-                                                                                  : search::SearchMethodName(options.method);
-    j["stages"] = stages;
-    j["precision"] = net_->precision() == model::Precision::kBFloat16 ? "bf16" : "fp32";
-    if (cascade) j["cascade"] = cascade_json;
-    j["ensemble_with"] = ensemble_files_;  // empty: --model alone
-    j["test_time_turns"] = args_.test_time_turns;
+    report.confidence = cascade ? cascade_confidence : post.confidence;
+    if (report.cascade) report.cascade->refine_confidence = post.confidence * report.cascade->coverage;
+    report.posterior = post;
+    for (const search::Hypothesis& h : post.hypotheses)
+      report.hypotheses.push_back({search::PlacePose(map, h.x_px, h.y_px, h.heading_deg), h.energy, h.probability});
+    report.pairs_scored = r.pairs_scored;
+    report.seconds = r.seconds;
+    report.search = cascade ? "cascade" : net_->dense() && args_.search == "cascade" ? "exhaustive"
+                                                                                     : search::SearchMethodName(options.method);
+    report.precision = net_->precision() == model::Precision::kBFloat16 ? "bf16" : "fp32";
+    report.ensemble_with = ensemble_files_;
+    report.test_time_turns = args_.test_time_turns;
     // Is it lost? The BEV at the best heading, the map's texture, the posterior's shape.
     const search::HeadingRange& range = options.headings;
     const double best_deg = RadToDeg(r.best.heading_rad);
-    const search::ReliabilityEvidence evidence = search::GatherReliabilityEvidence(
-        post, j["confidence"].get<double>(), renderer_->Render(cloud, r.best.heading_rad), map_texture_, best_deg,
+    report.evidence = search::GatherReliabilityEvidence(
+        post, report.confidence, renderer_->Render(cloud, r.best.heading_rad), map_texture_, best_deg,
         range.prior_deg.value_or(best_deg), range.prior_deg ? range.tolerance_deg : 180.0);
-    const search::Reliability reliability = search::AssessReliability(evidence, args_.reliability);
-    j["reliable"] = reliability.reliable;
-    j["reasons"] = reliability.reasons;
-    j["reliability"] = {{"confidence", evidence.confidence},       {"rival_ratio", evidence.rival_ratio},
-                        {"bev_pixels", evidence.bev_pixels},       {"map_texture", evidence.map_texture},
-                        {"heading_offset_deg", evidence.heading_offset_deg}};
+    report.reliability = search::AssessReliability(report.evidence, args_.reliability);
     // Images last, each atomically: nothing is written unless the whole frame succeeded.
     if (!args_.heatmap.empty())
       WriteImageAtomically(args_.heatmap,
@@ -357,7 +267,7 @@ class Localizer {
     if (!args_.overlay.empty())
       WriteImageAtomically(args_.overlay, search::PoseOverlay(map.rgb(), renderer_->Render(cloud, r.best.heading_rad),
                                                               r.best, truth_px));
-    return j;
+    return report;
   }
 
  private:
@@ -430,7 +340,7 @@ std::size_t RunMany(Localizer& localizer, const std::vector<Frame>& frames, bool
   for (const Frame& f : frames) {
     json j;
     try {
-      j = localizer.Run(f, false);
+      j = ToJson(localizer.Run(f, false));
     } catch (const Error& e) {
       j = json::object();
       j["error"] = e.what();
@@ -474,12 +384,12 @@ void Run(const LocalizeArgs& a) {
   if (frames.size() > 1 || !a.batch.empty() || !a.drive.empty()) {
     unreliable = RunMany(localizer, frames, !a.no_progress);
   } else {
-    const json j = localizer.Run(frames[0], !a.no_progress);
+    const LocalizeReport report = localizer.Run(frames[0], !a.no_progress);
     if (a.json)
-      std::printf("%s\n", j.dump().c_str());
+      std::printf("%s\n", ToJson(report).dump().c_str());
     else
-      std::printf("%s", Summary(frames[0], j).c_str());
-    unreliable = j["reliable"].get<bool>() ? 0 : 1;
+      std::printf("%s", Summary(frames[0].scan, frames[0].map, report).c_str());
+    unreliable = report.reliability.reliable ? 0 : 1;
   }
   std::fflush(stdout);
   if (a.require_reliable && unreliable > 0) throw ExitStatus{kUnreliableExit};

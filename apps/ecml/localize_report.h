@@ -1,0 +1,57 @@
+#pragma once
+/// What `ecml localize` answers for one frame, as one typed struct: the JSON contract (README,
+/// "ecml localize --json") and the readable summary are both written from it.
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "ecml/search/cascade.h"
+#include "ecml/search/placed_pose.h"
+#include "ecml/search/posterior.h"
+#include "ecml/search/reliability.h"
+
+namespace ecml::app {
+
+struct PlacedHypothesis {
+  search::PlacedPose pose;
+  float energy = 0;
+  double probability = 0;
+};
+
+/// The cascade's settings and how much of the proposal posterior it refined.
+struct CascadeReport {
+  int proposals = 0, radius_px = 0, radius_deg = 0, nms_px = 0;
+  double coverage = 1;           ///< proposal posterior mass on the refined poses
+  double refine_confidence = 0;  ///< the scorer's confidence times the coverage
+};
+
+struct LocalizeReport {
+  search::PlacedPose best;
+  std::string crs;  ///< the map's CRS name; empty without georeference
+  float energy = 0;
+  double confidence = 0;
+  search::Posterior posterior;  ///< covariance, heading std, entropy, temperature
+  std::vector<PlacedHypothesis> hypotheses;
+  std::size_t pairs_scored = 0;
+  double seconds = 0;
+  std::string search;  ///< cascade | two-stage | exhaustive
+  std::vector<search::SearchStage> stages;
+  std::string precision;  ///< bf16 | fp32
+  std::optional<CascadeReport> cascade;
+  std::vector<std::string> ensemble_with;  ///< models pooled with --model's; empty: one model
+  int test_time_turns = 1;
+  search::Reliability reliability;
+  search::ReliabilityEvidence evidence;
+  std::optional<double> error_m;  ///< with a truth
+};
+
+/// The JSON object of the README's contract table.
+nlohmann::json ToJson(const LocalizeReport& report);
+
+/// The readable summary of `scan` on `map`.
+std::string Summary(const std::string& scan, const std::string& map, const LocalizeReport& report);
+
+}  // namespace ecml::app
