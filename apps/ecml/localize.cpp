@@ -72,6 +72,7 @@ struct LocalizeArgs {
   std::optional<double> temperature;
   int threads = 0;
   int test_time_turns = 1;  // views per model: 1, 2 or 4 quarter turns of map and scan
+  bool test_time_mirror = false;  // ... each also mirrored
   std::string precision = "auto";
   // Outputs.
   bool json = false, no_progress = false, require_reliable = false, no_ensemble = false;
@@ -154,9 +155,9 @@ class Localizer {
       if (fs::is_directory(shipped, ec)) ensemble.push_back(shipped.lexically_normal().string());
     }
     ensemble_files_ = ModelFilesIn(ensemble, "--ensemble-with");
-    if (!ensemble_files_.empty() || a.test_time_turns > 1) {
+    if (!ensemble_files_.empty() || a.test_time_turns > 1 || a.test_time_mirror) {
       if (a.search == "cascade" && !net_->dense())
-        Fail(ensemble_files_.empty() ? "--test-time-turns" : "--ensemble-with",
+        Fail(ensemble_files_.empty() ? "--test-time-turns and --test-time-mirror" : "--ensemble-with",
              " pools energies searched exhaustively or in two stages, not the cascade's scorer: "
              "pass --search two-stage or exhaustive, or a dense --model (", path, " is a ", net_->spec().arch, ")");
       members_.push_back({net_.get(), renderer_.get(), net_->spec().temperature, path});
@@ -169,6 +170,7 @@ class Localizer {
         member_nets_.push_back(std::move(other));
       }
       search::CheckEnsembleMembers(members_);  // names the file whose tiles differ
+      if (a.test_time_mirror) members_ = search::WithMirror(members_);
       members_ = search::WithQuarterTurns(members_, a.test_time_turns);
     }
     // The pooled energies are already over each member's temperature: the ensemble's posterior is at 1.
@@ -251,6 +253,7 @@ class Localizer {
     report.precision = net_->precision() == model::Precision::kBFloat16 ? "bf16" : "fp32";
     report.ensemble_with = ensemble_files_;
     report.test_time_turns = args_.test_time_turns;
+    report.test_time_mirror = args_.test_time_mirror;
     // Is it lost? The BEV at the best heading, the map's texture, the posterior's shape.
     const search::HeadingRange& range = options.headings;
     const double best_deg = RadToDeg(r.best.heading_rad);
@@ -427,6 +430,8 @@ void Setup(CLI::App& root) {
                   "and the half turn, 4: every quarter turn; test-time augmentation at N times the cost)")
       ->capture_default_str()
       ->check(CLI::IsMember({1, 2, 4}));
+  cmd->add_flag("--test-time-mirror", a->test_time_mirror,
+                "also score the mirrored views (map flipped east-west, scan left-right) and pool them (twice the cost)");
   cmd->add_flag("--no-ensemble", a->no_ensemble,
                 "without --model: the shipped models/siamese.ecml alone, not pooled with models/siamese-ensemble/ "
                 "(about 3x faster, less accurate on unseen places)")

@@ -56,6 +56,7 @@ json ToJson(const LocalizeReport& r) {
                     {"coverage", r.cascade->coverage},   {"refine_confidence", r.cascade->refine_confidence}};
   j["ensemble_with"] = r.ensemble_with;
   j["test_time_turns"] = r.test_time_turns;
+  j["test_time_mirror"] = r.test_time_mirror;
   j["reliable"] = r.reliability.reliable;
   j["reasons"] = r.reliability.reasons;
   const search::ReliabilityEvidence& e = r.evidence;
@@ -99,8 +100,8 @@ std::string Summary(const std::string& scan, const std::string& map, const Local
     s << ")";
   }
   s << "\n";
-  if (!r.ensemble_with.empty() || r.test_time_turns > 1)
-    s << "  ensemble   " << r.ensemble_with.size() + 1 << " model(s) x " << r.test_time_turns
+  if (!r.ensemble_with.empty() || r.test_time_turns > 1 || r.test_time_mirror)
+    s << "  ensemble   " << r.ensemble_with.size() + 1 << " model(s) x " << r.test_time_turns * (r.test_time_mirror ? 2 : 1)
       << " view(s), energies pooled (temperature " << post.temperature << ")\n";
   if (r.error_m) s << "  error      " << *r.error_m << " m from the truth\n";
   return s.str();

@@ -43,6 +43,7 @@ struct LocalizeReport {
   std::optional<CascadeReport> cascade;
   std::vector<std::string> ensemble_with;  ///< models pooled with --model's; empty: one model
   int test_time_turns = 1;
+  bool test_time_mirror = false;
   search::Reliability reliability;
   search::ReliabilityEvidence evidence;
   std::optional<double> error_m;  ///< with a truth

@@ -247,6 +247,9 @@ void Setup(CLI::App& root) {
   Flag(*cmd, *a, "--val-test-time-turns", &C::validation, &C::Validation::test_time_turns,
        "validation: pool each model's energies over the map and scan turned by 0..N-1 quarter turns (1, 2 or 4; "
        "test-time augmentation, N times the cost)");
+  Flag(*cmd, *a, "--val-test-time-mirror", &C::validation, &C::Validation::test_time_mirror,
+       "validation: also pool the mirrored views (map flipped east-west, scan left-right; twice the cost; "
+       "true/false)");
   Flag(*cmd, *a, "--heading-noise-deg", &C::data, &C::Data::heading_noise_deg,
        "uniform ±noise added to the OXTS yaw of training BEVs, degrees");
   Flag(*cmd, *a, "--seed", &C::schedule, &C::Schedule::seed, "seed of data order, candidates, augmentation, init");

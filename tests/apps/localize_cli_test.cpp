@@ -305,6 +305,12 @@ TEST_F(LocalizeCli, EnsembleWithPoolsEnergiesOverTemperaturesAndNamesAMismatched
   EXPECT_EQ(t["pairs_scored"], a["pairs_scored"]);
   EXPECT_EQ(a["test_time_turns"], 1);
   EXPECT_NE(Ecml(dir_, args + " --test-time-turns 3").rc, 0);
+  const Outcome mirrored = Ecml(dir_, args + " --test-time-turns 2 --test-time-mirror");
+  ASSERT_EQ(mirrored.rc, 0) << mirrored.err;
+  const json m = json::parse(mirrored.out);
+  EXPECT_EQ(m["test_time_mirror"], true);
+  EXPECT_EQ(a["test_time_mirror"], false);
+  EXPECT_EQ(m["pairs_scored"], a["pairs_scored"]);
   // A member of another tile size is refused, naming its file.
   model::ModelSpec wide;
   wide.tile_px = 40;

@@ -324,7 +324,7 @@ TEST(Ensemble, MembersOfAnotherTileSizeOrWithoutATemperatureAreRefusedByName) {
   EXPECT_NO_THROW(CheckEnsembleMembers({{&match, &renderer, 1.0, "a.ecml"}, {&match, &renderer, 3.0, "c.ecml"}}));
 }
 
-TEST(Ensemble, TurnedViewsOfARotationInvariantEnergyScoreEveryPoseAlike) {
+TEST(Ensemble, TurnedAndMirroredViewsOfAnInvariantEnergyScoreEveryPoseAlike) {
   // The template energy compares BEV and tile pixel by pixel: turning both the map and the scan's
   // heading by quarter turns must leave every pose's energy unchanged, which pins the pose mapping.
   TemplateModel match;
@@ -337,24 +337,26 @@ TEST(Ensemble, TurnedViewsOfARotationInvariantEnergyScoreEveryPoseAlike) {
       for (int x = grid.x_min(); x <= grid.x_max(); x += 3) poses.push_back(grid.Pose(x, y, h));
   ModelPoseEnergy plain(match, renderer, scene.scan, scene.map, 9);
   const std::vector<float> e0 = plain(poses);
-  for (int turns = 1; turns <= 3; ++turns) {
-    EnsemblePoseEnergy turned({{&match, &renderer, 1.0, "turned", turns}}, scene.scan, scene.map, 9);
-    const std::vector<float> e = turned(poses);
-    int differ = 0;
-    for (std::size_t i = 0; i < poses.size(); ++i) differ += std::abs(e[i] - e0[i]) > 1e-5f;
-    EXPECT_EQ(differ, 0) << turns << " quarter turns, " << poses.size() << " poses";
-  }
+  for (bool mirrored : {false, true})
+    for (int turns = mirrored ? 0 : 1; turns <= 3; ++turns) {
+      EnsemblePoseEnergy turned({{&match, &renderer, 1.0, "turned", turns, mirrored}}, scene.scan, scene.map, 9);
+      const std::vector<float> e = turned(poses);
+      int differ = 0;
+      for (std::size_t i = 0; i < poses.size(); ++i) differ += std::abs(e[i] - e0[i]) > 1e-5f;
+      EXPECT_EQ(differ, 0) << turns << " quarter turns, mirrored " << mirrored << ", " << poses.size() << " poses";
+    }
   // The truth is still the best pose with all four views pooled.
   SearchOptions options;
   options.method = SearchMethod::kExhaustive;
   options.headings = HeadingRange{scene.heading_deg, 2.0};
   const SearchResult r =
-      LocalizeEnsemble(WithQuarterTurns({{&match, &renderer, 1.0, "match"}}, 4), scene.scan, scene.map, options);
+      LocalizeEnsemble(WithQuarterTurns(WithMirror({{&match, &renderer, 1.0, "match"}}), 4), scene.scan, scene.map,
+                       options);
   EXPECT_EQ(r.best.x_px, scene.cx);
   EXPECT_EQ(r.best.y_px, scene.cy);
 }
 
-TEST(Ensemble, QuarterTurnsMapPosesExactlyAndExpandMembers) {
+TEST(Ensemble, TurnsAndMirrorsMapPosesExactlyAndExpandMembers) {
   const GridPose p{5, 9, 2, 30.0};
   const GridPose one = TurnPose(p, 40, 30, 1);
   EXPECT_EQ(one.x_px, 9);
@@ -378,6 +380,16 @@ TEST(Ensemble, QuarterTurnsMapPosesExactlyAndExpandMembers) {
   EXPECT_EQ(views[3].name, "b");
   EXPECT_EQ(WithQuarterTurns(base, 4).size(), 8u);
   EXPECT_THROW(WithQuarterTurns(base, 3), Error);
+  const GridPose m = MirrorPose(p, 40);
+  EXPECT_EQ(m.x_px, 35);
+  EXPECT_EQ(m.y_px, 9);
+  EXPECT_DOUBLE_EQ(m.heading_deg, 150.0);
+  const auto mirrored = WithMirror(base);
+  ASSERT_EQ(mirrored.size(), 4u);
+  EXPECT_FALSE(mirrored[0].mirrored);
+  EXPECT_TRUE(mirrored[1].mirrored);
+  EXPECT_EQ(mirrored[1].name, "a");
+  EXPECT_EQ(WithQuarterTurns(WithMirror(base), 4).size(), 16u);
 }
 
 }  // namespace

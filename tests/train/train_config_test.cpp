@@ -28,6 +28,7 @@ TEST(TrainConfig, YamlRoundTripKeepsEveryField) {
   c.validation.map_px = 96;
   c.validation.search = "exhaustive";
   c.validation.test_time_turns = 4;
+  c.validation.test_time_mirror = true;
   c.out_dir = "/tmp/out";
   const TrainConfig back = ParseTrainConfig(TrainConfigToYaml(c), "round trip");
   EXPECT_EQ(TrainConfigToJson(back), TrainConfigToJson(c));

@@ -220,9 +220,11 @@ TEST_F(TrainerTest, TinyDenseSiameseBeatsRandomLocalizationOnHeldOutFrames) {
   // turned windows too), and the report says how it was searched.
   TrainConfig turned = c;
   turned.validation.test_time_turns = 4;
+  turned.validation.test_time_mirror = true;
   eo.ensemble_paths.clear();
   const nlohmann::json views = EvaluateModel(turned, eo);
   EXPECT_EQ(views["test_time_turns"], 4);
+  EXPECT_EQ(views["test_time_mirror"], true);
   EXPECT_EQ(alone["test_time_turns"], 1);
   EXPECT_LT(views["mean_error_px"].get<double>(), 0.5 * views["mean_random_error_px"].get<double>());
   // A member that reads other tiles is refused, naming its file.

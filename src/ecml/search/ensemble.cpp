@@ -39,6 +39,24 @@ std::vector<EnsembleMember> WithQuarterTurns(const std::vector<EnsembleMember>& 
   return out;
 }
 
+std::vector<EnsembleMember> WithMirror(const std::vector<EnsembleMember>& members) {
+  std::vector<EnsembleMember> out;
+  for (const EnsembleMember& m : members) {
+    out.push_back(m);
+    EnsembleMember v = m;
+    v.mirrored = !m.mirrored;
+    out.push_back(v);
+  }
+  return out;
+}
+
+GridPose MirrorPose(const GridPose& pose, int width) {
+  GridPose p = pose;
+  p.x_px = width - pose.x_px;
+  p.heading_deg = 180.0 - pose.heading_deg;
+  return p;
+}
+
 GridPose TurnPose(const GridPose& pose, int width, int height, int quarter_turns) {
   GridPose p = pose;
   for (int k = 0; k < quarter_turns; ++k) {
@@ -72,10 +90,17 @@ EnsemblePoseEnergy::EnsemblePoseEnergy(const std::vector<EnsembleMember>& member
   width_ = static_cast<int>(rgb.size(2));
   height_ = static_cast<int>(rgb.size(1));
   for (const EnsembleMember& m : members) {
-    // Turned views share nothing with the unturned one: each is a ModelPoseEnergy of its own map.
-    const torch::Tensor view = m.quarter_turns ? torch::rot90(rgb, m.quarter_turns, {1, 2}).contiguous() : rgb;
-    energies_.push_back(std::make_unique<ModelPoseEnergy>(*m.model, *m.renderer, cloud, view, batch_size));
+    // Other views share nothing with the plain one: each is a ModelPoseEnergy of its own map.
+    torch::Tensor view = m.mirrored ? torch::flip(rgb, {2}) : rgb;
+    if (m.quarter_turns) view = torch::rot90(view, m.quarter_turns, {1, 2});
+    if (m.mirrored && !mirrored_cloud_) {
+      mirrored_cloud_ = std::make_unique<PointCloud>(cloud);
+      for (Point& p : mirrored_cloud_->points) p.y = -p.y;
+    }
+    energies_.push_back(std::make_unique<ModelPoseEnergy>(*m.model, *m.renderer, m.mirrored ? *mirrored_cloud_ : cloud,
+                                                          view.contiguous(), batch_size));
     turns_.push_back(m.quarter_turns);
+    mirrored_.push_back(m.mirrored);
   }
 }
 
@@ -102,9 +127,10 @@ std::vector<float> EnsemblePoseEnergy::operator()(const std::vector<GridPose>& p
   std::vector<GridPose> turned;
   for (std::size_t k = 0; k < energies_.size(); ++k) {
     const std::vector<GridPose>* view = &poses;
-    if (turns_[k]) {
+    if (turns_[k] || mirrored_[k]) {
       turned.clear();
-      for (const GridPose& p : poses) turned.push_back(TurnPose(p, width_, height_, turns_[k]));
+      for (const GridPose& p : poses)
+        turned.push_back(TurnPose(mirrored_[k] ? MirrorPose(p, width_) : p, width_, height_, turns_[k]));
       view = &turned;
     }
     const std::vector<float> e = (*energies_[k])(*view);

@@ -9,7 +9,8 @@
 /// of the members' posteriors to the power 1/K (log-linear pooling).
 /// A member may also see the map and the scan turned by quarter turns (test-time augmentation):
 /// the same model on the map rotated by 90 k degrees counter-clockwise and the scan drawn at
-/// heading + 90 k scores each pose from another view, since neither tower is rotation-invariant.
+/// heading + 90 k scores each pose from another view, since neither tower is rotation-invariant;
+/// or mirrored: the map flipped east-west, the scan flipped left-right, heading 180 - h.
 #include <torch/torch.h>
 
 #include <memory>
@@ -35,7 +36,16 @@ struct EnsembleMember {
   /// The view: the map turned by quarter_turns x 90 degrees counter-clockwise (0..3), the
   /// headings by as much; every pose is mapped into the turned map and scored there.
   int quarter_turns = 0;
+  /// The view is mirrored first (map flipped east-west, scan y -> -y, heading -> 180 - heading),
+  /// then turned.
+  bool mirrored = false;
 };
+
+/// `members`, each also mirrored (twice as many views).
+std::vector<EnsembleMember> WithMirror(const std::vector<EnsembleMember>& members);
+
+/// The pose of a W x H map's grid in the mirrored map: (x, y) -> (W - x, y), heading 180 - h.
+GridPose MirrorPose(const GridPose& pose, int width);
 
 /// `members`, each repeated at 0, 1, .., turns - 1 quarter turns (turns 1: as given; 2: also the
 /// half turn; 4: every quarter turn). Throws ecml::Error unless turns is 1, 2 or 4.
@@ -68,6 +78,8 @@ class EnsemblePoseEnergy {
   std::vector<std::unique_ptr<ModelPoseEnergy>> energies_;
   std::vector<float> scale_;  // 1 / (K T_k)
   std::vector<int> turns_;    // each member's quarter turns
+  std::vector<bool> mirrored_;
+  std::unique_ptr<PointCloud> mirrored_cloud_;  // the scan flipped left-right, for mirrored views
   int width_ = 0, height_ = 0;  // of the map as given
 };
 

@@ -69,6 +69,7 @@ nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions
                                                                             : nlohmann::json(options.proposal_model_path)},
                       {"ensemble_with", options.ensemble_paths},
                       {"test_time_turns", config.validation.test_time_turns},
+                      {"test_time_mirror", config.validation.test_time_mirror},
                       {"bf16", config.optim.bf16},
                       {"mean_error_px", report.mean_error_px},
                       {"median_error_px", report.median_error_px},

@@ -68,6 +68,7 @@ void VisitFields(Config& c, Visitor&& v) {
   v("validation", "top_k", c.validation.top_k);
   v("validation", "frames", c.validation.frames);
   v("validation", "test_time_turns", c.validation.test_time_turns);
+  v("validation", "test_time_mirror", c.validation.test_time_mirror);
 }
 
 struct Reader {

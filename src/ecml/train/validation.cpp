@@ -108,7 +108,8 @@ LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& d
   std::vector<std::unique_ptr<bev::BevRenderer>> member_renderers;
   // Test-time turns pool the views of each model like an ensemble's members.
   const int turns = config.validation.test_time_turns;
-  const bool is_ensemble = (ensemble && !ensemble->empty()) || turns > 1;
+  const bool mirror = config.validation.test_time_mirror;
+  const bool is_ensemble = (ensemble && !ensemble->empty()) || turns > 1 || mirror;
   if (is_ensemble) {
     std::vector<search::EnsembleMember> members{{&net, &renderer, net.spec().temperature, "the evaluated model"}};
     for (model::EnergyNet* other : ensemble ? *ensemble : EnsembleMembers{}) {
@@ -116,6 +117,7 @@ LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& d
       members.push_back({other, member_renderers.back().get(), other->spec().temperature,
                          "ensemble member " + std::to_string(members.size())});
     }
+    if (mirror) members = search::WithMirror(members);
     pooled.emplace(search::WithQuarterTurns(members, turns), cloud, crop_rgb, options.batch_size);
   } else {
     single.emplace(net, renderer, cloud, crop_rgb, options.batch_size);
