@@ -39,7 +39,8 @@
 # town and forest, seeds 201.., 2 drives of 90 frames each; default 0: more places, never a test seed or kind),
 # ENSEMBLE_WITH (model files pooled with MODEL_FILE's energies in the evaluation, space-separated:
 # `ecml train --evaluate-only --ensemble-with`; default none), TURNS (1, 2 or 4: each model also
-# scores the map and scan turned by quarter turns, `--val-test-time-turns`; default 1).
+# scores the map and scan turned by quarter turns, `--val-test-time-turns`; default 1), MIRROR (true:
+# and mirrored, `--val-test-time-mirror`; default false).
 # Cost on the 2-core CPU: test data about 2 min, training data about 2 min (TRAIN=1 only);
 # ECML-CNN bf16 about 15 s per waypoint, ECML-CT bf16 about 2 min per waypoint (30 waypoints on
 # three places: about 3 hours; use a smaller WAYPOINTS for a quick check, not for a result).
@@ -69,7 +70,7 @@ if [ "$VAL_SEARCH" = cascade ]; then
   [ -f "$PROPOSAL_MODEL" ] || { echo "error: VAL_SEARCH=cascade needs PROPOSAL_MODEL (a dense .ecml), got '$PROPOSAL_MODEL'"; exit 1; }
   PROPOSAL_ARGS=(--proposal-model "$PROPOSAL_MODEL")
 fi
-ENSEMBLE_ARGS=(--val-test-time-turns "${TURNS:-1}")
+ENSEMBLE_ARGS=(--val-test-time-turns "${TURNS:-1}" --val-test-time-mirror "${MIRROR:-false}")
 for f in ${ENSEMBLE_WITH:-}; do
   [ -f "$f" ] || { echo "error: ENSEMBLE_WITH: $f not found"; exit 1; }
   ENSEMBLE_ARGS+=(--ensemble-with "$f")

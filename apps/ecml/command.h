@@ -3,7 +3,10 @@
 /// the CLI from the registry. Commands throw ecml::Error for user errors; main prints them.
 #include <CLI/CLI.hpp>
 
+#include <cmath>
 #include <functional>
+#include <limits>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -28,6 +31,36 @@ struct ExitStatus {
 inline std::vector<std::string>& RawArguments() {
   static std::vector<std::string> arguments;
   return arguments;
+}
+
+/// A CLI11 check that a number is finite and within [lo, hi] (hi may be infinite); the message
+/// says the range in the option's own terms: "must be within -360..360, got 400".
+inline CLI::Validator Within(double lo, double hi = std::numeric_limits<double>::infinity()) {
+  const auto show = [](double v) {
+    std::ostringstream s;
+    s << v;
+    return s.str();
+  };
+  const std::string range = std::isinf(hi) ? ">= " + show(lo) : show(lo) + ".." + show(hi);
+  return CLI::Validator(
+      [=](std::string& input) -> std::string {
+        double v = 0;
+        if (!CLI::detail::lexical_cast(input, v) || !std::isfinite(v)) return "must be a finite number, got " + input;
+        if (v < lo || v > hi) return "must be within " + range + ", got " + input;
+        return {};
+      },
+      "[" + range + "]");
+}
+
+/// A CLI11 check that a number is finite and > 0.
+inline CLI::Validator Positive() {
+  return CLI::Validator(
+      [](std::string& input) -> std::string {
+        double v = 0;
+        if (!CLI::detail::lexical_cast(input, v) || !std::isfinite(v) || !(v > 0)) return "must be > 0, got " + input;
+        return {};
+      },
+      "[> 0]");
 }
 
 struct CommandRegistrar {

@@ -310,28 +310,12 @@ class Localizer {
   geo::SatelliteMap map_;
 };
 
+/// What CLI11's validators (Setup) cannot say: which inputs each mode needs, and the search
+/// library's own option checks.
 void CheckArgs(const LocalizeArgs& a) {
   const bool many = !a.batch.empty() || !a.drive.empty();
-  if (!a.batch.empty() && !a.drive.empty()) Fail("--batch and --drive cannot be combined");
   if (a.batch.empty() && a.map.empty()) Fail("--map is required (except with --batch)");
   if (!many && a.scan.empty()) Fail("--scan is required (or use --batch / --drive)");
-  if (many && !a.scan.empty()) Fail("--scan cannot be combined with --batch or --drive");
-  if (many && (!a.heatmap.empty() || !a.overlay.empty() || !a.truth.empty()))
-    Fail("--heatmap, --overlay and --truth are for a single --scan");
-  if (many && (a.heading_deg || !a.oxts.empty()))
-    Fail("--heading and --oxts are for a single --scan (--batch and --drive carry their own headings)");
-  if (a.heading_deg && !a.oxts.empty()) Fail("give either --heading or --oxts, not both");
-  if (a.heading_deg) CheckHeading(*a.heading_deg, "--heading");
-  if (!(a.heading_tolerance_deg >= 0) || a.heading_tolerance_deg > 360)
-    Fail("--heading-tolerance must be within 0..360 degrees, got ", a.heading_tolerance_deg);
-  if (!(a.heading_noise_deg >= 0) || a.heading_noise_deg > 180)
-    Fail("--heading-noise must be within 0..180 degrees, got ", a.heading_noise_deg);
-  if (!a.roi.empty() && a.roi.size() != 4) Fail("--roi takes X0,Y0,X1,Y1 (4 numbers), got ", a.roi.size());
-  if (!a.truth.empty() && a.truth.size() != 2) Fail("--truth takes E,N (2 numbers), got ", a.truth.size());
-  if (a.temperature && !(*a.temperature > 0)) Fail("--temperature must be > 0, got ", *a.temperature);
-  if (a.precision != "fp32" && a.precision != "bf16" && a.precision != "auto")
-    Fail("--precision must be auto, fp32 or bf16, got ", a.precision);
-  if (a.search != "cascade") search::ParseSearchMethod(a.search);
   search::ValidateSearchOptions(a.options);
   search::ValidateCascadeOptions(a.cascade);
 }
@@ -498,6 +482,22 @@ void Setup(CLI::App& root) {
   cmd->add_option("--reliable-min-texture", t.min_map_texture,
                   "unreliable (low-texture) below this mean grey gradient of the map")
       ->capture_default_str()->check(CLI::NonNegativeNumber);
+  // Ranges, choices and the options that exclude each other, checked by CLI11 before any work.
+  cmd->get_option("--heading")->check(Within(-360, 360));
+  cmd->get_option("--heading-tolerance")->check(Within(0, 360));
+  cmd->get_option("--heading-noise")->check(Within(0, 180));
+  cmd->get_option("--temperature")->check(Positive());
+  cmd->get_option("--precision")->check(CLI::IsMember({"auto", "fp32", "bf16"}));
+  cmd->get_option("--search")->check(CLI::IsMember({"cascade", "two-stage", "exhaustive"}));
+  cmd->get_option("--roi")->expected(4);
+  cmd->get_option("--truth")->expected(2);
+  CLI::Option* batch = cmd->get_option("--batch");
+  CLI::Option* drive = cmd->get_option("--drive");
+  batch->excludes(drive);
+  // --batch and --drive carry their own scans and headings; images and a truth are for one scan.
+  for (const char* single : {"--scan", "--heading", "--oxts", "--heatmap", "--overlay", "--truth"})
+    cmd->get_option(single)->excludes(batch)->excludes(drive);
+  cmd->get_option("--heading")->excludes("--oxts");
   cmd->callback([a] { Run(*a); });
 }
 

@@ -430,7 +430,7 @@ TEST_F(LocalizeCli, HeadingOutsideRangeIsAnErrorAndWritesNothing) {
   const std::string heat = dir_.file("never.png");
   const Outcome o = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + " --model " + model_ + " --heading 400 --heatmap " + heat);
   EXPECT_NE(o.rc, 0);
-  EXPECT_NE(o.err.find("--heading must be within ±360 degrees, got 400"), std::string::npos) << o.err;
+  EXPECT_NE(o.err.find("--heading: must be within -360..360, got 400"), std::string::npos) << o.err;
   EXPECT_FALSE(fs::exists(heat));
   EXPECT_TRUE(o.out.empty());
 }
