@@ -1,7 +1,6 @@
 #!/usr/bin/env bash
 # The main job on the bundled defaults: localize the bundled scan in the bundled map with the
-# shipped models (models/siamese.ecml and models/siamese-ensemble/, the default of ecml localize),
-# and draw the result. Called by `make demo`.
+# shipped model (models/siamese.ecml, the default of ecml localize), and draw the result. Called by `make demo`.
 set -euo pipefail
 build=${1:-build}
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -18,8 +17,8 @@ if [ ! -f "$root/models/siamese.ecml" ]; then
   echo "demo: no model yet (models/siamese.ecml is not shipped); rendered the bundled scan's BEV to $out/bev.png"
   exit 0
 fi
-# The defaults: the shipped dense model, pooled with the shipped ensemble models/siamese-ensemble/
-# (--no-ensemble: the one model), scores every pose of the map at once (with --model
+# The defaults: the shipped dense model, seen at four quarter turns of the map and the scan
+# (--test-time-turns 1: one view), scores every pose of the map at once (with --model
 # models/ecml-ct.ecml the cascade would refine its proposals with the CCT); precision bf16 where
 # the CPU has AMX or AVX512-BF16, else fp32.
 "$ecml" localize --map "$demo/map.tif" --scan "$scan" \

@@ -43,6 +43,8 @@ using Clock = std::chrono::steady_clock;
 struct BenchArgs {
   std::string model, proposal_model, map, scan;
   std::vector<std::string> ensemble_with;  // dense models pooled with --proposal-model ("ensemble")
+  int test_time_turns = 1;                 // ... each seen at this many quarter turns
+  bool test_time_mirror = false;           // ... and mirrored
   std::optional<double> heading_deg;
   int queries = 3, exhaustive_queries = 0, map_px = 192, threads = 0, rate_side = 32;
   double heading_tolerance_deg = 10.0;
@@ -186,12 +188,13 @@ void Run(const BenchArgs& a) {
   if (!proposal->dense()) Fail("--proposal-model ", a.proposal_model, ": not a dense model (ecml train --model siamese)");
   const bev::BevRenderer scorer_renderer(model::BevOptionsFor(scorer->spec()));
   const bev::BevRenderer proposal_renderer(model::BevOptionsFor(proposal->spec()));
-  // The ensemble (ecml localize's default with the shipped models): the proposal model pooled with these.
+  // The pooled views ("ensemble"): the proposal model with these models, each at every test-time
+  // view (ecml localize's default for the shipped model: itself at four quarter turns).
   const std::vector<std::string> ensemble_files = ModelFilesIn(a.ensemble_with, "--ensemble-with");
   std::vector<std::shared_ptr<model::EnergyNet>> member_nets;
   std::vector<std::unique_ptr<bev::BevRenderer>> member_renderers;
   std::vector<search::EnsembleMember> members;
-  if (!ensemble_files.empty()) {
+  if (!ensemble_files.empty() || a.test_time_turns > 1 || a.test_time_mirror) {
     members.push_back({proposal.get(), &proposal_renderer, proposal->spec().temperature, a.proposal_model});
     for (const std::string& file : ensemble_files) {
       auto net = model::LoadModelFile(file, torch::kCPU);
@@ -203,6 +206,8 @@ void Run(const BenchArgs& a) {
       member_nets.push_back(std::move(net));
     }
     search::CheckEnsembleMembers(members);
+    if (a.test_time_mirror) members = search::WithMirror(members);
+    members = search::WithQuarterTurns(members, a.test_time_turns);
   }
 
   json j;
@@ -299,7 +304,9 @@ void Run(const BenchArgs& a) {
   j["grid_poses"] = grid.size();
   j["models"] = {{"scorer", a.model.empty() ? "untrained ecml-ct" : a.model},
                  {"proposal", a.proposal_model.empty() ? "untrained siamese" : a.proposal_model},
-                 {"ensemble_with", ensemble_files}};
+                 {"ensemble_with", ensemble_files},
+                 {"test_time_turns", a.test_time_turns},
+                 {"test_time_mirror", a.test_time_mirror}};
   j["median_error_px"] = {{"default", median_or_null(default_error)}, {"dense", median_or_null(dense_error)},
                           {"ensemble", median_or_null(ensemble_error)}};
   rusage usage{};
@@ -323,8 +330,14 @@ void Setup(CLI::App& root) {
   cmd->add_option("--proposal-model", a->proposal_model, "the dense proposal model (.ecml); default: an untrained siamese");
   cmd->add_option("--ensemble-with", a->ensemble_with,
                   "also time the ensemble: --proposal-model pooled with these dense models (files or folders, "
-                  "e.g. models/siamese-ensemble; ecml localize's default), searched exhaustively")
+                  "e.g. models/siamese-ensemble), searched exhaustively")
       ->check(CLI::ExistingPath);
+  cmd->add_option("--test-time-turns", a->test_time_turns,
+                  "also time the pooled views: --proposal-model (and --ensemble-with) at 1, 2 or 4 quarter turns "
+                  "(ecml localize's default for a dense model: 4)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({1, 2, 4}));
+  cmd->add_flag("--test-time-mirror", a->test_time_mirror, "... and mirrored (twice the views)");
   cmd->add_option("--map", a->map, "satellite map of the queries (with --scan and --heading); default: a procedural town");
   cmd->add_option("--scan", a->scan, "lidar scan of the queries");
   cmd->add_option("--heading", a->heading_deg, "heading prior of --scan, degrees counter-clockwise from east");

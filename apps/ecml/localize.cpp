@@ -46,9 +46,10 @@ using nlohmann::json;
 // with --model is refined by the cascade with this same dense model's proposals.
 constexpr const char* kDefaultModel = "siamese.ecml";
 constexpr const char* kDefaultProposalModel = "siamese.ecml";
-// ... pooled with the models of this folder beside it (an ensemble of four on the held-out
-// protocol: 3.79 / 7.32 / 4.44 px against 5.01 / 10.68 / 3.62 for siamese.ecml alone).
-constexpr const char* kDefaultEnsemble = "siamese-ensemble";
+// A dense model searched alone is seen at four quarter turns by default (test-time views): on
+// the held-out protocol 4.15 / 6.73 / 1.60 px against 5.01 / 10.68 / 3.62 px for one view, at
+// about four times the cost of one view (models/README.md).
+constexpr int kDenseTestTimeTurns = 4;
 
 /// The exit status of --require-reliable when a fix is unreliable (an answer, not an error: 0 otherwise).
 constexpr int kUnreliableExit = 3;
@@ -71,11 +72,11 @@ struct LocalizeArgs {
   std::vector<int> roi;
   std::optional<double> temperature;
   int threads = 0;
-  int test_time_turns = 1;  // views per model: 1, 2 or 4 quarter turns of map and scan
+  int test_time_turns = 0;  // views per model: 1, 2 or 4 quarter turns of map and scan; 0: auto
   bool test_time_mirror = false;  // ... each also mirrored
   std::string precision = "auto";
   // Outputs.
-  bool json = false, no_progress = false, require_reliable = false, no_ensemble = false;
+  bool json = false, no_progress = false, require_reliable = false;
   search::ReliabilityThresholds reliability;
   std::string heatmap, overlay;
   std::vector<double> truth;
@@ -148,14 +149,10 @@ class Localizer {
       net_->set_precision(model::Precision::kBFloat16);
     renderer_ = std::make_unique<bev::BevRenderer>(model::BevOptionsFor(net_->spec()));
     // An ensemble: the other models' energies pooled with this one's (search/ensemble.h).
-    std::vector<std::string> ensemble = a.ensemble_with;
-    if (a.model.empty() && ensemble.empty() && !a.no_ensemble) {
-      std::error_code ec;
-      const fs::path shipped = fs::path(path).parent_path() / kDefaultEnsemble;
-      if (fs::is_directory(shipped, ec)) ensemble.push_back(shipped.lexically_normal().string());
-    }
-    ensemble_files_ = ModelFilesIn(ensemble, "--ensemble-with");
-    if (!ensemble_files_.empty() || a.test_time_turns > 1 || a.test_time_mirror) {
+    ensemble_files_ = ModelFilesIn(a.ensemble_with, "--ensemble-with");
+    // auto: four quarter turns for a dense model (searched alone, exhaustively), one view otherwise.
+    turns_ = a.test_time_turns > 0 ? a.test_time_turns : net_->dense() ? kDenseTestTimeTurns : 1;
+    if (!ensemble_files_.empty() || turns_ > 1 || a.test_time_mirror) {
       if (a.search == "cascade" && !net_->dense())
         Fail(ensemble_files_.empty() ? "--test-time-turns and --test-time-mirror" : "--ensemble-with",
              " pools energies searched exhaustively or in two stages, not the cascade's scorer: "
@@ -171,7 +168,7 @@ class Localizer {
       }
       search::CheckEnsembleMembers(members_);  // names the file whose tiles differ
       if (a.test_time_mirror) members_ = search::WithMirror(members_);
-      members_ = search::WithQuarterTurns(members_, a.test_time_turns);
+      members_ = search::WithQuarterTurns(members_, turns_);
     }
     // The pooled energies are already over each member's temperature: the ensemble's posterior is at 1.
     temperature_ = a.temperature.value_or(members_.empty() ? net_->spec().temperature : 1.0);
@@ -252,7 +249,7 @@ class Localizer {
                                                                                      : search::SearchMethodName(options.method);
     report.precision = net_->precision() == model::Precision::kBFloat16 ? "bf16" : "fp32";
     report.ensemble_with = ensemble_files_;
-    report.test_time_turns = args_.test_time_turns;
+    report.test_time_turns = turns_;
     report.test_time_mirror = args_.test_time_mirror;
     // Is it lost? The BEV at the best heading, the map's texture, the posterior's shape.
     const search::HeadingRange& range = options.headings;
@@ -305,6 +302,7 @@ class Localizer {
   std::vector<std::unique_ptr<bev::BevRenderer>> member_renderers_;
   std::vector<search::EnsembleMember> members_;  // --model first, then the files; empty: no ensemble
   double temperature_ = 1.0;
+  int turns_ = 1;  // test-time quarter turns in effect
   std::string map_path_;
   double map_texture_ = 0;
   geo::SatelliteMap map_;
@@ -396,8 +394,8 @@ void Setup(CLI::App& root) {
       ->capture_default_str();
   cmd->add_option("--oxts", a->oxts, "take the heading prior from this OXTS record's yaw (its position is ignored)");
   cmd->add_option("--model", a->model,
-                  "model file (.ecml); default: the shipped models/siamese.ecml (dense: every pose scored at once) "
-                  "pooled with the shipped ensemble models/siamese-ensemble/ (see --no-ensemble). "
+                  "model file (.ecml); default: the shipped models/siamese.ecml (dense: every pose scored at once, "
+                  "seen at four quarter turns, see --test-time-turns). "
                   "A CCT (e.g. models/ecml-ct.ecml) refines the dense model's proposals under --search cascade");
   cmd->add_option("--search", a->search,
                   "search method: cascade (a dense model proposes over every pose, --model refines the best "
@@ -407,19 +405,17 @@ void Setup(CLI::App& root) {
   cmd->add_option("--ensemble-with", a->ensemble_with,
                   "pool these models' energies with --model's (an ensemble: the mean of each model's energy over "
                   "its temperature, posterior at temperature 1; repeatable; a folder stands for its .ecml files, "
-                  "e.g. models/siamese-ensemble); the models must share tile size and resolution")
+                  "e.g. models/siamese-ensemble: more accurate on unseen places, K times the cost); the models must "
+                  "share tile size and resolution")
       ->check(CLI::ExistingPath);
   cmd->add_option("--test-time-turns", a->test_time_turns,
                   "also score the map and scan turned by quarter turns and pool the views' energies (1: none, 2: "
-                  "and the half turn, 4: every quarter turn; test-time augmentation at N times the cost)")
+                  "and the half turn, 4: every quarter turn; test-time augmentation at N times the cost); 0: 4 "
+                  "for a dense model, 1 for the cascade")
       ->capture_default_str()
-      ->check(CLI::IsMember({1, 2, 4}));
+      ->check(CLI::IsMember({0, 1, 2, 4}));
   cmd->add_flag("--test-time-mirror", a->test_time_mirror,
                 "also score the mirrored views (map flipped east-west, scan left-right) and pool them (twice the cost)");
-  cmd->add_flag("--no-ensemble", a->no_ensemble,
-                "without --model: the shipped models/siamese.ecml alone, not pooled with models/siamese-ensemble/ "
-                "(about 3x faster, less accurate on unseen places)")
-      ->excludes("--ensemble-with");
   cmd->add_option("--proposal-model", a->proposal_model,
                   "cascade: the dense proposal model (.ecml, ecml train --model siamese); default: the shipped "
                   "models/siamese.ecml");

@@ -329,15 +329,11 @@ TEST_F(LocalizeCli, EnsembleWithPoolsEnergiesOverTemperaturesAndNamesAMismatched
   const Outcome none = Ecml(dir_, args + " --ensemble-with " + empty.string());
   EXPECT_NE(none.rc, 0);
   EXPECT_NE(none.err.find("without .ecml model files"), std::string::npos) << none.err;
-  // --no-ensemble is the shipped model alone: it cannot be combined with --ensemble-with.
-  const Outcome both = Ecml(dir_, args + " --no-ensemble --ensemble-with " + model_);
-  EXPECT_NE(both.rc, 0);
 }
 
-TEST_F(LocalizeCli, TheDefaultIsTheShippedEnsembleAndFindsTheBundledScene) {
+TEST_F(LocalizeCli, TheDefaultIsTheShippedModelSeenFourWaysAndFindsTheBundledScene) {
   const fs::path models = fs::path(ECML_SOURCE_DIR) / "models", demo = fs::path(ECML_SOURCE_DIR) / "data" / "demo";
-  if (!fs::exists(models / "siamese.ecml") || !fs::is_directory(models / "siamese-ensemble"))
-    GTEST_SKIP() << "no shipped ensemble in " << models;
+  if (!fs::exists(models / "siamese.ecml")) GTEST_SKIP() << "no shipped model in " << models;
   const auto word = [](const fs::path& p) {  // the file's one value, without its newline
     std::string v = Slurp(p.string());
     v.erase(v.find_last_not_of(" \r\n") + 1);
@@ -349,19 +345,25 @@ TEST_F(LocalizeCli, TheDefaultIsTheShippedEnsembleAndFindsTheBundledScene) {
   const Outcome o = Ecml(dir_, args);
   ASSERT_EQ(o.rc, 0) << o.err;
   const json j = json::parse(o.out);
-  std::size_t members = 0;
-  for (const auto& e : fs::directory_iterator(models / "siamese-ensemble")) members += e.path().extension() == ".ecml";
-  ASSERT_EQ(j["ensemble_with"].size(), members) << o.out;
-  EXPECT_GE(members, 1u);
+  EXPECT_EQ(j["ensemble_with"], json::array());
+  EXPECT_EQ(j["test_time_turns"], 4);
   EXPECT_DOUBLE_EQ(j["temperature"].get<double>(), 1.0);
+  EXPECT_EQ(j["search"], "exhaustive");
   EXPECT_LT(j["error_m"].get<double>(), 10.0) << o.out;  // the demo scene is a suburb no training used
   EXPECT_TRUE(j["reliable"].get<bool>()) << o.out;
-  // --no-ensemble: the shipped model alone.
-  const Outcome single = Ecml(dir_, args + " --no-ensemble");
+  // One view: the model's own temperature; the shipped ensemble as a folder: four models.
+  const Outcome single = Ecml(dir_, args + " --test-time-turns 1");
   ASSERT_EQ(single.rc, 0) << single.err;
   const json s1 = json::parse(single.out);
-  EXPECT_EQ(s1["ensemble_with"], json::array());
+  EXPECT_EQ(s1["test_time_turns"], 1);
   EXPECT_NE(s1["temperature"].get<double>(), 1.0);
+  if (fs::is_directory(models / "siamese-ensemble")) {
+    const Outcome pooled = Ecml(dir_, args + " --ensemble-with " + (models / "siamese-ensemble").string());
+    ASSERT_EQ(pooled.rc, 0) << pooled.err;
+    const json p = json::parse(pooled.out);
+    EXPECT_GE(p["ensemble_with"].size(), 1u);
+    EXPECT_LT(p["error_m"].get<double>(), 10.0) << pooled.out;
+  }
 }
 
 TEST_F(LocalizeCli, BatchWritesOneJsonLinePerFrame) {
@@ -512,11 +514,12 @@ TEST(BenchCli, JsonHasTheContractFieldsOnItsOwnScene) {
   const std::string member = dir.file("member.ecml");
   model::SaveModelFile(member, *model::CreateEnergyNet(dense, torch::kCPU));
   const Outcome e = EcmlCommand(dir, "bench", "--json --queries 1 --map-px 72 --heading-tolerance 1 --searches dense "
-                                              "--rate-tiles 2 --threads 1 --no-progress --ensemble-with " + member);
+                                              "--rate-tiles 2 --threads 1 --no-progress --test-time-turns 2 --ensemble-with " + member);
   ASSERT_EQ(e.rc, 0) << e.err;
   const json je = json::parse(e.out);
   EXPECT_GT(je["query_s"]["ensemble"].get<double>(), 0.0);
   EXPECT_EQ(je["models"]["ensemble_with"], json::array({member}));
+  EXPECT_EQ(je["models"]["test_time_turns"], 2);
   const Outcome bad = EcmlCommand(dir, "bench", "--searches nonsense --no-progress");
   EXPECT_NE(bad.rc, 0);
   EXPECT_NE(bad.err.find("unknown search 'nonsense'"), std::string::npos) << bad.err;
