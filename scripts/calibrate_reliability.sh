@@ -10,14 +10,16 @@
 # Then the held-out test places (scripts/eval_heldout.sh) say how well the chosen thresholds hold.
 # Usage: scripts/calibrate_reliability.sh
 # Environment: ECML (default build/ecml), DATA (default /tmp/ecml-heldout-data), MODEL_FILE (default
-# models/siamese.ecml), OUT (default out/reliability-calibration), WAYPOINTS (default 60 per place),
-# THREADS (default 2).
+# models/siamese.ecml), TURNS (test-time quarter turns, default 4 as ecml localize's default for a
+# dense model; 1: one view), OUT (default out/reliability-calibration-tTURNS), WAYPOINTS (default 60
+# per place), THREADS (default 2).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ECML=${ECML:-build/ecml}
 DATA=${DATA:-/tmp/ecml-heldout-data}
 MODEL_FILE=${MODEL_FILE:-models/siamese.ecml}
-OUT=${OUT:-out/reliability-calibration}
+TURNS=${TURNS:-4}
+OUT=${OUT:-out/reliability-calibration-t$TURNS}
 WAYPOINTS=${WAYPOINTS:-60}
 THREADS=${THREADS:-2}
 TEST_LIDAR=(--beams 64 --azimuth-step-deg 0.17 --max-elevation-deg 2 --min-elevation-deg -24.8
@@ -32,7 +34,7 @@ val autzen-val --world "raster:$DATA/autzen-train-world" --seed 41 --drives 20 -
 val town-val --world procedural:town --seed 42 --drives 3 --frames 60
 for place in autzen-val town-val; do
   "$ECML" eval --data "$DATA/$place" --report "$OUT/$place" --methods siamese --model "siamese=$MODEL_FILE" \
-    --waypoints "$WAYPOINTS" --threads "$THREADS" --examples 0 --no-progress --resume > /dev/null
+    --waypoints "$WAYPOINTS" --test-time-turns "$TURNS" --threads "$THREADS" --examples 0 --no-progress --resume > /dev/null
 done
 python3 - "$OUT"/autzen-val/runs/siamese.jsonl "$OUT"/town-val/runs/siamese.jsonl <<'PY'
 import json, sys

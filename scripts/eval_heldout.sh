@@ -12,7 +12,9 @@
 # shipped siamese proposing; two-stage is the paper's, about 190 s per ECML-CT query here),
 # PROPOSAL_MODEL (the dense model proposing for the cascade; default the shipped siamese),
 # MODELS (extra "--model NAME=FILE" arguments), SWEEPS (e.g. "map-size,heading-noise", on the
-# first place), THREADS (default 2), RESUME (1: continue an interrupted run).
+# first place), TURNS (test-time quarter turns of the learned methods outside the cascade: 1, 2 or
+# 4, default 1; ecml localize's default for a dense model is 4), THREADS (default 2), RESUME (1:
+# continue an interrupted run).
 # The shipped ECML-CT and ECML-CNN were trained on autzen-west outside its old development region,
 # which overlaps autzen-test: their autzen-test rows are not held out in the strict sense.
 set -euo pipefail
@@ -37,7 +39,7 @@ SECONDS=0
 first=1
 for place in $PLACES; do
   args=(eval --data "$DATA/$place" --report "$OUT/$place" --methods "$METHODS" --waypoints "$WAYPOINTS"
-        --search "$SEARCH" --threads "$THREADS" --no-progress "${MODEL_ARGS[@]}")
+        --search "$SEARCH" --test-time-turns "${TURNS:-1}" --threads "$THREADS" --no-progress "${MODEL_ARGS[@]}")
   [ "${RESUME:-0}" = 1 ] && args+=(--resume)
   [ -n "${PROPOSAL_MODEL:-}" ] && args+=(--proposal-model "$PROPOSAL_MODEL")
   [ -n "$SWEEPS" ] && [ "$first" = 1 ] && args+=(--sweep "$SWEEPS")

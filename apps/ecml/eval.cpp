@@ -89,6 +89,12 @@ void Setup(CLI::App& root) {
       ->check(CLI::ExistingFile);
   cmd->add_option("--proposals", o.method.cascade.proposals, "--search cascade: distinct proposals refined")->capture_default_str();
   cmd->add_option("--batch", o.method.batch, "poses per model batch")->capture_default_str();
+  cmd->add_option("--test-time-turns", o.method.test_time_turns,
+                  "learned methods outside the cascade: also score the map and scan turned by quarter turns and pool "
+                  "the views (1, 2 or 4; ecml localize's default for a dense model is 4)")
+      ->check(CLI::IsMember({1, 2, 4}))
+      ->capture_default_str();
+  cmd->add_flag("--test-time-mirror", o.method.test_time_mirror, "... and the mirrored views (twice the cost)");
   cmd->add_option("--bf16", o.method.bf16, "bf16 inference of the learned methods (true/false)")->capture_default_str();
   cmd->add_option("--threads", o.threads, "CPU threads")->capture_default_str();
   cmd->add_option("--examples", o.examples, "the first N waypoints are drawn per method (Fig. 4)")->capture_default_str();

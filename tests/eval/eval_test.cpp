@@ -136,6 +136,18 @@ TEST_F(EvalTest, EveryMethodHasARowAndTheTrainedModelBeatsRandom) {
   EvalOptions other = resume;
   other.protocol.seed = 4;
   EXPECT_THROW(RunEvaluation(other), Error);
+
+  // Test-time views (the map and scan also turned by a half turn) pool like ecml localize's;
+  // the row says so, and the trained model still beats random by far.
+  EvalOptions views = Options(dir_->file("report-views"));
+  views.models = o.models;
+  views.methods = {"ecml-ct"};
+  views.method.test_time_turns = 2;
+  const EvalResult v = RunEvaluation(views);
+  const MethodRow& ct2 = Row(v, "ecml-ct");
+  EXPECT_NE(ct2.description.find("2 test-time views"), std::string::npos) << ct2.description;
+  EXPECT_LT(ct2.summary.error_px.mean, 0.5 * ct2.summary.random_error_px);
+  std::printf("ecml-ct with 2 views %.2f px\n", ct2.summary.error_px.mean);
 }
 
 TEST_F(EvalTest, SweepsVaryOneSettingAndDrawTheirFigures) {

@@ -1,6 +1,7 @@
 #include "ecml/eval/methods.h"
 
 #include <algorithm>
+#include <optional>
 #include <random>
 
 #include "ecml/core/error.h"
@@ -9,6 +10,7 @@
 #include "ecml/model/image_tensor.h"
 #include "ecml/model/model_file.h"
 #include "ecml/model/model_spec.h"
+#include "ecml/search/ensemble.h"
 #include "ecml/search/localize.h"
 #include "ecml/search/posterior.h"
 
@@ -57,19 +59,23 @@ class ModelMethod final : public Method {
   }
   const std::string& name() const override { return name_; }
   std::string description() const override {
-    return path_ + " (" + net_->spec().arch + ", " + SearchName() + " search)";
+    const int views = options_.test_time_turns * (options_.test_time_mirror ? 2 : 1);
+    return path_ + " (" + net_->spec().arch + ", " + SearchName() + " search" +
+           (views > 1 && !Cascade() ? ", " + std::to_string(views) + " test-time views" : "") + ")";
   }
 
   Answer Localize(const Query& q) override {
     torch::NoGradGuard no_grad;
     const torch::Tensor rgb = model::ImageToTensor(q.map_rgb);
-    search::ModelPoseEnergy energy(*net_, renderer_, q.cloud, rgb, options_.batch);
-    const auto energy_fn = [&energy](const std::vector<search::GridPose>& p) { return energy(p); };
+    const bool views = (options_.test_time_turns > 1 || options_.test_time_mirror) && !Cascade();
+    std::optional<search::ModelPoseEnergy> energy;  // one view: the model's own energy
+    if (!views) energy.emplace(*net_, renderer_, q.cloud, rgb, options_.batch);
+    const auto energy_fn = [&energy](const std::vector<search::GridPose>& p) { return (*energy)(p); };
     Answer a;
     a.search = SearchName();
     const double mpp = net_->spec().mpp;
     // A dense model is the cascade's first stage already: it refines nothing, it scores everything.
-    if (options_.search == "cascade" && !net_->dense()) {
+    if (Cascade()) {
       search::ModelPoseEnergy proposal(*proposal_, *proposal_renderer_, q.cloud, rgb, options_.batch);
       search::CascadeOptions c = options_.cascade;
       c.proposal_temperature = proposal_->spec().temperature;
@@ -81,13 +87,24 @@ class ModelMethod final : public Method {
       a.result = std::move(cr.result);
       return a;
     }
-    a.result = search::SearchEnergies(energy_fn, q.grid, BaseSearch(options_, q, Chosen()));
-    a.temperature = net_->spec().temperature;
+    if (views) {  // the views pooled like an ensemble's members: the posterior at temperature 1
+      std::vector<search::EnsembleMember> members{{net_.get(), &renderer_, net_->spec().temperature, path_}};
+      if (options_.test_time_mirror) members = search::WithMirror(members);
+      search::EnsemblePoseEnergy pooled(search::WithQuarterTurns(members, options_.test_time_turns), q.cloud, rgb,
+                                        options_.batch);
+      a.result = search::SearchEnergies([&pooled](const std::vector<search::GridPose>& p) { return pooled(p); },
+                                        q.grid, BaseSearch(options_, q, Chosen()));
+      a.temperature = 1.0;
+    } else {
+      a.result = search::SearchEnergies(energy_fn, q.grid, BaseSearch(options_, q, Chosen()));
+      a.temperature = net_->spec().temperature;
+    }
     a.confidence = search::ComputePosterior(a.result, mpp, a.temperature).confidence;
     return a;
   }
 
  private:
+  bool Cascade() const { return options_.search == "cascade" && !net_->dense(); }
   search::SearchMethod Chosen() const {
     if (options_.search == "default" || options_.search == "cascade")
       return net_->dense() ? search::SearchMethod::kExhaustive : search::SearchMethod::kTwoStage;

@@ -53,6 +53,10 @@ struct MethodOptions {
   int tile_px = kDefaultTilePx;    ///< the protocol's tile (models must match it)
   double mpp = kDefaultMpp;
   std::string proposal_model;      ///< cascade: the dense model that proposes
+  /// Test-time views of each learned method outside the cascade (search/ensemble.h): quarter
+  /// turns (1, 2 or 4) of the map and scan, and mirrored views; pooled, posterior at temperature 1.
+  int test_time_turns = 1;
+  bool test_time_mirror = false;
   search::CascadeOptions cascade;
 };
 
