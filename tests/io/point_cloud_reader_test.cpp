@@ -1,6 +1,7 @@
 #include "ecml/io/point_cloud_reader.h"
 
 #include "cloud_files.h"
+#include "ecml/core/error.h"
 #include "testing.h"
 
 namespace ecml::io {
@@ -66,6 +67,30 @@ TEST(DetectCloudFormat, LazUnknownEmptyAndMissingFilesFailClearly) {
   EXPECT_ERROR_WITH(ReadPointCloud(dir.file("d.xyz")), "d.xyz", "unknown point-cloud format");
   EXPECT_ERROR_WITH(ReadPointCloud(dir.file("e.pcd")), "e.pcd", "is empty");
   EXPECT_ERROR_WITH(ReadPointCloud(dir.file("f.bin")), "f.bin", "does not exist");
+}
+
+TEST(ReadLimits, EveryFormatRefusesMorePointsThanTheLimitNamingFileAndLimit) {
+  TempDir dir;
+  PointCloud one;
+  one.points.push_back(Point{1, 2, 3, 0.5f});
+  WriteKittiBin(dir.file("one.bin"), one);
+  testing::WriteBytes(dir.file("one.pcd"), MinimalPcd());
+  testing::WriteBytes(dir.file("one.npy"), MinimalNpy());
+  testing::WriteBytes(dir.file("one.las"), MinimalLas(0));
+  ReadLimits none;
+  none.max_points = 0;
+  for (const char* name : {"one.bin", "one.pcd", "one.npy", "one.las"}) {
+    const std::string path = dir.file(name);
+    EXPECT_EQ(ReadPointCloud(path).points.size(), 1u) << name;  // the default limit: 2^31
+    try {
+      ReadPointCloud(path, none);
+      ADD_FAILURE() << name << " read past a limit of 0 points";
+    } catch (const Error& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find(path), std::string::npos) << what;
+      EXPECT_NE(what.find("limit of 0 points"), std::string::npos) << what;
+    }
+  }
 }
 
 }  // namespace

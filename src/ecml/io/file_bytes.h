@@ -15,8 +15,10 @@
 
 namespace ecml::io::detail {
 
-/// Most points any reader accepts: more is treated as a corrupt header (2^31).
-constexpr std::uint64_t kMaxPoints = std::uint64_t{1} << 31;
+/// The tail of a message refusing more points than `max_points` (ReadLimits).
+inline std::string OverTheLimit(std::uint64_t max_points) {
+  return " (more than the reader's limit of " + std::to_string(max_points) + " points, ReadLimits::max_points)";
+}
 
 /// The bytes of `path`; throws ecml::Error when it is missing, unreadable or empty.
 std::vector<std::uint8_t> ReadFileBytes(const std::string& path);

@@ -12,13 +12,13 @@ namespace {
 constexpr std::size_t kRecordBytes = 4 * sizeof(float);
 }  // namespace
 
-PointCloud ReadKittiBin(const std::string& path) {
+PointCloud ReadKittiBin(const std::string& path, const ReadLimits& limits) {
   const std::vector<std::uint8_t> bytes = detail::ReadFileBytes(path);
   if (bytes.size() % kRecordBytes != 0)
     Fail("file ", path, ": size ", bytes.size(), " bytes is not a multiple of 16 (float32 x, y, z, reflectance)",
          ": truncated or not a KITTI .bin");
   const std::size_t n = bytes.size() / kRecordBytes;
-  if (n > detail::kMaxPoints) Fail("file ", path, ": absurd size (", n, " points)");
+  if (n > limits.max_points) Fail("file ", path, ": absurd size (", n, " points)", detail::OverTheLimit(limits.max_points));
   detail::CloudBuilder builder(n, /*has_intensity=*/true);
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint8_t* p = bytes.data() + i * kRecordBytes;

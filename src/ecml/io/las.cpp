@@ -71,7 +71,7 @@ void ReadCrsRecord(const std::string& path, const std::string& user, std::uint16
 
 }  // namespace
 
-PointCloud ReadLas(const std::string& path) {
+PointCloud ReadLas(const std::string& path, const ReadLimits& limits) {
   const std::vector<std::uint8_t> bytes = detail::ReadFileBytes(path);
   const std::uint64_t file_size = bytes.size();
   const std::uint8_t* b = bytes.data();
@@ -101,7 +101,8 @@ PointCloud ReadLas(const std::string& path) {
     const std::uint64_t count64 = detail::LoadLE<std::uint64_t>(b + 247);
     if (count64 != 0) count = count64;
   }
-  if (count > detail::kMaxPoints) Fail("file ", path, ": LAS header states an absurd point count ", count);
+  if (count > limits.max_points)
+    Fail("file ", path, ": LAS header states an absurd point count ", count, detail::OverTheLimit(limits.max_points));
   double scale[3], offset[3];
   for (int k = 0; k < 3; ++k) {
     scale[k] = detail::LoadLE<double>(b + 131 + 8 * k);

@@ -56,7 +56,7 @@ std::uint64_t ParseCount(const std::string& path, const std::string& key, const 
   return v;
 }
 
-PcdHeader ParseHeader(const std::string& path, const std::vector<std::uint8_t>& bytes) {
+PcdHeader ParseHeader(const std::string& path, const std::vector<std::uint8_t>& bytes, std::uint64_t max_points) {
   PcdHeader h;
   std::vector<std::string> names, sizes, types, counts;
   std::optional<std::uint64_t> width, height, points;
@@ -138,8 +138,9 @@ PcdHeader ParseHeader(const std::string& path, const std::vector<std::uint8_t>& 
   if (!width) Fail("file ", path, ": PCD header has no WIDTH");
   const std::uint64_t rows = height.value_or(1);
   std::uint64_t wh = 0;
-  if (!detail::MulOk(*width, rows, &wh) || wh > detail::kMaxPoints)
-    Fail("file ", path, ": PCD header WIDTH x HEIGHT = ", *width, " x ", rows, " is absurd");
+  if (!detail::MulOk(*width, rows, &wh) || wh > max_points)
+    Fail("file ", path, ": PCD header WIDTH x HEIGHT = ", *width, " x ", rows, " is absurd",
+         detail::OverTheLimit(max_points));
   h.points = points.value_or(wh);
   if (h.points != wh)
     Fail("file ", path, ": PCD header POINTS ", h.points, " differs from WIDTH x HEIGHT = ", wh);
@@ -285,9 +286,9 @@ PointCloud ReadCompressed(const std::string& path, const std::vector<std::uint8_
 
 }  // namespace
 
-PointCloud ReadPcd(const std::string& path) {
+PointCloud ReadPcd(const std::string& path, const ReadLimits& limits) {
   const std::vector<std::uint8_t> bytes = detail::ReadFileBytes(path);
-  const PcdHeader header = ParseHeader(path, bytes);
+  const PcdHeader header = ParseHeader(path, bytes, limits.max_points);
   const XyziFields fields = RequireXyz(path, header);
   switch (header.data) {
     case PcdData::kAscii: return ReadAscii(path, bytes, header, fields);

@@ -63,12 +63,12 @@ CloudFormat DetectCloudFormat(const std::string& path) {
        "' is not .bin, .pcd, .npy or .las)");
 }
 
-PointCloud ReadPointCloud(const std::string& path) {
+PointCloud ReadPointCloud(const std::string& path, const ReadLimits& limits) {
   switch (DetectCloudFormat(path)) {
-    case CloudFormat::kKittiBin: return ReadKittiBin(path);
-    case CloudFormat::kPcd: return ReadPcd(path);
-    case CloudFormat::kNpy: return ReadNpy(path);
-    case CloudFormat::kLas: return ReadLas(path);
+    case CloudFormat::kKittiBin: return ReadKittiBin(path, limits);
+    case CloudFormat::kPcd: return ReadPcd(path, limits);
+    case CloudFormat::kNpy: return ReadNpy(path, limits);
+    case CloudFormat::kLas: return ReadLas(path, limits);
   }
   Fail("file ", path, ": unknown point-cloud format");
 }

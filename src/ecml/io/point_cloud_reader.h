@@ -3,6 +3,7 @@
 /// magic bytes first, then by its extension. Every reader drops non-finite points (counted in
 /// PointCloud::dropped_nonfinite) and throws ecml::Error naming the file and the problem for an
 /// empty, truncated or malformed file; a cloud is never returned partially.
+#include <cstdint>
 #include <string>
 
 #include "ecml/core/point_cloud.h"
@@ -11,16 +12,22 @@ namespace ecml::io {
 
 enum class CloudFormat { kKittiBin, kPcd, kNpy, kLas };
 
+/// Ceilings checked before memory is allocated: a header that claims more is refused as corrupt,
+/// with a message naming the file and the limit.
+struct ReadLimits {
+  std::uint64_t max_points = std::uint64_t{1} << 31;  ///< points per cloud (a lidar scan: ~10^5)
+};
+
 /// Detects the format of `path` (magic, then extension); throws for unknown/LAZ files.
 CloudFormat DetectCloudFormat(const std::string& path);
 
 /// Reads any supported point cloud.
-PointCloud ReadPointCloud(const std::string& path);
+PointCloud ReadPointCloud(const std::string& path, const ReadLimits& limits = {});
 
-PointCloud ReadKittiBin(const std::string& path);  ///< float32 x, y, z, reflectance
-PointCloud ReadPcd(const std::string& path);       ///< PCD v0.7 ascii/binary/binary_compressed
-PointCloud ReadNpy(const std::string& path);       ///< NumPy v1/v2, plain or structured
-PointCloud ReadLas(const std::string& path);       ///< LAS 1.2-1.4, formats 0-10, uncompressed
+PointCloud ReadKittiBin(const std::string& path, const ReadLimits& limits = {});  ///< float32 x, y, z, reflectance
+PointCloud ReadPcd(const std::string& path, const ReadLimits& limits = {});  ///< PCD v0.7 ascii/binary/compressed
+PointCloud ReadNpy(const std::string& path, const ReadLimits& limits = {});  ///< NumPy v1/v2, plain or structured
+PointCloud ReadLas(const std::string& path, const ReadLimits& limits = {});  ///< LAS 1.2-1.4, formats 0-10
 
 /// Writes a KITTI Velodyne .bin (float32 x, y, z, intensity); atomically (temp + rename).
 void WriteKittiBin(const std::string& path, const PointCloud& cloud);
