@@ -59,6 +59,7 @@ struct LocalizeArgs {
   std::string map, scan, model, proposal_model, oxts, batch, drive;
   std::vector<std::string> ensemble_with;  // model files or folders of them, pooled with --model
   std::optional<double> map_mpp;
+  io::ReadLimits read_limits;  // ceilings of the scan readers
   // Heading prior.
   std::optional<double> heading_deg;
   double heading_tolerance_deg = 10.0;
@@ -192,7 +193,7 @@ class Localizer {
   /// Localizes one frame: its report, and the images when asked for.
   LocalizeReport Run(const Frame& f, bool progress) {
     const geo::SatelliteMap& map = Map(f.map);
-    const PointCloud cloud = io::ReadPointCloud(f.scan);
+    const PointCloud cloud = io::ReadPointCloud(f.scan, args_.read_limits);
     search::SearchOptions options = args_.options;
     // A dense model alone is searched exhaustively: one pass per heading scores every pose.
     const bool cascade = args_.search == "cascade" && proposal_;
@@ -431,6 +432,10 @@ void Setup(CLI::App& root) {
                   "cascade: proposals closer than this many pixels count as one")
       ->capture_default_str();
   cmd->add_flag("--json", a->json, "print one JSON object instead of the readable summary");
+  cmd->add_option("--max-points", a->read_limits.max_points,
+                  "refuse a scan whose header claims more points than this, before reading it (a corrupt or hostile "
+                  "file)")
+      ->capture_default_str();
   cmd->add_option("--map-mpp", a->map_mpp, "metres per pixel of a map without georeference (plain image)");
   cmd->add_option("--batch", a->batch,
                   "CSV manifest with columns map,scan,heading_deg (empty heading: full circle; paths relative to "

@@ -446,6 +446,14 @@ TEST_F(LocalizeCli, ScanWithoutPointsAboveTheThresholdIsAnError) {
   EXPECT_TRUE(o.out.empty());
 }
 
+TEST_F(LocalizeCli, ScanOverThePointCeilingIsRefusedNamingTheLimit) {
+  const Outcome o = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + common_ + "--max-points 1000");
+  EXPECT_NE(o.rc, 0);
+  EXPECT_NE(o.err.find(scan_), std::string::npos) << o.err;
+  EXPECT_NE(o.err.find("limit of 1000 points"), std::string::npos) << o.err;
+  EXPECT_TRUE(o.out.empty());
+}
+
 TEST_F(LocalizeCli, MapWithoutGeoreferenceNeedsMapMpp) {
   Outcome o = Ecml(dir_, "--map " + plain_ + " --scan " + scan_ + common_);
   EXPECT_NE(o.rc, 0);
