@@ -176,8 +176,10 @@ void Setup(CLI::App& root) {
                   "(hold out whole worlds by seed)");
   cmd->add_option("--out", a->out, "output folder")->required();
   // Route.
-  cmd->add_option("--spacing-m", a->sim.route.spacing_m, "route: metres between frames")->capture_default_str();
-  cmd->add_option("--speed-mps", a->sim.route.speed_mps, "route: vehicle speed, m/s (frame times = spacing / speed)")->capture_default_str();
+  cmd->add_option("--spacing-m", a->sim.route.spacing_m, "route: metres between frames")->capture_default_str()->check(Positive());
+  cmd->add_option("--speed-mps", a->sim.route.speed_mps, "route: vehicle speed, m/s (frame times = spacing / speed)")
+      ->capture_default_str()
+      ->check(Positive());
   cmd->add_option("--min-leg-m", a->sim.route.min_leg_m, "route: goals at least this far apart, metres")->capture_default_str();
   cmd->add_option("--roi", a->roi, "raster worlds: keep only xmin,ymin,xmax,ymax in CRS metres "
                   "(or px:col0,row0,col1,row1 in the files' pixels)");
@@ -198,12 +200,20 @@ void Setup(CLI::App& root) {
   cmd->add_option("--beams", l.beams, "lidar: number of beams")->capture_default_str()->check(CLI::Range(1, 512));
   cmd->add_option("--max-elevation-deg", l.max_elevation_deg, "lidar: top beam, degrees above the horizon")->capture_default_str();
   cmd->add_option("--min-elevation-deg", l.min_elevation_deg, "lidar: bottom beam, degrees (negative = below)")->capture_default_str();
-  cmd->add_option("--azimuth-step-deg", l.azimuth_step_deg, "lidar: azimuth step, degrees")->capture_default_str();
-  cmd->add_option("--max-range-m", l.max_range_m, "lidar: maximum range, metres")->capture_default_str();
-  cmd->add_option("--min-range-m", l.min_range_m, "lidar: returns nearer than this are dropped (ego vehicle), metres")->capture_default_str();
-  cmd->add_option("--range-noise-m", l.range_noise_m, "lidar: Gaussian range noise sigma, metres")->capture_default_str();
-  cmd->add_option("--dropout", l.dropout, "lidar: probability a return is lost, 0..1")->capture_default_str();
-  cmd->add_option("--sensor-height-m", a->sim.sensor_height_m, "lidar height above the ground model, metres")->capture_default_str();
+  cmd->add_option("--azimuth-step-deg", l.azimuth_step_deg, "lidar: azimuth step, degrees")
+      ->capture_default_str()
+      ->check(Within(0.001, 90));
+  cmd->add_option("--max-range-m", l.max_range_m, "lidar: maximum range, metres")->capture_default_str()->check(Positive());
+  cmd->add_option("--min-range-m", l.min_range_m, "lidar: returns nearer than this are dropped (ego vehicle), metres")
+      ->capture_default_str()
+      ->check(Within(0));
+  cmd->add_option("--range-noise-m", l.range_noise_m, "lidar: Gaussian range noise sigma, metres")
+      ->capture_default_str()
+      ->check(Within(0));
+  cmd->add_option("--dropout", l.dropout, "lidar: probability a return is lost, 0..1")->capture_default_str()->check(Within(0, 1));  // 1 itself: the library refuses
+  cmd->add_option("--sensor-height-m", a->sim.sensor_height_m, "lidar height above the ground model, metres")
+      ->capture_default_str()
+      ->check(Positive());
   sim::SensorRandomization& r = a->sim.randomize;
   cmd->add_flag("--randomize-sensor", r.enabled,
                 "every frame draws its own sensor: beams, vertical field of view, azimuth step, mounting height, "
@@ -222,8 +232,10 @@ void Setup(CLI::App& root) {
       ->capture_default_str();
 
   // Procedural worlds.
-  cmd->add_option("--map-size-m", a->map_size_m, "procedural: side of the square world, metres")->capture_default_str();
-  cmd->add_option("--mpp", a->mpp, "procedural: metres per cell of the world's rasters")->capture_default_str();
+  cmd->add_option("--map-size-m", a->map_size_m, "procedural: side of the square world, metres")
+      ->capture_default_str()
+      ->check(Within(100, 5000));
+  cmd->add_option("--mpp", a->mpp, "procedural: metres per cell of the world's rasters")->capture_default_str()->check(Within(0.1, 5));
   cmd->add_option("--misregistration-m", a->nuisance.misregistration_m, "procedural: image shift against the surface model, up to metres")->capture_default_str();
   cmd->add_option("--building-lean", a->nuisance.building_lean_m_per_m, "procedural: image roof offset per metre of height (off-nadir view), m/m")->capture_default_str();
   cmd->add_option("--cloud-shadow", a->nuisance.cloud_shadow, "procedural: darkening of cloud shadows, 0..1 (0 = none)")->capture_default_str();

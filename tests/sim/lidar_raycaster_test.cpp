@@ -181,7 +181,7 @@ TEST(LidarRaycaster, RejectsBadOptions) {
         try {
           LidarRaycaster{o};
         } catch (const Error& e) {
-          EXPECT_NE(std::string(e.what()).find("--beams must be at least 1"), std::string::npos) << e.what();
+          EXPECT_NE(std::string(e.what()).find("lidar: beams must be at least 1"), std::string::npos) << e.what();
           throw;
         }
       },

@@ -235,7 +235,7 @@ TEST(Simulator, RejectsBadOptions) {
     Simulator{o};
     FAIL() << "no error";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("--frames must be at least 1"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("frames must be at least 1"), std::string::npos) << e.what();
   }
 }
 

@@ -91,13 +91,13 @@ SensorPose SensorOnGround(const World& world, EastNorth position, double heading
 }
 
 LidarRaycaster::LidarRaycaster(LidarOptions options) : options_(options) {
-  if (options_.beams < 1) Fail("lidar: --beams must be at least 1, got ", options_.beams);
+  if (options_.beams < 1) Fail("lidar: beams must be at least 1, got ", options_.beams);
   if (!(options_.azimuth_step_deg > 0.001 && options_.azimuth_step_deg <= 90))
-    Fail("lidar: --azimuth-step-deg must be in (0.001, 90], got ", options_.azimuth_step_deg);
+    Fail("lidar: azimuth_step_deg must be in (0.001, 90], got ", options_.azimuth_step_deg);
   if (!(options_.max_range_m > options_.min_range_m && options_.min_range_m >= 0))
-    Fail("lidar: need 0 <= min range < --max-range-m, got ", options_.min_range_m, " and ", options_.max_range_m);
-  if (!(options_.dropout >= 0 && options_.dropout < 1)) Fail("lidar: --dropout must be in [0, 1), got ", options_.dropout);
-  if (!(options_.range_noise_m >= 0)) Fail("lidar: --range-noise-m must be >= 0, got ", options_.range_noise_m);
+    Fail("lidar: need 0 <= min_range_m < max_range_m, got ", options_.min_range_m, " and ", options_.max_range_m);
+  if (!(options_.dropout >= 0 && options_.dropout < 1)) Fail("lidar: dropout must be in [0, 1), got ", options_.dropout);
+  if (!(options_.range_noise_m >= 0)) Fail("lidar: range_noise_m must be >= 0, got ", options_.range_noise_m);
   if (options_.max_elevation_deg < options_.min_elevation_deg || options_.max_elevation_deg >= 90 ||
       options_.min_elevation_deg <= -90)
     Fail("lidar: beam elevations must satisfy -90 < min <= max < 90 degrees");

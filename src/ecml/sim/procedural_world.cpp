@@ -211,9 +211,9 @@ std::vector<std::string> WorldKindNames() { return {"suburb", "town", "industria
 std::string WorldKindName(WorldKind kind) { return WorldKindNames()[static_cast<std::size_t>(kind)]; }
 
 World GenerateProceduralWorld(const ProceduralOptions& options) {
-  if (!(options.mpp >= 0.1 && options.mpp <= 5)) Fail("procedural world: --mpp must be in [0.1, 5] m, got ", options.mpp);
+  if (!(options.mpp >= 0.1 && options.mpp <= 5)) Fail("procedural world: mpp must be in [0.1, 5] m, got ", options.mpp);
   if (!(options.size_m >= 100 && options.size_m <= 5000))
-    Fail("procedural world: --map-size-m must be in [100, 5000] m, got ", options.size_m);
+    Fail("procedural world: size_m must be in [100, 5000] m, got ", options.size_m);
   std::mt19937_64 rng(options.seed);
   std::uniform_real_distribution<double> uni(0.0, 1.0);
   const Scene s = scene::GenerateScene(options, rng);

@@ -176,8 +176,8 @@ std::vector<EastNorth> Resample(const std::vector<EastNorth>& path, double step)
 }  // namespace
 
 RoutePlanner::RoutePlanner(RouteOptions options) : options_(options) {
-  if (!(options_.spacing_m > 0)) Fail("route: --spacing-m must be > 0, got ", options_.spacing_m);
-  if (!(options_.speed_mps > 0)) Fail("route: --speed-mps must be > 0, got ", options_.speed_mps);
+  if (!(options_.spacing_m > 0)) Fail("route: spacing_m must be > 0, got ", options_.spacing_m);
+  if (!(options_.speed_mps > 0)) Fail("route: speed_mps must be > 0, got ", options_.speed_mps);
   if (!(options_.grid_m > 0)) Fail("route: planning grid must be > 0 m, got ", options_.grid_m);
 }
 
@@ -200,7 +200,7 @@ DrivablePieces RoutePlanner::Pieces(const World& world) const {
 }
 
 std::vector<RoutePose> RoutePlanner::Plan(const World& world, int frames, std::uint64_t seed) const {
-  if (frames < 1) Fail("route: --frames must be at least 1, got ", frames);
+  if (frames < 1) Fail("route: frames must be at least 1, got ", frames);
   const CostGrid g = BuildCostGrid(world, options_);
   std::mt19937_64 rng(seed);
   const double cell_m = g.k * world.mpp;

@@ -126,9 +126,9 @@ std::vector<io::OxtsRecord> RouteToOxts(const World& world, const std::vector<Ro
 }
 
 Simulator::Simulator(SimulationOptions options) : options_(options) {
-  if (options_.frames < 1) Fail("simulate: --frames must be at least 1, got ", options_.frames);
-  if (options_.drives < 1) Fail("simulate: --drives must be at least 1, got ", options_.drives);
-  if (!(options_.sensor_height_m > 0)) Fail("simulate: --sensor-height-m must be > 0, got ", options_.sensor_height_m);
+  if (options_.frames < 1) Fail("simulate: frames must be at least 1, got ", options_.frames);
+  if (options_.drives < 1) Fail("simulate: drives must be at least 1, got ", options_.drives);
+  if (!(options_.sensor_height_m > 0)) Fail("simulate: sensor_height_m must be > 0, got ", options_.sensor_height_m);
   RoutePlanner{options_.route};  // validates the route and sensor options up front
   LidarRaycaster{options_.lidar};
   const SensorRandomization& r = options_.randomize;
