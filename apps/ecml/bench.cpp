@@ -330,7 +330,7 @@ void Setup(CLI::App& root) {
   cmd->add_option("--proposal-model", a->proposal_model, "the dense proposal model (.ecml); default: an untrained siamese");
   cmd->add_option("--ensemble-with", a->ensemble_with,
                   "also time the ensemble: --proposal-model pooled with these dense models (files or folders, "
-                  "e.g. models/siamese-ensemble), searched exhaustively")
+                  "e.g. models/siamese-ensemble), searched exhaustively in fp32 like \"dense\"")
       ->check(CLI::ExistingPath);
   cmd->add_option("--test-time-turns", a->test_time_turns,
                   "also time the pooled views: --proposal-model (and --ensemble-with) at 1, 2 or 4 quarter turns "

@@ -36,9 +36,12 @@ inline std::vector<std::string>& RawArguments() {
 /// A CLI11 check that a number is finite and within [lo, hi] (hi may be infinite); the message
 /// says the range in the option's own terms: "must be within -360..360, got 400".
 inline CLI::Validator Within(double lo, double hi = std::numeric_limits<double>::infinity()) {
-  const auto show = [](double v) {
+  const auto show = [](double v) {  // whole numbers in full (2147483648, not 2.14748e+09)
     std::ostringstream s;
-    s << v;
+    if (v == std::floor(v) && std::abs(v) < 1e15)
+      s << static_cast<long long>(v);
+    else
+      s << v;
     return s.str();
   };
   const std::string range = std::isinf(hi) ? ">= " + show(lo) : show(lo) + ".." + show(hi);

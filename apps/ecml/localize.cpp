@@ -164,6 +164,10 @@ class Localizer {
         other->train(false);
         other->set_precision(net_->precision());
         member_renderers_.push_back(std::make_unique<bev::BevRenderer>(model::BevOptionsFor(other->spec())));
+        // A dense --model's pooled energy is searched exhaustively: a CCT member would score every pose.
+        if (net_->dense() && !other->dense() && a.search == "cascade")
+          Fail("--ensemble-with ", file, ": a ", other->spec().arch, " model pooled with the dense ", path,
+               " would be searched over every pose; pass --search two-stage, or dense members only");
         members_.push_back({other.get(), member_renderers_.back().get(), other->spec().temperature, file});
         member_nets_.push_back(std::move(other));
       }
@@ -433,9 +437,10 @@ void Setup(CLI::App& root) {
       ->capture_default_str();
   cmd->add_flag("--json", a->json, "print one JSON object instead of the readable summary");
   cmd->add_option("--max-points", a->read_limits.max_points,
-                  "refuse a scan whose header claims more points than this, before reading it (a corrupt or hostile "
-                  "file)")
-      ->capture_default_str();
+                  "refuse a scan whose header claims more points than this, before allocating them (a corrupt or "
+                  "hostile file); at most the default")
+      ->capture_default_str()
+      ->check(Within(1, static_cast<double>(io::ReadLimits::kMostPoints)));
   cmd->add_option("--map-mpp", a->map_mpp, "metres per pixel of a map without georeference (plain image)");
   cmd->add_option("--batch", a->batch,
                   "CSV manifest with columns map,scan,heading_deg (empty heading: full circle; paths relative to "

@@ -324,6 +324,12 @@ TEST_F(LocalizeCli, EnsembleWithPoolsEnergiesOverTemperaturesAndNamesAMismatched
   const Outcome cascade = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + common_ + "--ensemble-with " + model_);
   EXPECT_NE(cascade.rc, 0);
   EXPECT_NE(cascade.err.find("--search two-stage or exhaustive"), std::string::npos) << cascade.err;
+  // A CCT pooled with a dense --model would be searched over every pose: refused with the way out.
+  const Outcome mixed = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + " --model " + proposal_ +
+                                       " --heading 20 --heading-tolerance 1 --threads 1 --no-progress --ensemble-with " +
+                                       model_);
+  EXPECT_NE(mixed.rc, 0);
+  EXPECT_NE(mixed.err.find("would be searched over every pose"), std::string::npos) << mixed.err;
   const fs::path empty = dir_.file("empty");
   fs::create_directories(empty);
   const Outcome none = Ecml(dir_, args + " --ensemble-with " + empty.string());

@@ -321,6 +321,8 @@ TEST(Ensemble, MembersOfAnotherTileSizeOrWithoutATemperatureAreRefusedByName) {
   refused({{&match, &renderer, 1.0, "a.ecml"}, {&other_tile, &renderer, 1.0, "b.ecml"}}, "b.ecml: its tiles (24 px");
   refused({{&match, &renderer, 0.0, "cold.ecml"}}, "cold.ecml: temperature 0");
   refused({}, "at least one model");
+  DarkTileModel odd(kTile + 1);
+  refused({{&odd, &renderer, 1.0, "odd.ecml", 1}}, "odd.ecml: turned or mirrored views need an even tile size");
   EXPECT_NO_THROW(CheckEnsembleMembers({{&match, &renderer, 1.0, "a.ecml"}, {&match, &renderer, 3.0, "c.ecml"}}));
 }
 

@@ -18,7 +18,7 @@ PointCloud ReadKittiBin(const std::string& path, const ReadLimits& limits) {
     Fail("file ", path, ": size ", bytes.size(), " bytes is not a multiple of 16 (float32 x, y, z, reflectance)",
          ": truncated or not a KITTI .bin");
   const std::size_t n = bytes.size() / kRecordBytes;
-  if (n > limits.max_points) Fail("file ", path, ": absurd size (", n, " points)", detail::OverTheLimit(limits.max_points));
+  if (n > limits.points()) Fail("file ", path, ": absurd size (", n, " points)", detail::OverTheLimit(limits.points()));
   detail::CloudBuilder builder(n, /*has_intensity=*/true);
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint8_t* p = bytes.data() + i * kRecordBytes;

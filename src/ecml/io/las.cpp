@@ -101,8 +101,8 @@ PointCloud ReadLas(const std::string& path, const ReadLimits& limits) {
     const std::uint64_t count64 = detail::LoadLE<std::uint64_t>(b + 247);
     if (count64 != 0) count = count64;
   }
-  if (count > limits.max_points)
-    Fail("file ", path, ": LAS header states an absurd point count ", count, detail::OverTheLimit(limits.max_points));
+  if (count > limits.points())
+    Fail("file ", path, ": LAS header states an absurd point count ", count, detail::OverTheLimit(limits.points()));
   double scale[3], offset[3];
   for (int k = 0; k < 3; ++k) {
     scale[k] = detail::LoadLE<double>(b + 131 + 8 * k);

@@ -272,8 +272,8 @@ PointCloud ReadNpy(const std::string& path, const ReadLimits& limits) {
       for (const NpyField& f : dt.fields) names += (names.empty() ? "" : ", ") + f.name;
       Fail("file ", path, ": NumPy structured array lacks one of the fields x, y, z (it has: ", names, ")");
     }
-    if (elements > limits.max_points)
-      Fail("file ", path, ": absurd point count ", elements, detail::OverTheLimit(limits.max_points));
+    if (elements > limits.points())
+      Fail("file ", path, ": absurd point count ", elements, detail::OverTheLimit(limits.points()));
     detail::CloudBuilder builder(elements, in != nullptr);
     for (std::uint64_t i = 0; i < elements; ++i) {
       const std::uint8_t* rec = data + i * dt.itemsize;
@@ -290,7 +290,7 @@ PointCloud ReadNpy(const std::string& path, const ReadLimits& limits) {
   const std::uint64_t cols = static_cast<std::uint64_t>(shape->items[1].integer);
   if (cols < 3 || cols > 5)
     Fail("file ", path, ": NumPy array is N x ", cols, "; expected N x 3 (x, y, z), N x 4 (+ intensity) or N x 5");
-  if (rows > limits.max_points) Fail("file ", path, ": absurd point count ", rows, detail::OverTheLimit(limits.max_points));
+  if (rows > limits.points()) Fail("file ", path, ": absurd point count ", rows, detail::OverTheLimit(limits.points()));
   const std::uint64_t size = dt.scalar.size;
   auto at = [&](std::uint64_t r, std::uint64_t c) {
     const std::uint64_t index = fortran_order ? c * rows + r : r * cols + c;

@@ -288,7 +288,7 @@ PointCloud ReadCompressed(const std::string& path, const std::vector<std::uint8_
 
 PointCloud ReadPcd(const std::string& path, const ReadLimits& limits) {
   const std::vector<std::uint8_t> bytes = detail::ReadFileBytes(path);
-  const PcdHeader header = ParseHeader(path, bytes, limits.max_points);
+  const PcdHeader header = ParseHeader(path, bytes, limits.points());
   const XyziFields fields = RequireXyz(path, header);
   switch (header.data) {
     case PcdData::kAscii: return ReadAscii(path, bytes, header, fields);

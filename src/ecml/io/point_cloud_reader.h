@@ -15,7 +15,12 @@ enum class CloudFormat { kKittiBin, kPcd, kNpy, kLas };
 /// Ceilings checked before memory is allocated: a header that claims more is refused as corrupt,
 /// with a message naming the file and the limit.
 struct ReadLimits {
-  std::uint64_t max_points = std::uint64_t{1} << 31;  ///< points per cloud (a lidar scan: ~10^5)
+  /// The most points any reader supports: its size arithmetic is bounded by it, so a larger
+  /// max_points counts as this one.
+  static constexpr std::uint64_t kMostPoints = std::uint64_t{1} << 31;
+  std::uint64_t max_points = kMostPoints;  ///< points per cloud (a lidar scan: ~10^5)
+  /// The ceiling in effect: max_points, at most kMostPoints.
+  std::uint64_t points() const { return max_points < kMostPoints ? max_points : kMostPoints; }
 };
 
 /// Detects the format of `path` (magic, then extension); throws for unknown/LAZ files.

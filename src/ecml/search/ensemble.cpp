@@ -19,6 +19,10 @@ void CheckEnsembleMembers(const std::vector<EnsembleMember>& members) {
       Fail("ensemble member ", m.name, ": temperature ", m.temperature, " (must be > 0)");
     if (m.quarter_turns < 0 || m.quarter_turns > 3)
       Fail("ensemble member ", m.name, ": quarter_turns ", m.quarter_turns, " (must be 0..3)");
+    // An even tile's centre is a pixel corner, which turns and mirrors map onto a pixel corner.
+    if ((m.quarter_turns || m.mirrored) && m.model->tile_px() % 2 != 0)
+      Fail("ensemble member ", m.name, ": turned or mirrored views need an even tile size, not ", m.model->tile_px(),
+           " px");
     const double mpp = m.renderer->options().mpp, first_mpp = first.renderer->options().mpp;
     if (m.model->tile_px() != first.model->tile_px() || std::abs(mpp - first_mpp) > 1e-9 * first_mpp)
       Fail("ensemble member ", m.name, ": its tiles (", m.model->tile_px(), " px at ", mpp,

@@ -56,7 +56,8 @@ std::vector<EnsembleMember> WithQuarterTurns(const std::vector<EnsembleMember>& 
 GridPose TurnPose(const GridPose& pose, int width, int height, int quarter_turns);
 
 /// Throws ecml::Error naming the member when the members do not score the same poses: every
-/// member needs the first one's tile size (the pose grid) and resolution (the map's pixels).
+/// member needs the first one's tile size (the pose grid) and resolution (the map's pixels), and
+/// a turned or mirrored view an even tile size.
 /// Their BEV inputs may differ: each renders the scan itself.
 void CheckEnsembleMembers(const std::vector<EnsembleMember>& members);
 
