@@ -18,6 +18,7 @@
 
 #include "command.h"
 #include "localize_report.h"
+#include "search_bars.h"
 #include "shipped_model.h"
 #include "ecml/core/atomic_file.h"
 #include "ecml/core/cpu.h"
@@ -203,7 +204,7 @@ class Localizer {
     const bool cascade = args_.search == "cascade" && proposal_;
     options.method = args_.search == "cascade" ? search::SearchMethod::kExhaustive : search::ParseSearchMethod(args_.search);
     options.headings = search::HeadingRange{f.heading_deg, args_.heading_tolerance_deg};
-    options.show_progress = progress;
+    if (progress) options.progress = SearchBars();
     if (!args_.roi.empty()) options.roi = Roi(map);
     search::SearchResult r, proposal_surface;  // the cascade's heatmap shows the proposal energy
     LocalizeReport report;

@@ -2,8 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <map>
 #include <random>
 #include <set>
+#include <string>
 #include <tuple>
 
 #include "ecml/core/error.h"
@@ -52,6 +54,41 @@ TEST(SearchEnergies, ExhaustiveScoresEveryPoseOnceAndFindsTheBruteForceOptimum) 
   EXPECT_EQ(r.energy, bv);
   EXPECT_EQ(r.scored[r.best_index].energy, bv);
   for (const ScoredPose& s : r.scored) EXPECT_EQ(s.weight, 1.0f);
+}
+
+TEST(SearchEnergies, ProgressIsReportedPerStageUpToItsTotalAndDrawsNothingItself) {
+  SyntheticEnergy e;
+  e.wells = std::vector<Well>{Well{20.3, 11.7, 33.0, 1.0, 4.0, 5.0}};
+  const PoseGrid grid(40, 30, 8, HeadingRange{30.0, 10.0});
+  for (SearchMethod method : {SearchMethod::kExhaustive, SearchMethod::kTwoStage}) {
+    std::vector<std::string> stages;
+    std::map<std::string, std::pair<std::size_t, std::size_t>> last;  // stage -> (done, total)
+    std::size_t calls = 0;
+    SearchOptions options;
+    options.method = method;
+    options.batch_size = 97;
+    options.progress = [&](const std::string& stage, std::size_t done, std::size_t total) {
+      if (stages.empty() || stages.back() != stage) stages.push_back(stage);
+      EXPECT_GE(done, last[stage].first) << stage;  // never backwards
+      EXPECT_LE(done, total) << stage;
+      last[stage] = {done, total};
+      ++calls;
+    };
+    ::testing::internal::CaptureStderr();
+    const SearchResult r = SearchEnergies(e.Fn(), grid, options);
+    EXPECT_EQ(::testing::internal::GetCapturedStderr(), "");  // the caller draws, not the library
+    std::size_t scored = 0;
+    for (const auto& [stage, dt] : last) {
+      EXPECT_EQ(dt.first, dt.second) << stage << " ended short of its total";
+      scored += dt.first;
+    }
+    EXPECT_EQ(scored, r.pairs_scored);
+    EXPECT_GT(calls, 2u);
+    if (method == SearchMethod::kExhaustive)
+      EXPECT_EQ(stages, std::vector<std::string>{"exhaustive search"});
+    else
+      EXPECT_EQ(stages, (std::vector<std::string>{"coarse search", "refinement"}));
+  }
 }
 
 TEST(SearchEnergies, BatchesRespectTheBatchSizeAndComeSortedByHeadingRowColumn) {

@@ -7,7 +7,6 @@
 #include <unordered_set>
 
 #include "ecml/core/error.h"
-#include "ecml/core/progress.h"
 
 namespace ecml::search {
 namespace {
@@ -117,7 +116,7 @@ CascadeResult CascadeSearch(const PoseEnergyFn& proposal, const PoseEnergyFn& sc
   // Stage 2: the scorer on the neighbourhoods.
   SearchResult& r = out.result;
   {
-    ProgressBar bar("cascade refinement", neighbourhood.size(), "poses", options.show_progress);
+    StageProgress bar(options, "cascade refinement", neighbourhood.size());
     ScorePoses(scorer, neighbourhood, options.batch_size, &r.scored, &bar);
   }
   out.stages.push_back({"refine", neighbourhood.size(), SecondsSince(refine_start)});

@@ -5,9 +5,9 @@
 #include <cmath>
 #include <numeric>
 #include <unordered_set>
+#include <utility>
 
 #include "ecml/core/error.h"
-#include "ecml/core/progress.h"
 
 namespace ecml::search {
 namespace {
@@ -15,7 +15,7 @@ namespace {
 /// Every pose of the grid, heading by heading.
 void ExhaustiveSearch(const PoseEnergyFn& energy, const PoseGrid& grid, const SearchOptions& options,
                       std::vector<ScoredPose>* scored) {
-  ProgressBar bar("exhaustive search", grid.size(), "poses", options.show_progress);
+  StageProgress bar(options, "exhaustive search", grid.size());
   scored->reserve(grid.size());
   std::vector<GridPose> heading_poses;
   for (int h = 0; h < grid.num_headings(); ++h) {
@@ -24,7 +24,6 @@ void ExhaustiveSearch(const PoseEnergyFn& energy, const PoseGrid& grid, const Se
       for (int x = grid.x_min(); x <= grid.x_max(); ++x) heading_poses.push_back(grid.Pose(x, y, h));
     ScorePoses(energy, heading_poses, options.batch_size, scored, &bar);
   }
-  bar.Finish();
 }
 
 /// The coarse lattice along one axis: first, first + stride, ... <= last.
@@ -117,7 +116,7 @@ void TwoStageSearch(const PoseEnergyFn& energy, const PoseGrid& grid, const Sear
         coarse_heading.push_back(h);
       }
   {
-    ProgressBar bar("coarse search", coarse.size(), "poses", options.show_progress);
+    StageProgress bar(options, "coarse search", coarse.size());
     ScorePoses(energy, coarse, options.batch_size, scored, &bar);
   }
   const std::size_t num_coarse = scored->size();
@@ -143,7 +142,7 @@ void TwoStageSearch(const PoseEnergyFn& energy, const PoseGrid& grid, const Sear
     num_refine += refine.back().size();
   }
   {
-    ProgressBar bar("refinement", num_refine, "poses", options.show_progress);
+    StageProgress bar(options, "refinement", num_refine);
     for (const auto& poses : refine) ScorePoses(energy, poses, options.batch_size, scored, &bar);
   }
 
@@ -172,8 +171,16 @@ void TwoStageSearch(const PoseEnergyFn& energy, const PoseGrid& grid, const Sear
 
 }  // namespace
 
+StageProgress::StageProgress(const SearchOptions& options, std::string stage, std::size_t total)
+    : report_(options.progress), stage_(std::move(stage)), total_(total) {}
+
+void StageProgress::Add(std::size_t n) {
+  done_ += n;
+  if (report_) report_(stage_, done_, total_);
+}
+
 void ScorePoses(const PoseEnergyFn& energy, const std::vector<GridPose>& poses, int batch,
-                std::vector<ScoredPose>* scored, ProgressBar* bar) {
+                std::vector<ScoredPose>* scored, StageProgress* progress) {
   std::vector<GridPose> chunk;
   for (std::size_t begin = 0; begin < poses.size(); begin += static_cast<std::size_t>(batch)) {
     const std::size_t end = std::min(poses.size(), begin + static_cast<std::size_t>(batch));
@@ -190,7 +197,7 @@ void ScorePoses(const PoseEnergyFn& energy, const std::vector<GridPose>& poses, 
       scored->push_back(
           ScoredPose{chunk[i].x_px, chunk[i].y_px, chunk[i].heading_deg, energies[i], 1.0f});
     }
-    if (bar) bar->Advance(chunk.size());
+    if (progress) progress->Add(chunk.size());
   }
 }
 

@@ -13,10 +13,6 @@
 #include "ecml/core/pose.h"
 #include "ecml/search/pose_grid.h"
 
-namespace ecml {
-class ProgressBar;
-}
-
 namespace ecml::search {
 
 enum class SearchMethod { kExhaustive, kTwoStage };
@@ -24,6 +20,11 @@ enum class SearchMethod { kExhaustive, kTwoStage };
 /// "exhaustive" | "two-stage" -> SearchMethod; throws ecml::Error for anything else.
 SearchMethod ParseSearchMethod(const std::string& name);
 std::string SearchMethodName(SearchMethod method);
+
+/// Progress of a search, for the caller to show (the library draws nothing): the stage
+/// ("exhaustive search", "coarse search", "refinement", "cascade refinement"), the poses scored
+/// in it so far and its total; called after every batch.
+using SearchProgressFn = std::function<void(const std::string& stage, std::size_t done, std::size_t total)>;
 
 struct SearchOptions {
   SearchMethod method = SearchMethod::kTwoStage;
@@ -38,7 +39,7 @@ struct SearchOptions {
   int refine_deg = -1;  ///< refinement radius, degrees (at 1 deg); -1: n - 1
   // Scoring.
   int batch_size = 256;        ///< poses per energy call (and per model batch)
-  bool show_progress = false;  ///< a progress bar on stderr
+  SearchProgressFn progress;   ///< empty: silent
 };
 
 /// One scored candidate. `weight` is how many candidates of the grid the score stands for:
@@ -72,10 +73,22 @@ using PoseEnergyFn = std::function<std::vector<float>(const std::vector<GridPose
 SearchResult SearchEnergies(const PoseEnergyFn& energy, const PoseGrid& grid,
                             const SearchOptions& options);
 
-/// Scores `poses` in batches of `batch` and appends them (weight 1) to `scored`; advances `bar`
-/// when given. Throws ecml::Error for a non-finite energy.
+/// One stage's count for SearchOptions::progress: Add(n) reports n more poses scored.
+class StageProgress {
+ public:
+  StageProgress(const SearchOptions& options, std::string stage, std::size_t total);
+  void Add(std::size_t n);
+
+ private:
+  const SearchProgressFn& report_;
+  std::string stage_;
+  std::size_t done_ = 0, total_ = 0;
+};
+
+/// Scores `poses` in batches of `batch` and appends them (weight 1) to `scored`; counts them in
+/// `progress` when given. Throws ecml::Error for a non-finite energy.
 void ScorePoses(const PoseEnergyFn& energy, const std::vector<GridPose>& poses, int batch,
-                std::vector<ScoredPose>* scored, ProgressBar* bar = nullptr);
+                std::vector<ScoredPose>* scored, StageProgress* progress = nullptr);
 
 /// Sets result->best, energy and best_index to the lowest energy of result->scored (ties: the
 /// first); result->scored must not be empty.
