@@ -192,22 +192,19 @@ void Run(const BenchArgs& a) {
   // view (ecml localize's default for the shipped model: itself at four quarter turns).
   const std::vector<std::string> ensemble_files = ModelFilesIn(a.ensemble_with, "--ensemble-with");
   std::vector<std::shared_ptr<model::EnergyNet>> member_nets;
-  std::vector<std::unique_ptr<bev::BevRenderer>> member_renderers;
+  search::Ensemble models;
   std::vector<search::EnsembleMember> members;
   if (!ensemble_files.empty() || a.test_time_turns > 1 || a.test_time_mirror) {
-    members.push_back({proposal.get(), &proposal_renderer, proposal->spec().temperature, a.proposal_model});
+    models.Add(*proposal, a.proposal_model);
     for (const std::string& file : ensemble_files) {
       auto net = model::LoadModelFile(file, torch::kCPU);
       net->train(false);
       net->set_precision(proposal->precision());
       if (!net->dense()) Fail("--ensemble-with ", file, ": not a dense model (ecml train --model siamese)");
-      member_renderers.push_back(std::make_unique<bev::BevRenderer>(model::BevOptionsFor(net->spec())));
-      members.push_back({net.get(), member_renderers.back().get(), net->spec().temperature, file});
+      models.Add(*net, file);
       member_nets.push_back(std::move(net));
     }
-    search::CheckEnsembleMembers(members);
-    if (a.test_time_mirror) members = search::WithMirror(members);
-    members = search::WithQuarterTurns(members, a.test_time_turns);
+    members = models.Views(a.test_time_turns, a.test_time_mirror);
   }
 
   json j;

@@ -159,22 +159,19 @@ class Localizer {
         Fail(ensemble_files_.empty() ? "--test-time-turns and --test-time-mirror" : "--ensemble-with",
              " pools energies searched exhaustively or in two stages, not the cascade's scorer: "
              "pass --search two-stage or exhaustive, or a dense --model (", path, " is a ", net_->spec().arch, ")");
-      members_.push_back({net_.get(), renderer_.get(), net_->spec().temperature, path});
+      ensemble_.Add(*net_, path);
       for (const std::string& file : ensemble_files_) {
         std::shared_ptr<model::EnergyNet> other = model::LoadModelFile(file, torch::kCPU);
         other->train(false);
         other->set_precision(net_->precision());
-        member_renderers_.push_back(std::make_unique<bev::BevRenderer>(model::BevOptionsFor(other->spec())));
         // A dense --model's pooled energy is searched exhaustively: a CCT member would score every pose.
         if (net_->dense() && !other->dense() && a.search == "cascade")
           Fail("--ensemble-with ", file, ": a ", other->spec().arch, " model pooled with the dense ", path,
                " would be searched over every pose; pass --search two-stage, or dense members only");
-        members_.push_back({other.get(), member_renderers_.back().get(), other->spec().temperature, file});
+        ensemble_.Add(*other, file);
         member_nets_.push_back(std::move(other));
       }
-      search::CheckEnsembleMembers(members_);  // names the file whose tiles differ
-      if (a.test_time_mirror) members_ = search::WithMirror(members_);
-      members_ = search::WithQuarterTurns(members_, turns_);
+      members_ = ensemble_.Views(turns_, a.test_time_mirror);  // names a file whose tiles differ
     }
     // The pooled energies are already over each member's temperature: the ensemble's posterior is at 1.
     temperature_ = a.temperature.value_or(members_.empty() ? net_->spec().temperature : 1.0);
@@ -305,7 +302,7 @@ class Localizer {
   std::unique_ptr<bev::BevRenderer> proposal_renderer_;
   std::vector<std::string> ensemble_files_;  // --ensemble-with, folders expanded
   std::vector<std::shared_ptr<model::EnergyNet>> member_nets_;
-  std::vector<std::unique_ptr<bev::BevRenderer>> member_renderers_;
+  search::Ensemble ensemble_;                    // owns the members' renderers
   std::vector<search::EnsembleMember> members_;  // --model first, then the files; empty: no ensemble
   double temperature_ = 1.0;
   int turns_ = 1;  // test-time quarter turns in effect

@@ -88,10 +88,10 @@ class ModelMethod final : public Method {
       return a;
     }
     if (views) {  // the views pooled like an ensemble's members: the posterior at temperature 1
-      std::vector<search::EnsembleMember> members{{net_.get(), &renderer_, net_->spec().temperature, path_}};
-      if (options_.test_time_mirror) members = search::WithMirror(members);
-      search::EnsemblePoseEnergy pooled(search::WithQuarterTurns(members, options_.test_time_turns), q.cloud, rgb,
-                                        options_.batch);
+      search::Ensemble alone;
+      alone.Add(*net_, path_);
+      search::EnsemblePoseEnergy pooled(alone.Views(options_.test_time_turns, options_.test_time_mirror), q.cloud,
+                                        rgb, options_.batch);
       a.result = search::SearchEnergies([&pooled](const std::vector<search::GridPose>& p) { return pooled(p); },
                                         q.grid, BaseSearch(options_, q, Chosen()));
       a.temperature = 1.0;

@@ -54,6 +54,16 @@ std::vector<EnsembleMember> WithMirror(const std::vector<EnsembleMember>& member
   return out;
 }
 
+void Ensemble::Add(model::EnergyNet& net, std::string name) {
+  renderers_.push_back(std::make_unique<bev::BevRenderer>(model::BevOptionsFor(net.spec())));
+  members_.push_back({&net, renderers_.back().get(), net.spec().temperature, std::move(name)});
+}
+
+std::vector<EnsembleMember> Ensemble::Views(int turns, bool mirror) const {
+  CheckEnsembleMembers(members_);
+  return WithQuarterTurns(mirror ? WithMirror(members_) : members_, turns);
+}
+
 GridPose MirrorPose(const GridPose& pose, int width) {
   GridPose p = pose;
   p.x_px = width - pose.x_px;

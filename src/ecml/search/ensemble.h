@@ -21,6 +21,7 @@
 #include "ecml/core/point_cloud.h"
 #include "ecml/geo/satellite_map.h"
 #include "ecml/model/energy_model.h"
+#include "ecml/model/energy_net.h"
 #include "ecml/search/localize.h"
 #include "ecml/search/search.h"
 
@@ -43,6 +44,21 @@ struct EnsembleMember {
 
 /// `members`, each also mirrored (twice as many views).
 std::vector<EnsembleMember> WithMirror(const std::vector<EnsembleMember>& members);
+
+/// Models gathered into an ensemble, each with a renderer of its own BEV input (owned here) and
+/// its model file's temperature; Views() gives the members at the test-time views asked for.
+class Ensemble {
+ public:
+  /// Adds `net` (eval mode, kept alive by the caller); `name` names it in messages.
+  void Add(model::EnergyNet& net, std::string name);
+  /// Every model at each view: WithMirror when `mirror`, then WithQuarterTurns(`turns`). Throws
+  /// ecml::Error as CheckEnsembleMembers and WithQuarterTurns do.
+  std::vector<EnsembleMember> Views(int turns, bool mirror) const;
+
+ private:
+  std::vector<std::unique_ptr<bev::BevRenderer>> renderers_;
+  std::vector<EnsembleMember> members_;
+};
 
 /// The pose of a W x H map's grid in the mirrored map: (x, y) -> (W - x, y), heading 180 - h.
 GridPose MirrorPose(const GridPose& pose, int width);

@@ -104,21 +104,17 @@ LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& d
   const auto start = std::chrono::steady_clock::now();
   // The evaluated model alone, or pooled with the ensemble's other models (search/ensemble.h).
   std::optional<search::ModelPoseEnergy> single;
+  search::Ensemble models;  // owns the renderers `pooled` reads through: declared first, destroyed last
   std::optional<search::EnsemblePoseEnergy> pooled;
-  std::vector<std::unique_ptr<bev::BevRenderer>> member_renderers;
   // Test-time turns pool the views of each model like an ensemble's members.
   const int turns = config.validation.test_time_turns;
   const bool mirror = config.validation.test_time_mirror;
   const bool is_ensemble = (ensemble && !ensemble->empty()) || turns > 1 || mirror;
   if (is_ensemble) {
-    std::vector<search::EnsembleMember> members{{&net, &renderer, net.spec().temperature, "the evaluated model"}};
-    for (model::EnergyNet* other : ensemble ? *ensemble : EnsembleMembers{}) {
-      member_renderers.push_back(std::make_unique<bev::BevRenderer>(BevOptionsFor(other->spec())));
-      members.push_back({other, member_renderers.back().get(), other->spec().temperature,
-                         "ensemble member " + std::to_string(members.size())});
-    }
-    if (mirror) members = search::WithMirror(members);
-    pooled.emplace(search::WithQuarterTurns(members, turns), cloud, crop_rgb, options.batch_size);
+    models.Add(net, "the evaluated model");
+    for (std::size_t k = 0; ensemble && k < ensemble->size(); ++k)
+      models.Add(*(*ensemble)[k], "ensemble member " + std::to_string(k + 1));
+    pooled.emplace(models.Views(turns, mirror), cloud, crop_rgb, options.batch_size);
   } else {
     single.emplace(net, renderer, cloud, crop_rgb, options.batch_size);
   }
