@@ -216,6 +216,15 @@ void Setup(CLI::App& root) {
   Flag(*cmd, *a, "--candidates-on-route", &C::candidates, &C::Candidates::on_route,
        "distant candidate tiles centred on other training frames' positions, per frame: "
        "negatives that a 'vehicles are on roads' prior cannot tell from the truth");
+  Flag(*cmd, *a, "--candidates-mined", &C::candidates, &C::Candidates::mined,
+       "distant candidate tiles per frame drawn from its hard negatives: the places of its map that the model "
+       "itself scores highest, mined again every --mine-every steps (dense models: --model siamese)");
+  Flag(*cmd, *a, "--mine-every", &C::candidates, &C::Candidates::mine_every,
+       "steps between two mining passes of --candidates-mined");
+  Flag(*cmd, *a, "--mine-pool", &C::candidates, &C::Candidates::mine_pool,
+       "hard negatives kept per frame by each mining pass (its best separated peaks)");
+  Flag(*cmd, *a, "--mine-separation-px", &C::candidates, &C::Candidates::mine_separation_px,
+       "least distance between two mined negatives of a frame, pixels");
   Flag(*cmd, *a, "--candidates-mask-off-map", &C::candidates, &C::Candidates::mask_off_map,
        "let the dense window reach past the map's border, its tiles off the map masked out of the loss, so that "
        "frames near a border stay in training with a wide window (true/false)");

@@ -43,12 +43,18 @@ class EvalTest : public testing::SimulatedDrivesTest {
     train::TrainConfig c = testing::TinyCctConfig(dir_->path().string(), {"drive_0000"}, dir_->file("run"));
     c.data.val_fraction = 0.1;
     c.data.max_val_frames = 4;
+    // Epochs, not a time budget (a busy machine would cut the run short; see
+    // TrainerTest.TinyModelBeatsRandomLocalizationOnHeldOutFrames), with a cosine decay.
     c.schedule.epochs = 5;
-    c.schedule.time_limit_min = 1.5;
+    c.optim.lr_schedule = "cosine";
+    c.optim.lr_min = 1e-4;
+    c.schedule.time_limit_min = 8;  // only a guard against a hang
     c.schedule.val_every = 1000000;
     train::TrainRunOptions options;
     options.progress = false;
-    train::Train(c, options);
+    const train::TrainSummary s = train::Train(c, options);
+    std::printf("tiny ECML-CT: %lld steps in %.0f s\n", static_cast<long long>(s.steps_done), s.seconds);
+    EXPECT_FALSE(s.stopped_by_time_limit) << "the guard cut the run: the machine is too slow for this test";
     return dir_->file("run/model.ecml");
   }
 

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "ecml/model/model_file.h"
 #include "ecml/sim/procedural_world.h"
 #include "ecml/sim/raster_world.h"
 #include "ecml/sim/simulator.h"
@@ -82,6 +83,15 @@ inline train::TrainConfig ResumableTinyCctConfig(const std::string& dir, const s
   // kernels may sum in another order from run to run (last-bit differences, resumed or not).
   c.schedule.threads = 1;
   return c;
+}
+
+/// Expects the model files `a` and `b` to hold bitwise equal weights (resumed against
+/// uninterrupted runs).
+inline void ExpectSameWeights(const std::string& a, const std::string& b) {
+  const auto pa = model::LoadModelFile(a, torch::kCPU)->parameters();
+  const auto pb = model::LoadModelFile(b, torch::kCPU)->parameters();
+  ASSERT_EQ(pa.size(), pb.size()) << a << " against " << b;
+  for (std::size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i], pb[i])) << a << " parameter " << i;
 }
 
 /// A suite whose tests share one folder of default simulated drives (dir_), made once per suite.

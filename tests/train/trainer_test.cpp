@@ -39,15 +39,16 @@ class TrainerTest : public testing::SimulatedDrivesTest {
     return testing::TinyCctConfig(dir_->path().string(), {"drive_0000", "drive_0001"}, out);
   }
 
-  /// A tiny localizer of `arch` trained for at most 1.5 minutes with `loss`, validated at the
-  /// end only (on 8 held-out frames); the caller sets its candidates and epochs.
+  /// A tiny localizer of `arch` trained with `loss` for the caller's epochs (a time limit of 6
+  /// minutes only guards against a hang: a run cut short by a busy machine would test luck),
+  /// validated at the end only (on 8 held-out frames); the caller sets its candidates.
   static TrainConfig TinyLocalizerConfig(const std::string& arch, const std::string& arch_options,
                                          const std::string& loss) {
     TrainConfig c = TinyConfig(dir_->file(arch));
     c.model.arch = arch;
     c.model.arch_options = arch_options;
     c.optim.loss = loss;
-    c.schedule.time_limit_min = 1.5;
+    c.schedule.time_limit_min = 6;
     c.schedule.val_every = 1000000;
     c.data.max_val_frames = 8;
     return c;
@@ -59,6 +60,7 @@ class TrainerTest : public testing::SimulatedDrivesTest {
     options.progress = false;
     const TrainSummary s = Train(c, options);
     const ValidationReport& v = s.final_validation;
+    EXPECT_FALSE(s.stopped_by_time_limit) << "the guard cut the run: the machine is too slow for this test";
     std::printf("tiny %s: %lld steps, %.1f pairs/s; held-out error %.2f px (median %.2f), heading %.2f deg; "
                 "random %.2f px; T %.3g\n",
                 c.model.arch.c_str(), static_cast<long long>(s.steps_done), s.pairs_per_second, v.mean_error_px,
@@ -105,14 +107,21 @@ TEST_F(TrainerTest, DataHasTheTruthOnTheMapAndHoldsOutTheEndOfEachDrive) {
 
 TEST_F(TrainerTest, TinyModelBeatsRandomLocalizationOnHeldOutFrames) {
   TrainConfig c = TinyConfig(dir_->file("run"));
-  c.schedule.epochs = 3;
-  c.schedule.time_limit_min = 1.5;  // a guard on slow machines; the epochs normally end first
+  // A fixed number of steps, not a time budget: cut by a time limit on a busy machine (CI runs
+  // two tests at once) the run ended after 119 steps at 14 px. Over seeds 1, 5 and 6 (measured
+  // with the test's own data), 110 constant-lr steps gave up to 11.6 px, 180 steps 1.4-6.0 px,
+  // and 4 epochs (192 steps) with a cosine decay to lr/10 2.3-3.6 px against random's 17-18.
+  c.schedule.epochs = 4;
+  c.optim.lr_schedule = "cosine";
+  c.optim.lr_min = 1e-4;
+  c.schedule.time_limit_min = 8;  // only a guard against a hang; the epochs end first
   c.schedule.val_every = 1000000;   // validate once, after training
   c.data.max_val_frames = 8;
   TrainRunOptions options;
   options.progress = false;
   const TrainSummary s = Train(c, options);
   EXPECT_GT(s.pairs_per_second, 0.0);
+  EXPECT_FALSE(s.stopped_by_time_limit) << "the guard cut the run: the machine is too slow for this test";
   ASSERT_GT(s.final_validation.frames, 5);
   const auto& v = s.final_validation;
   std::printf("tiny model: %lld steps, %.1f pairs/s, %.1f s/epoch; held-out error %.2f px (median %.2f), "
@@ -294,11 +303,7 @@ TEST_F(TrainerTest, ResumeGivesTheSameWeightsAsAnUninterruptedRun) {
   const TrainSummary resumed = run("split", 6, true);
   EXPECT_EQ(resumed.start_step, 3);
   EXPECT_EQ(resumed.steps_done, 3);
-  auto a = model::LoadModelFile(dir_->file("whole") + "/model.ecml", torch::kCPU);
-  auto b = model::LoadModelFile(dir_->file("split") + "/model.ecml", torch::kCPU);
-  const auto pa = a->parameters(), pb = b->parameters();
-  ASSERT_EQ(pa.size(), pb.size());
-  for (std::size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i], pb[i])) << "parameter " << i;
+  testing::ExpectSameWeights(dir_->file("whole") + "/model.ecml", dir_->file("split") + "/model.ecml");
   // (Equal weights after 3 more Adam steps also show that the Adam moments were restored; the
   // optimizer archives themselves differ in torch's per-process type-name mangling.)
   // Only the last keep_checkpoints remain.
@@ -381,12 +386,8 @@ TEST_F(TrainerTest, WeightAverageIsTheShippedModelAndResumesExactlyWithTheCosine
   auto load = [&](const std::string& run_name, const std::string& file) {
     return model::LoadModelFile(dir_->file(run_name) + "/" + file, torch::kCPU);
   };
-  for (const std::string file : {"model.ecml", "model-raw.ecml"}) {
-    auto a = load("avg-whole", file), b = load("avg-split", file);
-    const auto pa = a->parameters(), pb = b->parameters();
-    ASSERT_EQ(pa.size(), pb.size());
-    for (std::size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i], pb[i])) << file << " parameter " << i;
-  }
+  for (const std::string file : {"model.ecml", "model-raw.ecml"})
+    testing::ExpectSameWeights(dir_->file("avg-whole") + "/" + file, dir_->file("avg-split") + "/" + file);
   auto average = load("avg-whole", "model.ecml"), raw = load("avg-whole", "model-raw.ecml");
   EXPECT_EQ(average->spec().info["weights"], "average");
   EXPECT_EQ(average->spec().info["weight_average"]["updates"].get<std::int64_t>(), 6);

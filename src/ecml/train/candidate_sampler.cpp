@@ -14,12 +14,13 @@ CandidateSet::Centre CandidateSet::dense(int i) const {
 
 CandidateSampler::CandidateSampler(CandidateOptions options) : options_(options) {
   if (options_.tile_px < 2 || options_.tile_px % 2 != 0) Fail("candidates: tile size must be even, got ", options_.tile_px);
-  if (options_.dense_radius_px < 0 || options_.random < 0 || options_.on_route < 0)
+  if (options_.dense_radius_px < 0 || options_.random < 0 || options_.on_route < 0 || options_.mined < 0)
     Fail("candidates: counts must be >= 0");
 }
 
 CandidateSet CandidateSampler::Sample(const geo::SatelliteMap& map, int cx, int cy, std::mt19937_64& rng,
-                                      const std::vector<CandidateSet::Centre>* route) const {
+                                      const std::vector<CandidateSet::Centre>* route,
+                                      const std::vector<CandidateSet::Centre>* mined) const {
   const int d = options_.tile_px;
   CandidateSet set;
   set.truth_cx = cx;
@@ -52,8 +53,15 @@ CandidateSet CandidateSampler::Sample(const geo::SatelliteMap& map, int cx, int 
     for (const auto& c : *route)
       if (far_enough(c.cx, c.cy) && c.cx >= lo_x && c.cx <= hi_x && c.cy >= lo_y && c.cy <= hi_y)
         far_route.push_back(c);
-  const int uniform = options_.random + (far_route.empty() ? options_.on_route : 0);
-  set.random.reserve(static_cast<std::size_t>(options_.random + options_.on_route));
+  // Mined centres far enough from the truth and whose tile fits (mining keeps to both rules).
+  std::vector<CandidateSet::Centre> far_mined;
+  if (mined && options_.mined > 0)
+    for (const auto& c : *mined)
+      if (far_enough(c.cx, c.cy) && c.cx >= lo_x && c.cx <= hi_x && c.cy >= lo_y && c.cy <= hi_y)
+        far_mined.push_back(c);
+  const int uniform = options_.random + (far_route.empty() ? options_.on_route : 0) +
+                      (far_mined.empty() ? options_.mined : 0);
+  set.random.reserve(static_cast<std::size_t>(options_.random + options_.on_route + options_.mined));
   for (int i = 0; i < uniform; ++i) {
     bool placed = false;
     for (int attempt = 0; attempt < 1000 && !placed; ++attempt) {
@@ -69,6 +77,14 @@ CandidateSet CandidateSampler::Sample(const geo::SatelliteMap& map, int cx, int 
   if (!far_route.empty()) {
     std::uniform_int_distribution<std::size_t> pick(0, far_route.size() - 1);
     for (int i = 0; i < options_.on_route; ++i) set.random.push_back(far_route[pick(rng)]);
+  }
+  if (!far_mined.empty()) {
+    // Without replacement: a shuffled pass over the pool, again when `mined` exceeds it.
+    for (int i = 0; i < options_.mined; ++i) {
+      const std::size_t k = static_cast<std::size_t>(i) % far_mined.size();
+      if (k == 0) std::shuffle(far_mined.begin(), far_mined.end(), rng);
+      set.random.push_back(far_mined[k]);
+    }
   }
   return set;
 }

@@ -19,6 +19,7 @@ struct CandidateOptions {
   int random = 330;                 ///< random distant tiles
   int random_min_distance_px = 32;  ///< Chebyshev distance of a random tile centre from the truth, at least
   int on_route = 0;                 ///< distant tiles centred on other frames' positions (same distance rule)
+  int mined = 0;                    ///< distant tiles drawn from the frame's mined hard negatives
   /// The window may reach past the map's border (only the true tile must fit): the dense tiles
   /// that leave the map are not candidates (CandidateSet::dense_valid), so frames near a border
   /// keep a wide window instead of being dropped.
@@ -33,7 +34,7 @@ struct CandidateSet {
   struct Centre {
     int cx = 0, cy = 0;
   };
-  std::vector<Centre> random;       ///< centres of the random tiles, then of the on-route tiles
+  std::vector<Centre> random;       ///< centres of the random tiles, then of the on-route, then of the mined tiles
   /// mask_off_map: per dense tile (row-major), whether it lies on the map; empty = all do.
   std::vector<bool> dense_valid;
 
@@ -49,10 +50,15 @@ class CandidateSampler {
 
   /// Candidates around the truth tile centred at (cx, cy). `route`: tile centres of the frames
   /// on this map, where on-route tiles are drawn (those nearer than the distance rule are
-  /// skipped; with none left, on-route tiles are drawn like random ones). Throws ecml::Error
-  /// when the window does not fit the map or no random tile can be placed far enough away.
+  /// skipped; with none left, on-route tiles are drawn like random ones). `mined`: the frame's
+  /// hard negatives (MineHardNegatives), of which `mined` are drawn without replacement (all
+  /// of them, then repeats, when there are fewer; drawn like random ones when there are none,
+  /// e.g. before the first mining pass), so every example has the same number of candidates.
+  /// Throws ecml::Error when the window does not fit the map or no random tile can be placed
+  /// far enough away.
   CandidateSet Sample(const geo::SatelliteMap& map, int cx, int cy, std::mt19937_64& rng,
-                      const std::vector<CandidateSet::Centre>* route = nullptr) const;
+                      const std::vector<CandidateSet::Centre>* route = nullptr,
+                      const std::vector<CandidateSet::Centre>* mined = nullptr) const;
 
  private:
   const CandidateOptions options_;

@@ -38,6 +38,7 @@ ExampleFactory::ExampleFactory(const TrainingData& data, const TrainConfig& conf
       renderer_(BevOptionsFromConfig(config)),
       sampler_(CandidateOptions{config.model.tile_px, config.candidates.dense_radius_px, config.candidates.random,
                                 config.candidates.random_min_distance_px, config.candidates.on_route,
+                                config.candidates.mined,
                                 config.candidates.mask_off_map}),
       route_(data.maps.size()) {
   for (const TrainFrame& f : data_.train) route_[static_cast<std::size_t>(f.map_index)].push_back({f.cx, f.cy});
@@ -47,7 +48,7 @@ std::int64_t ExampleFactory::steps_per_epoch() const {
   return std::max<std::int64_t>(1, static_cast<std::int64_t>(data_.train.size()) / config_.optim.batch_frames);
 }
 
-Batch ExampleFactory::MakeBatch(std::int64_t step, int shard, int shards) const {
+Batch ExampleFactory::MakeBatch(std::int64_t step, int shard, int shards, const MinedNegatives* mined) const {
   ECML_CHECK(shards >= 1 && shard >= 0 && shard < shards, "shard ", shard, " of ", shards);
   const std::int64_t per_epoch = steps_per_epoch();
   const std::int64_t epoch = step / per_epoch, within = step % per_epoch;
@@ -67,9 +68,11 @@ Batch ExampleFactory::MakeBatch(std::int64_t step, int shard, int shards) const 
     // e.g. open desert) is replaced by the next one of the epoch's order: deterministic, so a
     // resumed run sees the same batches.
     for (std::size_t tries = 0;; ++tries) {
-      const TrainFrame& frame = data_.train[order[(k + tries) % order.size()]];
+      const std::size_t f = order[(k + tries) % order.size()];
+      const TrainFrame& frame = data_.train[f];
+      const bool has_mined = mined && !mined->empty() && f < mined->per_frame.size();
       try {
-        batch.examples.push_back(MakeExample(frame, rng));
+        batch.examples.push_back(MakeExample(frame, rng, has_mined ? &mined->per_frame[f] : nullptr));
         batch.examples.back().index = i;
         break;
       } catch (const Error& e) {
@@ -83,12 +86,13 @@ Batch ExampleFactory::MakeBatch(std::int64_t step, int shard, int shards) const 
   return batch;
 }
 
-Example ExampleFactory::MakeExample(const TrainFrame& frame, std::mt19937_64& rng) const {
+Example ExampleFactory::MakeExample(const TrainFrame& frame, std::mt19937_64& rng,
+                                    const std::vector<CandidateSet::Centre>* mined) const {
   const geo::SatelliteMap& map = *data_.maps[static_cast<std::size_t>(frame.map_index)];
   const double noise_deg = config_.data.heading_noise_deg;
   const double noise = std::uniform_real_distribution<double>(-1.0, 1.0)(rng) * noise_deg;
   const CandidateSet set =
-      sampler_.Sample(map, frame.cx, frame.cy, rng, &route_[static_cast<std::size_t>(frame.map_index)]);
+      sampler_.Sample(map, frame.cx, frame.cy, rng, &route_[static_cast<std::size_t>(frame.map_index)], mined);
   const JointTransform transform = JointTransform::Random(config_.augment, rng);
   const ColourJitter jitter = ColourJitter::Random(config_.augment, rng);
   // Drawn only when on, so that configs without map randomization keep their random stream.

@@ -11,6 +11,7 @@
 #include "ecml/bev/bev_renderer.h"
 #include "ecml/train/candidate_sampler.h"
 #include "ecml/train/dataset.h"
+#include "ecml/train/hard_negatives.h"
 #include "ecml/train/train_config.h"
 
 namespace ecml::train {
@@ -49,10 +50,12 @@ class ExampleFactory {
   /// The batch of optimiser step `step`: frames in a per-epoch permutation, candidates and
   /// augmentation of example i from an RNG seeded by (seed, step, i) alone. With `shards` > 1
   /// only the examples i = shard, shard + shards, ... (a distributed sampler: the ranks of a
-  /// group together make exactly the batch of one process).
-  Batch MakeBatch(std::int64_t step, int shard = 0, int shards = 1) const;
-  /// One augmented example of `frame`.
-  Example MakeExample(const TrainFrame& frame, std::mt19937_64& rng) const;
+  /// group together make exactly the batch of one process). `mined`: the hard negatives of the
+  /// training frames (candidates.mined draws from them; null or empty: none mined yet).
+  Batch MakeBatch(std::int64_t step, int shard = 0, int shards = 1, const MinedNegatives* mined = nullptr) const;
+  /// One augmented example of `frame`, its mined negatives `mined` (may be null).
+  Example MakeExample(const TrainFrame& frame, std::mt19937_64& rng,
+                      const std::vector<CandidateSet::Centre>* mined = nullptr) const;
 
  private:
   const TrainingData& data_;

@@ -31,6 +31,10 @@ void VisitFields(Config& c, Visitor&& v) {
   v("candidates", "random", c.candidates.random);
   v("candidates", "random_min_distance_px", c.candidates.random_min_distance_px);
   v("candidates", "on_route", c.candidates.on_route);
+  v("candidates", "mined", c.candidates.mined);
+  v("candidates", "mine_every", c.candidates.mine_every);
+  v("candidates", "mine_pool", c.candidates.mine_pool);
+  v("candidates", "mine_separation_px", c.candidates.mine_separation_px);
   v("candidates", "mask_off_map", c.candidates.mask_off_map);
   v("augment", "rotate90", c.augment.rotate90);
   v("augment", "flip", c.augment.flip);
@@ -205,7 +209,14 @@ void ValidateTrainConfig(const TrainConfig& c) {
   need(c.candidates.dense_radius_px >= 0, "candidates.dense_radius_px", "must be >= 0");
   need(c.candidates.random >= 0, "candidates.random", "must be >= 0");
   need(c.candidates.on_route >= 0, "candidates.on_route", "must be >= 0");
-  need(c.candidates.dense_radius_px > 0 || c.candidates.random + c.candidates.on_route > 0, "candidates", "need at least two candidates");
+  need(c.candidates.mined >= 0, "candidates.mined", "must be >= 0");
+  need(c.candidates.mine_every >= 1, "candidates.mine_every", "must be >= 1 step");
+  need(c.candidates.mine_pool >= 1, "candidates.mine_pool", "must be >= 1 peak per frame");
+  need(c.candidates.mine_separation_px >= 0, "candidates.mine_separation_px", "must be >= 0");
+  need(c.candidates.mined == 0 || c.model.arch == "siamese", "candidates.mined",
+       "mines the model's own energy over whole maps, which needs a dense model: model.arch siamese");
+  need(c.candidates.dense_radius_px > 0 || c.candidates.random + c.candidates.on_route + c.candidates.mined > 0,
+       "candidates", "need at least two candidates");
   need(c.optim.lr > 0, "optim.lr", "must be > 0");
   need(c.optim.loss == "l1" || c.optim.loss == "smoothl1" || c.optim.loss == "ce" || c.optim.loss == "bce" ||
            c.optim.loss == "generator-l1",

@@ -46,6 +46,13 @@ struct TrainConfig {
     int random = 330;                ///< plus this many random tiles elsewhere on the map
     int random_min_distance_px = 32; ///< random tiles are at least this far (Chebyshev) from the truth
     int on_route = 0;                ///< plus this many distant tiles centred on other training frames
+    /// Plus this many distant tiles drawn from the frame's hard negatives: the places of its map
+    /// that the current model scores highest (train/hard_negatives.h; dense models only), mined
+    /// again every mine_every steps, mine_pool peaks per frame, mine_separation_px apart.
+    int mined = 0;
+    int mine_every = 500;
+    int mine_pool = 16;
+    int mine_separation_px = 8;
     /// The dense window may reach past the map's border: its tiles that leave the map are masked
     /// out of the loss, and frames need only their own tile on the map (a wide window keeps the
     /// frames near borders instead of dropping them).

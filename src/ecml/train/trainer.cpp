@@ -12,10 +12,12 @@
 
 #include "ecml/core/checked_file.h"
 #include "ecml/core/error.h"
+#include "ecml/core/log.h"
 #include "ecml/core/progress.h"
 #include "ecml/model/model_file.h"
 #include "ecml/train/batch_loader.h"
 #include "ecml/train/checkpoint.h"
+#include "ecml/train/hard_negatives.h"
 #include "ecml/train/example.h"
 #include "ecml/train/expected_tile_loss.h"
 #include "ecml/train/normalization.h"
@@ -348,11 +350,47 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
   std::int64_t pairs = 0;
   {
     const int shard = summary.rank, shards = summary.world_size;
-    BatchLoader loader([&](std::int64_t s) { return factory.MakeBatch(s, shard, shards); }, state.step,
-                       summary.total_steps);
+    // Hard negatives (candidates.mined): mined at the start of every mine_every-step period
+    // (and at the start of a run that has none), kept in the checkpoints. The loader makes the
+    // batches of one period at a time, so that each uses the period's negatives.
+    const int mine_every = config.candidates.mine_every;
+    const bool mining = config.candidates.mined > 0;
+    MinedNegatives mined;
+    if (mining && state.extra.contains("mined")) {
+      try {
+        mined = MinedNegatives::FromJson(state.extra["mined"], data.train.size(), resume_path);
+      } catch (const Error& e) {
+        if (root) log::Warn(e.what(), "; mining again");
+      }
+    }
+    auto mine = [&] {
+      if (root) {
+        mined = MineHardNegatives(*net, data, config, state.step, options.progress);
+        state.extra["mined"] = mined.ToJson();
+        if (log) log->Write({{"type", "mined"}, {"step", state.step}, {"frames", data.train.size()},
+                             {"per_frame", config.candidates.mine_pool}});
+      }
+      if (group) {
+        // Every rank draws from rank 0's negatives, as one process would.
+        const std::string shared = group->ShareFromRoot("mined/" + std::to_string(state.step),
+                                                        root ? state.extra["mined"].dump() : std::string());
+        if (!root) mined = MinedNegatives::FromJson(nlohmann::json::parse(shared), data.train.size(), "rank 0's mining");
+      }
+    };
+    std::unique_ptr<BatchLoader> loader;
+    std::int64_t loader_end = 0;
     ProgressBar bar("train", static_cast<std::size_t>(summary.total_steps - state.step), "steps", options.progress && root);
     while (state.step < summary.total_steps) {
-      const Batch batch = loader.Next();
+      if (!loader || state.step >= loader_end) {
+        loader.reset();  // its thread has stopped: the negatives may change
+        if (mining && mined.step != state.step && (mined.empty() || state.step % mine_every == 0)) mine();
+        loader_end = mining ? std::min(summary.total_steps, (state.step / mine_every + 1) * mine_every)
+                            : summary.total_steps;
+        loader = std::make_unique<BatchLoader>(
+            [&](std::int64_t s) { return factory.MakeBatch(s, shard, shards, mining ? &mined : nullptr); }, state.step,
+            loader_end);
+      }
+      const Batch batch = loader->Next();
       ECML_CHECK(batch.step == state.step, "batch ", batch.step, " for step ", state.step);
       const auto step_start = std::chrono::steady_clock::now();
       optimizer->zero_grad();
