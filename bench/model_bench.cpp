@@ -119,6 +119,39 @@ BENCHMARK(BM_Chunk)
     ->Iterations(4)
     ->UseRealTime();
 
+// The dense Siamese's correlation of one map with 21 heading templates (one ±10° query), one
+// heading at a time as ModelPoseEnergy asks: the map's spectrum transformed for every heading
+// (kept 0) or once per map (kept 1, what EnergyNet::ScoreAllPositions does without gradients).
+// Args: map side in px, kept (0/1). Towers excluded: only the FFT correlation differs.
+void BM_DenseHeadings(benchmark::State& state) {
+  const int64_t side = state.range(0);
+  const bool kept = state.range(1) != 0;
+  auto net = Net("siamese");
+  net->train(false);
+  torch::NoGradGuard no_grad;
+  torch::manual_seed(2);
+  const torch::Tensor features = net->MapFeatures(torch::rand({3, side, side}));
+  const torch::Tensor templates =
+      net->siamese()->LidarTemplates(net->NormalizeLidar((torch::rand({21, 1, kTile, kTile}) > 0.8).to(torch::kFloat)));
+  for (auto _ : state) {
+    if (kept) {
+      const ecml::model::FeatureSpectrum spectrum = ecml::model::SpectrumOf(features);
+      for (int64_t t = 0; t < 21; ++t)
+        benchmark::DoNotOptimize(ecml::model::CorrelateValid(spectrum, templates.narrow(0, t, 1)));
+    } else {
+      for (int64_t t = 0; t < 21; ++t)
+        benchmark::DoNotOptimize(ecml::model::CorrelateValid(features, templates.narrow(0, t, 1)));
+    }
+  }
+  state.SetLabel(std::to_string(side) + " px, 21 headings, spectrum " + (kept ? "kept" : "per heading"));
+}
+
+BENCHMARK(BM_DenseHeadings)
+    ->ArgsProduct({{192, 384}, {0, 1}})
+    ->ArgNames({"map", "kept"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
 }  // namespace
 
 int main(int argc, char** argv) {

@@ -55,6 +55,32 @@ TEST(Siamese, DenseScoresOfATileSizedMapAreThePairScore) {
   EXPECT_NEAR(net->ScoreTiles(lidar, tile.unsqueeze(0)).item<double>(), pair, 1e-4 * (1 + std::abs(pair)));
 }
 
+TEST(Siamese, TheKeptMapSpectrumGivesFreshScoresAndFollowsItsFeatures) {
+  torch::manual_seed(6);
+  auto net = CreateEnergyNet(SiameseSpec(), torch::kCPU);
+  net->train(false);
+  torch::NoGradGuard no_grad;
+  auto lidar = torch::rand({2, 1, 16, 16});
+  auto features = net->MapFeatures(torch::rand({3, 41, 37}));
+  auto templates = net->siamese()->LidarTemplates(net->NormalizeLidar(lidar));
+  const auto fresh = [&](const torch::Tensor& f, int t) { return CorrelateValid(f, templates.narrow(0, t, 1))[0]; };
+  // Two headings (calls) on one map: the second reuses the first's spectrum.
+  for (int t = 0; t < 2; ++t)
+    EXPECT_TRUE(torch::allclose(net->ScoreAllPositions(lidar.narrow(0, t, 1), features)[0], fresh(features, t), 1e-5, 1e-6));
+  // Features changed in place (a new version) and another map's features are transformed anew.
+  features.mul_(-2.0);
+  EXPECT_TRUE(torch::allclose(net->ScoreAllPositions(lidar.narrow(0, 0, 1), features)[0], fresh(features, 0), 1e-5, 1e-6));
+  auto other = net->MapFeatures(torch::rand({3, 41, 37}));
+  EXPECT_TRUE(torch::allclose(net->ScoreAllPositions(lidar.narrow(0, 1, 1), other)[0], fresh(other, 1), 1e-5, 1e-6));
+  EXPECT_FALSE(torch::allclose(fresh(other, 1), fresh(features, 1), 1e-3, 1e-3));
+  // More maps than are kept, interleaved heading by heading as an ensemble of views asks.
+  std::vector<torch::Tensor> views;
+  for (std::size_t v = 0; v < EnergyNet::kSpectraKept + 2; ++v) views.push_back(net->MapFeatures(torch::rand({3, 30, 33})));
+  for (int t = 0; t < 2; ++t)
+    for (const torch::Tensor& v : views)
+      EXPECT_TRUE(torch::allclose(net->ScoreAllPositions(lidar.narrow(0, t, 1), v)[0], fresh(v, t), 1e-5, 1e-6));
+}
+
 TEST(Siamese, WindowScoresAreTheDenseVolumeAtEachTile) {
   torch::manual_seed(5);
   auto net = CreateEnergyNet(SiameseSpec(), torch::kCPU);

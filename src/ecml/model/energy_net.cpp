@@ -296,7 +296,22 @@ torch::Tensor EnergyNet::ScoreAllPositions(const torch::Tensor& lidar, const tor
     Bf16Autocast autocast(precision_ == Precision::kBFloat16, device_);
     templates = siamese_->LidarTemplates(NormalizeLidar(lidar));
   }
-  return CorrelateValid(features, templates);
+  if (torch::GradMode::is_enabled() && (features.requires_grad() || templates.requires_grad()))
+    return CorrelateValid(features, templates);  // training: through the features' own transform
+  const auto version = static_cast<int64_t>(features._version());
+  spectra_.erase(std::remove_if(spectra_.begin(), spectra_.end(),
+                                [&](const KeptSpectrum& k) { return k.features.is_same(features) && k.version != version; }),
+                 spectra_.end());  // changed in place since
+  auto kept = std::find_if(spectra_.begin(), spectra_.end(), [&](const KeptSpectrum& k) {
+    return k.features.is_same(features) && k.version == version;
+  });
+  if (kept == spectra_.end()) {
+    if (spectra_.size() >= kSpectraKept) spectra_.erase(spectra_.begin());  // the least recently used
+    spectra_.push_back({features, version, SpectrumOf(features)});
+  } else {
+    std::rotate(kept, kept + 1, spectra_.end());  // now the most recently used
+  }
+  return CorrelateValid(spectra_.back().spectrum, templates);
 }
 
 torch::Tensor EnergyNet::ScoreWindowDense(const torch::Tensor& lidar, const torch::Tensor& window,

@@ -64,6 +64,10 @@ class EnergyNet : public EnergyModel {
   /// map [3, H, W] -> features [C, H, W] (dense models only; differentiable).
   torch::Tensor MapFeatures(const torch::Tensor& map) override;
   /// lidar [T, Cl, d, d], features [C, H, W] -> [T, H - d + 1, W - d + 1] (dense models only).
+  /// Without gradients the Siamese keeps the spectra of the last kSpectraKept features it
+  /// correlated (and holds those features, so that the same tensor at the same version is the
+  /// same map): the many headings of one map, and of the turned and mirrored views that an
+  /// ensemble interleaves heading by heading, transform each map once. Not for concurrent calls.
   torch::Tensor ScoreAllPositions(const torch::Tensor& lidar, const torch::Tensor& features) override;
   /// The module's forward on an already normalised input [B, Cl + 3, d, d] -> [B].
   torch::Tensor Forward(const torch::Tensor& input);
@@ -139,6 +143,16 @@ class EnergyNet : public EnergyModel {
   Siamese siamese_{nullptr};
   Rsl rsl_{nullptr};
   std::shared_ptr<torch::nn::Module> module_;
+  struct KeptSpectrum {
+    torch::Tensor features;  ///< held: its TensorImpl cannot be reused while it is kept
+    int64_t version = 0;     ///< its version counter when transformed (in-place changes bump it)
+    FeatureSpectrum spectrum;
+  };
+  std::vector<KeptSpectrum> spectra_;  ///< most recently used last
+ public:
+  /// Spectra kept: the eight views (four turns, mirrored) of one map.
+  static constexpr std::size_t kSpectraKept = 8;
+ private:
 };
 
 std::shared_ptr<EnergyNet> CreateEnergyNet(const ModelSpec& spec, torch::Device device);

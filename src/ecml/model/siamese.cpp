@@ -81,17 +81,35 @@ int64_t FastFftSize(int64_t n) {
   }
 }
 
+FeatureSpectrum SpectrumOf(const torch::Tensor& features) {
+  TORCH_CHECK(features.dim() == 3, "SpectrumOf: features [C, H, W] expected, got ", features.sizes());
+  FeatureSpectrum s;
+  s.channels = features.size(0);
+  s.h = features.size(1);
+  s.w = features.size(2);
+  // Circular correlation on a grid of at least H x W: no valid output wraps around.
+  s.fh = FastFftSize(s.h);
+  s.fw = FastFftSize(s.w);
+  s.spectrum = torch::fft::rfft2(features.to(torch::kFloat), std::vector<int64_t>{s.fh, s.fw},
+                                 std::vector<int64_t>{-2, -1});  // [C, fh, fw/2+1]
+  return s;
+}
+
 torch::Tensor CorrelateValid(const torch::Tensor& features, const torch::Tensor& templates) {
   TORCH_CHECK(features.dim() == 3 && templates.dim() == 4 && templates.size(1) == features.size(0),
               "CorrelateValid: features [C, H, W] and templates [T, C, h, w] expected, got ",
               features.sizes(), " and ", templates.sizes());
-  const int64_t c = features.size(0), h = features.size(1), w = features.size(2);
+  return CorrelateValid(SpectrumOf(features), templates);
+}
+
+torch::Tensor CorrelateValid(const FeatureSpectrum& features, const torch::Tensor& templates) {
+  TORCH_CHECK(templates.dim() == 4 && templates.size(1) == features.channels,
+              "CorrelateValid: templates [T, ", features.channels, ", h, w] expected, got ", templates.sizes());
+  const int64_t c = features.channels, h = features.h, w = features.w, fh = features.fh, fw = features.fw;
   const int64_t th = templates.size(2), tw = templates.size(3);
   TORCH_CHECK(th <= h && tw <= w, "CorrelateValid: template ", th, " x ", tw, " larger than the map ", h, " x ", w);
-  // Circular correlation on a grid of at least H x W: no valid output wraps around.
-  const int64_t fh = FastFftSize(h), fw = FastFftSize(w);
   const std::vector<int64_t> size{fh, fw}, dims{-2, -1};
-  auto spectrum = torch::fft::rfft2(features.to(torch::kFloat), size, dims);  // [C, fh, fw/2+1]
+  const torch::Tensor& spectrum = features.spectrum;
   // Spectra of a group: T' x C x fh x (fw/2+1) complex floats; keep each group near 128 MB.
   const int64_t per_template = c * fh * (fw / 2 + 1) * 8;
   const int64_t group = std::max<int64_t>(1, (int64_t{128} << 20) / std::max<int64_t>(1, per_template));

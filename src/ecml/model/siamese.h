@@ -48,6 +48,16 @@ TORCH_MODULE(Siamese);
 /// fp32, differentiable; templates are processed in groups that bound the spectra's memory.
 torch::Tensor CorrelateValid(const torch::Tensor& features, const torch::Tensor& templates);
 
+/// The features of a map in the frequency domain, on a fast FFT grid of at least H x W: what
+/// CorrelateValid computes once per call, kept for the many headings of one map.
+struct FeatureSpectrum {
+  torch::Tensor spectrum;  ///< [C, fh, fw / 2 + 1] complex
+  int64_t channels = 0, h = 0, w = 0, fh = 0, fw = 0;
+};
+FeatureSpectrum SpectrumOf(const torch::Tensor& features);
+/// CorrelateValid(features, templates) with the features' spectrum computed beforehand.
+torch::Tensor CorrelateValid(const FeatureSpectrum& features, const torch::Tensor& templates);
+
 /// The smallest n' >= n whose only prime factors are 2, 3 and 5 (fast FFT sizes).
 int64_t FastFftSize(int64_t n);
 
