@@ -79,6 +79,14 @@ TEST(Siamese, TheKeptMapSpectrumGivesFreshScoresAndFollowsItsFeatures) {
   for (int t = 0; t < 2; ++t)
     for (const torch::Tensor& v : views)
       EXPECT_TRUE(torch::allclose(net->ScoreAllPositions(lidar.narrow(0, t, 1), v)[0], fresh(v, t), 1e-5, 1e-6));
+  EXPECT_EQ(net->kept_spectra(), EnergyNet::kSpectraKept);
+  // Features that only the net still holds are let go at the next call (their query is over).
+  views.clear();
+  features = torch::Tensor();
+  other = torch::Tensor();
+  auto next = net->MapFeatures(torch::rand({3, 30, 33}));
+  net->ScoreAllPositions(lidar.narrow(0, 0, 1), next);
+  EXPECT_EQ(net->kept_spectra(), 1u);
 }
 
 TEST(Siamese, WindowScoresAreTheDenseVolumeAtEachTile) {

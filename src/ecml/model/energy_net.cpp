@@ -299,9 +299,15 @@ torch::Tensor EnergyNet::ScoreAllPositions(const torch::Tensor& lidar, const tor
   if (torch::GradMode::is_enabled() && (features.requires_grad() || templates.requires_grad()))
     return CorrelateValid(features, templates);  // training: through the features' own transform
   const auto version = static_cast<int64_t>(features._version());
+  // Dropped: features that only this cache still holds (their map's energy is gone: nobody can
+  // pass them again; keeping them across queries cost 30% of an ensemble's query time in freshly
+  // mapped memory), and features changed in place since.
   spectra_.erase(std::remove_if(spectra_.begin(), spectra_.end(),
-                                [&](const KeptSpectrum& k) { return k.features.is_same(features) && k.version != version; }),
-                 spectra_.end());  // changed in place since
+                                [&](const KeptSpectrum& k) {
+                                  return k.features.use_count() == 1 ||
+                                         (k.features.is_same(features) && k.version != version);
+                                }),
+                 spectra_.end());
   auto kept = std::find_if(spectra_.begin(), spectra_.end(), [&](const KeptSpectrum& k) {
     return k.features.is_same(features) && k.version == version;
   });

@@ -66,8 +66,9 @@ class EnergyNet : public EnergyModel {
   /// lidar [T, Cl, d, d], features [C, H, W] -> [T, H - d + 1, W - d + 1] (dense models only).
   /// Without gradients the Siamese keeps the spectra of the last kSpectraKept features it
   /// correlated (and holds those features, so that the same tensor at the same version is the
-  /// same map): the many headings of one map, and of the turned and mirrored views that an
-  /// ensemble interleaves heading by heading, transform each map once. Not for concurrent calls.
+  /// same map) while their caller still holds them too: the many headings of one map, and of the
+  /// turned and mirrored views that an ensemble interleaves heading by heading, transform each
+  /// map once. Not for concurrent calls.
   torch::Tensor ScoreAllPositions(const torch::Tensor& lidar, const torch::Tensor& features) override;
   /// The module's forward on an already normalised input [B, Cl + 3, d, d] -> [B].
   torch::Tensor Forward(const torch::Tensor& input);
@@ -152,6 +153,8 @@ class EnergyNet : public EnergyModel {
  public:
   /// Spectra kept: the eight views (four turns, mirrored) of one map.
   static constexpr std::size_t kSpectraKept = 8;
+  /// How many are kept now (for tests).
+  std::size_t kept_spectra() const { return spectra_.size(); }
  private:
 };
 
