@@ -12,7 +12,8 @@
 #        run of this script or of scripts/train_shipped_model.sh (11..17) uses.
 #      - sensors: training scans 32 beams at 0.35 deg, +10.67..-30.67 deg (HDL-32E-like), 1.73 m
 #        high (TRAIN_SENSOR=fixed) or a sensor drawn per frame by `ecml simulate --randomize-sensor`
-#        (TRAIN_SENSOR=random: 16-128 beams, 1.4-2.4 m, occluded sectors, ...); test scans always
+#        (TRAIN_SENSOR=random: 16-128 beams, 1.4-2.4 m, occluded sectors, ...), or both (TRAIN_SENSOR=both:
+#        every training place twice, once per sensor, in two folders); test scans always
 #        64 beams at 0.17 deg, +2..-24.8 deg (HDL-64E-like), 2.03 m high.
 #   2. training (only with TRAIN=1): `ecml train` MODEL on the training folders only, for
 #      TIME_LIMIT_MIN minutes into RUN (re-running continues with --resume).
@@ -33,7 +34,7 @@
 # else models/MODEL.ecml), VAL_SEARCH (two-stage; exhaustive for siamese; cascade with PROPOSAL_MODEL, a
 # dense .ecml that proposes for MODEL_FILE), RESUME_CKPT (TRAIN=1: continue from this checkpoint when RUN has
 # none, e.g. models/siamese.ckpt), INIT_FROM (TRAIN=1: else start from this model file's weights with a fresh
-# optimiser, e.g. models/siamese.ecml when its checkpoint is of an earlier step), DATA_ONLY (1: only write the data), TRAIN_SENSOR (fixed | random, default fixed), WAYPOINTS (default 30), BF16 (bf16 search, default true), THREADS
+# optimiser, e.g. models/siamese.ecml when its checkpoint is of an earlier step), DATA_ONLY (1: only write the data), TRAIN_SENSOR (fixed | random | both, default fixed), WAYPOINTS (default 30), BF16 (bf16 search, default true), THREADS
 # (default 2), OUT (default out/heldout-MODEL), PLACES (default "autzen-test industrial-test
 # suburb-test"), EXTRA_SEEDS (TRAIN=1: N more procedural training worlds of each training kind, suburb,
 # town and forest, seeds 201.., 2 drives of 90 frames each; default 0: more places, never a test seed or kind),
@@ -85,10 +86,13 @@ TEST_HEIGHT_M=420  # the test part: the north 420 m of autzen-west
 GAP_M=202          # between the test part and the training part (>= 200 m)
 TRAIN_LIDAR=(--beams 32 --azimuth-step-deg 0.35 --max-elevation-deg 10.67 --min-elevation-deg -30.67
              --sensor-height-m 1.73 --spacing-m 3 --quiet)
+RANDOM_LIDAR=(--randomize-sensor --spacing-m 3 --quiet)
+ALSO_RANDOM=0
 case "$TRAIN_SENSOR" in
   fixed) SUFFIX="" ;;
-  random) SUFFIX="-rsensor"; TRAIN_LIDAR=(--randomize-sensor --spacing-m 3 --quiet) ;;
-  *) echo "error: TRAIN_SENSOR=$TRAIN_SENSOR: use fixed or random"; exit 1 ;;
+  random) SUFFIX="-rsensor"; TRAIN_LIDAR=("${RANDOM_LIDAR[@]}") ;;
+  both) SUFFIX=""; ALSO_RANDOM=1 ;;
+  *) echo "error: TRAIN_SENSOR=$TRAIN_SENSOR: use fixed, random or both"; exit 1 ;;
 esac
 TEST_LIDAR=(--beams 64 --azimuth-step-deg 0.17 --max-elevation-deg 2 --min-elevation-deg -24.8
             --sensor-height-m 2.03 --spacing-m 5 --quiet)
@@ -169,23 +173,31 @@ if [ "${DATA_ONLY:-0}" = 1 ]; then log "data ready in $DATA"; exit 0; fi
 
 # 2. Training on the training places only (TRAIN=1).
 if [ "$TRAIN" = 1 ]; then
-  simulate "autzen-train$SUFFIX" --world "raster:$DATA/autzen-train-world" --seed 21 --drives 30 --frames 50 "${TRAIN_LIDAR[@]}"
-  simulate "suburb-train$SUFFIX" --world procedural:suburb --seed 22 --drives 2 --frames 90 "${TRAIN_LIDAR[@]}"
-  simulate "town-train$SUFFIX" --world procedural:town --seed 23 --drives 2 --frames 90 "${TRAIN_LIDAR[@]}"
-  simulate "forest-train$SUFFIX" --world procedural:forest --seed 24 --drives 2 --frames 90 "${TRAIN_LIDAR[@]}"
-  simulate "desert-train$SUFFIX" --world procedural:desert --seed 25 --drives 2 --frames 90 "${TRAIN_LIDAR[@]}"
-  TRAIN_PLACES=(autzen-train suburb-train town-train forest-train desert-train)
+  TRAIN_PLACES=()
+  train_place() {  # train_place NAME ARGS...: simulated with the training sensor (and a random one)
+    local name=$1; shift
+    simulate "$name$SUFFIX" "$@" "${TRAIN_LIDAR[@]}"
+    TRAIN_PLACES+=("$name$SUFFIX")
+    if [ "$ALSO_RANDOM" = 1 ]; then  # the same place and routes, scanned by a sensor drawn per frame
+      simulate "$name-rsensor" "$@" "${RANDOM_LIDAR[@]}"
+      TRAIN_PLACES+=("$name-rsensor")
+    fi
+  }
+  train_place autzen-train --world "raster:$DATA/autzen-train-world" --seed 21 --drives 30 --frames 50
+  train_place suburb-train --world procedural:suburb --seed 22 --drives 2 --frames 90
+  train_place town-train --world procedural:town --seed 23 --drives 2 --frames 90
+  train_place forest-train --world procedural:forest --seed 24 --drives 2 --frames 90
+  train_place desert-train --world procedural:desert --seed 25 --drives 2 --frames 90
   for ((i = 1; i <= ${EXTRA_SEEDS:-0}; i++)); do
     offset=0
     for kind in suburb town forest; do
       offset=$((offset + 1))
       seed=$((200 + 3 * (i - 1) + offset))
-      simulate "$kind-train-$seed$SUFFIX" --world "procedural:$kind" --seed "$seed" --drives 2 --frames 90 "${TRAIN_LIDAR[@]}"
-      TRAIN_PLACES+=("$kind-train-$seed")
+      train_place "$kind-train-$seed" --world "procedural:$kind" --seed "$seed" --drives 2 --frames 90
     done
   done
   TRAIN_DATA=()
-  for d in "${TRAIN_PLACES[@]}"; do TRAIN_DATA+=(--data "$DATA/$d$SUFFIX"); done
+  for d in "${TRAIN_PLACES[@]}"; do TRAIN_DATA+=(--data "$DATA/$d"); done
   CONFIG_ARGS=()
   [ -f "$CONFIG" ] && CONFIG_ARGS=(--config "$CONFIG")
   RESUME=()

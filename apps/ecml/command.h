@@ -6,6 +6,7 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -64,6 +65,39 @@ inline CLI::Validator Positive() {
         return {};
       },
       "[> 0]");
+}
+
+/// Library messages name an option by its field, in backticks (`optim.lr`, `source_mpp`); they
+/// know no flags. A command that binds a flag to such a field says so with NameField, and the
+/// errors it reports carry the flag instead: UserMessage (main() applies it to every
+/// ecml::Error of the command that ran).
+inline std::map<const CLI::App*, std::map<std::string, std::string>>& FieldFlags() {
+  static std::map<const CLI::App*, std::map<std::string, std::string>> flags;
+  return flags;
+}
+
+/// Within `command`, the field `field` is set by `flag` ("--lr").
+inline void NameField(const CLI::App* command, const std::string& field, const std::string& flag) {
+  FieldFlags()[command][field] = flag;
+}
+
+/// `message` with every `field` that `command` binds to a flag written as that flag; other
+/// fields keep their backticks.
+inline std::string UserMessage(const CLI::App* command, const std::string& message) {
+  const auto table = FieldFlags().find(command);
+  if (table == FieldFlags().end()) return message;
+  std::string out;
+  std::size_t at = 0;
+  while (at < message.size()) {
+    const std::size_t open = message.find('`', at);
+    const std::size_t close = open == std::string::npos ? open : message.find('`', open + 1);
+    if (close == std::string::npos) break;
+    const auto flag = table->second.find(message.substr(open + 1, close - open - 1));
+    out += message.substr(at, open - at);
+    out += flag == table->second.end() ? message.substr(open, close - open + 1) : flag->second;
+    at = close + 1;
+  }
+  return out + message.substr(at);
 }
 
 struct CommandRegistrar {

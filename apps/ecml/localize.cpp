@@ -56,6 +56,7 @@ constexpr int kDenseTestTimeTurns = 4;
 constexpr int kUnreliableExit = 3;
 
 struct LocalizeArgs {
+  const CLI::App* command = nullptr;  // for UserMessage
   // Inputs.
   std::string map, scan, model, proposal_model, oxts, batch, drive;
   std::vector<std::string> ensemble_with;  // model files or folders of them, pooled with --model
@@ -322,7 +323,7 @@ void CheckArgs(const LocalizeArgs& a) {
 }
 
 /// Localizes every frame, one JSON line each; returns how many fixes were unreliable.
-std::size_t RunMany(Localizer& localizer, const std::vector<Frame>& frames, bool progress) {
+std::size_t RunMany(Localizer& localizer, const std::vector<Frame>& frames, bool progress, const CLI::App* command) {
   ProgressBar bar("localize", frames.size(), "frames", progress);
   std::size_t failed = 0, unreliable = 0;
   for (const Frame& f : frames) {
@@ -331,7 +332,7 @@ std::size_t RunMany(Localizer& localizer, const std::vector<Frame>& frames, bool
       j = ToJson(localizer.Run(f, false));
     } catch (const Error& e) {
       j = json::object();
-      j["error"] = e.what();
+      j["error"] = UserMessage(command, e.what());
       ++failed;
     }
     json line = {{"map", f.map}, {"scan", f.scan}};
@@ -370,7 +371,7 @@ void Run(const LocalizeArgs& a) {
   Localizer localizer(a);
   std::size_t unreliable = 0;
   if (frames.size() > 1 || !a.batch.empty() || !a.drive.empty()) {
-    unreliable = RunMany(localizer, frames, !a.no_progress);
+    unreliable = RunMany(localizer, frames, !a.no_progress, a.command);
   } else {
     const LocalizeReport report = localizer.Run(frames[0], !a.no_progress);
     if (a.json)
@@ -502,6 +503,8 @@ void Setup(CLI::App& root) {
   for (const char* single : {"--scan", "--heading", "--oxts", "--heatmap", "--overlay", "--truth"})
     cmd->get_option(single)->excludes(batch)->excludes(drive);
   cmd->get_option("--heading")->excludes("--oxts");
+  a->command = cmd;
+  NameField(cmd, "source_mpp", "--map-mpp");
   cmd->callback([a] { Run(*a); });
 }
 

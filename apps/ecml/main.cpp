@@ -25,7 +25,10 @@ int main(int argc, char** argv) {
   } catch (const ecml::app::ExitStatus& e) {
     return e.code;
   } catch (const ecml::Error& e) {
-    std::fprintf(stderr, "ecml: error: %s\n", e.what());
+    // Library messages name fields; the command that ran names its flags instead.
+    const auto ran = app.get_subcommands();
+    const std::string message = ran.empty() ? e.what() : ecml::app::UserMessage(ran.front(), e.what());
+    std::fprintf(stderr, "ecml: error: %s\n", message.c_str());
     return 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "ecml: internal error: %s\n", e.what());

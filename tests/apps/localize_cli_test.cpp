@@ -464,7 +464,9 @@ TEST_F(LocalizeCli, MapWithoutGeoreferenceNeedsMapMpp) {
   Outcome o = Ecml(dir_, "--map " + plain_ + " --scan " + scan_ + common_);
   EXPECT_NE(o.rc, 0);
   EXPECT_NE(o.err.find("no georeference"), std::string::npos) << o.err;
-  EXPECT_NE(o.err.find("--map-mpp"), std::string::npos) << o.err;
+  // The library names the field, the command its flag.
+  EXPECT_NE(o.err.find("pass its resolution (--map-mpp, metres per pixel)"), std::string::npos) << o.err;
+  EXPECT_EQ(o.err.find('`'), std::string::npos) << o.err;
   o = Ecml(dir_, "--map " + plain_ + " --scan " + scan_ + common_ + "--map-mpp 1.83 --json");
   ASSERT_EQ(o.rc, 0) << o.err;
   EXPECT_FALSE(json::parse(o.out).contains("easting"));

@@ -48,7 +48,7 @@ TEST(SatelliteMapErrors, BadResolutions) {
   const std::string path = dir.file("plain.png");
   fixtures::CopyTo(fixtures::MemDataset(bytes, nullptr, "").get(), path, "PNG");
   ExpectLoadError(path, Options(0.0), "working resolution must be a positive number of metres per pixel");
-  ExpectLoadError(path, Options(1.83, -2.0), "--map-mpp must be a positive number of metres per pixel");
+  ExpectLoadError(path, Options(1.83, -2.0), "`source_mpp` must be a positive number of metres per pixel");
 }
 
 TEST(SatelliteMapErrors, UnsupportedCrs) {

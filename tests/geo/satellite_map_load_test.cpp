@@ -317,7 +317,7 @@ TEST(SatelliteMapLoad, PlainImageNeedsItsResolution) {
   std::filesystem::remove(path + ".aux.xml");
 
   EXPECT_EQ(fixtures::ErrorOf([&] { SatelliteMap::Load(path, Options(1.83)); }),
-            path + " has no georeference; pass --map-mpp (metres per pixel)");
+            path + " has no georeference; pass its resolution (`source_mpp`, metres per pixel)");
 
   const SatelliteMap map = SatelliteMap::Load(path, Options(1.83, s));
   EXPECT_FALSE(map.georeferenced());
@@ -346,7 +346,7 @@ TEST(SatelliteMapLoad, WorldFileWithoutCrsAsksForTheResolution) {
   fixtures::WriteWorldFile(dir.file("nocrs.pgw"), GeoTransform::NorthUp(1000, 2000, 1.0));
   const std::string message = fixtures::ErrorOf([&] { SatelliteMap::Load(path, Options()); });
   EXPECT_NE(message.find(path + " has no georeference"), std::string::npos) << message;
-  EXPECT_NE(message.find("pass --map-mpp (metres per pixel)"), std::string::npos) << message;
+  EXPECT_NE(message.find("pass its resolution (`source_mpp`, metres per pixel)"), std::string::npos) << message;
   EXPECT_EQ(SatelliteMap::Load(path, Options(1.0, 2.0)).width(), 80);
 }
 

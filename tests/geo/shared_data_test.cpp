@@ -116,7 +116,7 @@ TEST(SharedData, EcmlSampleMapIsWebMercatorZoom18ShrunkFourTimes) {
   const double source_mpp = 4.0 * GroundMetresPerPixel(18, gps.lat);  // ~1.762 m/px
   EXPECT_NEAR(source_mpp, 1.7624, 1e-3);
   EXPECT_EQ(fixtures::ErrorOf([&] { SatelliteMap::Load(path, fixtures::Options(1.83)); }),
-            path + " has no georeference; pass --map-mpp (metres per pixel)");
+            path + " has no georeference; pass its resolution (`source_mpp`, metres per pixel)");
   const SatelliteMap map = SatelliteMap::Load(path, fixtures::Options(1.83, source_mpp));
   EXPECT_FALSE(map.georeferenced());
   EXPECT_EQ(map.width(), 555);  // 576 * 1.7624 / 1.83

@@ -358,6 +358,37 @@ TEST(Ensemble, TurnedAndMirroredViewsOfAnInvariantEnergyScoreEveryPoseAlike) {
   EXPECT_EQ(r.best.y_px, scene.cy);
 }
 
+TEST(Ensemble, ViewsShareOneRenderPerHeadingAndDrawWhatTheTurnedScanDraws) {
+  const auto renderer = Renderer();
+  const Scene scene = MakeScene(11);
+  TemplateModel match;
+  const EnsembleMember plain{&match, &renderer, 1.0, "plain"};
+  PointCloud mirrored_scan = scene.scan;
+  for (Point& p : mirrored_scan.points) p.y = -p.y;
+  SharedBevs bevs(scene.scan);
+  for (const EnsembleMember& view : WithQuarterTurns(WithMirror({plain}), 4)) {
+    // The view's heading for the scan's heading h: 180 - h when mirrored, then + 90 per turn.
+    const double view_heading = (view.mirrored ? 180.0 - scene.heading_deg : scene.heading_deg) + 90.0 * view.quarter_turns;
+    const torch::Tensor shared = bevs.ViewBev(view, view_heading);
+    const torch::Tensor fresh = model::ImageToTensor(
+        renderer.Render(view.mirrored ? mirrored_scan : scene.scan, DegToRad(view_heading)));
+    ASSERT_EQ(shared.sizes(), fresh.sizes());
+    // Equal but for points on a pixel edge (a rounding of the rotation either side of it).
+    const double differ = (shared - fresh).abs().gt(0.5).sum().item<double>() / static_cast<double>(fresh.numel());
+    EXPECT_LT(differ, 0.03) << view.quarter_turns << " quarter turns, mirrored " << view.mirrored;
+    EXPECT_GT(fresh.sum().item<double>(), 10.0);
+  }
+  EXPECT_EQ(bevs.renders(), 1);  // all eight views of one heading drawn from one render
+  // The pooled energy of all eight views over 5 headings: 5 renders (and the one at heading 0
+  // that checks the scan), not 8 x 5.
+  const PoseGrid grid(scene.map.width(), scene.map.height(), kTile, HeadingRange{scene.heading_deg, 2.0});
+  std::vector<GridPose> poses;
+  for (int h = 0; h < grid.num_headings(); ++h) poses.push_back(grid.Pose(scene.cx, scene.cy, h));
+  EnsemblePoseEnergy energy(WithQuarterTurns(WithMirror({plain}), 4), scene.scan, scene.map, 9);
+  energy(poses);
+  EXPECT_EQ(energy.bev_renders(), grid.num_headings() + 1);
+}
+
 TEST(Ensemble, TurnsAndMirrorsMapPosesExactlyAndExpandMembers) {
   const GridPose p{5, 9, 2, 30.0};
   const GridPose one = TurnPose(p, 40, 30, 1);

@@ -247,7 +247,7 @@ TEST_F(TrainerTest, TinyDenseSiameseBeatsRandomLocalizationOnHeldOutFrames) {
     EvaluateModel(c, eo);
     FAIL() << "no error";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("--ensemble-with " + wrong_path), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("`ensemble_paths` " + wrong_path), std::string::npos) << e.what();
   }
 }
 

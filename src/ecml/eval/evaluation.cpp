@@ -85,8 +85,8 @@ void PrepareReportDir(const EvalOptions& o, const nlohmann::json& protocol) {
     }
     for (const char* key : {"waypoints", "map_px", "heading_noise_deg", "seed", "tile_px", "mpp", "sources", "scans"})
       if (old[key] != protocol[key])
-        Fail("--resume: ", file.string(), " was written for another protocol (its \"", key,
-             "\" differs); use another --report folder or drop --resume");
+        Fail("`resume`: ", file.string(), " was written for another protocol (its \"", key,
+             "\" differs); use another `report_dir` or drop `resume`");
     return;
   }
   fs::remove_all(dir / "runs");
@@ -203,13 +203,13 @@ std::unique_ptr<Method> MakeMethod(const std::string& name, const EvalOptions& o
   const auto it = o.models.find(name);
   if (it == o.models.end() || it->second.empty()) {
     if (name == "rsl")
-      *why_not = "no model: pass --model rsl=FILE (train one with `ecml train --model rsl --loss generator-l1`, "
-                 "e.g. --config configs/rsl-cpu-budget.yaml)";
+      *why_not = "no model: give `models` rsl=FILE (train one with `ecml train --model rsl --loss generator-l1 "
+                 "--config configs/rsl-cpu-budget.yaml`)";
     else if (name == "classifier")
-      *why_not = "no model: pass --model classifier=FILE (train one with `ecml train --model classifier --loss bce`, "
-                 "e.g. --config configs/classifier-cpu-budget.yaml)";
+      *why_not = "no model: give `models` classifier=FILE (train one with `ecml train --model classifier --loss bce "
+                 "--config configs/classifier-cpu-budget.yaml`)";
     else
-      *why_not = "no model: pass --model " + name + "=FILE (train one with `ecml train --model " + name + "`)";
+      *why_not = "no model: give `models` " + name + "=FILE (train one with `ecml train --model " + name + "`)";
     return nullptr;
   }
   return MakeModelMethod(name, it->second, o.method);
@@ -263,19 +263,19 @@ WaypointResult ResultFromJsonLine(const std::string& line) {
 EvalResult RunEvaluation(const EvalOptions& o) {
   const auto start = std::chrono::steady_clock::now();
   ValidateProtocol(o.protocol);
-  if (o.report_dir.empty()) Fail("--report DIR is required");
-  if (o.methods.empty()) Fail("--methods: no method given");
+  if (o.report_dir.empty()) Fail("`report_dir` is required");
+  if (o.methods.empty()) Fail("`methods`: no method given");
   std::set<std::string> seen;
   for (const auto& m : o.methods) {
     if (std::find(KnownMethods().begin(), KnownMethods().end(), m) == KnownMethods().end())
-      Fail("--methods: unknown method '", m, "' (known: ecml-ct, ecml-cnn, siamese, rsl, canny, classifier, random)");
-    if (!seen.insert(m).second) Fail("--methods: '", m, "' given twice");
+      Fail("`methods`: unknown method '", m, "' (known: ecml-ct, ecml-cnn, siamese, rsl, canny, classifier, random)");
+    if (!seen.insert(m).second) Fail("`methods`: '", m, "' given twice");
   }
   for (const auto& s : o.sweeps)
     if (std::find(KnownSweeps().begin(), KnownSweeps().end(), s) == KnownSweeps().end())
-      Fail("--sweep: unknown sweep '", s, "' (known: map-size, heading-noise, two-stage, cascade)");
+      Fail("`sweeps`: unknown sweep '", s, "' (known: map-size, heading-noise, two-stage, cascade)");
   for (const auto& [name, file] : o.models)
-    if (!seen.count(name)) Fail("--model ", name, "=", file, ": '", name, "' is not among --methods");
+    if (!seen.count(name)) Fail("`models` ", name, "=", file, ": '", name, "' is not among `methods`");
   torch::set_num_threads(std::max(1, o.threads));
 
   const int margin = (o.protocol.map_px - o.protocol.tile_px) / 2;

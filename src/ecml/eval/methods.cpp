@@ -49,9 +49,9 @@ class ModelMethod final : public Method {
       : name_(std::move(name)), path_(std::move(path)), options_(options),
         net_(LoadChecked(name_, path_, options)), renderer_(model::BevOptionsFor(net_->spec())) {
     if (options_.search == "cascade") {
-      if (options_.proposal_model.empty()) Fail(name_, ": --search cascade needs --proposal-model (a dense model)");
+      if (options_.proposal_model.empty()) Fail(name_, ": `search` cascade needs `proposal_model` (a dense model)");
       proposal_ = LoadChecked(name_ + " proposal", options_.proposal_model, options_);
-      if (!proposal_->dense()) Fail("--proposal-model ", options_.proposal_model, ": not a dense model");
+      if (!proposal_->dense()) Fail("`proposal_model` ", options_.proposal_model, ": not a dense model");
       proposal_renderer_ = std::make_unique<bev::BevRenderer>(model::BevOptionsFor(proposal_->spec()));
     } else if (options_.search != "default") {
       search::ParseSearchMethod(options_.search);  // throws for an unknown name

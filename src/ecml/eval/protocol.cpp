@@ -10,12 +10,12 @@
 namespace ecml::eval {
 
 void ValidateProtocol(const EvalProtocol& p) {
-  if (p.waypoints < 1) Fail("--waypoints ", p.waypoints, ": must be at least 1");
+  if (p.waypoints < 1) Fail("`waypoints` ", p.waypoints, ": must be at least 1");
   if (p.tile_px < 8 || p.tile_px % 2) Fail("tile ", p.tile_px, " px: must be even and at least 8");
   if (p.map_px < p.tile_px || p.map_px % 2)
-    Fail("--map-px ", p.map_px, ": must be even and at least the tile (", p.tile_px, " px)");
+    Fail("`map_px` ", p.map_px, ": must be even and at least the tile (", p.tile_px, " px)");
   if (!(p.heading_noise_deg >= 0 && p.heading_noise_deg <= 180))
-    Fail("--heading-noise-deg ", p.heading_noise_deg, ": must be in [0, 180]");
+    Fail("`heading_noise_deg` ", p.heading_noise_deg, ": must be in [0, 180]");
   if (!(p.mpp > 0)) Fail("resolution ", p.mpp, " m/px: must be positive");
 }
 

@@ -41,7 +41,7 @@ const std::vector<std::string>& KnownSweeps() {
 std::vector<Sweep> RunSweeps(const EvalOptions& o, const EvalResult& result) {
   for (const auto& s : o.sweeps)
     if (std::find(KnownSweeps().begin(), KnownSweeps().end(), s) == KnownSweeps().end())
-      Fail("--sweep: unknown sweep '", s, "' (known: map-size, heading-noise, two-stage, cascade)");
+      Fail("`sweeps`: unknown sweep '", s, "' (known: map-size, heading-noise, two-stage, cascade)");
   const std::string name = o.sweep_method.empty() ? DefaultMethod(result) : o.sweep_method;
   // The largest map of the map-size sweep decides which frames can be used, for every sweep.
   const std::vector<int> sizes{96, 128, 192, 256, 384};
@@ -114,7 +114,7 @@ std::vector<Sweep> RunSweeps(const EvalOptions& o, const EvalResult& result) {
       eo.method = settings[i].second;
       std::string why_not;
       std::unique_ptr<Method> method = MakeMethod(name, eo, &why_not);
-      if (!method) Fail("--sweep ", sweep_name, ": method ", name, ": ", why_not);
+      if (!method) Fail("`sweeps` ", sweep_name, ": method ", name, ": ", why_not);
       points[i].summary = RunPoint(*method, data, settings[i].first, o.sweep_waypoints, bar);
       sweep.points.push_back(points[i]);
     }

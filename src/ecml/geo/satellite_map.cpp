@@ -68,7 +68,7 @@ void CheckOptions(const std::string& path, const MapLoadOptions& options) {
   if (!(options.mpp > 0 && std::isfinite(options.mpp)))
     Fail("map ", path, ": working resolution must be a positive number of metres per pixel, got ", options.mpp);
   if (options.source_mpp && !(*options.source_mpp > 0 && std::isfinite(*options.source_mpp)))
-    Fail("map ", path, ": --map-mpp must be a positive number of metres per pixel, got ", *options.source_mpp);
+    Fail("map ", path, ": `source_mpp` must be a positive number of metres per pixel, got ", *options.source_mpp);
 }
 
 /// The metric CRS of a georeferenced raster and the CRS its warp targets ("" = its own).
@@ -90,17 +90,17 @@ Placement PlaceGeoreferenced(GDALDatasetH source, GDALDatasetH vrt, const Georef
   return {wkt, wkt};
 }
 
-/// Gives a plain image the metric pixel grid of --map-mpp; returns that resolution.
+/// Gives a plain image the metric pixel grid of options.source_mpp; returns that resolution.
 double PlacePlain(GDALDatasetH vrt, const Georeference& georef, const MapLoadOptions& options,
                   const std::string& path) {
   if (georef.has_gcps_only)
     Fail("map ", path, " is georeferenced by ground control points only; rectify it first "
-         "(gdalwarp -t_srs <metric CRS> in out.tif) or pass a plain image with --map-mpp");
+         "(gdalwarp -t_srs <metric CRS> in out.tif) or pass a plain image with its resolution (`source_mpp`)");
   if (!options.source_mpp) {
     if (georef.transform)
       Fail(path, " has no georeference (a geotransform but no CRS: add a .prj or .aux.xml); "
-           "pass --map-mpp (metres per pixel)");
-    Fail(path, " has no georeference; pass --map-mpp (metres per pixel)");
+           "pass its resolution (`source_mpp`, metres per pixel)");
+    Fail(path, " has no georeference; pass its resolution (`source_mpp`, metres per pixel)");
   }
   const double s = *options.source_mpp;
   std::array<double, 6> gt{0.0, s, 0.0, 0.0, 0.0, -s};

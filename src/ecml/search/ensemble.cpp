@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "ecml/core/error.h"
+#include "ecml/core/pose.h"
 #include "ecml/model/image_tensor.h"
 #include "ecml/search/pose_grid.h"
 
@@ -85,6 +86,20 @@ GridPose TurnPose(const GridPose& pose, int width, int height, int quarter_turns
   return p;
 }
 
+torch::Tensor SharedBevs::ViewBev(const EnsembleMember& member, double heading_deg) {
+  // Undo the view: the turns added 90 degrees each, the mirror took 180 - heading.
+  double heading = heading_deg - 90.0 * member.quarter_turns;
+  if (member.mirrored) heading = 180.0 - heading;
+  const auto key = std::make_pair(member.renderer, std::llround(heading * 1e6));
+  auto it = renders_.find(key);
+  if (it == renders_.end())
+    it = renders_.emplace(key, model::ImageToTensor(member.renderer->Render(cloud_, DegToRad(heading)))).first;
+  torch::Tensor bev = it->second;
+  if (member.mirrored) bev = torch::flip(bev, {2});
+  if (member.quarter_turns) bev = torch::rot90(bev, member.quarter_turns, {1, 2});
+  return bev.contiguous();
+}
+
 namespace {
 
 std::vector<float> Scales(const std::vector<EnsembleMember>& members) {
@@ -99,20 +114,24 @@ std::vector<float> Scales(const std::vector<EnsembleMember>& members) {
 
 EnsemblePoseEnergy::EnsemblePoseEnergy(const std::vector<EnsembleMember>& members, const PointCloud& cloud,
                                        const torch::Tensor& rgb, int batch_size)
-    : scale_(Scales(members)) {
+    : bevs_(std::make_unique<SharedBevs>(cloud)), scale_(Scales(members)) {
   ECML_CHECK(rgb.dim() == 3 && rgb.size(0) == 3, "map tensor ", rgb.sizes(), ": [3, H, W] expected");
   width_ = static_cast<int>(rgb.size(2));
   height_ = static_cast<int>(rgb.size(1));
   for (const EnsembleMember& m : members) {
-    // Other views share nothing with the plain one: each is a ModelPoseEnergy of its own map.
+    // Fails early (ecml::Error) when no point passes a member's height threshold: one render at
+    // heading 0 per renderer, whatever its views.
+    EnsembleMember plain = m;
+    plain.quarter_turns = 0;
+    plain.mirrored = false;
+    bevs_->ViewBev(plain, 0.0);
+    // Each view is a ModelPoseEnergy of its own map; the BEVs come from the shared renders.
     torch::Tensor view = m.mirrored ? torch::flip(rgb, {2}) : rgb;
     if (m.quarter_turns) view = torch::rot90(view, m.quarter_turns, {1, 2});
-    if (m.mirrored && !mirrored_cloud_) {
-      mirrored_cloud_ = std::make_unique<PointCloud>(cloud);
-      for (Point& p : mirrored_cloud_->points) p.y = -p.y;
-    }
-    energies_.push_back(std::make_unique<ModelPoseEnergy>(*m.model, *m.renderer, m.mirrored ? *mirrored_cloud_ : cloud,
-                                                          view.contiguous(), batch_size));
+    SharedBevs* bevs = bevs_.get();
+    energies_.push_back(std::make_unique<ModelPoseEnergy>(
+        *m.model, *m.renderer, cloud, view.contiguous(), batch_size,
+        [bevs, m](double heading_deg) { return bevs->ViewBev(m, heading_deg); }));
     turns_.push_back(m.quarter_turns);
     mirrored_.push_back(m.mirrored);
   }

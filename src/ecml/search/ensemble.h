@@ -13,8 +13,10 @@
 /// or mirrored: the map flipped east-west, the scan flipped left-right, heading 180 - h.
 #include <torch/torch.h>
 
+#include <map>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "ecml/bev/bev_renderer.h"
@@ -77,8 +79,27 @@ GridPose TurnPose(const GridPose& pose, int width, int height, int quarter_turns
 /// Their BEV inputs may differ: each renders the scan itself.
 void CheckEnsembleMembers(const std::vector<EnsembleMember>& members);
 
+/// The BEVs of one scan shared by every view of an ensemble: each renderer draws the scan once
+/// per heading, and every view is made from that render as its map is made from the map: a
+/// turned view's BEV is the render at heading - 90 k turned by torch::rot90 like the map, a
+/// mirrored view's the render at 180 - heading flipped east-west like the map. That is what
+/// rendering the turned or mirrored scan draws, but for points that lie on a pixel edge.
+class SharedBevs {
+ public:
+  explicit SharedBevs(const PointCloud& cloud) : cloud_(cloud) {}
+  /// The BEV [Cl, d, d] (CPU) that `member`'s view sees at the view's heading `heading_deg`.
+  torch::Tensor ViewBev(const EnsembleMember& member, double heading_deg);
+  /// How many BEVs have been rendered.
+  int renders() const { return static_cast<int>(renders_.size()); }
+
+ private:
+  const PointCloud& cloud_;
+  std::map<std::pair<const bev::BevRenderer*, long long>, torch::Tensor> renders_;  // by heading in µdeg
+};
+
 /// The pooled energy of candidate poses over one map, (1/K) sum_k E_k / T_k. Each member scores
-/// through its own ModelPoseEnergy (a dense member computes every pose per heading once).
+/// through its own ModelPoseEnergy (a dense member computes every pose per heading once); their
+/// BEVs come from one SharedBevs.
 class EnsemblePoseEnergy {
  public:
   /// rgb [3, H, W] in [0, 1] at the members' resolution. Throws ecml::Error as
@@ -91,12 +112,15 @@ class EnsemblePoseEnergy {
 
   std::vector<float> operator()(const std::vector<GridPose>& poses);
 
+  /// How many BEVs the views have rendered so far (one per member renderer and heading).
+  int bev_renders() const { return bevs_->renders(); }
+
  private:
+  std::unique_ptr<SharedBevs> bevs_;
   std::vector<std::unique_ptr<ModelPoseEnergy>> energies_;
   std::vector<float> scale_;  // 1 / (K T_k)
   std::vector<int> turns_;    // each member's quarter turns
   std::vector<bool> mirrored_;
-  std::unique_ptr<PointCloud> mirrored_cloud_;  // the scan flipped left-right, for mirrored views
   int width_ = 0, height_ = 0;  // of the map as given
 };
 

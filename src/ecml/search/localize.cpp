@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <utility>
 
 #include "ecml/core/error.h"
 #include "ecml/model/image_tensor.h"
@@ -29,13 +30,13 @@ ModelPoseEnergy::ModelPoseEnergy(model::EnergyModel& model, const bev::BevRender
                       batch_size) {}
 
 ModelPoseEnergy::ModelPoseEnergy(model::EnergyModel& model, const bev::BevRenderer& renderer,
-                                 const PointCloud& cloud, torch::Tensor rgb, int batch_size)
-    : model_(model), renderer_(renderer), cloud_(cloud), batch_size_(batch_size) {
+                                 const PointCloud& cloud, torch::Tensor rgb, int batch_size, BevSource bevs)
+    : model_(model), renderer_(renderer), cloud_(cloud), batch_size_(batch_size), source_(std::move(bevs)) {
   CheckModelInput();
   ECML_CHECK(batch_size > 0, "batch size ", batch_size);
   ECML_CHECK(rgb.dim() == 3 && rgb.size(0) == 3, "map tensor ", rgb.sizes(), ": [3, H, W] expected");
   map_ = rgb.to(model.device(), torch::kFloat).contiguous();
-  Bev(0.0);  // fails early (ecml::Error) when no point passes the height threshold
+  if (!source_) Bev(0.0);  // fails early (ecml::Error) when no point passes the height threshold
   if (model_.dense()) {
     torch::NoGradGuard no_grad;
     features_ = model_.MapFeatures(map_);
@@ -61,10 +62,11 @@ const torch::Tensor& ModelPoseEnergy::DenseScores(double heading_deg) {
 
 const torch::Tensor& ModelPoseEnergy::Bev(double heading_deg) {
   auto it = bevs_.find(heading_deg);
-  if (it == bevs_.end())
-    it = bevs_.emplace(heading_deg,
-                       model::ImageToTensor(renderer_.Render(cloud_, DegToRad(heading_deg))).to(model_.device()))
-             .first;
+  if (it == bevs_.end()) {
+    torch::Tensor bev = source_ ? source_(heading_deg)
+                                : model::ImageToTensor(renderer_.Render(cloud_, DegToRad(heading_deg)));
+    it = bevs_.emplace(heading_deg, bev.to(model_.device())).first;
+  }
   return it->second;
 }
 

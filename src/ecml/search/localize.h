@@ -5,6 +5,7 @@
 ///   result = SearchEnergies(energy, grid, options)    exhaustive or two-stage
 #include <torch/torch.h>
 
+#include <functional>
 #include <map>
 #include <vector>
 
@@ -29,10 +30,15 @@ class ModelPoseEnergy {
   /// does not produce the model's input, or no point of the scan passes the height threshold.
   ModelPoseEnergy(model::EnergyModel& model, const bev::BevRenderer& renderer, const PointCloud& cloud,
                   const geo::SatelliteMap& map, int batch_size = 256);
+  /// The BEV [Cl, d, d] of the scan at a heading in degrees, on the model's device.
+  using BevSource = std::function<torch::Tensor(double heading_deg)>;
   /// The same over a map already in memory: rgb [3, H, W] in [0, 1], at the renderer's
   /// resolution (the caller checks it). Used by training-time validation on cropped maps.
+  /// `bevs` gives the BEVs when set (an ensemble's turned and mirrored views share one render
+  /// per heading this way; the source then checks the scan's points); otherwise `renderer`
+  /// draws `cloud`.
   ModelPoseEnergy(model::EnergyModel& model, const bev::BevRenderer& renderer, const PointCloud& cloud,
-                  torch::Tensor rgb, int batch_size = 256);
+                  torch::Tensor rgb, int batch_size = 256, BevSource bevs = {});
 
   /// Energies (= -score) of `poses`.
   std::vector<float> operator()(const std::vector<GridPose>& poses);
@@ -50,6 +56,7 @@ class ModelPoseEnergy {
   const bev::BevRenderer& renderer_;
   const PointCloud& cloud_;
   const int batch_size_;
+  BevSource source_;
   torch::Tensor map_;  // [3, H, W] on the model's device
   std::map<double, torch::Tensor> bevs_;
   torch::Tensor features_;                     // dense models: MapFeatures(map_)

@@ -21,17 +21,17 @@ std::vector<DriveSource> ResolveSources(const std::vector<std::string>& drives, 
     if (at != std::string::npos) {
       out.push_back({d.substr(0, at), d.substr(at + 1)});
     } else {
-      if (map.empty()) Fail("--drive ", d, ": no map for it (give --map MAP or --drive DRIVE@MAP)");
+      if (map.empty()) Fail("`drive` ", d, ": no map for it (give `map` MAP, or the drive as DRIVE@MAP)");
       out.push_back({d, map});
     }
   }
   for (const auto& dir : data_dirs) {
     const fs::path map_file = fs::path(dir) / "map.tif";
-    if (!fs::exists(map_file)) Fail("--data ", dir, ": no map.tif in it (is it an `ecml simulate` output folder?)");
+    if (!fs::exists(map_file)) Fail("`data` ", dir, ": no map.tif in it (is it an `ecml simulate` output folder?)");
     std::vector<std::string> found;
     for (const auto& e : fs::directory_iterator(dir))
       if (e.is_directory() && e.path().filename().string().rfind("drive_", 0) == 0) found.push_back(e.path().string());
-    if (found.empty()) Fail("--data ", dir, ": no drive_* folders in it");
+    if (found.empty()) Fail("`data` ", dir, ": no drive_* folders in it");
     std::sort(found.begin(), found.end());
     for (const auto& d : found) out.push_back({d, map_file.string()});
   }
@@ -50,7 +50,7 @@ bev::BevOptions BevOptionsFromConfig(const TrainConfig& config) {
 }
 
 TrainingData LoadTrainingData(const TrainConfig& config, int margin_px) {
-  if (config.data.sources.empty()) Fail("train: no training drives given (--drive / --data)");
+  if (config.data.sources.empty()) Fail("train: no training drives given (`data.sources`)");
   TrainingData data;
   std::map<std::string, int> map_index;
   const int window = config.model.tile_px + 2 * margin_px;
@@ -102,7 +102,7 @@ TrainingData LoadTrainingData(const TrainConfig& config, int margin_px) {
     data.val.insert(data.val.end(), frames.begin() + static_cast<std::ptrdiff_t>(n_train), frames.end());
   }
   if (data.train.empty() && data.skipped_drives == static_cast<int>(config.data.sources.size()))
-    Fail("train: every drive's frames lie within ", margin_px, " px of their map's border (a smaller --val-map-px needs less)");
+    Fail("train: every drive's frames lie within ", margin_px, " px of their map's border (a smaller `validation.map_px` needs less)");
   if (data.train.empty()) Fail("train: no training frames left after holding out validation frames");
   // Spread the validation frames over all sources when they must be thinned.
   if (config.data.max_val_frames >= 0 && data.val.size() > static_cast<std::size_t>(config.data.max_val_frames)) {

@@ -46,16 +46,16 @@ DistOptions DistOptionsFromEnvironment(const DistOptions& defaults) {
 }
 
 void ValidateDistOptions(const DistOptions& o) {
-  if (o.world_size < 1) Fail("distributed training: world size ", o.world_size, " (WORLD_SIZE / --world-size) must be >= 1");
+  if (o.world_size < 1) Fail("distributed training: world size ", o.world_size, " (`world_size`, else $WORLD_SIZE) must be >= 1");
   if (o.rank < 0 || o.rank >= o.world_size)
-    Fail("distributed training: rank ", o.rank, " (RANK / --rank) must be in [0, ", o.world_size - 1,
+    Fail("distributed training: rank ", o.rank, " (`rank`, else $RANK) must be in [0, ", o.world_size - 1,
          "] for a world size of ", o.world_size);
   if (o.local_rank < 0) Fail("distributed training: local rank ", o.local_rank, " must be >= 0");
   if (o.master_port < 1 || o.master_port > 65535)
-    Fail("distributed training: master port ", o.master_port, " (MASTER_PORT / --master-port) must be in [1, 65535]");
-  if (o.master_addr.empty()) Fail("distributed training: no master address (MASTER_ADDR / --master-addr)");
+    Fail("distributed training: master port ", o.master_port, " (`master_port`, else $MASTER_PORT) must be in [1, 65535]");
+  if (o.master_addr.empty()) Fail("distributed training: no master address (`master_addr`, else $MASTER_ADDR)");
   if (!(o.timeout_s > 0) || o.timeout_s > 86400)
-    Fail("distributed training: timeout ", o.timeout_s, " s (--dist-timeout-s) must be in (0, 86400]");
+    Fail("distributed training: timeout ", o.timeout_s, " s (`timeout_s`) must be in (0, 86400]");
 }
 
 int FreeTcpPort() {

@@ -30,13 +30,13 @@ nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions
   std::shared_ptr<model::EnergyNet> proposal_net;
   if (config.validation.search == "cascade") {
     if (options.proposal_model_path.empty())
-      Fail("--val-search cascade: pass --proposal-model (a dense model, ecml train --model siamese)");
+      Fail("`validation.search` cascade needs `proposal_model` (a dense model: `ecml train --model siamese`)");
     proposal_net = model::LoadModelFile(options.proposal_model_path, torch::Device(config_in.schedule.device));
     if (!proposal_net->dense())
-      Fail("--proposal-model ", options.proposal_model_path, ": a ", proposal_net->spec().arch,
-           " model; the cascade's proposals need a dense one (ecml train --model siamese)");
+      Fail("`proposal_model` ", options.proposal_model_path, ": a ", proposal_net->spec().arch,
+           " model; the cascade's proposals need a dense one (`ecml train --model siamese`)");
     if (proposal_net->tile_px() != net->tile_px() || proposal_net->spec().mpp != net->spec().mpp)
-      Fail("--proposal-model ", options.proposal_model_path, ": its tiles (", proposal_net->tile_px(), " px at ",
+      Fail("`proposal_model` ", options.proposal_model_path, ": its tiles (", proposal_net->tile_px(), " px at ",
            proposal_net->spec().mpp, " m/px) are not the model's (", net->tile_px(), " px at ", net->spec().mpp, " m/px)");
     proposal_net->train(false);
     proposal.net = proposal_net.get();
@@ -46,10 +46,10 @@ nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions
   EnsembleMembers ensemble;
   for (const std::string& path : options.ensemble_paths) {
     if (config.validation.search == "cascade")
-      Fail("--ensemble-with ", path, ": an ensemble is searched exhaustively or in two stages, not as the cascade's scorer");
+      Fail("`ensemble_paths` ", path, ": an ensemble is searched exhaustively or in two stages, not as the cascade's scorer");
     auto member = model::LoadModelFile(path, torch::Device(config_in.schedule.device));
     if (member->tile_px() != net->tile_px() || member->spec().mpp != net->spec().mpp)
-      Fail("--ensemble-with ", path, ": its tiles (", member->tile_px(), " px at ", member->spec().mpp,
+      Fail("`ensemble_paths` ", path, ": its tiles (", member->tile_px(), " px at ", member->spec().mpp,
            " m/px) are not the evaluated model's (", net->tile_px(), " px at ", net->spec().mpp,
            " m/px): an ensemble's members score the same poses on the same map pixels");
     member->set_precision(net->precision());

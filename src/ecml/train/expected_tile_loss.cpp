@@ -54,7 +54,7 @@ auto WithAutocast(bool bf16, Fn&& fn) {
 /// RSL's generator on the example's window, cut to the true tile: [Cl, d, d] in (0, 1).
 torch::Tensor GeneratedTrueTile(model::EnergyNet& net, const Example& ex, bool bf16) {
   if (!net.generative())
-    Fail("train: loss generator-l1 needs a generative model (--model rsl), not ", net.spec().arch);
+    Fail("train: `optim.loss` generator-l1 needs a generative model (`model.arch` rsl), not ", net.spec().arch);
   auto generated = WithAutocast(bf16, [&] { return net.MapFeatures(ex.window); });  // [Cl, H, W]
   const int64_t r = ex.dense_radius_px, d = ex.tile_px();
   using torch::indexing::Slice;
@@ -147,7 +147,7 @@ ExampleLoss AccumulateExampleGradient(model::EnergyNet& net, const Example& exam
     // RSL: the generator's BEV of the true tile against the real one; no candidate is scored.
     auto loss = GeneratorL1(GeneratedTrueTile(net, example, options.bf16), example.lidar);
     const double loss_value = loss.item<double>();
-    if (!std::isfinite(loss_value)) Fail("train: the loss is not finite (", loss_value, "); lower --lr?");
+    if (!std::isfinite(loss_value)) Fail("train: the loss is not finite (", loss_value, "); lower `optim.lr`?");
     (loss * scale).backward();
     return {loss_value, 1};
   }
@@ -156,7 +156,7 @@ ExampleLoss AccumulateExampleGradient(model::EnergyNet& net, const Example& exam
     auto scores = WithAutocast(options.bf16, [&] { return ScoreRange(net, example, top_left, 0, n); });
     auto loss = Objective(example, scores.to(torch::kFloat32).cpu(), options.loss, nullptr);
     const double loss_value = loss.item<double>();
-    if (!std::isfinite(loss_value)) Fail("train: the loss is not finite (", loss_value, "); lower --lr?");
+    if (!std::isfinite(loss_value)) Fail("train: the loss is not finite (", loss_value, "); lower `optim.lr`?");
     (loss * scale).backward();
     return {loss_value, static_cast<int>(n)};
   }
@@ -178,7 +178,7 @@ ExampleLoss AccumulateExampleGradient(model::EnergyNet& net, const Example& exam
   auto s = torch::cat(scores).requires_grad_(true);
   auto loss = Objective(example, s, options.loss, nullptr);
   const double loss_value = loss.item<double>();
-  if (!std::isfinite(loss_value)) Fail("train: the loss is not finite (", loss_value, "); lower --lr?");
+  if (!std::isfinite(loss_value)) Fail("train: the loss is not finite (", loss_value, "); lower `optim.lr`?");
   auto grad = torch::autograd::grad({loss}, {s})[0] * scale;
   // Pass 2: recompute each chunk with its graph (same dropout masks) and back-propagate.
   std::size_t k = 0;

@@ -167,8 +167,8 @@ std::shared_ptr<model::EnergyNet> LoadInitModel(const std::string& path, const m
   auto net = model::LoadModelFile(path, device);
   const std::string difference = model::NetworkDifference(net->spec(), want);
   if (!difference.empty())
-    Fail("train --init-from ", path, ": the model file and the config differ in ", difference,
-         " (train with the model's settings, or without --init-from)");
+    Fail("train: `init_from` ", path, ": the model file and the config differ in ", difference,
+         " (train with the model's settings, or without `init_from`)");
   return net;
 }
 
@@ -187,16 +187,16 @@ void SetLearningRate(torch::optim::Optimizer& optimizer, double lr) {
 
 TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
   ValidateTrainConfig(config);
-  if (config.out_dir.empty()) Fail("train: no output folder (--out)");
+  if (config.out_dir.empty()) Fail("train: no output folder (`out_dir`)");
   if (config.validation.search == "cascade")
-    Fail("train: validation.search cascade needs a proposal model: it is for --evaluate-only --proposal-model; "
-         "train with exhaustive or two-stage");
+    Fail("train: `validation.search` cascade needs a proposal model: it is for evaluating a model "
+         "(`proposal_model`); train with exhaustive or two-stage");
   // The group first, so that a misconfigured one fails before minutes of data loading.
   std::unique_ptr<ProcessGroup> group;
   if (options.dist.distributed()) group = std::make_unique<ProcessGroup>(options.dist);
   const bool root = !group || group->root();
   if (group && config.optim.batch_frames < group->size())
-    Fail("train: optim.batch_frames (--batch-frames) is ", config.optim.batch_frames, " but the group has ", group->size(),
+    Fail("train: `optim.batch_frames` is ", config.optim.batch_frames, " but the group has ", group->size(),
          " ranks: each rank needs at least one frame per step");
   if (root) CheckOutputFolder(config.out_dir);
   torch::set_num_threads(config.schedule.threads);
@@ -216,7 +216,7 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
   std::string resume_path;
   if (root && options.resume) {
     resume_path = LatestCheckpoint(config.out_dir);
-    if (resume_path.empty()) Fail("train --resume: no checkpoint (ckpt_*.ckpt) in ", config.out_dir);
+    if (resume_path.empty()) Fail("train: `resume`: no checkpoint (ckpt_*.ckpt) in ", config.out_dir);
     loaded = LoadCheckpoint(resume_path);
   }
   CheckpointState state;
@@ -251,7 +251,7 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
     build(spec);
     if (loaded) restore(*loaded, resume_path);
     if (init) {
-      CopyWeights(*init, *net, "train --init-from " + options.init_from);
+      CopyWeights(*init, *net, "train: `init_from` " + options.init_from);
       const nlohmann::json& info = init->spec().info;
       state.extra["init_from"] = {{"file", options.init_from},
                                   {"trained_steps", info.value("trained_steps", std::int64_t{0})},
@@ -318,7 +318,7 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
     } catch (const Error& e) {
       const std::string last = LatestCheckpoint(config.out_dir);
       Fail("train: could not write the checkpoint of step ", state.step, " (", e.what(), "; disk full?); the last good "
-           "checkpoint is ", last.empty() ? std::string("none") : last, ": free space and continue with --resume");
+           "checkpoint is ", last.empty() ? std::string("none") : last, ": free space and continue with `resume`");
     }
     auto all = Checkpoints(config.out_dir);
     for (std::size_t i = 0; i + static_cast<std::size_t>(config.schedule.keep_checkpoints) < all.size(); ++i)
@@ -417,7 +417,7 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
           step_pairs += l.pairs;
         }
         if (options.loss_hook) options.loss_hook(state.step, loss);
-        if (!group && !std::isfinite(loss)) Fail("the loss is not finite (", loss, "); lower --lr?");
+        if (!group && !std::isfinite(loss)) Fail("the loss is not finite (", loss, "); lower `optim.lr`?");
       } catch (const Error& e) {
         stop(e.what());
       }
@@ -435,7 +435,7 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
         step_pairs = totals[1].item<double>();
         out_of_time = totals[2].item<double>() > 0;
         if (totals[3].item<double>() > 0 || !std::isfinite(loss))
-          stop("the loss of the group is not finite (" + std::to_string(loss) + "); lower --lr?");
+          stop("the loss of the group is not finite (" + std::to_string(loss) + "); lower `optim.lr`?");
       }
       const double lr = LearningRate(config.optim, state.step, summary.total_steps);
       SetLearningRate(*optimizer, lr);

@@ -127,7 +127,7 @@ LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& d
   if (config.validation.search == "cascade") {
     if (is_ensemble)
       Fail("validation: an ensemble or test-time turns cannot be the cascade's scorer (search exhaustive or two-stage)");
-    if (!proposal || !proposal->net) Fail("validation.search cascade needs a proposal model (--proposal-model)");
+    if (!proposal || !proposal->net) Fail("`validation.search` cascade needs a proposal model (`proposal_model`)");
     const bev::BevRenderer proposal_renderer(BevOptionsFor(proposal->net->spec()));
     search::ModelPoseEnergy proposal_energy(*proposal->net, proposal_renderer, cloud, crop_rgb, options.batch_size);
     search::CascadeOptions c = proposal->options;
