@@ -194,7 +194,8 @@ void Setup(CLI::App& root) {
   cmd->add_flag("--resume", a->resume, "continue from the newest OUT/ckpt_*.ckpt (same result as an uninterrupted run)");
   cmd->add_option("--init-from", a->init_from,
                   "start from this model file's weights and normalisation (fresh optimiser, step 0); "
-                  "its architecture and input must be the config's")
+                  "its architecture, tile and BEV channels must be the config's; a BEV height threshold "
+                  "(model.height_reference, min_height_m) of its own gives way to the config's")
       ->check(CLI::ExistingFile)
       ->excludes("--resume");
   cmd->add_flag("--no-progress", a->no_progress, "no progress bar");

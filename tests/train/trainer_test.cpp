@@ -350,6 +350,19 @@ TEST_F(TrainerTest, InitFromStartsFromAModelFilesWeightsAndNormalisation) {
   }
   EXPECT_LE(moved, 1.5e-4);
   EXPECT_GT(spread, 1e-2);  // the weights are not all (near) zero, so "moved" means something
+  // Another BEV height threshold keeps the weights and takes the config's threshold (fine-tuning
+  // to the new input), and the model file says where it came from.
+  TrainConfig ground = testing::ResumableTinyCctConfig(dir_->path().string(), dir_->file("ground"), 1);
+  ground.optim.lr = 1e-4;
+  ground.model.height_reference = "ground";
+  ground.model.min_height_m = 1.5;
+  Train(ground, o);
+  auto g = model::LoadModelFile(dir_->file("ground") + "/model.ecml", torch::kCPU);
+  EXPECT_EQ(g->spec().height_reference, "ground");
+  EXPECT_DOUBLE_EQ(g->spec().min_height_m, 1.5);
+  EXPECT_EQ(g->spec().mean, a->spec().mean);
+  EXPECT_EQ(g->spec().info["init_from"]["height_reference"].get<std::string>(), a->spec().height_reference);
+  EXPECT_LE((g->parameters()[0] - pa[0]).abs().max().item<double>(), 1.5e-4);
   // Another architecture or input is an error naming the file and the difference.
   TrainConfig other = testing::ResumableTinyCctConfig(dir_->path().string(), dir_->file("third"), 1);
   other.model.tile_px = 40;

@@ -165,7 +165,12 @@ namespace {
 std::shared_ptr<model::EnergyNet> LoadInitModel(const std::string& path, const model::ModelSpec& want,
                                                 torch::Device device) {
   auto net = model::LoadModelFile(path, device);
-  const std::string difference = model::NetworkDifference(net->spec(), want);
+  // The BEV's height threshold may change (the weights fit either: the model learns the new
+  // input from them); everything that shapes the weights or the pixels may not.
+  model::ModelSpec same_threshold = want;
+  same_threshold.height_reference = net->spec().height_reference;
+  same_threshold.min_height_m = net->spec().min_height_m;
+  const std::string difference = model::NetworkDifference(net->spec(), same_threshold);
   if (!difference.empty())
     Fail("train: `init_from` ", path, ": the model file and the config differ in ", difference,
          " (train with the model's settings, or without `init_from`)");
@@ -243,6 +248,10 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
     std::shared_ptr<model::EnergyNet> init;
     if (!loaded && !options.init_from.empty()) init = LoadInitModel(options.init_from, configured, device);
     model::ModelSpec spec = loaded ? loaded->spec : init ? init->spec() : configured;
+    if (init) {  // the configured BEV threshold, on the model file's weights and normalisation
+      spec.height_reference = configured.height_reference;
+      spec.min_height_m = configured.min_height_m;
+    }
     if (!loaded && !init) {
       const Normalization norm = ComputeNormalization(data, config, config.model.norm_frames);
       spec.mean = norm.mean;
@@ -255,7 +264,9 @@ TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
       const nlohmann::json& info = init->spec().info;
       state.extra["init_from"] = {{"file", options.init_from},
                                   {"trained_steps", info.value("trained_steps", std::int64_t{0})},
-                                  {"train_seconds", info.value("train_seconds", 0.0)}};
+                                  {"train_seconds", info.value("train_seconds", 0.0)},
+                                  {"height_reference", init->spec().height_reference},
+                                  {"min_height_m", init->spec().min_height_m}};
     }
   }
   if (group) {
