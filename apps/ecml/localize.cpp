@@ -61,6 +61,7 @@ struct LocalizeArgs {
   std::string map, scan, model, proposal_model, oxts, batch, drive;
   std::vector<std::string> ensemble_with;  // model files or folders of them, pooled with --model
   std::optional<double> map_mpp;
+  double max_map_pixels = geo::MapLoadOptions{}.max_pixels;
   io::ReadLimits read_limits;  // ceilings of the scan readers
   // Heading prior.
   std::optional<double> heading_deg;
@@ -280,6 +281,7 @@ class Localizer {
       geo::MapLoadOptions o;
       o.mpp = net_->spec().mpp;
       o.source_mpp = args_.map_mpp;
+      o.max_pixels = args_.max_map_pixels;
       o.progress = !args_.no_progress;
       map_ = geo::SatelliteMap::Load(path, o);
       map_path_ = path;
@@ -440,6 +442,11 @@ void Setup(CLI::App& root) {
                   "hostile file); at most the default")
       ->capture_default_str()
       ->check(Within(1, static_cast<double>(io::ReadLimits::kMostPoints)));
+  cmd->add_option("--max-map-pixels", a->max_map_pixels,
+                  "refuse a map whose working grid (at the model's resolution) would have more pixels than this, "
+                  "before allocating it (12 bytes a pixel)")
+      ->capture_default_str()
+      ->check(Within(1, 1e12));
   cmd->add_option("--map-mpp", a->map_mpp, "metres per pixel of a map without georeference (plain image)");
   cmd->add_option("--batch", a->batch,
                   "CSV manifest with columns map,scan,heading_deg (empty heading: full circle; paths relative to "
@@ -505,6 +512,7 @@ void Setup(CLI::App& root) {
   cmd->get_option("--heading")->excludes("--oxts");
   a->command = cmd;
   NameField(cmd, "source_mpp", "--map-mpp");
+  NameField(cmd, "max_pixels", "--max-map-pixels");
   cmd->callback([a] { Run(*a); });
 }
 

@@ -460,6 +460,14 @@ TEST_F(LocalizeCli, ScanOverThePointCeilingIsRefusedNamingTheLimit) {
   EXPECT_TRUE(o.out.empty());
 }
 
+TEST_F(LocalizeCli, MapOverThePixelCeilingIsRefusedNamingTheFlag) {
+  const Outcome o = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + common_ + "--max-map-pixels 100");
+  EXPECT_EQ(o.rc, 1) << o.err;
+  EXPECT_NE(o.err.find(map_), std::string::npos) << o.err;
+  EXPECT_NE(o.err.find("more than the limit of 100 px (--max-map-pixels)"), std::string::npos) << o.err;
+  EXPECT_TRUE(o.out.empty());
+}
+
 TEST_F(LocalizeCli, MapWithoutGeoreferenceNeedsMapMpp) {
   Outcome o = Ecml(dir_, "--map " + plain_ + " --scan " + scan_ + common_);
   EXPECT_NE(o.rc, 0);

@@ -78,6 +78,26 @@ TEST(SatelliteMapErrors, AbsurdSize) {
   const std::string path = dir.file("huge.tif");
   fixtures::CopyTo(fixtures::MemDataset(bytes, &gt, "EPSG:32633").get(), path, "GTiff");
   ExpectLoadError(path, Options(1.83), "would be 54645 x 54645 px at 1.83 m/px");
+  ExpectLoadError(path, Options(1.83), "more than the limit of 134217728 px (`max_pixels`)");
+}
+
+TEST(SatelliteMapErrors, ThePixelCeilingIsAnOption) {
+  // A 1 km x 1 km GeoTIFF: 546 x 546 px at 1.83 m/px, loaded under the default ceiling, refused
+  // under a lower one (before the warp allocates anything), loaded again at a coarser resolution.
+  ecml::testing::TempDir dir;
+  fixtures::Bytes bytes(3, 100, 100);
+  const GeoTransform gt = GeoTransform::NorthUp(500000, 4700000, 10.0);
+  const std::string path = dir.file("km.tif");
+  fixtures::CopyTo(fixtures::MemDataset(bytes, &gt, "EPSG:32633").get(), path, "GTiff");
+  MapLoadOptions o = Options(1.83);
+  EXPECT_EQ(SatelliteMap::Load(path, o).width(), 546);
+  o.max_pixels = 546.0 * 546.0 - 1;
+  ExpectLoadError(path, o, "would be 546 x 546 px at 1.83 m/px");
+  ExpectLoadError(path, o, "more than the limit of 298115 px (`max_pixels`)");
+  o.mpp = 2.0;
+  EXPECT_EQ(SatelliteMap::Load(path, o).width(), 500);
+  o.max_pixels = 0;
+  ExpectLoadError(path, o, "`max_pixels` must be at least 1, got 0");
 }
 
 TEST(SatelliteMapErrors, GroundControlPointsOnly) {

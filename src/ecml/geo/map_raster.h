@@ -48,9 +48,10 @@ struct WorkingGrid {
 
 /// The grid at `mpp` covering `rgb` reprojected to `dst_wkt` ("" = no reprojection: `rgb`'s
 /// geotransform is already metric). Also returns the source's ground metres per pixel at its
-/// centre. Throws on absurd sizes.
-WorkingGrid PlanGrid(GDALDatasetH rgb, const std::string& dst_wkt, double mpp, const std::string& path,
-                     double* source_ground_mpp);
+/// centre. Throws ecml::Error naming the file when the grid has more than `max_pixels` pixels
+/// or a side over 10^6.
+WorkingGrid PlanGrid(GDALDatasetH rgb, const std::string& dst_wkt, double mpp, double max_pixels,
+                     const std::string& path, double* source_ground_mpp);
 
 /// Warps `rgb` onto `grid` (area average when shrinking, bilinear when enlarging) and returns
 /// the 3 x H x W image on [0, 1]; pixels with no source data are 0.

@@ -16,7 +16,6 @@ namespace ecml::geo {
 namespace {
 
 /// Working maps larger than this many pixels are refused (about 21 km x 21 km at 1.83 m/px).
-constexpr double kMaxWorkingPixels = double{1 << 27};
 
 struct WarpOptionsFree {
   void operator()(GDALWarpAppOptions* o) const { GDALWarpAppOptionsFree(o); }
@@ -84,8 +83,8 @@ void Normalise(Image& rgb, const std::vector<std::uint8_t>& valid, const ColourS
 
 }  // namespace
 
-WorkingGrid PlanGrid(GDALDatasetH rgb, const std::string& dst_wkt, double mpp, const std::string& path,
-                     double* source_ground_mpp) {
+WorkingGrid PlanGrid(GDALDatasetH rgb, const std::string& dst_wkt, double mpp, double max_pixels,
+                     const std::string& path, double* source_ground_mpp) {
   CPLStringList options;
   if (!dst_wkt.empty()) options.SetNameValue("DST_SRS", dst_wkt.c_str());
   std::unique_ptr<void, TransformerFree> transformer(
@@ -102,9 +101,10 @@ WorkingGrid PlanGrid(GDALDatasetH rgb, const std::string& dst_wkt, double mpp, c
   const double width = std::round(width_m / mpp), height = std::round(height_m / mpp);
   if (!(width >= 1 && height >= 1))
     Fail("map ", path, ": covers only ", width_m, " m x ", height_m, " m, less than one pixel at ", mpp, " m/px");
-  if (width * height > kMaxWorkingPixels || width > 1e6 || height > 1e6)
+  if (width * height > max_pixels || width > 1e6 || height > 1e6)
     Fail("map ", path, ": would be ", width, " x ", height, " px at ", mpp, " m/px (", width_m / 1000.0, " km x ",
-         height_m / 1000.0, " km), more than ", static_cast<long long>(kMaxWorkingPixels), " px: crop the raster or use a coarser resolution");
+         height_m / 1000.0, " km), more than the limit of ", static_cast<long long>(std::min(max_pixels, 1e12)),
+         " px (`max_pixels`): crop the raster, use a coarser resolution or raise the limit");
   WorkingGrid grid;
   grid.east0 = extent[0];
   grid.north0 = extent[3];

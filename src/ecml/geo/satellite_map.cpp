@@ -67,6 +67,8 @@ namespace {
 void CheckOptions(const std::string& path, const MapLoadOptions& options) {
   if (!(options.mpp > 0 && std::isfinite(options.mpp)))
     Fail("map ", path, ": working resolution must be a positive number of metres per pixel, got ", options.mpp);
+  if (!(options.max_pixels >= 1))
+    Fail("map ", path, ": `max_pixels` must be at least 1, got ", options.max_pixels);
   if (options.source_mpp && !(*options.source_mpp > 0 && std::isfinite(*options.source_mpp)))
     Fail("map ", path, ": `source_mpp` must be a positive number of metres per pixel, got ", *options.source_mpp);
 }
@@ -143,7 +145,7 @@ SatelliteMap SatelliteMap::Load(const std::string& path, const MapLoadOptions& o
   }
 
   double source_ground_mpp = 0;
-  const WorkingGrid grid = PlanGrid(rgb.vrt.get(), warp_crs, options.mpp, path, &source_ground_mpp);
+  const WorkingGrid grid = PlanGrid(rgb.vrt.get(), warp_crs, options.mpp, options.max_pixels, path, &source_ground_mpp);
   const bool shrinking = options.mpp >= source_ground_mpp * (1.0 - 1e-9);
   map.rgb_ = WarpToGrid(rgb, warp_crs, grid, shrinking, options.progress, path);
   map.transform_ = grid.transform();

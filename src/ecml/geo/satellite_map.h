@@ -15,9 +15,13 @@ namespace ecml::geo {
 
 struct MapLoadOptions {
   double mpp = kDefaultMpp;          ///< working resolution, metres per pixel
-  std::optional<double> source_mpp;  ///< --map-mpp: metres per pixel of a plain image (no CRS; a world
+  std::optional<double> source_mpp;  ///< metres per pixel of a plain image (no CRS; a world
                                      ///< file without CRS is then ignored); unused when georeferenced
   bool progress = true;              ///< show a progress bar while warping large rasters
+  /// Most pixels of the working grid (width x height at `mpp`): a larger map is refused before
+  /// any memory is allocated for it (12 bytes a pixel; the default 2^27 is 1.5 GB, 21 x 21 km
+  /// at 1.83 m/px).
+  double max_pixels = double{1 << 27};
 };
 
 class SatelliteMap {
