@@ -19,6 +19,15 @@ void ExpectLoadError(const std::string& path, const MapLoadOptions& options, con
   EXPECT_NE(message.find(problem), std::string::npos) << message;
 }
 
+/// A side x side px GeoTIFF in UTM 33N at `mpp` metres per pixel, its top-left at (500000, 4700000).
+std::string WriteUtmTiff(const ecml::testing::TempDir& dir, const std::string& name, int side, double mpp) {
+  fixtures::Bytes bytes(3, side, side);
+  const GeoTransform gt = GeoTransform::NorthUp(500000, 4700000, mpp);
+  const std::string path = dir.file(name);
+  fixtures::CopyTo(fixtures::MemDataset(bytes, &gt, "EPSG:32633").get(), path, "GTiff");
+  return path;
+}
+
 TEST(SatelliteMapErrors, MissingFile) {
   ecml::testing::TempDir dir;
   ExpectLoadError(dir.file("nope.tif"), Options(), "file not found");
@@ -85,10 +94,7 @@ TEST(SatelliteMapErrors, ThePixelCeilingIsAnOption) {
   // A 1 km x 1 km GeoTIFF: 546 x 546 px at 1.83 m/px, loaded under the default ceiling, refused
   // under a lower one (before the warp allocates anything), loaded again at a coarser resolution.
   ecml::testing::TempDir dir;
-  fixtures::Bytes bytes(3, 100, 100);
-  const GeoTransform gt = GeoTransform::NorthUp(500000, 4700000, 10.0);
-  const std::string path = dir.file("km.tif");
-  fixtures::CopyTo(fixtures::MemDataset(bytes, &gt, "EPSG:32633").get(), path, "GTiff");
+  const std::string path = WriteUtmTiff(dir, "km.tif", 100, 10.0);
   MapLoadOptions o = Options(1.83);
   EXPECT_EQ(SatelliteMap::Load(path, o).width(), 546);
   o.max_pixels = 546.0 * 546.0 - 1;
@@ -123,10 +129,7 @@ TEST(SatelliteMapErrors, GroundControlPointsOnly) {
 
 TEST(SatelliteMapErrors, MapSmallerThanOneTile) {
   ecml::testing::TempDir dir;
-  fixtures::Bytes bytes(3, 100, 100);
-  const GeoTransform gt = GeoTransform::NorthUp(500000, 4700000, 1.0);
-  const std::string path = dir.file("small.tif");
-  fixtures::CopyTo(fixtures::MemDataset(bytes, &gt, "EPSG:32633").get(), path, "GTiff");
+  const std::string path = WriteUtmTiff(dir, "small.tif", 100, 1.0);
   const SatelliteMap map = SatelliteMap::Load(path, Options(1.83));
   ASSERT_EQ(map.width(), 55);
   EXPECT_FALSE(map.TileFits(27, 27, 64));

@@ -190,352 +190,422 @@ void SetLearningRate(torch::optim::Optimizer& optimizer, double lr) {
 
 }  // namespace
 
-TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
-  ValidateTrainConfig(config);
-  if (config.out_dir.empty()) Fail("train: no output folder (`out_dir`)");
-  if (config.validation.search == "cascade")
-    Fail("train: `validation.search` cascade needs a proposal model: it is for evaluating a model "
-         "(`proposal_model`); train with exhaustive or two-stage");
-  // The group first, so that a misconfigured one fails before minutes of data loading.
-  std::unique_ptr<ProcessGroup> group;
-  if (options.dist.distributed()) group = std::make_unique<ProcessGroup>(options.dist);
-  const bool root = !group || group->root();
-  if (group && config.optim.batch_frames < group->size())
-    Fail("train: `optim.batch_frames` is ", config.optim.batch_frames, " but the group has ", group->size(),
-         " ranks: each rank needs at least one frame per step");
-  if (root) CheckOutputFolder(config.out_dir);
-  torch::set_num_threads(config.schedule.threads);
-  std::string device_name = config.schedule.device;
-  if (group && device_name == "cuda") device_name += ":" + std::to_string(options.dist.local_rank);
-  const torch::Device device(device_name);
-  torch::manual_seed(config.schedule.seed);
+namespace {
 
-  // Data and the model's spec (normalisation from the training data, or from the checkpoint).
-  // A window that may reach past the border (candidates.mask_off_map) needs only the frame's tile on the map.
-  const TrainingData data = LoadTrainingData(config, config.candidates.mask_off_map ? 0 : config.candidates.dense_radius_px);
-  std::vector<TrainFrame> val = data.val;
-  if (config.validation.frames > 0 && val.size() > static_cast<std::size_t>(config.validation.frames))
-    val.resize(static_cast<std::size_t>(config.validation.frames));
-  if (group) CheckSameRun(*group, config, data);
-  std::optional<LoadedCheckpoint> loaded;
-  std::string resume_path;
-  if (root && options.resume) {
-    resume_path = LatestCheckpoint(config.out_dir);
-    if (resume_path.empty()) Fail("train: `resume`: no checkpoint (ckpt_*.ckpt) in ", config.out_dir);
-    loaded = LoadCheckpoint(resume_path);
-  }
-  CheckpointState state;
-  state.config = TrainConfigToJson(config);
-  state.config_yaml = TrainConfigToYaml(config);
-  std::shared_ptr<model::EnergyNet> net;
-  std::unique_ptr<torch::optim::Adam> optimizer;
-  auto build = [&](const model::ModelSpec& spec) {
-    net = model::CreateEnergyNet(spec, device);
-    net->set_precision(config.optim.bf16 ? model::Precision::kBFloat16 : model::Precision::kFloat32);
-    optimizer = std::make_unique<torch::optim::Adam>(
-        net->parameters(), torch::optim::AdamOptions(config.optim.lr).weight_decay(config.optim.weight_decay));
-  };
-  auto restore = [&](const LoadedCheckpoint& from, const std::string& source) {
-    RestoreCheckpoint(from, *net, *optimizer, source);
-    state.step = from.state.step;
-    state.elapsed_s = from.state.elapsed_s;
-    state.best_val = from.state.best_val;
-    state.has_best = from.state.has_best;
-    state.extra = from.state.extra;
-  };
-  if (root) {
-    const model::ModelSpec configured = SpecFromConfig(config);
-    std::shared_ptr<model::EnergyNet> init;
-    if (!loaded && !options.init_from.empty()) init = LoadInitModel(options.init_from, configured, device);
-    model::ModelSpec spec = loaded ? loaded->spec : init ? init->spec() : configured;
-    if (init) {  // the configured BEV threshold, on the model file's weights and normalisation
-      spec.height_reference = configured.height_reference;
-      spec.min_height_m = configured.min_height_m;
-    }
-    if (!loaded && !init) {
-      const Normalization norm = ComputeNormalization(data, config, config.model.norm_frames);
-      spec.mean = norm.mean;
-      spec.stdev = norm.stdev;
-    }
-    build(spec);
-    if (loaded) restore(*loaded, resume_path);
-    if (init) {
-      CopyWeights(*init, *net, "train: `init_from` " + options.init_from);
-      const nlohmann::json& info = init->spec().info;
-      state.extra["init_from"] = {{"file", options.init_from},
-                                  {"trained_steps", info.value("trained_steps", std::int64_t{0})},
-                                  {"train_seconds", info.value("train_seconds", 0.0)},
-                                  {"height_reference", init->spec().height_reference},
-                                  {"min_height_m", init->spec().min_height_m}};
-    }
-  }
-  if (group) {
-    // Every rank starts from rank 0's state: spec (normalisation), weights, optimiser, step.
-    const std::string payload =
-        group->ShareFromRoot("start", root ? CheckpointPayload(*net, *optimizer, state) : std::string());
-    if (!root) {
-      const LoadedCheckpoint start = ParseCheckpointPayload(payload, "rank 0's start state");
-      build(start.spec);
-      restore(start, "rank 0's start state");
-    }
-    std::vector<torch::Tensor> tensors = WeightTensors(*net);
-    group->Broadcast(tensors);
-  }
-  net->train(true);
-  // The weight average (rank 0 alone: it validates and writes), continued from the checkpoint.
-  std::optional<WeightAverage> average;
-  if (root && config.optim.ema_decay > 0) {
-    average.emplace(*net, config.optim.ema_decay);
-    if (loaded && !loaded->average_bytes.empty())
-      average->Restore(loaded->average_bytes, loaded->average_updates, resume_path);
-  }
-  WeightAverage* const average_ptr = average ? &*average : nullptr;
-  // What validation scores and the model files hold: the average when there is one.
-  model::EnergyNet& shipped = average ? average->net() : *net;
+/// One call of Train, as its stages in order: check the options and join the group, load the
+/// data, build the model (fresh, from a checkpoint or from a model file; every rank from rank
+/// 0's), start the log, run the optimiser steps, then validate, fit the temperature and write the
+/// model files. The stages share the run's state here.
+class TrainRun {
+ public:
+  TrainRun(const TrainConfig& config, const TrainRunOptions& options) : config_(config), options_(options) {}
 
-  const ExampleFactory factory(data, config);
-  TrainSummary summary;
-  summary.rank = group ? group->rank() : 0;
-  summary.world_size = group ? group->size() : 1;
-  summary.steps_per_epoch = factory.steps_per_epoch();
-  summary.total_steps = config.schedule.steps > 0 ? config.schedule.steps : config.schedule.epochs * summary.steps_per_epoch;
-  summary.start_step = state.step;
-  summary.train_frames = static_cast<int>(data.train.size());
-  summary.val_frames = static_cast<int>(val.size());
-  std::optional<JsonlLog> log;  // rank 0 alone writes the output folder
-  if (root) {
-    WriteFileAtomic((fs::path(config.out_dir) / "config.yaml").string(), state.config_yaml);
-    log.emplace((fs::path(config.out_dir) / "train_log.jsonl").string());
-    log->Write({{"type", "start"},
-                {"step", state.step},
-                {"resumed_from", resume_path},
-                {"init_from", options.init_from},
-                {"world_size", summary.world_size},
-                {"train_frames", data.train.size()},
-                {"val_frames", val.size()},
-                {"skipped_near_border", data.skipped_near_border},
-                {"steps_per_epoch", summary.steps_per_epoch},
-                {"total_steps", summary.total_steps},
-                {"parameters", net->parameter_count()},
-                {"mean", net->spec().mean},
-                {"stdev", net->spec().stdev},
-                {"config", state.config}});
+  TrainSummary Run() {
+    CheckOptionsAndJoinGroup();
+    LoadData();
+    BuildModel();
+    StartLog();
+    RunSteps();
+    return Finish();
   }
 
-  auto save_checkpoint = [&] {
-    const std::string path = (fs::path(config.out_dir) / CheckpointName(state.step)).string();
+ private:
+  void CheckOptionsAndJoinGroup() {
+    ValidateTrainConfig(config_);
+    if (config_.out_dir.empty()) Fail("train: no output folder (`out_dir`)");
+    if (config_.validation.search == "cascade")
+      Fail("train: `validation.search` cascade needs a proposal model: it is for evaluating a model "
+           "(`proposal_model`); train with exhaustive or two-stage");
+    // The group first, so that a misconfigured one fails before minutes of data loading.
+    if (options_.dist.distributed()) group_ = std::make_unique<ProcessGroup>(options_.dist);
+    root_ = !group_ || group_->root();
+    if (group_ && config_.optim.batch_frames < group_->size())
+      Fail("train: `optim.batch_frames` is ", config_.optim.batch_frames, " but the group has ", group_->size(),
+           " ranks: each rank needs at least one frame per step");
+    if (root_) CheckOutputFolder(config_.out_dir);
+    torch::set_num_threads(config_.schedule.threads);
+    std::string device_name = config_.schedule.device;
+    if (group_ && device_name == "cuda") device_name += ":" + std::to_string(options_.dist.local_rank);
+    device_ = torch::Device(device_name);
+    torch::manual_seed(config_.schedule.seed);
+  }
+
+  /// The frames, the validation frames, and the checkpoint to resume from (rank 0).
+  void LoadData() {
+    // A window that may reach past the border (candidates.mask_off_map) needs only the frame's tile on the map.
+    data_ = LoadTrainingData(config_, config_.candidates.mask_off_map ? 0 : config_.candidates.dense_radius_px);
+    val_ = data_.val;
+    if (config_.validation.frames > 0 && val_.size() > static_cast<std::size_t>(config_.validation.frames))
+      val_.resize(static_cast<std::size_t>(config_.validation.frames));
+    if (group_) CheckSameRun(*group_, config_, data_);
+    if (root_ && options_.resume) {
+      resume_path_ = LatestCheckpoint(config_.out_dir);
+      if (resume_path_.empty()) Fail("train: `resume`: no checkpoint (ckpt_*.ckpt) in ", config_.out_dir);
+      loaded_ = LoadCheckpoint(resume_path_);
+    }
+    state_.config = TrainConfigToJson(config_);
+    state_.config_yaml = TrainConfigToYaml(config_);
+  }
+
+  void Build(const model::ModelSpec& spec) {
+    net_ = model::CreateEnergyNet(spec, device_);
+    net_->set_precision(config_.optim.bf16 ? model::Precision::kBFloat16 : model::Precision::kFloat32);
+    optimizer_ = std::make_unique<torch::optim::Adam>(
+        net_->parameters(), torch::optim::AdamOptions(config_.optim.lr).weight_decay(config_.optim.weight_decay));
+  }
+
+  void Restore(const LoadedCheckpoint& from, const std::string& source) {
+    RestoreCheckpoint(from, *net_, *optimizer_, source);
+    state_.step = from.state.step;
+    state_.elapsed_s = from.state.elapsed_s;
+    state_.best_val = from.state.best_val;
+    state_.has_best = from.state.has_best;
+    state_.extra = from.state.extra;
+  }
+
+  /// The network and optimiser: from the checkpoint, from a model file's weights (the config's BEV
+  /// threshold), or fresh with the training data's normalisation; every rank from rank 0's state.
+  /// Then the weight average (rank 0 alone: it validates and writes), continued from the checkpoint.
+  void BuildModel() {
+    if (root_) {
+      const model::ModelSpec configured = SpecFromConfig(config_);
+      std::shared_ptr<model::EnergyNet> init;
+      if (!loaded_ && !options_.init_from.empty()) init = LoadInitModel(options_.init_from, configured, device_);
+      model::ModelSpec spec = loaded_ ? loaded_->spec : init ? init->spec() : configured;
+      if (init) {  // the configured BEV threshold, on the model file's weights and normalisation
+        spec.height_reference = configured.height_reference;
+        spec.min_height_m = configured.min_height_m;
+      }
+      if (!loaded_ && !init) {
+        const Normalization norm = ComputeNormalization(data_, config_, config_.model.norm_frames);
+        spec.mean = norm.mean;
+        spec.stdev = norm.stdev;
+      }
+      Build(spec);
+      if (loaded_) Restore(*loaded_, resume_path_);
+      if (init) {
+        CopyWeights(*init, *net_, "train: `init_from` " + options_.init_from);
+        const nlohmann::json& info = init->spec().info;
+        state_.extra["init_from"] = {{"file", options_.init_from},
+                                     {"trained_steps", info.value("trained_steps", std::int64_t{0})},
+                                     {"train_seconds", info.value("train_seconds", 0.0)},
+                                     {"height_reference", init->spec().height_reference},
+                                     {"min_height_m", init->spec().min_height_m}};
+      }
+    }
+    if (group_) {
+      // Every rank starts from rank 0's state: spec (normalisation), weights, optimiser, step.
+      const std::string payload =
+          group_->ShareFromRoot("start", root_ ? CheckpointPayload(*net_, *optimizer_, state_) : std::string());
+      if (!root_) {
+        const LoadedCheckpoint start = ParseCheckpointPayload(payload, "rank 0's start state");
+        Build(start.spec);
+        Restore(start, "rank 0's start state");
+      }
+      std::vector<torch::Tensor> tensors = WeightTensors(*net_);
+      group_->Broadcast(tensors);
+    }
+    net_->train(true);
+    if (root_ && config_.optim.ema_decay > 0) {
+      average_.emplace(*net_, config_.optim.ema_decay);
+      if (loaded_ && !loaded_->average_bytes.empty())
+        average_->Restore(loaded_->average_bytes, loaded_->average_updates, resume_path_);
+    }
+  }
+
+  WeightAverage* Average() { return average_ ? &*average_ : nullptr; }
+  /// What validation scores and the model files hold: the average when there is one.
+  model::EnergyNet& Shipped() { return average_ ? average_->net() : *net_; }
+
+  /// The example factory, the run's size, and (rank 0) the output folder's config and log.
+  void StartLog() {
+    factory_ = std::make_unique<ExampleFactory>(data_, config_);
+    summary_.rank = group_ ? group_->rank() : 0;
+    summary_.world_size = group_ ? group_->size() : 1;
+    summary_.steps_per_epoch = factory_->steps_per_epoch();
+    summary_.total_steps =
+        config_.schedule.steps > 0 ? config_.schedule.steps : config_.schedule.epochs * summary_.steps_per_epoch;
+    summary_.start_step = state_.step;
+    summary_.train_frames = static_cast<int>(data_.train.size());
+    summary_.val_frames = static_cast<int>(val_.size());
+    if (!root_) return;  // rank 0 alone writes the output folder
+    WriteFileAtomic((fs::path(config_.out_dir) / "config.yaml").string(), state_.config_yaml);
+    log_.emplace((fs::path(config_.out_dir) / "train_log.jsonl").string());
+    log_->Write({{"type", "start"},
+                 {"step", state_.step},
+                 {"resumed_from", resume_path_},
+                 {"init_from", options_.init_from},
+                 {"world_size", summary_.world_size},
+                 {"train_frames", data_.train.size()},
+                 {"val_frames", val_.size()},
+                 {"skipped_near_border", data_.skipped_near_border},
+                 {"steps_per_epoch", summary_.steps_per_epoch},
+                 {"total_steps", summary_.total_steps},
+                 {"parameters", net_->parameter_count()},
+                 {"mean", net_->spec().mean},
+                 {"stdev", net_->spec().stdev},
+                 {"config", state_.config}});
+  }
+
+  void SaveStepCheckpoint() {
+    const std::string path = (fs::path(config_.out_dir) / CheckpointName(state_.step)).string();
     try {
-      SaveCheckpoint(path, *net, *optimizer, state, average_ptr);  // atomic: a failed write leaves the last one whole
+      SaveCheckpoint(path, *net_, *optimizer_, state_, Average());  // atomic: a failed write leaves the last one whole
     } catch (const Error& e) {
-      const std::string last = LatestCheckpoint(config.out_dir);
-      Fail("train: could not write the checkpoint of step ", state.step, " (", e.what(), "; disk full?); the last good "
+      const std::string last = LatestCheckpoint(config_.out_dir);
+      Fail("train: could not write the checkpoint of step ", state_.step, " (", e.what(), "; disk full?); the last good "
            "checkpoint is ", last.empty() ? std::string("none") : last, ": free space and continue with `resume`");
     }
-    auto all = Checkpoints(config.out_dir);
-    for (std::size_t i = 0; i + static_cast<std::size_t>(config.schedule.keep_checkpoints) < all.size(); ++i)
+    auto all = Checkpoints(config_.out_dir);
+    for (std::size_t i = 0; i + static_cast<std::size_t>(config_.schedule.keep_checkpoints) < all.size(); ++i)
       fs::remove(all[i]);
-  };
-  auto validate = [&](bool with_truth_scores) {
-    ValidationReport report = Validate(shipped, data, val, config, with_truth_scores, options.progress);
+  }
+
+  /// Rank 0: validates the shipped weights, logs the report, keeps the best model.
+  ValidationReport ValidateNow(bool with_truth_scores) {
+    ValidationReport report = Validate(Shipped(), data_, val_, config_, with_truth_scores, options_.progress);
     nlohmann::json line = ReportJson(report);
     line["type"] = "val";
-    line["step"] = state.step;
-    line["epoch"] = static_cast<double>(state.step) / static_cast<double>(summary.steps_per_epoch);
-    line["elapsed_s"] = state.elapsed_s;
-    log->Write(line);
-    state.extra["history"].push_back(line);
-    if (report.frames > 0 && (!state.has_best || report.mean_error_px < state.best_val)) {
-      state.best_val = report.mean_error_px;
-      state.has_best = true;
-      SaveCheckpoint((fs::path(config.out_dir) / "best.ckpt").string(), *net, *optimizer, state, average_ptr);
-      model::SaveModelFile((fs::path(config.out_dir) / "best.ecml").string(), shipped);
+    line["step"] = state_.step;
+    line["epoch"] = static_cast<double>(state_.step) / static_cast<double>(summary_.steps_per_epoch);
+    line["elapsed_s"] = state_.elapsed_s;
+    log_->Write(line);
+    state_.extra["history"].push_back(line);
+    if (report.frames > 0 && (!state_.has_best || report.mean_error_px < state_.best_val)) {
+      state_.best_val = report.mean_error_px;
+      state_.has_best = true;
+      SaveCheckpoint((fs::path(config_.out_dir) / "best.ckpt").string(), *net_, *optimizer_, state_, Average());
+      model::SaveModelFile((fs::path(config_.out_dir) / "best.ecml").string(), Shipped());
     }
     return report;
-  };
+  }
 
-  const LossOptions loss_options{config.optim.loss, config.optim.score_chunk, config.optim.bf16};
-  const bool candidate_softmax = config.optim.loss != "bce" && config.optim.loss != kGeneratorL1;
-  std::vector<torch::Tensor> shift_invariant = net->ShiftInvariantParameters(candidate_softmax);
-  const auto session_start = std::chrono::steady_clock::now();
-  double train_seconds = 0;
-  std::int64_t pairs = 0;
-  {
-    const int shard = summary.rank, shards = summary.world_size;
+  /// Hard negatives (candidates.mined): rank 0 mines, every rank draws from its pools.
+  void Mine(MinedNegatives& mined) {
+    if (root_) {
+      mined = MineHardNegatives(*net_, data_, config_, state_.step, options_.progress);
+      state_.extra["mined"] = mined.ToJson();
+      if (log_) log_->Write({{"type", "mined"}, {"step", state_.step}, {"frames", data_.train.size()},
+                             {"per_frame", config_.candidates.mine_pool}});
+    }
+    if (group_) {
+      // Every rank draws from rank 0's negatives, as one process would.
+      const std::string shared = group_->ShareFromRoot("mined/" + std::to_string(state_.step),
+                                                       root_ ? state_.extra["mined"].dump() : std::string());
+      if (!root_) mined = MinedNegatives::FromJson(nlohmann::json::parse(shared), data_.train.size(), "rank 0's mining");
+    }
+  }
+
+  /// Stops the run before the optimiser step of `frames`: the weights and the last checkpoint stay good.
+  [[noreturn]] void Stop(const std::string& frames, const std::string& why) {
+    const std::string last = root_ ? LatestCheckpoint(config_.out_dir) : std::string("on rank 0");
+    Fail("train: step ", state_.step + 1, " (frames ", frames, "): ", why, "; stopped, the last good checkpoint is ",
+         last.empty() ? std::string("none (no step was saved)") : last);
+  }
+
+  /// The gradients of one step's examples (zeroed first), accumulated as each one's share of the
+  /// group's mean; returns this rank's loss and adds its pairs. Stops on an error or a non-finite loss.
+  double Gradients(const Batch& batch, const LossOptions& loss_options, const std::string& frames, double* pairs) {
+    optimizer_->zero_grad();
+    double loss = 0;
+    // Each example's share of the step's mean, whichever rank makes it.
+    const double scale = 1.0 / static_cast<double>(batch.global_examples);
+    try {
+      for (const Example& ex : batch.examples) {
+        // The model's own randomness (dropout, stochastic depth) per example too, so that a
+        // group draws what one process draws.
+        torch::manual_seed(MixSeed(MixSeed(config_.schedule.seed, 4, static_cast<std::uint64_t>(state_.step)), 5,
+                                   static_cast<std::uint64_t>(ex.index)));
+        const ExampleLoss l = AccumulateExampleGradient(*net_, ex, loss_options, scale);
+        loss += l.loss * scale;
+        *pairs += l.pairs;
+      }
+      if (options_.loss_hook) options_.loss_hook(state_.step, loss);
+      if (!group_ && !std::isfinite(loss)) Fail("the loss is not finite (", loss, "); lower `optim.lr`?");
+    } catch (const Error& e) {
+      Stop(frames, e.what());
+    }
+    return loss;
+  }
+
+  /// The step just taken: a log line every log_every steps; returns the progress bar's status.
+  std::string LogStep(double loss, double step_pairs, double seconds, double lr) {
+    const double rate = static_cast<double>(pairs_) / std::max(1e-9, train_seconds_);
+    if (log_ && state_.step % config_.schedule.log_every == 0)
+      log_->Write({{"type", "step"},
+                   {"step", state_.step},
+                   {"epoch", static_cast<double>(state_.step) / static_cast<double>(summary_.steps_per_epoch)},
+                   {"loss", loss},
+                   {"pairs", static_cast<std::int64_t>(step_pairs)},
+                   {"step_s", seconds},
+                   {"pairs_per_s", rate},
+                   {"lr", lr},
+                   {"elapsed_s", state_.elapsed_s}});
+    std::ostringstream status;
+    status << std::fixed << std::setprecision(4) << "loss " << loss << std::setprecision(1) << " | " << rate
+           << " pairs/s | epoch " << (state_.step - 1) / summary_.steps_per_epoch + 1;
+    return status.str();
+  }
+
+  /// The optimiser steps, until the run's last step or the time limit.
+  void RunSteps() {
+    const LossOptions loss_options{config_.optim.loss, config_.optim.score_chunk, config_.optim.bf16};
+    const bool candidate_softmax = config_.optim.loss != "bce" && config_.optim.loss != kGeneratorL1;
+    std::vector<torch::Tensor> shift_invariant = net_->ShiftInvariantParameters(candidate_softmax);
+    const auto session_start = std::chrono::steady_clock::now();
+    const int shard = summary_.rank, shards = summary_.world_size;
     // Hard negatives (candidates.mined): mined at the start of every mine_every-step period
     // (and at the start of a run that has none), kept in the checkpoints. The loader makes the
     // batches of one period at a time, so that each uses the period's negatives.
-    const int mine_every = config.candidates.mine_every;
-    const bool mining = config.candidates.mined > 0;
+    const int mine_every = config_.candidates.mine_every;
+    const bool mining = config_.candidates.mined > 0;
     MinedNegatives mined;
-    if (mining && state.extra.contains("mined")) {
+    if (mining && state_.extra.contains("mined")) {
       try {
-        mined = MinedNegatives::FromJson(state.extra["mined"], data.train.size(), resume_path);
+        mined = MinedNegatives::FromJson(state_.extra["mined"], data_.train.size(), resume_path_);
       } catch (const Error& e) {
-        if (root) log::Warn(e.what(), "; mining again");
+        if (root_) log::Warn(e.what(), "; mining again");
       }
     }
-    auto mine = [&] {
-      if (root) {
-        mined = MineHardNegatives(*net, data, config, state.step, options.progress);
-        state.extra["mined"] = mined.ToJson();
-        if (log) log->Write({{"type", "mined"}, {"step", state.step}, {"frames", data.train.size()},
-                             {"per_frame", config.candidates.mine_pool}});
-      }
-      if (group) {
-        // Every rank draws from rank 0's negatives, as one process would.
-        const std::string shared = group->ShareFromRoot("mined/" + std::to_string(state.step),
-                                                        root ? state.extra["mined"].dump() : std::string());
-        if (!root) mined = MinedNegatives::FromJson(nlohmann::json::parse(shared), data.train.size(), "rank 0's mining");
-      }
-    };
     std::unique_ptr<BatchLoader> loader;
     std::int64_t loader_end = 0;
-    ProgressBar bar("train", static_cast<std::size_t>(summary.total_steps - state.step), "steps", options.progress && root);
-    while (state.step < summary.total_steps) {
-      if (!loader || state.step >= loader_end) {
+    ProgressBar bar("train", static_cast<std::size_t>(summary_.total_steps - state_.step), "steps",
+                    options_.progress && root_);
+    while (state_.step < summary_.total_steps) {
+      if (!loader || state_.step >= loader_end) {
         loader.reset();  // its thread has stopped: the negatives may change
-        if (mining && mined.step != state.step && (mined.empty() || state.step % mine_every == 0)) mine();
-        loader_end = mining ? std::min(summary.total_steps, (state.step / mine_every + 1) * mine_every)
-                            : summary.total_steps;
+        if (mining && mined.step != state_.step && (mined.empty() || state_.step % mine_every == 0)) Mine(mined);
+        loader_end = mining ? std::min(summary_.total_steps, (state_.step / mine_every + 1) * mine_every)
+                            : summary_.total_steps;
         loader = std::make_unique<BatchLoader>(
-            [&](std::int64_t s) { return factory.MakeBatch(s, shard, shards, mining ? &mined : nullptr); }, state.step,
-            loader_end);
+            [&](std::int64_t s) { return factory_->MakeBatch(s, shard, shards, mining ? &mined : nullptr); },
+            state_.step, loader_end);
       }
       const Batch batch = loader->Next();
-      ECML_CHECK(batch.step == state.step, "batch ", batch.step, " for step ", state.step);
+      ECML_CHECK(batch.step == state_.step, "batch ", batch.step, " for step ", state_.step);
       const auto step_start = std::chrono::steady_clock::now();
-      optimizer->zero_grad();
-      double loss = 0;
-      double step_pairs = 0;
-      // Each example's share of the step's mean, whichever rank makes it.
-      const double scale = 1.0 / static_cast<double>(batch.global_examples);
       std::string frames;
       for (const Example& ex : batch.examples) frames += (frames.empty() ? "" : ", ") + ex.scan_path;
-      auto stop = [&](const std::string& why) {
-        // Stop before the optimiser step: the weights and the last checkpoint stay good.
-        const std::string last = root ? LatestCheckpoint(config.out_dir) : std::string("on rank 0");
-        Fail("train: step ", state.step + 1, " (frames ", frames, "): ", why, "; stopped, the last good checkpoint is ",
-             last.empty() ? std::string("none (no step was saved)") : last);
-      };
-      try {
-        for (const Example& ex : batch.examples) {
-          // The model's own randomness (dropout, stochastic depth) per example too, so that a
-          // group draws what one process draws.
-          torch::manual_seed(MixSeed(MixSeed(config.schedule.seed, 4, static_cast<std::uint64_t>(state.step)), 5,
-                                     static_cast<std::uint64_t>(ex.index)));
-          const ExampleLoss l = AccumulateExampleGradient(*net, ex, loss_options, scale);
-          loss += l.loss * scale;
-          step_pairs += l.pairs;
-        }
-        if (options.loss_hook) options.loss_hook(state.step, loss);
-        if (!group && !std::isfinite(loss)) Fail("the loss is not finite (", loss, "); lower `optim.lr`?");
-      } catch (const Error& e) {
-        stop(e.what());
-      }
+      double step_pairs = 0;
+      double loss = Gradients(batch, loss_options, frames, &step_pairs);
       for (torch::Tensor& p : shift_invariant)
         if (p.grad().defined()) p.mutable_grad().zero_();
-      bool out_of_time = config.schedule.time_limit_min > 0 &&
-                         Seconds(session_start) > 60.0 * config.schedule.time_limit_min;
-      if (group) {
+      bool out_of_time = config_.schedule.time_limit_min > 0 &&
+                         Seconds(session_start) > 60.0 * config_.schedule.time_limit_min;
+      if (group_) {
         // The group's gradient, loss and pairs, and one decision to stop, shared by every rank.
-        AllReduceGradients(*group, *net);
+        AllReduceGradients(*group_, *net_);
         torch::Tensor totals = torch::tensor({loss, step_pairs, out_of_time ? 1.0 : 0.0,
                                               std::isfinite(loss) ? 0.0 : 1.0}, torch::kFloat64);
-        group->AllReduceSum({totals});
+        group_->AllReduceSum({totals});
         loss = totals[0].item<double>();
         step_pairs = totals[1].item<double>();
         out_of_time = totals[2].item<double>() > 0;
         if (totals[3].item<double>() > 0 || !std::isfinite(loss))
-          stop("the loss of the group is not finite (" + std::to_string(loss) + "); lower `optim.lr`?");
+          Stop(frames, "the loss of the group is not finite (" + std::to_string(loss) + "); lower `optim.lr`?");
       }
-      const double lr = LearningRate(config.optim, state.step, summary.total_steps);
-      SetLearningRate(*optimizer, lr);
-      optimizer->step();
-      if (average) average->Update(*net);
+      const double lr = LearningRate(config_.optim, state_.step, summary_.total_steps);
+      SetLearningRate(*optimizer_, lr);
+      optimizer_->step();
+      if (average_) average_->Update(*net_);
       const double dt = Seconds(step_start);
-      train_seconds += dt;
-      pairs += static_cast<std::int64_t>(step_pairs);
-      state.elapsed_s += dt;
-      ++state.step;
-      const double rate = static_cast<double>(pairs) / std::max(1e-9, train_seconds);
-      if (log && state.step % config.schedule.log_every == 0)
-        log->Write({{"type", "step"},
-                    {"step", state.step},
-                    {"epoch", static_cast<double>(state.step) / static_cast<double>(summary.steps_per_epoch)},
-                    {"loss", loss},
-                    {"pairs", static_cast<std::int64_t>(step_pairs)},
-                    {"step_s", dt},
-                    {"pairs_per_s", rate},
-                    {"lr", lr},
-                    {"elapsed_s", state.elapsed_s}});
-      std::ostringstream status;
-      status << std::fixed << std::setprecision(4) << "loss " << loss << std::setprecision(1) << " | " << rate
-             << " pairs/s | epoch " << (state.step - 1) / summary.steps_per_epoch + 1;
-      bar.Advance(1, status.str());
-      const bool epoch_end = state.step % summary.steps_per_epoch == 0;
-      const bool val_due = config.schedule.val_every > 0 ? state.step % config.schedule.val_every == 0 : epoch_end;
-      if (val_due && !val.empty() && state.step < summary.total_steps) {
-        if (root) validate(false);
-        if (group) group->WaitForRoot("validated/" + std::to_string(state.step));
+      train_seconds_ += dt;
+      pairs_ += static_cast<std::int64_t>(step_pairs);
+      state_.elapsed_s += dt;
+      ++state_.step;
+      bar.Advance(1, LogStep(loss, step_pairs, dt, lr));
+      const bool epoch_end = state_.step % summary_.steps_per_epoch == 0;
+      const bool val_due = config_.schedule.val_every > 0 ? state_.step % config_.schedule.val_every == 0 : epoch_end;
+      if (val_due && !val_.empty() && state_.step < summary_.total_steps) {
+        if (root_) ValidateNow(false);
+        if (group_) group_->WaitForRoot("validated/" + std::to_string(state_.step));
       }
-      if (root && (epoch_end || out_of_time || state.step % config.schedule.checkpoint_every == 0 ||
-                   state.step == summary.total_steps))
-        save_checkpoint();
+      if (root_ && (epoch_end || out_of_time || state_.step % config_.schedule.checkpoint_every == 0 ||
+                    state_.step == summary_.total_steps))
+        SaveStepCheckpoint();
       if (out_of_time) {
-        summary.stopped_by_time_limit = true;
+        summary_.stopped_by_time_limit = true;
         break;
       }
     }
     bar.Finish();
   }
-  summary.steps_done = state.step - summary.start_step;
-  summary.seconds = train_seconds;
-  summary.pairs_per_second = static_cast<double>(pairs) / std::max(1e-9, train_seconds);
-  summary.seconds_per_epoch = summary.steps_done > 0 ? train_seconds / static_cast<double>(summary.steps_done) *
-                                                           static_cast<double>(summary.steps_per_epoch)
-                                                     : 0.0;
-  if (options.on_finish) options.on_finish(*net);
-  if (!root) return summary;  // rank 0 validates and writes the model
 
-  // Final validation, the posterior temperature (maximum likelihood on held-out frames), model file.
-  if (options.final_validation && !val.empty()) {
-    summary.final_validation = validate(true);
-    summary.temperature = FitTemperatureMl(summary.final_validation.outcomes);
-    log->Write({{"type", "temperature"}, {"step", state.step}, {"temperature", summary.temperature}});
+  /// The run's figures; on rank 0 the final validation, the posterior temperature (maximum
+  /// likelihood on held-out frames), the model files and the last checkpoint.
+  TrainSummary Finish() {
+    summary_.steps_done = state_.step - summary_.start_step;
+    summary_.seconds = train_seconds_;
+    summary_.pairs_per_second = static_cast<double>(pairs_) / std::max(1e-9, train_seconds_);
+    summary_.seconds_per_epoch = summary_.steps_done > 0 ? train_seconds_ / static_cast<double>(summary_.steps_done) *
+                                                               static_cast<double>(summary_.steps_per_epoch)
+                                                         : 0.0;
+    if (options_.on_finish) options_.on_finish(*net_);
+    if (!root_) return summary_;  // rank 0 validates and writes the model
+    if (options_.final_validation && !val_.empty()) {
+      summary_.final_validation = ValidateNow(true);
+      summary_.temperature = FitTemperatureMl(summary_.final_validation.outcomes);
+      log_->Write({{"type", "temperature"}, {"step", state_.step}, {"temperature", summary_.temperature}});
+    }
+    model::ModelSpec trained = net_->spec();
+    trained.temperature = summary_.temperature;
+    trained.info = {{"trained_steps", state_.step},
+                    {"train_frames", data_.train.size()},
+                    {"train_seconds", state_.elapsed_s},
+                    {"command", options_.command_line},
+                    {"config", state_.config},
+                    {"validation", ReportJson(summary_.final_validation)}};
+    if (state_.extra.contains("init_from")) trained.info["init_from"] = state_.extra["init_from"];
+    summary_.model_path = (fs::path(config_.out_dir) / "model.ecml").string();
+    if (average_) {
+      // model.ecml holds the average (validated, temperature fitted on it); model-raw.ecml the last
+      // weights with the same spec, to compare the two on held-out places.
+      model::ModelSpec raw = trained;
+      raw.info["weights"] = "last";
+      net_->set_spec(raw, "the trained model's last weights");
+      model::SaveModelFile((fs::path(config_.out_dir) / "model-raw.ecml").string(), *net_);
+      trained.info["weights"] = "average";
+      trained.info["weight_average"] = {{"decay", average_->decay()}, {"updates", average_->updates()}};
+      average_->net().set_spec(trained, "the trained model");
+    } else {
+      net_->set_spec(trained, "the trained model");
+    }
+    model::SaveModelFile(summary_.model_path, Shipped());
+    SaveStepCheckpoint();
+    log_->Write({{"type", "end"},
+                 {"step", state_.step},
+                 {"session_train_s", summary_.seconds},
+                 {"pairs_per_s", summary_.pairs_per_second},
+                 {"seconds_per_epoch", summary_.seconds_per_epoch},
+                 {"stopped_by_time_limit", summary_.stopped_by_time_limit},
+                 {"model", summary_.model_path}});
+    return summary_;
   }
-  model::ModelSpec trained = net->spec();
-  trained.temperature = summary.temperature;
-  trained.info = {{"trained_steps", state.step},
-                              {"train_frames", data.train.size()},
-                              {"train_seconds", state.elapsed_s},
-                              {"command", options.command_line},
-                              {"config", state.config},
-                              {"validation", ReportJson(summary.final_validation)}};
-  if (state.extra.contains("init_from")) trained.info["init_from"] = state.extra["init_from"];
-  summary.model_path = (fs::path(config.out_dir) / "model.ecml").string();
-  if (average) {
-    // model.ecml holds the average (validated, temperature fitted on it); model-raw.ecml the last
-    // weights with the same spec, to compare the two on held-out places.
-    model::ModelSpec raw = trained;
-    raw.info["weights"] = "last";
-    net->set_spec(raw, "the trained model's last weights");
-    model::SaveModelFile((fs::path(config.out_dir) / "model-raw.ecml").string(), *net);
-    trained.info["weights"] = "average";
-    trained.info["weight_average"] = {{"decay", average->decay()}, {"updates", average->updates()}};
-    average->net().set_spec(trained, "the trained model");
-  } else {
-    net->set_spec(trained, "the trained model");
-  }
-  model::SaveModelFile(summary.model_path, shipped);
-  save_checkpoint();
-  log->Write({{"type", "end"},
-             {"step", state.step},
-             {"session_train_s", summary.seconds},
-             {"pairs_per_s", summary.pairs_per_second},
-             {"seconds_per_epoch", summary.seconds_per_epoch},
-             {"stopped_by_time_limit", summary.stopped_by_time_limit},
-             {"model", summary.model_path}});
-  return summary;
+
+  const TrainConfig& config_;
+  const TrainRunOptions& options_;
+  std::unique_ptr<ProcessGroup> group_;
+  bool root_ = true;
+  torch::Device device_{torch::kCPU};
+  TrainingData data_;
+  std::vector<TrainFrame> val_;
+  std::optional<LoadedCheckpoint> loaded_;
+  std::string resume_path_;
+  CheckpointState state_;
+  std::shared_ptr<model::EnergyNet> net_;
+  std::unique_ptr<torch::optim::Adam> optimizer_;
+  std::optional<WeightAverage> average_;
+  std::unique_ptr<ExampleFactory> factory_;
+  TrainSummary summary_;
+  std::optional<JsonlLog> log_;
+  double train_seconds_ = 0;
+  std::int64_t pairs_ = 0;
+};
+
+}  // namespace
+
+TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options) {
+  return TrainRun(config, options).Run();
 }
 
 }  // namespace ecml::train
