@@ -2,15 +2,21 @@
 /// and resumed ends with the weights of an uninterrupted run, bit for bit on one thread, and never
 /// leaves a half-written checkpoint; a non-finite loss stops with the step and the frames named,
 /// before the optimiser step, keeping the last good checkpoint; an unusable output folder is
-/// reported at start-up.
+/// reported at start-up; a real disk that fills mid-run (a small tmpfs, as root) stops the run
+/// naming the last good checkpoint, which resumes once there is space.
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 #include <signal.h>
+#include <sys/mount.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <sstream>
 #include <thread>
 
 #include "ecml/core/error.h"
@@ -129,6 +135,75 @@ TEST_F(TrainFaults, ANonFiniteLossStopsBeforeTheStepNamingItAndKeepsTheLastCheck
   const TrainSummary s = Train(c, o);
   EXPECT_EQ(s.start_step, 4);
   EXPECT_EQ(s.start_step + s.steps_done, 12);
+}
+
+/// A tmpfs of `megabytes` mounted on `dir` while it lives (root only: ok() is false otherwise).
+class SmallDisk {
+ public:
+  SmallDisk(const std::string& dir, int megabytes) : dir_(dir) {
+    fs::create_directories(dir);
+    const std::string size = "size=" + std::to_string(megabytes) + "m";
+    mounted_ = geteuid() == 0 && mount("tmpfs", dir.c_str(), "tmpfs", 0, size.c_str()) == 0;
+  }
+  ~SmallDisk() {
+    if (mounted_) umount2(dir_.c_str(), MNT_DETACH);
+  }
+  bool ok() const { return mounted_; }
+
+ private:
+  std::string dir_;
+  bool mounted_ = false;
+};
+
+/// Writes `path` until the disk refuses another byte.
+void FillDisk(const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  ASSERT_NE(f, nullptr) << path;
+  std::setvbuf(f, nullptr, _IONBF, 0);
+  const std::vector<char> block(1 << 20, 'x');
+  for (std::size_t chunk : {std::size_t{1} << 20, std::size_t{4096}, std::size_t{1}})
+    while (std::fwrite(block.data(), 1, chunk, f) == chunk) {
+    }
+  std::fclose(f);
+}
+
+TEST_F(TrainFaults, ADiskThatFillsMidRunStopsNamingTheLastGoodCheckpointWhichResumes) {
+  const std::string mount_point = dir_->file("small-disk");
+  SmallDisk disk(mount_point, 96);  // the trainer wants 64 MB free at start-up
+  if (!disk.ok()) GTEST_SKIP() << "cannot mount a tmpfs on " << mount_point << " (needs root): no real full disk";
+  TrainConfig c = Config(mount_point + "/out", 12);
+  TrainRunOptions o;
+  o.progress = false;
+  o.final_validation = false;
+  const std::string filler = mount_point + "/filler";
+  o.loss_hook = [&](std::int64_t step, double&) {
+    if (step == 5) FillDisk(filler);  // after the checkpoint of step 4
+  };
+  try {
+    Train(c, o);
+    FAIL() << "no error on a full disk";
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("disk full"), std::string::npos) << what;
+    EXPECT_NE(what.find("the last good checkpoint is " + c.out_dir + "/ckpt_00000004.ckpt"), std::string::npos)
+        << what;
+  }
+  // Every checkpoint left on the full disk is whole; the last one is step 4's.
+  for (const auto& e : fs::directory_iterator(c.out_dir))
+    if (e.path().extension() == ".ckpt") EXPECT_NO_THROW(LoadCheckpoint(e.path().string())) << e.path();
+  EXPECT_EQ(CheckpointStep(LatestCheckpoint(c.out_dir)), 4);
+  // Space again: the run resumes from it and finishes, and every line of its log is whole JSON.
+  fs::remove(filler);
+  o.loss_hook = nullptr;
+  o.resume = true;
+  const TrainSummary s = Train(c, o);
+  EXPECT_EQ(s.start_step, 4);
+  EXPECT_EQ(s.start_step + s.steps_done, 12);
+  std::istringstream log(ReadFile(c.out_dir + "/train_log.jsonl"));
+  int lines = 0;
+  for (std::string line; std::getline(log, line); ++lines)
+    if (!line.empty()) EXPECT_NO_THROW((void)nlohmann::json::parse(line)) << "line " << lines << ": " << line;
+  EXPECT_GT(lines, 8);
 }
 
 TEST_F(TrainFaults, AnUnusableOutputFolderIsReportedAtStartUp) {

@@ -43,18 +43,30 @@ std::vector<fs::path> Checkpoints(const std::string& dir) {
   return out;
 }
 
-/// Appends JSON lines to OUT/train_log.jsonl.
+/// Appends JSON lines to OUT/train_log.jsonl. A line cut short by a full disk before a resume is
+/// ended first, so that every later line is whole.
 class JsonlLog {
  public:
-  explicit JsonlLog(const std::string& path) : out_(path, std::ios::app) {
+  explicit JsonlLog(const std::string& path) : path_(path) {
+    const bool cut = [&] {
+      std::ifstream in(path, std::ios::binary | std::ios::ate);
+      if (!in || in.tellg() <= 0) return false;
+      in.seekg(-1, std::ios::end);
+      return in.get() != '\n';
+    }();
+    out_.open(path, std::ios::app);
     if (!out_) Fail("train log ", path, ": cannot open for writing");
+    if (cut) out_ << "\n";
   }
+  /// Throws ecml::Error when the line cannot be written whole (a full disk).
   void Write(const nlohmann::json& line) {
     out_ << line.dump() << "\n";
     out_.flush();
+    if (!out_) Fail("train log ", path_, ": cannot write (disk full?)");
   }
 
  private:
+  std::string path_;
   std::ofstream out_;
 };
 
@@ -331,7 +343,7 @@ class TrainRun {
     if (!root_) return;  // rank 0 alone writes the output folder
     WriteFileAtomic((fs::path(config_.out_dir) / "config.yaml").string(), state_.config_yaml);
     log_.emplace((fs::path(config_.out_dir) / "train_log.jsonl").string());
-    log_->Write({{"type", "start"},
+    WriteLog({{"type", "start"},
                  {"step", state_.step},
                  {"resumed_from", resume_path_},
                  {"init_from", options_.init_from},
@@ -347,14 +359,28 @@ class TrainRun {
                  {"config", state_.config}});
   }
 
+  /// The last good checkpoint, for messages: its path, or "none".
+  std::string LastGood() const {
+    const std::string last = LatestCheckpoint(config_.out_dir);
+    return last.empty() ? std::string("none") : last;
+  }
+
+  /// One line of the log (rank 0); a full disk stops the run naming the last good checkpoint.
+  void WriteLog(const nlohmann::json& line) {
+    try {
+      log_->Write(line);
+    } catch (const Error& e) {
+      Fail("train: ", e.what(), "; the last good checkpoint is ", LastGood(), ": free space and continue with `resume`");
+    }
+  }
+
   void SaveStepCheckpoint() {
     const std::string path = (fs::path(config_.out_dir) / CheckpointName(state_.step)).string();
     try {
       SaveCheckpoint(path, *net_, *optimizer_, state_, Average());  // atomic: a failed write leaves the last one whole
     } catch (const Error& e) {
-      const std::string last = LatestCheckpoint(config_.out_dir);
-      Fail("train: could not write the checkpoint of step ", state_.step, " (", e.what(), "; disk full?); the last good "
-           "checkpoint is ", last.empty() ? std::string("none") : last, ": free space and continue with `resume`");
+      Fail("train: could not write the checkpoint of step ", state_.step, " (", e.what(), "); the last good "
+           "checkpoint is ", LastGood(), ": free space and continue with `resume`");
     }
     auto all = Checkpoints(config_.out_dir);
     for (std::size_t i = 0; i + static_cast<std::size_t>(config_.schedule.keep_checkpoints) < all.size(); ++i)
@@ -369,7 +395,7 @@ class TrainRun {
     line["step"] = state_.step;
     line["epoch"] = static_cast<double>(state_.step) / static_cast<double>(summary_.steps_per_epoch);
     line["elapsed_s"] = state_.elapsed_s;
-    log_->Write(line);
+    WriteLog(line);
     state_.extra["history"].push_back(line);
     if (report.frames > 0 && (!state_.has_best || report.mean_error_px < state_.best_val)) {
       state_.best_val = report.mean_error_px;
@@ -385,7 +411,7 @@ class TrainRun {
     if (root_) {
       mined = MineHardNegatives(*net_, data_, config_, state_.step, options_.progress);
       state_.extra["mined"] = mined.ToJson();
-      if (log_) log_->Write({{"type", "mined"}, {"step", state_.step}, {"frames", data_.train.size()},
+      if (log_) WriteLog({{"type", "mined"}, {"step", state_.step}, {"frames", data_.train.size()},
                              {"per_frame", config_.candidates.mine_pool}});
     }
     if (group_) {
@@ -432,7 +458,7 @@ class TrainRun {
   std::string LogStep(double loss, double step_pairs, double seconds, double lr) {
     const double rate = static_cast<double>(pairs_) / std::max(1e-9, train_seconds_);
     if (log_ && state_.step % config_.schedule.log_every == 0)
-      log_->Write({{"type", "step"},
+      WriteLog({{"type", "step"},
                    {"step", state_.step},
                    {"epoch", static_cast<double>(state_.step) / static_cast<double>(summary_.steps_per_epoch)},
                    {"loss", loss},
@@ -545,7 +571,7 @@ class TrainRun {
     if (options_.final_validation && !val_.empty()) {
       summary_.final_validation = ValidateNow(true);
       summary_.temperature = FitTemperatureMl(summary_.final_validation.outcomes);
-      log_->Write({{"type", "temperature"}, {"step", state_.step}, {"temperature", summary_.temperature}});
+      WriteLog({{"type", "temperature"}, {"step", state_.step}, {"temperature", summary_.temperature}});
     }
     model::ModelSpec trained = net_->spec();
     trained.temperature = summary_.temperature;
@@ -572,7 +598,7 @@ class TrainRun {
     }
     model::SaveModelFile(summary_.model_path, Shipped());
     SaveStepCheckpoint();
-    log_->Write({{"type", "end"},
+    WriteLog({{"type", "end"},
                  {"step", state_.step},
                  {"session_train_s", summary_.seconds},
                  {"pairs_per_s", summary_.pairs_per_second},
