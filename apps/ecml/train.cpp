@@ -166,10 +166,27 @@ CLI::Option* Flag(CLI::App& cmd, TrainArgs& a, const std::string& name, Group tr
                   T Group::*field, const std::string& help) {
   T& holder = a.flags.*group.*field;
   CLI::Option* o = cmd.add_option(name, holder, help);
-  if constexpr (std::is_same_v<T, bool>)
+  if constexpr (std::is_same_v<T, bool>) {
     o->default_str(holder ? "true" : "false");  // as the flag is written (CLI11 would show 0/1)
-  else
+  } else if constexpr (std::is_enum_v<T>) {
+    // Names only, from the enum's one name table (CLI11 then reads the value's number).
+    std::string names;
+    for (const auto& [value, n] : EnumNames<T>::Table()) names += (names.empty() ? "" : "|") + n;
+    o->transform(CLI::Validator(
+        [](std::string& input) -> std::string {
+          for (const auto& [value, n] : EnumNames<T>::Table())
+            if (n == input) {
+              input = std::to_string(static_cast<int>(value));
+              return {};
+            }
+          return "must be " + NameList<T>() + ", got '" + input + "'";
+        },
+        ""));
+    o->type_name(names);
+    o->default_str(NameOf(holder));
+  } else {
     o->capture_default_str();
+  }
   a.overrides.emplace_back(o, [group, field, &holder](train::TrainConfig& c) { c.*group.*field = holder; });
   return o;
 }

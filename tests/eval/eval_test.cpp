@@ -46,7 +46,7 @@ class EvalTest : public testing::SimulatedDrivesTest {
     // Epochs, not a time budget (a busy machine would cut the run short; see
     // TrainerTest.TinyModelBeatsRandomLocalizationOnHeldOutFrames), with a cosine decay.
     c.schedule.epochs = 5;
-    c.optim.lr_schedule = "cosine";
+    c.optim.lr_schedule = train::LrSchedule::kCosine;
     c.optim.lr_min = 1e-4;
     c.schedule.time_limit_min = 8;  // only a guard against a hang
     c.schedule.val_every = 1000000;

@@ -26,7 +26,7 @@ TEST(TrainConfig, YamlRoundTripKeepsEveryField) {
   c.schedule.steps = 123456789012LL;
   c.schedule.seed = 18446744073709551615ull;
   c.validation.map_px = 96;
-  c.validation.search = "exhaustive";
+  c.validation.search = ValidationSearch::kExhaustive;
   c.validation.test_time_turns = 4;
   c.validation.test_time_mirror = true;
   c.out_dir = "/tmp/out";
@@ -87,6 +87,24 @@ TEST(TrainConfig, UnknownKeyAndBadValueAreNamed) {
     } catch (const Error& e) {
       EXPECT_NE(std::string(e.what()).find("c.yaml"), std::string::npos) << e.what();
     }
+  }
+}
+
+TEST(TrainConfig, EnumsAreReadAndWrittenByTheirOneNameTable) {
+  const TrainConfig c = ParseTrainConfig("optim:\n  lr_schedule: cosine\nvalidation:\n  search: cascade\n", "c.yaml");
+  EXPECT_EQ(c.optim.lr_schedule, LrSchedule::kCosine);
+  EXPECT_EQ(c.validation.search, ValidationSearch::kCascade);
+  EXPECT_EQ(TrainConfigToJson(c)["validation"]["search"], "cascade");
+  EXPECT_NE(TrainConfigToYaml(c).find("lr_schedule: cosine"), std::string::npos);
+  EXPECT_EQ(NameOf(ValidationSearch::kTwoStage), "two-stage");
+  try {
+    ParseTrainConfig("validation:\n  search: everywhere\n", "c.yaml");
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("c.yaml: validation.search: 'everywhere' is not 'two-stage', 'exhaustive' or "
+                                         "'cascade'"),
+              std::string::npos)
+        << e.what();
   }
 }
 

@@ -112,7 +112,7 @@ TEST_F(TrainerTest, TinyModelBeatsRandomLocalizationOnHeldOutFrames) {
   // with the test's own data), 110 constant-lr steps gave up to 11.6 px, 180 steps 1.4-6.0 px,
   // and 4 epochs (192 steps) with a cosine decay to lr/10 2.3-3.6 px against random's 17-18.
   c.schedule.epochs = 4;
-  c.optim.lr_schedule = "cosine";
+  c.optim.lr_schedule = LrSchedule::kCosine;
   c.optim.lr_min = 1e-4;
   c.schedule.time_limit_min = 8;  // only a guard against a hang; the epochs end first
   c.schedule.val_every = 1000000;   // validate once, after training
@@ -202,7 +202,7 @@ TEST_F(TrainerTest, TinyDenseSiameseBeatsRandomLocalizationOnHeldOutFrames) {
   c.candidates.dense_radius_px = 16;
   c.candidates.random = 8;
   c.schedule.epochs = 3;
-  c.validation.search = "exhaustive";
+  c.validation.search = ValidationSearch::kExhaustive;
   const ValidationReport v = TrainTinyAndReport(c);
   EXPECT_LT(v.mean_error_px, 0.5 * v.mean_random_error_px);
   const auto net = model::LoadModelFile((fs::path(c.out_dir) / "model.ecml").string(), torch::kCPU);
@@ -281,7 +281,7 @@ TEST_F(TrainerTest, TinyRslBeatsRandomLocalizationOnHeldOutFrames) {
   c.candidates.dense_radius_px = 8;
   c.candidates.random = 0;
   c.schedule.epochs = 6;
-  c.validation.search = "exhaustive";
+  c.validation.search = ValidationSearch::kExhaustive;
   const ValidationReport v = TrainTinyAndReport(c);
   // The paper's RSL: 22.2 px against random's 43.
   EXPECT_LT(v.mean_error_px, 0.7 * v.mean_random_error_px);
@@ -381,7 +381,7 @@ TEST_F(TrainerTest, WeightAverageIsTheShippedModelAndResumesExactlyWithTheCosine
     TrainConfig c = testing::ResumableTinyCctConfig(dir_->path().string(), dir_->file(name), steps);
     c.schedule.steps = 6;  // the schedule runs over 6 steps; the split run is cut off after `steps`
     c.optim.ema_decay = 0.9;
-    c.optim.lr_schedule = "cosine";
+    c.optim.lr_schedule = LrSchedule::kCosine;
     c.optim.lr_min = c.optim.lr / 10;
     TrainRunOptions o;
     o.resume = resume;

@@ -28,7 +28,7 @@ nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions
   for (std::size_t k = 0; k < n; ++k) frames.push_back(data.train[k * data.train.size() / n]);
   CascadeProposal proposal;
   std::shared_ptr<model::EnergyNet> proposal_net;
-  if (config.validation.search == "cascade") {
+  if (config.validation.search == ValidationSearch::kCascade) {
     if (options.proposal_model_path.empty())
       Fail("`validation.search` cascade needs `proposal_model` (a dense model: `ecml train --model siamese`)");
     proposal_net = model::LoadModelFile(options.proposal_model_path, torch::Device(config_in.schedule.device));
@@ -45,7 +45,7 @@ nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions
   std::vector<std::shared_ptr<model::EnergyNet>> members;
   EnsembleMembers ensemble;
   for (const std::string& path : options.ensemble_paths) {
-    if (config.validation.search == "cascade")
+    if (config.validation.search == ValidationSearch::kCascade)
       Fail("`ensemble_paths` ", path, ": an ensemble is searched exhaustively or in two stages, not as the cascade's scorer");
     auto member = model::LoadModelFile(path, torch::Device(config_in.schedule.device));
     if (member->tile_px() != net->tile_px() || member->spec().mpp != net->spec().mpp)
@@ -64,7 +64,7 @@ nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions
                       {"skipped", report.skipped},
                       {"map_px", config.validation.map_px},
                       {"heading_noise_deg", config.validation.heading_noise_deg},
-                      {"search", config.validation.search},
+                      {"search", NameOf(config.validation.search)},
                       {"proposal_model", options.proposal_model_path.empty() ? nlohmann::json(nullptr)
                                                                             : nlohmann::json(options.proposal_model_path)},
                       {"ensemble_with", options.ensemble_paths},

@@ -4,6 +4,7 @@
 
 #include <fstream>
 #include <set>
+#include <type_traits>
 #include <sstream>
 
 #include "ecml/core/error.h"
@@ -87,7 +88,10 @@ struct Reader {
     if (!n) return;
     seen.insert(std::string(group) + "." + key);
     try {
-      field = n.as<T>();
+      if constexpr (std::is_enum_v<T>)
+        field = ParseName<T>(n.as<std::string>(), "config " + source + ": " + group + "." + key);
+      else
+        field = n.as<T>();
     } catch (const YAML::Exception& e) {
       Fail("config ", source, ": ", group, ".", key, ": cannot read the value (", e.what(), ")");
     }
@@ -98,7 +102,10 @@ struct Writer {
   YAML::Node& root;
   template <typename T>
   void operator()(const char* group, const char* key, const T& field) {
-    root[group][key] = field;
+    if constexpr (std::is_enum_v<T>)
+      root[group][key] = NameOf(field);
+    else
+      root[group][key] = field;
   }
 };
 
@@ -106,7 +113,10 @@ struct JsonWriter {
   nlohmann::json& root;
   template <typename T>
   void operator()(const char* group, const char* key, const T& field) {
-    root[group][key] = field;
+    if constexpr (std::is_enum_v<T>)
+      root[group][key] = NameOf(field);
+    else
+      root[group][key] = field;
   }
 };
 
@@ -223,8 +233,6 @@ void ValidateTrainConfig(const TrainConfig& c) {
        "optim.loss", "must be 'l1', 'smoothl1', 'ce', 'bce' or 'generator-l1'");
   need(c.optim.loss != "generator-l1" || c.model.arch == "rsl", "optim.loss",
        "'generator-l1' trains RSL's generator: it needs model.arch rsl");
-  need(c.optim.lr_schedule == "constant" || c.optim.lr_schedule == "cosine", "optim.lr_schedule",
-       "must be 'constant' or 'cosine'");
   need(c.optim.lr_min >= 0 && c.optim.lr_min <= c.optim.lr, "optim.lr_min", "must be within 0..optim.lr");
   need(c.optim.ema_decay >= 0 && c.optim.ema_decay < 1, "optim.ema_decay", "must be in [0, 1) (0 = no average)");
   need(c.optim.batch_frames >= 1, "optim.batch_frames", "must be >= 1");
@@ -239,9 +247,6 @@ void ValidateTrainConfig(const TrainConfig& c) {
            c.augment.noise >= 0,
        "augment", "gamma, blur_px and noise must be >= 0, channel_gain within 0..1");
   need(c.validation.map_px >= c.model.tile_px, "validation.map_px", "must be >= model.tile_px");
-  need(c.validation.search == "exhaustive" || c.validation.search == "two-stage" || c.validation.search == "cascade",
-       "validation.search",
-       "must be 'exhaustive', 'two-stage' or 'cascade' (with a proposal model)");
   need(c.validation.test_time_turns == 1 || c.validation.test_time_turns == 2 || c.validation.test_time_turns == 4,
        "validation.test_time_turns", "must be 1, 2 or 4");
   need(c.validation.stride_px >= 1 && c.validation.stride_deg >= 1 && c.validation.top_k >= 1, "validation",

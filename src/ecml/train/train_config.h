@@ -9,8 +9,16 @@
 #include <nlohmann/json.hpp>
 
 #include "ecml/core/defaults.h"
+#include "ecml/core/enum_names.h"
 
 namespace ecml::train {
+
+/// How the learning rate moves over a run: constant, or a cosine from optim.lr to optim.lr_min.
+enum class LrSchedule { kConstant, kCosine };
+
+/// The search of validation and of `--evaluate-only`: the paper's two stages, every pose, or the
+/// cascade (a dense proposal model's poses refined by the evaluated model; evaluation only).
+enum class ValidationSearch { kTwoStage, kExhaustive, kCascade };
 
 /// One source of training frames: a KITTI raw drive and the georeferenced map it drives on.
 struct DriveSource {
@@ -81,7 +89,7 @@ struct TrainConfig {
     int batch_frames = 2;            ///< frames per optimiser step
     int score_chunk = 32;            ///< candidates per forward/backward chunk (memory bound)
     bool bf16 = false;               ///< bf16 autocast (oneDNN) for the candidate passes
-    std::string lr_schedule = "constant"; ///< constant | cosine (lr to lr_min over the run's total steps)
+    LrSchedule lr_schedule = LrSchedule::kConstant;  ///< constant | cosine (lr to lr_min over the run's total steps)
     double lr_min = 0.0;             ///< cosine: the learning rate at the last step
     /// Exponential moving average of the weights (0 = off; e.g. 0.999, about the last 1,000
     /// steps): validation, best.ecml and model.ecml use the average, model-raw.ecml the last
@@ -108,7 +116,7 @@ struct TrainConfig {
   struct Validation {
     int map_px = 192;                ///< side of the map cropped around the truth at a random offset
     double heading_noise_deg = 10.0; ///< uniform ±noise on the prior heading
-    std::string search = "two-stage"; ///< exhaustive | two-stage (search module, paper Sec. III-D)
+    ValidationSearch search = ValidationSearch::kTwoStage;  ///< two-stage | exhaustive | cascade (paper Sec. III-D)
     int stride_px = 3;               ///< two-stage: coarse stride over positions, pixels
     int stride_deg = 2;              ///< two-stage: coarse stride over headings, degrees
     int top_k = 10;                  ///< two-stage: coarse poses refined
@@ -136,3 +144,28 @@ nlohmann::json TrainConfigToJson(const TrainConfig& config);
 void ValidateTrainConfig(const TrainConfig& config);
 
 }  // namespace ecml::train
+
+namespace ecml {
+
+template <>
+struct EnumNames<train::LrSchedule> {
+  static const std::vector<std::pair<train::LrSchedule, std::string>>& Table() {
+    static const std::vector<std::pair<train::LrSchedule, std::string>> table{{train::LrSchedule::kConstant, "constant"},
+                                                                               {train::LrSchedule::kCosine, "cosine"}};
+    return table;
+  }
+};
+
+template <>
+struct EnumNames<train::ValidationSearch> {
+  static const std::vector<std::pair<train::ValidationSearch, std::string>>& Table() {
+    static const std::vector<std::pair<train::ValidationSearch, std::string>> table{
+        {train::ValidationSearch::kTwoStage, "two-stage"},
+        {train::ValidationSearch::kExhaustive, "exhaustive"},
+        {train::ValidationSearch::kCascade, "cascade"}};
+    return table;
+  }
+};
+
+}  // namespace ecml
+

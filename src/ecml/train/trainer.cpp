@@ -191,7 +191,7 @@ std::shared_ptr<model::EnergyNet> LoadInitModel(const std::string& path, const m
 
 /// The learning rate of optimiser step `step` (0-based) of `total`.
 double LearningRate(const TrainConfig::Optim& optim, std::int64_t step, std::int64_t total) {
-  if (optim.lr_schedule != "cosine" || total <= 1) return optim.lr;
+  if (optim.lr_schedule != LrSchedule::kCosine || total <= 1) return optim.lr;
   const double t = std::clamp(static_cast<double>(step) / static_cast<double>(total - 1), 0.0, 1.0);
   return optim.lr_min + (optim.lr - optim.lr_min) * 0.5 * (1.0 + std::cos(M_PI * t));
 }
@@ -225,7 +225,7 @@ class TrainRun {
   void CheckOptionsAndJoinGroup() {
     ValidateTrainConfig(config_);
     if (config_.out_dir.empty()) Fail("train: no output folder (`out_dir`)");
-    if (config_.validation.search == "cascade")
+    if (config_.validation.search == ValidationSearch::kCascade)
       Fail("train: `validation.search` cascade needs a proposal model: it is for evaluating a model "
            "(`proposal_model`); train with exhaustive or two-stage");
     // The group first, so that a misconfigured one fails before minutes of data loading.

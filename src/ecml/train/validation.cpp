@@ -29,8 +29,8 @@ namespace {
 search::SearchOptions ValidationSearchOptions(const TrainConfig& config, const search::HeadingRange& headings) {
   search::SearchOptions options;
   // The cascade scores every pose with the proposal model (exhaustively), then refines.
-  options.method = config.validation.search == "cascade" ? search::SearchMethod::kExhaustive
-                                                         : search::ParseSearchMethod(config.validation.search);
+  options.method = config.validation.search == ValidationSearch::kTwoStage ? search::SearchMethod::kTwoStage
+                                                                          : search::SearchMethod::kExhaustive;
   options.headings = headings;
   options.stride_px = config.validation.stride_px;
   options.stride_deg = config.validation.stride_deg;
@@ -124,7 +124,7 @@ LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& d
   const double temperature = is_ensemble ? 1.0 : net.spec().temperature;
   search::SearchResult result;
   std::optional<double> cascade_confidence;  // the proposal posterior's mass near the cascade's pose
-  if (config.validation.search == "cascade") {
+  if (config.validation.search == ValidationSearch::kCascade) {
     if (is_ensemble)
       Fail("validation: an ensemble or test-time turns cannot be the cascade's scorer (search exhaustive or two-stage)");
     if (!proposal || !proposal->net) Fail("`validation.search` cascade needs a proposal model (`proposal_model`)");
