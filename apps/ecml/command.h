@@ -5,10 +5,12 @@
 
 #include <cmath>
 #include <functional>
+#include <initializer_list>
 #include <limits>
 #include <map>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace ecml::app {
@@ -79,6 +81,11 @@ inline std::map<const CLI::App*, std::map<std::string, std::string>>& FieldFlags
 /// Within `command`, the field `field` is set by `flag` ("--lr").
 inline void NameField(const CLI::App* command, const std::string& field, const std::string& flag) {
   FieldFlags()[command][field] = flag;
+}
+
+/// NameField for each (field, flag) pair.
+inline void NameFields(const CLI::App* command, std::initializer_list<std::pair<const char*, const char*>> pairs) {
+  for (const auto& [field, flag] : pairs) NameField(command, field, flag);
 }
 
 /// `message` with every `field` that `command` binds to a flag written as that flag; other

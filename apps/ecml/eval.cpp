@@ -107,12 +107,11 @@ void Setup(CLI::App& root) {
   cmd->add_flag("--resume", o.resume, "continue an interrupted run in the same --report folder (same protocol)");
   cmd->add_flag("--no-progress", a->no_progress, "no progress bar");
   // The fields that library messages name, as this command's flags.
-  for (const auto& [field, flag] : std::vector<std::pair<std::string, std::string>>{
+  NameFields(cmd, {
            {"drive", "--drive"}, {"map", "--map"}, {"data", "--data"}, {"waypoints", "--waypoints"},
            {"map_px", "--map-px"}, {"heading_noise_deg", "--heading-noise-deg"}, {"search", "--search"},
            {"proposal_model", "--proposal-model"}, {"resume", "--resume"}, {"report_dir", "--report"},
-           {"methods", "--methods"}, {"sweeps", "--sweep"}, {"models", "--model"}})
-    NameField(cmd, field, flag);
+           {"methods", "--methods"}, {"sweeps", "--sweep"}, {"models", "--model"}});
   cmd->callback([a, cmd] {
     std::ostringstream line;
     line << "ecml eval";

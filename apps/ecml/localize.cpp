@@ -511,8 +511,7 @@ void Setup(CLI::App& root) {
     cmd->get_option(single)->excludes(batch)->excludes(drive);
   cmd->get_option("--heading")->excludes("--oxts");
   a->command = cmd;
-  NameField(cmd, "source_mpp", "--map-mpp");
-  NameField(cmd, "max_pixels", "--max-map-pixels");
+  NameFields(cmd, {{"source_mpp", "--map-mpp"}, {"max_pixels", "--max-map-pixels"}});
   cmd->callback([a] { Run(*a); });
 }
 

@@ -331,15 +331,14 @@ void Setup(CLI::App& root) {
   cmd->add_option("--proposal-nms-px", a->cascade.nms_px, "--val-search cascade: suppression radius, pixels")
       ->capture_default_str();
   // The fields that library messages name, as this command's flags.
-  for (const auto& [field, flag] : std::vector<std::pair<std::string, std::string>>{
+  NameFields(cmd, {
            {"drive", "--drive"}, {"map", "--map"}, {"data", "--data"}, {"data.sources", "--drive / --data"},
            {"out_dir", "--out"}, {"resume", "--resume"}, {"init_from", "--init-from"}, {"model.arch", "--model"},
            {"optim.batch_frames", "--batch-frames"}, {"optim.lr", "--lr"}, {"optim.loss", "--loss"},
            {"validation.map_px", "--val-map-px"}, {"validation.search", "--val-search"},
            {"proposal_model", "--proposal-model"}, {"ensemble_paths", "--ensemble-with"}, {"rank", "--rank"},
            {"world_size", "--world-size"}, {"master_addr", "--master-addr"}, {"master_port", "--master-port"},
-           {"timeout_s", "--dist-timeout-s"}, {"source_mpp", "--map-mpp"}})
-    NameField(cmd, field, flag);
+           {"timeout_s", "--dist-timeout-s"}, {"source_mpp", "--map-mpp"}});
   cmd->callback([a, cmd] {
     std::ostringstream line;
     line << "ecml train";

@@ -15,8 +15,6 @@
 namespace ecml::geo {
 namespace {
 
-/// Working maps larger than this many pixels are refused (about 21 km x 21 km at 1.83 m/px).
-
 struct WarpOptionsFree {
   void operator()(GDALWarpAppOptions* o) const { GDALWarpAppOptionsFree(o); }
 };

@@ -86,6 +86,18 @@ GridPose TurnPose(const GridPose& pose, int width, int height, int quarter_turns
   return p;
 }
 
+namespace {
+
+/// An image [C, H, W] as `member`'s view sees it: flipped east-west when mirrored, then turned
+/// counter-clockwise by its quarter turns. The map and the BEV of a view both go through here.
+torch::Tensor InView(torch::Tensor image, const EnsembleMember& member) {
+  if (member.mirrored) image = torch::flip(image, {2});
+  if (member.quarter_turns) image = torch::rot90(image, member.quarter_turns, {1, 2});
+  return image.contiguous();
+}
+
+}  // namespace
+
 torch::Tensor SharedBevs::ViewBev(const EnsembleMember& member, double heading_deg) {
   // Undo the view: the turns added 90 degrees each, the mirror took 180 - heading.
   double heading = heading_deg - 90.0 * member.quarter_turns;
@@ -94,10 +106,7 @@ torch::Tensor SharedBevs::ViewBev(const EnsembleMember& member, double heading_d
   auto it = renders_.find(key);
   if (it == renders_.end())
     it = renders_.emplace(key, model::ImageToTensor(member.renderer->Render(cloud_, DegToRad(heading)))).first;
-  torch::Tensor bev = it->second;
-  if (member.mirrored) bev = torch::flip(bev, {2});
-  if (member.quarter_turns) bev = torch::rot90(bev, member.quarter_turns, {1, 2});
-  return bev.contiguous();
+  return InView(it->second, member);
 }
 
 namespace {
@@ -126,11 +135,9 @@ EnsemblePoseEnergy::EnsemblePoseEnergy(const std::vector<EnsembleMember>& member
     plain.mirrored = false;
     bevs_->ViewBev(plain, 0.0);
     // Each view is a ModelPoseEnergy of its own map; the BEVs come from the shared renders.
-    torch::Tensor view = m.mirrored ? torch::flip(rgb, {2}) : rgb;
-    if (m.quarter_turns) view = torch::rot90(view, m.quarter_turns, {1, 2});
     SharedBevs* bevs = bevs_.get();
     energies_.push_back(std::make_unique<ModelPoseEnergy>(
-        *m.model, *m.renderer, cloud, view.contiguous(), batch_size,
+        *m.model, *m.renderer, cloud, InView(rgb, m), batch_size,
         [bevs, m](double heading_deg) { return bevs->ViewBev(m, heading_deg); }));
     turns_.push_back(m.quarter_turns);
     mirrored_.push_back(m.mirrored);

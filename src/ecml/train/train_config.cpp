@@ -98,14 +98,20 @@ struct Reader {
   }
 };
 
+/// A field as the YAML and JSON files hold it: enums by their name.
+template <typename T>
+auto AsWritten(const T& field) {
+  if constexpr (std::is_enum_v<T>)
+    return NameOf(field);
+  else
+    return field;
+}
+
 struct Writer {
   YAML::Node& root;
   template <typename T>
   void operator()(const char* group, const char* key, const T& field) {
-    if constexpr (std::is_enum_v<T>)
-      root[group][key] = NameOf(field);
-    else
-      root[group][key] = field;
+    root[group][key] = AsWritten(field);
   }
 };
 
@@ -113,10 +119,7 @@ struct JsonWriter {
   nlohmann::json& root;
   template <typename T>
   void operator()(const char* group, const char* key, const T& field) {
-    if constexpr (std::is_enum_v<T>)
-      root[group][key] = NameOf(field);
-    else
-      root[group][key] = field;
+    root[group][key] = AsWritten(field);
   }
 };
 
