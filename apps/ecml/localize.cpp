@@ -152,6 +152,10 @@ class Localizer {
     if (a.precision == "bf16" || (a.precision == "auto" && ThisCpu().bf16))
       net_->set_precision(model::Precision::kBFloat16);
     renderer_ = std::make_unique<bev::BevRenderer>(model::BevOptionsFor(net_->spec()));
+    // The evidence and the overlay read the BEV of the tile itself, whatever context the model sees.
+    bev::BevOptions tile_bev = renderer_->options();
+    tile_bev.size_px = net_->tile_px();
+    tile_renderer_ = std::make_unique<bev::BevRenderer>(tile_bev);
     // An ensemble: the other models' energies pooled with this one's (search/ensemble.h).
     ensemble_files_ = ModelFilesIn(a.ensemble_with, "--ensemble-with");
     // auto: four quarter turns for a dense model (searched alone, exhaustively), one view otherwise.
@@ -260,7 +264,7 @@ class Localizer {
     const search::HeadingRange& range = options.headings;
     const double best_deg = RadToDeg(r.best.heading_rad);
     report.evidence = search::GatherReliabilityEvidence(
-        post, report.confidence, renderer_->Render(cloud, r.best.heading_rad), map_texture_, best_deg,
+        post, report.confidence, tile_renderer_->Render(cloud, r.best.heading_rad), map_texture_, best_deg,
         range.prior_deg.value_or(best_deg), range.prior_deg ? range.tolerance_deg : 180.0);
     report.reliability = search::AssessReliability(report.evidence, args_.reliability);
     // Images last, each atomically: nothing is written unless the whole frame succeeded.
@@ -270,7 +274,7 @@ class Localizer {
                                    : search::EnergyHeatmap(r, map.rgb(), options.method == search::SearchMethod::kTwoStage
                                                                              ? options.stride_px - 1 : 0));
     if (!args_.overlay.empty())
-      WriteImageAtomically(args_.overlay, search::PoseOverlay(map.rgb(), renderer_->Render(cloud, r.best.heading_rad),
+      WriteImageAtomically(args_.overlay, search::PoseOverlay(map.rgb(), tile_renderer_->Render(cloud, r.best.heading_rad),
                                                               r.best, truth_px));
     return report;
   }
@@ -300,7 +304,8 @@ class Localizer {
 
   const LocalizeArgs& args_;
   std::shared_ptr<model::EnergyNet> net_;
-  std::unique_ptr<bev::BevRenderer> renderer_;
+  std::unique_ptr<bev::BevRenderer> renderer_;       // the model's input (ModelSpec::lidar_px)
+  std::unique_ptr<bev::BevRenderer> tile_renderer_;  // the tile's BEV (tile_px)
   std::shared_ptr<model::EnergyNet> proposal_;  // the cascade's dense proposal model
   std::unique_ptr<bev::BevRenderer> proposal_renderer_;
   std::vector<std::string> ensemble_files_;  // --ensemble-with, folders expanded

@@ -6,9 +6,11 @@
 #include <string>
 
 #include "command.h"
+#include "ecml/core/cpu.h"
 #include "ecml/core/error.h"
 
 int main(int argc, char** argv) {
+  ecml::KeepFreedMemoryForReuse();  // before the first large tensor (core/cpu.h)
   CLI::App app{
       "ecml: localize a ground vehicle without GPS by matching its lidar scan against a "
       "satellite image (energy-based models, ICRA 2023 ECML).\n"

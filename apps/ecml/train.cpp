@@ -223,6 +223,9 @@ void Setup(CLI::App& root) {
   Flag(*cmd, *a, "--arch-options", &C::model, &C::Model::arch_options,
        "JSON object of architecture options, e.g. '{\"embed_dim\": 32}'");
   Flag(*cmd, *a, "--tile-px", &C::model, &C::Model::tile_px, "tile and BEV side d, pixels");
+  Flag(*cmd, *a, "--bev-px", &C::model, &C::Model::bev_px,
+       "BEV side when larger than the tile (siamese only: the lidar template sees (bev-px - tile-px) / 2 px of "
+       "context around the tile, e.g. 128 with 64-px tiles); 0 = the tile's size");
   Flag(*cmd, *a, "--bev-channels", &C::model, &C::Model::bev_channels,
        "BEV channels: occupancy max_height intensity density");
   Flag(*cmd, *a, "--epochs", &C::schedule, &C::Schedule::epochs, "passes over the training frames");

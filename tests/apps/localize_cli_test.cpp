@@ -264,6 +264,31 @@ TEST_F(LocalizeCli, CascadeIsTheDefaultAndReportsItsStages) {
   EXPECT_NE(bad.err.find("the cascade's proposals need a dense one"), std::string::npos) << bad.err;
 }
 
+TEST_F(LocalizeCli, ADenseModelWithALargerBevSearchesTheTilesPositionsAsACascadeProposalToo) {
+  // A siamese whose 48-px BEV sees 8 px around its 32-px tiles: the same poses as the tile-sized
+  // one, alone (four turned views by default) and proposing for the CCT; the reliability evidence
+  // reads the tile's own BEV, as for any other model.
+  model::ModelSpec spec = model::LoadModelFile(proposal_, torch::kCPU)->spec();
+  spec.bev_px = 48;
+  torch::manual_seed(5);
+  const std::string context = dir_.file("tiny-siamese-context.ecml");
+  model::SaveModelFile(context, *model::CreateEnergyNet(spec, torch::kCPU));
+  const std::string args = "--map " + map_ + " --scan " + scan_ + " --heading 20 --heading-tolerance 1 --threads 1 --no-progress --json";
+  const Outcome plain = Ecml(dir_, args + " --model " + proposal_);
+  const Outcome wide = Ecml(dir_, args + " --model " + context + " --overlay " + dir_.file("context-overlay.png"));
+  ASSERT_EQ(plain.rc, 0) << plain.err;
+  ASSERT_EQ(wide.rc, 0) << wide.err;
+  const json p = json::parse(plain.out), w = json::parse(wide.out);
+  EXPECT_EQ(w["pairs_scored"].get<int>(), 17 * 17 * 3);
+  EXPECT_EQ(w["test_time_turns"], 4);
+  EXPECT_EQ(w["reliability"]["bev_pixels"], p["reliability"]["bev_pixels"]);
+  EXPECT_TRUE(fs::exists(dir_.file("context-overlay.png")));
+  const Outcome cascade = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + " --model " + model_ + " --proposal-model " +
+                                         context + " --heading 20 --heading-tolerance 1 --threads 1 --no-progress --json");
+  ASSERT_EQ(cascade.rc, 0) << cascade.err;
+  EXPECT_EQ(json::parse(cascade.out)["stages"][0]["pairs"].get<int>(), 17 * 17 * 3);
+}
+
 TEST_F(LocalizeCli, EnsembleWithPoolsEnergiesOverTemperaturesAndNamesAMismatchedFile) {
   const std::string args = "--map " + map_ + " --scan " + scan_ + " --heading 20 --heading-tolerance 1 --threads 1 "
                            "--no-progress --json --search exhaustive --model " + model_;

@@ -170,3 +170,107 @@ TEST(Siamese, TiledMapFeaturesEqualTheWholeMapPass) {
 
 }  // namespace
 }  // namespace ecml::model
+
+namespace ecml::model {
+namespace {
+
+/// A siamese whose 24-px BEV sees 4 px of context around its 16-px tiles.
+ModelSpec ContextSpec() {
+  ModelSpec spec = SiameseSpec(16);
+  spec.bev_px = 24;
+  return spec;
+}
+
+TEST(SiameseContext, EachPositionScoresTheWholeTemplateAsTheMeanOverTheMapPixelsItCovers) {
+  torch::manual_seed(8);
+  auto net = CreateEnergyNet(ContextSpec(), torch::kCPU);
+  net->train(false);
+  torch::NoGradGuard no_grad;
+  EXPECT_EQ(net->lidar_px(), 24);
+  EXPECT_EQ(net->tile_px(), 16);
+  const int64_t h = 31, w = 27, p = 4, big = 24;
+  auto lidar = torch::rand({1, 1, big, big});
+  auto features = net->MapFeatures(torch::rand({3, h, w}));
+  auto dense = net->ScoreAllPositions(lidar, features);
+  ASSERT_EQ(dense.sizes(), (std::vector<int64_t>{1, h - 16 + 1, w - 16 + 1}));  // the tiles' positions
+  auto templates = net->siamese()->LidarTemplates(net->NormalizeLidar(lidar))[0];  // [C, 24, 24]
+  namespace F = torch::nn::functional;
+  auto padded = F::pad(features.unsqueeze(0), F::PadFuncOptions({p, p, p, p}))[0];
+  auto on_map = F::pad(torch::ones({1, 1, h, w}), F::PadFuncOptions({p, p, p, p}))[0][0];
+  // Corners (a quarter of the template off the map), edges and the middle.
+  for (int64_t y : {int64_t{0}, int64_t{7}, h - 16})
+    for (int64_t x : {int64_t{0}, int64_t{5}, w - 16}) {
+      auto crop = padded.narrow(1, y, big).narrow(2, x, big);
+      const double pixels = on_map.narrow(0, y, big).narrow(1, x, big).sum().item<double>();
+      const double expected = (templates * crop).sum().item<double>() * big * big / pixels;
+      EXPECT_NEAR(dense[0][y][x].item<double>(), expected, 1e-4 * (1 + std::abs(expected))) << x << ", " << y;
+      if (x == 5 && y == 7) EXPECT_EQ(pixels, big * big);  // wholly on the map: the plain correlation
+    }
+  // Training takes the differentiable path: the same scores.
+  torch::GradMode::set_enabled(true);
+  auto with_grad = net->ScoreAllPositions(lidar, features.clone().requires_grad_(true));
+  torch::GradMode::set_enabled(false);
+  EXPECT_TRUE(torch::allclose(with_grad, dense, 1e-5, 1e-6));
+}
+
+TEST(SiameseContext, ATileWithItsContextScoresAsItsPositionAndATileAloneAsTheTemplatesCentre) {
+  torch::manual_seed(9);
+  auto net = CreateEnergyNet(ContextSpec(), torch::kCPU);
+  net->train(false);
+  torch::NoGradGuard no_grad;
+  auto lidar = torch::rand({1, 24, 24});
+  // A map the BEV's size has the tile at its centre wholly covered: ScoreTiles of the 24-px tile
+  // (what training scores its random distant tiles with) is that dense position.
+  auto map = torch::rand({3, 24, 24});
+  auto dense = net->ScoreAllPositions(lidar.unsqueeze(0), net->MapFeatures(map))[0];
+  ASSERT_EQ(dense.sizes(), (std::vector<int64_t>{9, 9}));
+  const double with_context = net->ScoreTiles(lidar, map.unsqueeze(0)).item<double>();
+  EXPECT_NEAR(dense[4][4].item<double>(), with_context, 1e-4 * (1 + std::abs(with_context)));
+  // A tile without context meets the template's centre: Score and ScoreTiles agree.
+  auto tile = map.narrow(1, 4, 16).narrow(2, 4, 16).unsqueeze(0);
+  const double pair = net->Score(lidar.unsqueeze(0), tile).item<double>();
+  EXPECT_NEAR(net->ScoreTiles(lidar, tile).item<double>(), pair, 1e-4 * (1 + std::abs(pair)));
+  auto templates = net->siamese()->LidarTemplates(net->NormalizeLidar(lidar.unsqueeze(0)));
+  const double centre = (templates[0].narrow(1, 4, 16).narrow(2, 4, 16) *
+                         net->siamese()->SatFeatures(net->NormalizeSat(tile))[0]).sum().item<double>() * 24 * 24 / (16 * 16);
+  EXPECT_NEAR(pair, centre, 1e-4 * (1 + std::abs(centre)));
+  // A BEV of the tile's size is refused, naming both shapes.
+  try {
+    net->Score(torch::rand({1, 1, 16, 16}), tile);
+    FAIL() << "no error";
+  } catch (const c10::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("lidar [B, 1, 24, 24]"), std::string::npos) << e.what();
+  }
+}
+
+TEST(SiameseContext, TheBevSideRoundTripsAndIsRefusedWhereItCannotWork) {
+  torch::manual_seed(10);
+  testing::TempDir dir;
+  auto net = CreateEnergyNet(ContextSpec(), torch::kCPU);
+  SaveModelFile(dir.file("c.ecml"), *net);
+  auto back = LoadModelFile(dir.file("c.ecml"), torch::kCPU);
+  EXPECT_EQ(back->spec().bev_px, 24);
+  EXPECT_EQ(BevOptionsFor(back->spec()).size_px, 24);
+  EXPECT_FALSE(ToJson(SiameseSpec()).contains("bev_px"));  // tile-sized BEVs: files as before
+  EXPECT_EQ(NetworkDifference(SiameseSpec(16), ContextSpec()), "bev_px: 16 vs 24");
+  const auto refused = [](ModelSpec spec, const std::string& what) {
+    try {
+      ValidateModelSpec(spec, "spec.json");
+      ADD_FAILURE() << "no error for " << what;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+  };
+  ModelSpec odd = ContextSpec();
+  odd.bev_px = 23;
+  refused(odd, "spec.json: bev_px 23 must be 0 or at least tile_px (16), by an even number of pixels");
+  ModelSpec smaller = ContextSpec();
+  smaller.bev_px = 8;
+  refused(smaller, "bev_px 8 must be 0 or at least tile_px");
+  ModelSpec cct = ContextSpec();
+  cct.arch = "ecml-ct";
+  refused(cct, "only the siamese takes");
+}
+
+}  // namespace
+}  // namespace ecml::model

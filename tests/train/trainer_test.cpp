@@ -54,6 +54,19 @@ class TrainerTest : public testing::SimulatedDrivesTest {
     return c;
   }
 
+  /// A tiny dense siamese into DIR/`name`: a +-16 px window and 8 random tiles per frame, 3
+  /// epochs, validated exhaustively; `bev_px` its BEV's side (0: the tile's).
+  static TrainConfig TinySiameseConfig(const std::string& name, int bev_px) {
+    TrainConfig c = TinyLocalizerConfig("siamese", R"({"hidden": 16, "embed": 8, "layers": 3})", "ce");
+    c.out_dir = dir_->file(name);
+    c.model.bev_px = bev_px;
+    c.candidates.dense_radius_px = 16;
+    c.candidates.random = 8;
+    c.schedule.epochs = 3;
+    c.validation.search = ValidationSearch::kExhaustive;
+    return c;
+  }
+
   /// Trains `c` quietly and prints what its held-out validation found.
   static ValidationReport TrainTinyAndReport(const TrainConfig& c) {
     TrainRunOptions options;
@@ -198,11 +211,7 @@ TEST_F(TrainerTest, TinyModelBeatsRandomLocalizationOnHeldOutFrames) {
 TEST_F(TrainerTest, TinyDenseSiameseBeatsRandomLocalizationOnHeldOutFrames) {
   // The dense two-tower energy: every position of a 64-px window is a candidate (the softmax
   // runs over the whole correlation volume), validation searches exhaustively.
-  TrainConfig c = TinyLocalizerConfig("siamese", R"({"hidden": 16, "embed": 8, "layers": 3})", "ce");
-  c.candidates.dense_radius_px = 16;
-  c.candidates.random = 8;
-  c.schedule.epochs = 3;
-  c.validation.search = ValidationSearch::kExhaustive;
+  const TrainConfig c = TinySiameseConfig("siamese", 0);
   const ValidationReport v = TrainTinyAndReport(c);
   EXPECT_LT(v.mean_error_px, 0.5 * v.mean_random_error_px);
   const auto net = model::LoadModelFile((fs::path(c.out_dir) / "model.ecml").string(), torch::kCPU);
@@ -248,6 +257,46 @@ TEST_F(TrainerTest, TinyDenseSiameseBeatsRandomLocalizationOnHeldOutFrames) {
     FAIL() << "no error";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("`ensemble_paths` " + wrong_path), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(TrainerTest, TinyDenseSiameseWithALargerBevBeatsRandomAndInitialisesAModelOfAnotherBevSide) {
+  // model.bev_px: the lidar template is 40 px around 32-px tiles; the window's positions, the
+  // random tiles (cropped with their context) and validation's search are the tiles' as before.
+  // (Measured here: held-out 1.53 px at 40 and 1.56 at 36 against 3.27 px at 32, the tile-sized
+  // BEV, but 5.25 / 9.58 / 10.89 px at 44 / 48 / 56 on this 64-px validation map.)
+  const TrainConfig c = TinySiameseConfig("siamese-context", 40);
+  const ValidationReport v = TrainTinyAndReport(c);
+  EXPECT_LT(v.mean_error_px, 0.5 * v.mean_random_error_px);
+  const std::string trained = (fs::path(c.out_dir) / "model.ecml").string();
+  const auto net = model::LoadModelFile(trained, torch::kCPU);
+  EXPECT_EQ(net->lidar_px(), 40);
+  EXPECT_EQ(net->tile_px(), 32);
+  // Its towers' weights start a model of another BEV side (`--init-from`): here the tile's own.
+  TrainConfig plain = c;
+  plain.out_dir = dir_->file("siamese-from-context");
+  plain.model.bev_px = 0;
+  plain.schedule.steps = 1;
+  plain.optim.lr = 1e-4;
+  TrainRunOptions o;
+  o.progress = false;
+  o.final_validation = false;
+  o.init_from = trained;
+  Train(plain, o);
+  const auto from = model::LoadModelFile(plain.out_dir + "/model.ecml", torch::kCPU);
+  EXPECT_EQ(from->lidar_px(), 32);
+  EXPECT_EQ(from->spec().info["init_from"]["bev_px"].get<int>(), 40);
+  EXPECT_EQ(from->spec().mean, net->spec().mean);
+  EXPECT_LE((from->parameters()[0] - net->parameters()[0]).abs().max().item<double>(), 1.5e-4);
+  // Any other architecture refuses a BEV larger than its tiles.
+  TrainConfig cct = TinyConfig(dir_->file("cct-context"));
+  cct.model.bev_px = 40;
+  try {
+    Train(cct, o);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("model.bev_px larger than model.tile_px needs model.arch siamese"),
+              std::string::npos) << e.what();
   }
 }
 

@@ -1,6 +1,12 @@
 #include "ecml/core/cpu.h"
 
+#include <cstdlib>
 #include <fstream>
+#include <limits>
+
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 namespace ecml {
 
@@ -23,6 +29,17 @@ const CpuInfo& ThisCpu() {
     return c;
   }();
   return info;
+}
+
+bool KeepFreedMemoryForReuse() {
+#if defined(__GLIBC__)
+  // ECML_MALLOC_DEFAULT=1 keeps glibc's defaults (to measure the difference: scripts/malloc_reuse.sh).
+  if (const char* keep = std::getenv("ECML_MALLOC_DEFAULT"); keep && std::string(keep) == "1") return false;
+  // Blocks up to 1 GiB come from the heap, and up to 2 GiB of free heap top stays mapped.
+  return mallopt(M_MMAP_THRESHOLD, 1 << 30) == 1 && mallopt(M_TRIM_THRESHOLD, std::numeric_limits<int>::max()) == 1;
+#else
+  return false;
+#endif
 }
 
 }  // namespace ecml

@@ -30,12 +30,15 @@ class EnergyModel {
   /// Features of a whole satellite map [3, H, W] (RGB in [0, 1]) for ScoreAllPositions; computed
   /// once per map. Throws unless dense().
   virtual torch::Tensor MapFeatures(const torch::Tensor& map);
-  /// Scores of every tile position for each BEV: lidar [T, Cl, d, d] and features of an H x W
-  /// map -> [T, H - d + 1, W - d + 1]; element [t, y, x] scores the tile whose top-left pixel
-  /// is (x, y). Throws unless dense().
+  /// Scores of every tile position for each BEV: lidar [T, Cl, D, D] (D = lidar_px()) and
+  /// features of an H x W map -> [T, H - d + 1, W - d + 1]; element [t, y, x] scores the tile
+  /// whose top-left pixel is (x, y), the BEV centred on that tile. Throws unless dense().
   virtual torch::Tensor ScoreAllPositions(const torch::Tensor& lidar, const torch::Tensor& features);
 
   virtual int tile_px() const = 0;         ///< d
+  /// D: the BEV's side. d for every pair model; a dense model's lidar template may be larger
+  /// than the tile (it then sees the map around the tile too, see ModelSpec::bev_px).
+  virtual int lidar_px() const { return tile_px(); }
   virtual int lidar_channels() const = 0;  ///< Cl
   virtual torch::Device device() const = 0;
 };

@@ -296,8 +296,9 @@ torch::Tensor EnergyNet::ScoreAllPositions(const torch::Tensor& lidar, const tor
     Bf16Autocast autocast(precision_ == Precision::kBFloat16, device_);
     templates = siamese_->LidarTemplates(NormalizeLidar(lidar));
   }
+  const int64_t pad = (lidar_px() - tile_px()) / 2;  // the template's context beyond the tile
   if (torch::GradMode::is_enabled() && (features.requires_grad() || templates.requires_grad()))
-    return CorrelateValid(features, templates);  // training: through the features' own transform
+    return ScoreWithContext(SpectrumOf(features, pad), templates);  // training: through the features' own transform
   const auto version = static_cast<int64_t>(features._version());
   // Dropped: features that only this cache still holds (their map's energy is gone: nobody can
   // pass them again; keeping them across queries cost 30% of an ensemble's query time in freshly
@@ -313,11 +314,11 @@ torch::Tensor EnergyNet::ScoreAllPositions(const torch::Tensor& lidar, const tor
   });
   if (kept == spectra_.end()) {
     if (spectra_.size() >= kSpectraKept) spectra_.erase(spectra_.begin());  // the least recently used
-    spectra_.push_back({features, version, SpectrumOf(features)});
+    spectra_.push_back({features, version, SpectrumOf(features, pad)});
   } else {
     std::rotate(kept, kept + 1, spectra_.end());  // now the most recently used
   }
-  return CorrelateValid(spectra_.back().spectrum, templates);
+  return ScoreWithContext(spectra_.back().spectrum, templates);
 }
 
 torch::Tensor EnergyNet::ScoreWindowDense(const torch::Tensor& lidar, const torch::Tensor& window,
@@ -341,13 +342,25 @@ torch::Tensor EnergyNet::Normalize(const torch::Tensor& lidar, const torch::Tens
 }
 
 torch::Tensor EnergyNet::Score(const torch::Tensor& lidar, const torch::Tensor& sat) {
+  // A siamese with context takes BEVs larger than the tiles: the towers run on each alone.
+  const bool separate = siamese_ && lidar_px() != tile_px();
+  auto score = [&](const torch::Tensor& l, const torch::Tensor& s) {
+    if (!separate) return Forward(Normalize(l, s));
+    TORCH_CHECK(l.dim() == 4 && s.dim() == 4 && l.size(0) == s.size(0) && l.size(1) == lidar_channels() &&
+                    l.size(2) == lidar_px() && l.size(3) == lidar_px() && s.size(1) == 3 &&
+                    s.size(2) == tile_px() && s.size(3) == tile_px(),
+                "Score: lidar [B, ", lidar_channels(), ", ", lidar_px(), ", ", lidar_px(), "] and sat [B, 3, ",
+                tile_px(), ", ", tile_px(), "] expected, got ", l.sizes(), " and ", s.sizes());
+    Bf16Autocast autocast(precision_ == Precision::kBFloat16, device_);
+    return siamese_->ScorePairs(NormalizeLidar(l), NormalizeSat(s)).to(torch::kFloat);
+  };
   const int64_t n = lidar.dim() == 4 ? lidar.size(0) : 0;
   // Small batches, and mismatched shapes (for Normalize's error), go through in one forward.
-  if (n <= max_chunk_ || sat.dim() != 4 || sat.size(0) != n) return Forward(Normalize(lidar, sat));
+  if (n <= max_chunk_ || sat.dim() != 4 || sat.size(0) != n) return score(lidar, sat);
   std::vector<torch::Tensor> parts;
   for (int64_t b = 0; b < n; b += max_chunk_) {
     const int64_t e = std::min<int64_t>(n, b + max_chunk_);
-    parts.push_back(Forward(Normalize(lidar.slice(0, b, e), sat.slice(0, b, e))));
+    parts.push_back(score(lidar.slice(0, b, e), sat.slice(0, b, e)));
   }
   return torch::cat(parts);
 }
@@ -357,8 +370,8 @@ torch::Tensor EnergyNet::ScoreTiles(const torch::Tensor& lidar, const torch::Ten
               lidar.sizes(), " and ", tiles.sizes());
   if (!siamese_) return Score(lidar.unsqueeze(0).expand({tiles.size(0), -1, -1, -1}), tiles);
   Bf16Autocast autocast(precision_ == Precision::kBFloat16, device_);
-  auto templates = siamese_->LidarTemplates(NormalizeLidar(lidar.unsqueeze(0)));  // [1, C, d, d]
-  return (siamese_->SatFeatures(NormalizeSat(tiles)) * templates).sum({1, 2, 3});
+  auto templates = siamese_->LidarTemplates(NormalizeLidar(lidar.unsqueeze(0)));  // [1, C, D, D]
+  return CentreScores(templates, siamese_->SatFeatures(NormalizeSat(tiles)));
 }
 
 torch::Tensor EnergyNet::ScoreWindowJoint(const torch::Tensor& lidar, const torch::Tensor& window,

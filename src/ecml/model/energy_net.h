@@ -74,6 +74,7 @@ class EnergyNet : public EnergyModel {
   torch::Tensor Forward(const torch::Tensor& input);
 
   int tile_px() const override { return spec_.tile_px; }
+  int lidar_px() const override { return spec_.lidar_px(); }
   int lidar_channels() const override { return spec_.lidar_channels(); }
   torch::Device device() const override { return device_; }
 

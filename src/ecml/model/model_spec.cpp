@@ -7,7 +7,7 @@ namespace ecml::model {
 using nlohmann::json;
 
 json ToJson(const ModelSpec& s) {
-  return json{{"arch", s.arch},
+  json j{{"arch", s.arch},
               {"arch_options", s.arch_options},
               {"tile_px", s.tile_px},
               {"mpp", s.mpp},
@@ -18,6 +18,8 @@ json ToJson(const ModelSpec& s) {
               {"stdev", s.stdev},
               {"temperature", s.temperature},
               {"info", s.info}};
+  if (s.bev_px > 0) j["bev_px"] = s.bev_px;  // absent in the files of tile-sized BEVs, as before
+  return j;
 }
 
 namespace {
@@ -41,6 +43,7 @@ ModelSpec ModelSpecFromJson(const json& j, const std::string& source) {
   Read(j, "arch", s.arch, source);
   Read(j, "arch_options", s.arch_options, source);
   Read(j, "tile_px", s.tile_px, source);
+  Read(j, "bev_px", s.bev_px, source);
   Read(j, "mpp", s.mpp, source);
   Read(j, "bev_channels", s.bev_channels, source);
   Read(j, "height_reference", s.height_reference, source);
@@ -57,6 +60,14 @@ ModelSpec ModelSpecFromJson(const json& j, const std::string& source) {
 void ValidateModelSpec(const ModelSpec& s, const std::string& source) {
   if (s.tile_px < 8) Fail(source, ": tile_px ", s.tile_px, " is too small (>= 8)");
   if (s.tile_px > kMaxTilePx) Fail(source, ": tile_px ", s.tile_px, " is larger than the limit of ", kMaxTilePx);
+  if (s.bev_px != 0) {
+    if (s.bev_px < s.tile_px || (s.bev_px - s.tile_px) % 2 != 0 || s.bev_px > kMaxTilePx)
+      Fail(source, ": bev_px ", s.bev_px, " must be 0 or at least tile_px (", s.tile_px,
+           "), by an even number of pixels, and at most ", kMaxTilePx);
+    if (s.bev_px > s.tile_px && s.arch != "siamese")
+      Fail(source, ": bev_px ", s.bev_px, " is larger than tile_px ", s.tile_px,
+           ", which only the siamese takes (a larger lidar template); ", s.arch, " scores tiles of one size");
+  }
   if (!(s.mpp > 0)) Fail(source, ": mpp must be > 0, got ", s.mpp);
   if (s.bev_channels.empty()) Fail(source, ": bev_channels is empty");
   for (const auto& name : s.bev_channels) {
@@ -81,7 +92,7 @@ void ValidateModelSpec(const ModelSpec& s, const std::string& source) {
 bev::BevOptions BevOptionsFor(const ModelSpec& s) {
   ValidateModelSpec(s);
   bev::BevOptions o;
-  o.size_px = s.tile_px;
+  o.size_px = s.lidar_px();
   o.mpp = s.mpp;
   o.channels.clear();
   for (const auto& name : s.bev_channels) o.channels.push_back(bev::ParseBevChannel(name));
@@ -95,6 +106,7 @@ std::string NetworkDifference(const ModelSpec& a, const ModelSpec& b) {
       {"arch", {a.arch, b.arch}},
       {"arch_options", {a.arch_options.dump(), b.arch_options.dump()}},
       {"tile_px", {std::to_string(a.tile_px), std::to_string(b.tile_px)}},
+      {"bev_px", {std::to_string(a.lidar_px()), std::to_string(b.lidar_px())}},
       {"mpp", {nlohmann::json(a.mpp).dump(), nlohmann::json(b.mpp).dump()}},
       {"bev_channels", {nlohmann::json(a.bev_channels).dump(), nlohmann::json(b.bev_channels).dump()}},
       {"height_reference", {a.height_reference, b.height_reference}},

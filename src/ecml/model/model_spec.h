@@ -23,6 +23,10 @@ struct ModelSpec {
   std::string arch = "ecml-ct";  ///< "ecml-ct" (= cct-2/3x2), "cct-4", "cct-7", ..., "ecml-cnn", "classifier", "siamese"
   nlohmann::json arch_options = nlohmann::json::object();  ///< overrides of the arch's options
   int tile_px = kDefaultTilePx;  ///< d: BEV and satellite tiles are d x d
+  /// The BEV's side when it is larger than the tile (the siamese only): the lidar template then
+  /// sees (bev_px - tile_px) / 2 px of context beyond the tile on each side, scored against the
+  /// map around the tile. 0: the BEV is the tile's size.
+  int bev_px = 0;
   double mpp = kDefaultMpp;      ///< metres per pixel of both
   std::vector<std::string> bev_channels{"occupancy"};  ///< occupancy, max_height, intensity, density
   std::string height_reference = "sensor";             ///< "sensor" (paper: z > 0) or "ground"
@@ -34,6 +38,8 @@ struct ModelSpec {
 
   int lidar_channels() const { return static_cast<int>(bev_channels.size()); }
   int input_channels() const { return lidar_channels() + 3; }
+  /// The BEV's side: bev_px when set, else tile_px.
+  int lidar_px() const { return bev_px > 0 ? bev_px : tile_px; }
 };
 
 nlohmann::json ToJson(const ModelSpec& spec);
@@ -46,7 +52,7 @@ void ValidateModelSpec(const ModelSpec& spec, const std::string& source = "model
 /// resolution, BEV channels and heights), else the first difference, as "tile_px: 32 vs 40".
 std::string NetworkDifference(const ModelSpec& a, const ModelSpec& b);
 
-/// The BEV the model was trained on: size, resolution, channels, height threshold.
+/// The BEV the model was trained on: size (lidar_px()), resolution, channels, height threshold.
 bev::BevOptions BevOptionsFor(const ModelSpec& spec);
 
 }  // namespace ecml::model

@@ -67,9 +67,31 @@ torch::Tensor SiameseImpl::LidarTemplates(const torch::Tensor& lidar) {
 torch::Tensor SiameseImpl::forward(const torch::Tensor& x) {
   const int64_t cl = options.lidar_channels();
   TORCH_CHECK(x.dim() == 4 && x.size(1) == cl + 3, "Siamese: [B, ", cl + 3, ", d, d] expected, got ", x.sizes());
-  auto templates = LidarTemplates(x.narrow(1, 0, cl));
-  auto features = SatFeatures(x.narrow(1, cl, 3));
-  return (templates * features).sum({1, 2, 3});  // a tile-sized map has one position
+  return ScorePairs(x.narrow(1, 0, cl), x.narrow(1, cl, 3));
+}
+
+torch::Tensor SiameseImpl::ScorePairs(const torch::Tensor& lidar, const torch::Tensor& sat) {
+  TORCH_CHECK(lidar.dim() == 4 && sat.dim() == 4 && lidar.size(0) == sat.size(0) &&
+                  lidar.size(1) == options.lidar_channels() && sat.size(1) == 3,
+              "Siamese: lidar [B, ", options.lidar_channels(), ", D, D] and sat [B, 3, d, d] expected, got ",
+              lidar.sizes(), " and ", sat.sizes());
+  return CentreScores(LidarTemplates(lidar), SatFeatures(sat));  // a tile-sized map has one position
+}
+
+torch::Tensor CentreScores(const torch::Tensor& templates, const torch::Tensor& tile_features) {
+  TORCH_CHECK(templates.dim() == 4 && tile_features.dim() == 4 && templates.size(1) == tile_features.size(1) &&
+                  (templates.size(0) == 1 || templates.size(0) == tile_features.size(0)),
+              "CentreScores: templates [T, C, D, D] and features [M, C, d, d] expected, got ", templates.sizes(),
+              " and ", tile_features.sizes());
+  const int64_t big = templates.size(2), d = tile_features.size(2);
+  TORCH_CHECK(templates.size(3) == big && tile_features.size(3) == d && big >= d && (big - d) % 2 == 0,
+              "CentreScores: square templates no smaller than the tiles, by an even number of pixels, expected; got ",
+              templates.sizes(), " and ", tile_features.sizes());
+  if (big == d) return (templates * tile_features).sum({1, 2, 3});
+  const int64_t p = (big - d) / 2;
+  auto centre = templates.narrow(2, p, d).narrow(3, p, d);
+  const double rescale = static_cast<double>(big * big) / static_cast<double>(d * d);
+  return (centre * tile_features).sum({1, 2, 3}) * rescale;
 }
 
 int64_t FastFftSize(int64_t n) {
@@ -81,18 +103,40 @@ int64_t FastFftSize(int64_t n) {
   }
 }
 
-FeatureSpectrum SpectrumOf(const torch::Tensor& features) {
+FeatureSpectrum SpectrumOf(const torch::Tensor& features, int64_t pad) {
   TORCH_CHECK(features.dim() == 3, "SpectrumOf: features [C, H, W] expected, got ", features.sizes());
+  TORCH_CHECK(pad >= 0, "SpectrumOf: pad ", pad, " < 0");
   FeatureSpectrum s;
   s.channels = features.size(0);
-  s.h = features.size(1);
-  s.w = features.size(2);
+  s.pad = pad;
+  s.h = features.size(1) + 2 * pad;
+  s.w = features.size(2) + 2 * pad;
   // Circular correlation on a grid of at least H x W: no valid output wraps around.
   s.fh = FastFftSize(s.h);
   s.fw = FastFftSize(s.w);
-  s.spectrum = torch::fft::rfft2(features.to(torch::kFloat), std::vector<int64_t>{s.fh, s.fw},
-                                 std::vector<int64_t>{-2, -1});  // [C, fh, fw/2+1]
+  auto f = features.to(torch::kFloat);
+  if (pad > 0) f = F::pad(f.unsqueeze(0), F::PadFuncOptions({pad, pad, pad, pad}))[0];
+  s.spectrum = torch::fft::rfft2(f, std::vector<int64_t>{s.fh, s.fw}, std::vector<int64_t>{-2, -1});  // [C, fh, fw/2+1]
   return s;
+}
+
+torch::Tensor ScoreWithContext(const FeatureSpectrum& features, const torch::Tensor& templates) {
+  auto scores = CorrelateValid(features, templates);
+  const int64_t p = features.pad;
+  if (p == 0) return scores;
+  const int64_t big = templates.size(2);
+  TORCH_CHECK(templates.size(3) == big && big > 2 * p, "ScoreWithContext: square templates larger than 2 x ", p,
+              " px expected, got ", templates.sizes());
+  // Template pixels on the map along one axis, for the tile whose first pixel is t (the
+  // template's is t - p): min(D, n + p - t) - max(0, p - t), n the map's side.
+  auto on_map = [&](int64_t n_padded, int64_t count) {
+    const int64_t n = n_padded - 2 * p;
+    auto t = torch::arange(count, torch::TensorOptions().dtype(torch::kFloat).device(scores.device()));
+    return (n + p - t).clamp_max(static_cast<double>(big)) - (p - t).clamp_min(0.0);
+  };
+  auto rows = on_map(features.h, scores.size(1)), cols = on_map(features.w, scores.size(2));
+  auto rescale = static_cast<double>(big * big) / (rows.unsqueeze(1) * cols.unsqueeze(0));  // [H', W']
+  return scores * rescale.unsqueeze(0);
 }
 
 torch::Tensor CorrelateValid(const torch::Tensor& features, const torch::Tensor& templates) {

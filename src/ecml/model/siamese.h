@@ -27,6 +27,9 @@ class SiameseImpl : public torch::nn::Cloneable<SiameseImpl> {
 
   /// Normalised input [B, Cl + 3, d, d] (lidar, then RGB) -> pair scores [B].
   torch::Tensor forward(const torch::Tensor& x);
+  /// Normalised BEVs [B, Cl, D, D] and tiles [B, 3, d, d], D >= d -> pair scores [B]: the
+  /// templates' centre d x d against the tiles' features (CentreScores).
+  torch::Tensor ScorePairs(const torch::Tensor& lidar, const torch::Tensor& sat);
   /// Normalised RGB [B, 3, H, W] -> unit features [B, C, H, W]. Maps larger than `tile_px`
   /// (0: never) are computed in tiles of that side with a margin of ReceptiveRadius(), which
   /// gives the same features (the towers are convolutions) in bounded memory (an im2col of one
@@ -43,6 +46,11 @@ class SiameseImpl : public torch::nn::Cloneable<SiameseImpl> {
 };
 TORCH_MODULE(Siamese);
 
+/// Templates [T, C, D, D] (from LidarTemplates) against the features of tiles [M, C, d, d],
+/// D >= d, D - d even, T = M or T = 1 -> [M]: the template's centre d x d with each tile, scaled
+/// by D^2 / d^2 so that it is the mean over the pixels that have features (as ScoreWithContext).
+torch::Tensor CentreScores(const torch::Tensor& templates, const torch::Tensor& tile_features);
+
 /// Valid cross-correlation by FFT: features [C, H, W], templates [T, C, h, w] ->
 /// [T, H - h + 1, W - w + 1], out[t, y, x] = sum_{c,i,j} features[c, y+i, x+j] templates[t, c, i, j].
 /// fp32, differentiable; templates are processed in groups that bound the spectra's memory.
@@ -50,13 +58,22 @@ torch::Tensor CorrelateValid(const torch::Tensor& features, const torch::Tensor&
 
 /// The features of a map in the frequency domain, on a fast FFT grid of at least H x W: what
 /// CorrelateValid computes once per call, kept for the many headings of one map.
+/// With `pad` > 0 the features are zero-padded by `pad` px on each side first (h, w are the
+/// padded sizes): templates larger than the tile by 2 pad then give the tile's positions.
 struct FeatureSpectrum {
   torch::Tensor spectrum;  ///< [C, fh, fw / 2 + 1] complex
-  int64_t channels = 0, h = 0, w = 0, fh = 0, fw = 0;
+  int64_t channels = 0, h = 0, w = 0, fh = 0, fw = 0, pad = 0;
 };
-FeatureSpectrum SpectrumOf(const torch::Tensor& features);
+FeatureSpectrum SpectrumOf(const torch::Tensor& features, int64_t pad = 0);
 /// CorrelateValid(features, templates) with the features' spectrum computed beforehand.
 torch::Tensor CorrelateValid(const FeatureSpectrum& features, const torch::Tensor& templates);
+
+/// Dense scores of templates [T, C, D, D] centred on tiles of side d = D - 2 pad, over features
+/// of an H x W map (spectrum padded by `pad`) -> [T, H - d + 1, W - d + 1]. Template pixels that
+/// fall off the map meet zero features; each score is rescaled by D^2 / (pixels on the map), so
+/// that it stays the mean over the pixels that have features, wherever the tile lies (without
+/// context, pad 0, it is CorrelateValid itself).
+torch::Tensor ScoreWithContext(const FeatureSpectrum& features, const torch::Tensor& templates);
 
 /// The smallest n' >= n whose only prime factors are 2, 3 and 5 (fast FFT sizes).
 int64_t FastFftSize(int64_t n);

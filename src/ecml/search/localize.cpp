@@ -44,10 +44,10 @@ ModelPoseEnergy::ModelPoseEnergy(model::EnergyModel& model, const bev::BevRender
 }
 
 void ModelPoseEnergy::CheckModelInput() const {
-  if (renderer_.options().size_px != model_.tile_px() || renderer_.channels() != model_.lidar_channels())
+  if (renderer_.options().size_px != model_.lidar_px() || renderer_.channels() != model_.lidar_channels())
     Fail("the BEV (", renderer_.channels(), " x ", renderer_.options().size_px, " x ",
          renderer_.options().size_px, ") is not the model's input (", model_.lidar_channels(), " x ",
-         model_.tile_px(), " x ", model_.tile_px(), ")");
+         model_.lidar_px(), " x ", model_.lidar_px(), ")");
 }
 
 const torch::Tensor& ModelPoseEnergy::DenseScores(double heading_deg) {

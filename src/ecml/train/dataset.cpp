@@ -40,7 +40,7 @@ std::vector<DriveSource> ResolveSources(const std::vector<std::string>& drives, 
 
 bev::BevOptions BevOptionsFromConfig(const TrainConfig& config) {
   bev::BevOptions o;
-  o.size_px = config.model.tile_px;
+  o.size_px = config.model.bev_px > 0 ? config.model.bev_px : config.model.tile_px;
   o.mpp = config.model.mpp;
   o.channels.clear();
   for (const auto& name : config.model.bev_channels) o.channels.push_back(bev::ParseBevChannel(name));

@@ -27,6 +27,11 @@ torch::Tensor Example::true_tile() const {
   return window.slice(1, r, r + d).slice(2, r, r + d);
 }
 
+torch::Tensor Example::random_tile_centres() const {
+  const int64_t d = tile_px(), p = (random_tiles.size(-1) - d) / 2;
+  return p == 0 ? random_tiles : random_tiles.slice(2, p, p + d).slice(3, p, p + d);
+}
+
 torch::Tensor Example::candidate_mask() const {
   if (!dense_valid.defined()) return {};
   return torch::cat({dense_valid, torch::ones({random_tiles.size(0)}, torch::kBool)});
@@ -106,10 +111,12 @@ Example ExampleFactory::MakeExample(const TrainFrame& frame, std::mt19937_64& rn
   ex.lidar = transform.Apply(model::ImageToTensor(RenderFrameBev(frame, renderer_, DegToRad(noise))));
   torch::Tensor window = model::ImageToTensor(set.dense_valid.empty() ? map.Crop(set.truth_cx, set.truth_cy, set.window_px)
                                                                        : map.CropPadded(set.truth_cx, set.truth_cy, set.window_px));
-  const int d = config_.model.tile_px;
+  // Random tiles with the context a larger BEV sees (model.bev_px), as the dense grid has it.
+  const int d = std::max(config_.model.tile_px, config_.model.bev_px);
   std::vector<torch::Tensor> tiles;
   tiles.reserve(set.random.size());
-  for (const auto& c : set.random) tiles.push_back(model::ImageToTensor(map.Crop(c.cx, c.cy, d)));
+  for (const auto& c : set.random)
+    tiles.push_back(model::ImageToTensor(map.TileFits(c.cx, c.cy, d) ? map.Crop(c.cx, c.cy, d) : map.CropPadded(c.cx, c.cy, d)));
   torch::Tensor random = tiles.empty() ? torch::zeros({0, 3, d, d}) : torch::stack(tiles);
   // The jitter's pivot: the mean of the true tile's surroundings that are on the map (the filler
   // off the map is their mean colour already).

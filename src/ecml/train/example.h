@@ -19,7 +19,9 @@ namespace ecml::train {
 struct Example {
   torch::Tensor lidar;         ///< [Cl, d, d] BEV in [0, 1]
   torch::Tensor window;        ///< [3, d + 2r, d + 2r]: the dense candidates; the truth is at offset (r, r)
-  torch::Tensor random_tiles;  ///< [M, 3, d, d] random distant tiles
+  /// [M, 3, c, c] random distant tiles, c = d, or the BEV's side when it is larger (model.bev_px:
+  /// the tile with the context the lidar template sees; past the map's border the mean colour).
+  torch::Tensor random_tiles;
   int dense_radius_px = 0;     ///< r
   /// [(2r+1)^2] bool, row-major like the dense grid: the dense tiles that are candidates (on the
   /// map); undefined when all are. The window's pixels off the map are filler.
@@ -27,12 +29,15 @@ struct Example {
   std::string scan_path;       ///< the frame's scan (named when its loss goes wrong)
   int index = 0;               ///< place in its step's batch (all shards together)
 
-  int tile_px() const { return static_cast<int>(lidar.size(-1)); }
+  /// d (the BEV may be larger: model.bev_px).
+  int tile_px() const { return static_cast<int>(window.size(-1)) - 2 * dense_radius_px; }
   int candidates() const { return (2 * dense_radius_px + 1) * (2 * dense_radius_px + 1) + static_cast<int>(random_tiles.size(0)); }
   /// [candidates()] bool: which candidates count (the dense mask, then the random tiles); undefined when all do.
   torch::Tensor candidate_mask() const;
   /// The true tile [3, d, d] (the centre of the window).
   torch::Tensor true_tile() const;
+  /// The random tiles themselves [M, 3, d, d] (their centres when they carry context).
+  torch::Tensor random_tile_centres() const;
 };
 
 struct Batch {

@@ -91,7 +91,7 @@ torch::Tensor PredictedTile(const Example& ex, const torch::Tensor& beta) {
   auto dense = torch::conv2d(ex.window.unsqueeze(1), kernel).squeeze(1);  // [3, d, d]
   if (beta.size(0) == n_dense) return dense;
   auto w = beta.slice(0, n_dense).reshape({-1, 1, 1, 1});
-  return dense + (w * ex.random_tiles).sum(0);
+  return dense + (w * ex.random_tile_centres()).sum(0);
 }
 
 torch::Tensor TileLoss(const torch::Tensor& predicted, const torch::Tensor& truth, const std::string& loss) {

@@ -41,6 +41,9 @@ struct TrainConfig {
     std::string arch = "ecml-ct";    ///< ecml-ct | ecml-cnn | any arch CreateEnergyNet knows
     std::string arch_options = "{}"; ///< JSON object of architecture options (e.g. {"embed_dim": 32})
     int tile_px = kDefaultTilePx;    ///< d: BEV and tile side, pixels
+    /// BEV side when larger than the tile (siamese only: its lidar template then sees
+    /// (bev_px - tile_px) / 2 px of context around the tile); 0 = tile_px.
+    int bev_px = 0;
     double mpp = kDefaultMpp;        ///< metres per pixel of BEV and map
     std::vector<std::string> bev_channels{"occupancy"};  ///< occupancy | max_height | intensity | density
     std::string height_reference = "sensor";  ///< sensor | ground

@@ -157,6 +157,7 @@ model::ModelSpec SpecFromConfig(const TrainConfig& config) {
     Fail("train config: model.arch_options is not a JSON object (", e.what(), ")");
   }
   spec.tile_px = config.model.tile_px;
+  spec.bev_px = config.model.bev_px == config.model.tile_px ? 0 : config.model.bev_px;
   spec.mpp = config.model.mpp;
   spec.bev_channels = config.model.bev_channels;
   spec.height_reference = config.model.height_reference;
@@ -179,9 +180,12 @@ std::shared_ptr<model::EnergyNet> LoadInitModel(const std::string& path, const m
   auto net = model::LoadModelFile(path, device);
   // The BEV's height threshold may change (the weights fit either: the model learns the new
   // input from them); everything that shapes the weights or the pixels may not.
+  // So may the BEV's side of a siamese (its towers are convolutions: the same weights make a
+  // template of any size).
   model::ModelSpec same_threshold = want;
   same_threshold.height_reference = net->spec().height_reference;
   same_threshold.min_height_m = net->spec().min_height_m;
+  if (want.arch == "siamese") same_threshold.bev_px = net->spec().bev_px;
   const std::string difference = model::NetworkDifference(net->spec(), same_threshold);
   if (!difference.empty())
     Fail("train: `init_from` ", path, ": the model file and the config differ in ", difference,
@@ -284,9 +288,10 @@ class TrainRun {
       std::shared_ptr<model::EnergyNet> init;
       if (!loaded_ && !options_.init_from.empty()) init = LoadInitModel(options_.init_from, configured, device_);
       model::ModelSpec spec = loaded_ ? loaded_->spec : init ? init->spec() : configured;
-      if (init) {  // the configured BEV threshold, on the model file's weights and normalisation
+      if (init) {  // the configured BEV threshold and side, on the model file's weights and normalisation
         spec.height_reference = configured.height_reference;
         spec.min_height_m = configured.min_height_m;
+        spec.bev_px = configured.bev_px;
       }
       if (!loaded_ && !init) {
         const Normalization norm = ComputeNormalization(data_, config_, config_.model.norm_frames);
@@ -302,7 +307,8 @@ class TrainRun {
                                      {"trained_steps", info.value("trained_steps", std::int64_t{0})},
                                      {"train_seconds", info.value("train_seconds", 0.0)},
                                      {"height_reference", init->spec().height_reference},
-                                     {"min_height_m", init->spec().min_height_m}};
+                                     {"min_height_m", init->spec().min_height_m},
+                                     {"bev_px", init->spec().lidar_px()}};
       }
     }
     if (group_) {
