@@ -35,7 +35,7 @@ Example RandomExample(int radius, int random) {
 
 /// Full autograd over all candidates at once (the reference): dense via ScoreWindow, random via Score.
 std::vector<torch::Tensor> ReferenceGradient(model::EnergyNet& net, const Example& ex, double* loss_out,
-                                             const std::string& loss_name) {
+                                             Loss loss_name) {
   const int side = 2 * ex.dense_radius_px + 1;
   auto xs = torch::arange(side, torch::kInt64).repeat({side});
   auto ys = torch::arange(side, torch::kInt64).repeat_interleave(side);
@@ -47,9 +47,9 @@ std::vector<torch::Tensor> ReferenceGradient(model::EnergyNet& net, const Exampl
   // Written out here, independently of Objective().
   const int64_t t = ex.dense_radius_px * (side + 1);
   torch::Tensor loss;
-  if (loss_name == "ce") {
+  if (loss_name == Loss::kCe) {
     loss = -torch::log_softmax(scores, 0)[t];
-  } else if (loss_name == "bce") {  // -log sigmoid(s_true) and the mean of -log(1 - sigmoid(s_other))
+  } else if (loss_name == Loss::kBce) {  // -log sigmoid(s_true) and the mean of -log(1 - sigmoid(s_other))
     const auto others = torch::cat({scores.slice(0, 0, t), scores.slice(0, t + 1)});
     loss = 0.5 * (-torch::log_sigmoid(scores[t]) - torch::log_sigmoid(-others).mean());
   } else {
@@ -62,7 +62,7 @@ std::vector<torch::Tensor> ReferenceGradient(model::EnergyNet& net, const Exampl
   return grads;
 }
 
-void ExpectGradientsMatch(model::EnergyNet& net, const Example& ex, int chunk, const std::string& loss = "l1") {
+void ExpectGradientsMatch(model::EnergyNet& net, const Example& ex, int chunk, Loss loss = Loss::kL1) {
   auto generator = at::detail::getDefaultCPUGenerator();
   const torch::Tensor state = generator.get_state();
   double ref_loss = 0;
@@ -109,22 +109,22 @@ TEST(ExpectedTileLoss, CrossEntropyTwoPassGradientEqualsFullAutograd) {
   net->train(false);
   const Example ex = RandomExample(3, 6);
   EXPECT_EQ(TrueCandidateIndex(ex), 24);  // centre of the 7 x 7 grid
-  ExpectGradientsMatch(*net, ex, /*chunk=*/7, "ce");
+  ExpectGradientsMatch(*net, ex, /*chunk=*/7, Loss::kCe);
   // The objective is -log beta_true, and it is what ExampleLossValue reports.
   const auto scores = ScoreCandidates(*net, ex, 7);
   const double expected = -torch::log_softmax(scores, 0)[24].item<double>();
-  EXPECT_NEAR(ExampleLossValue(*net, ex, {"ce", 7, false}), expected, 1e-5);
+  EXPECT_NEAR(ExampleLossValue(*net, ex, {Loss::kCe, 7, false}), expected, 1e-5);
 }
 
 TEST(ExpectedTileLoss, BinaryCrossEntropyTwoPassGradientEqualsFullAutograd) {
   auto net = TinyNet(0.0);
   net->train(false);
-  ExpectGradientsMatch(*net, RandomExample(2, 9), /*chunk=*/5, "bce");
+  ExpectGradientsMatch(*net, RandomExample(2, 9), /*chunk=*/5, Loss::kBce);
   // The classifier's objective falls as the true pair's logit rises above the others'.
   const Example ex = RandomExample(1, 3);
   const auto low = torch::tensor({0.f, 0.f, 0.f, 0.f, -2.f, 0.f, 0.f, 0.f, 0.f, 0.f, 0.f, 0.f});
   const auto high = torch::tensor({-3.f, -3.f, -3.f, -3.f, 4.f, -3.f, -3.f, -3.f, -3.f, -3.f, -3.f, -3.f});
-  EXPECT_GT(Objective(ex, low, "bce", nullptr).item<double>(), Objective(ex, high, "bce", nullptr).item<double>() + 1.0);
+  EXPECT_GT(Objective(ex, low, Loss::kBce, nullptr).item<double>(), Objective(ex, high, Loss::kBce, nullptr).item<double>() + 1.0);
 }
 
 TEST(ExpectedTileLoss, TwoPassGradientKeepsTheDropoutMasks) {
@@ -139,8 +139,8 @@ TEST(ExpectedTileLoss, Bf16StaysCloseToFloat32) {
   auto net = TinyNet(0.0);
   net->train(false);
   const Example ex = RandomExample(3, 6);
-  const double fp32 = ExampleLossValue(*net, ex, {"l1", 16, false});
-  const double bf16 = ExampleLossValue(*net, ex, {"l1", 16, true});
+  const double fp32 = ExampleLossValue(*net, ex, {Loss::kL1, 16, false});
+  const double bf16 = ExampleLossValue(*net, ex, {Loss::kL1, 16, true});
   EXPECT_NEAR(bf16, fp32, 0.02 * std::max(1e-3, fp32));
 }
 
@@ -158,26 +158,26 @@ TEST(ExpectedTileLoss, CandidatesOffTheMapTakeNoPartInAnyLoss) {
   const torch::Tensor scores = torch::randn({ex.candidates()});
   // Whatever the masked candidates score, no loss changes, and none of them gets a gradient.
   const torch::Tensor wild = scores.masked_fill(mask.logical_not(), 1e4);
-  for (const std::string loss : {"ce", "l1", "smoothl1", "bce"}) {
+  for (const Loss loss : {Loss::kCe, Loss::kL1, Loss::kSmoothL1, Loss::kBce}) {
     const double a = Objective(ex, scores, loss, nullptr).item<double>();
     const torch::Tensor s = wild.clone().requires_grad_(true);
     const torch::Tensor b = Objective(ex, s, loss, nullptr);
     b.backward();
-    EXPECT_NEAR(a, b.item<double>(), 1e-6) << loss;
-    EXPECT_TRUE(std::isfinite(a)) << loss;
-    EXPECT_EQ(s.grad().masked_select(mask.logical_not()).abs().max().item<double>(), 0.0) << loss;
-    EXPECT_TRUE(torch::isfinite(s.grad()).all().item<bool>()) << loss;
+    EXPECT_NEAR(a, b.item<double>(), 1e-6) << NameOf(loss);
+    EXPECT_TRUE(std::isfinite(a)) << NameOf(loss);
+    EXPECT_EQ(s.grad().masked_select(mask.logical_not()).abs().max().item<double>(), 0.0) << NameOf(loss);
+    EXPECT_TRUE(torch::isfinite(s.grad()).all().item<bool>()) << NameOf(loss);
   }
   // The cross-entropy is the one over the valid candidates alone.
   const torch::Tensor valid_scores = scores.masked_select(mask);
   const int64_t t_valid = mask.slice(0, 0, t).sum().item<int64_t>();
-  EXPECT_NEAR(Objective(ex, scores, "ce", nullptr).item<double>(),
+  EXPECT_NEAR(Objective(ex, scores, Loss::kCe, nullptr).item<double>(),
               -torch::log_softmax(valid_scores, 0)[t_valid].item<double>(), 1e-6);
   // Without a mask the masked-out candidates would count.
   Example unmasked = ex;
   unmasked.dense_valid = torch::Tensor();
-  EXPECT_GT(std::abs(Objective(unmasked, wild, "ce", nullptr).item<double>() -
-                     Objective(ex, wild, "ce", nullptr).item<double>()), 1.0);
+  EXPECT_GT(std::abs(Objective(unmasked, wild, Loss::kCe, nullptr).item<double>() -
+                     Objective(ex, wild, Loss::kCe, nullptr).item<double>()), 1.0);
 }
 
 TEST(JointTransform, KeepsTheTrueTileAtTheWindowCentre) {

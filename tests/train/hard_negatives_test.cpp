@@ -129,7 +129,7 @@ class HardNegativeTraining : public testing::SimulatedDrivesTest {
     TrainConfig c = testing::ResumableTinyCctConfig(dir_->path().string(), out, steps);
     c.model.arch = "siamese";
     c.model.arch_options = R"({"hidden": 16, "embed": 8, "layers": 3})";
-    c.optim.loss = "ce";
+    c.optim.loss = Loss::kCe;
     c.candidates.dense_radius_px = 8;
     c.candidates.random = 2;
     c.candidates.mined = 4;

@@ -21,7 +21,7 @@ TEST(TrainConfig, YamlRoundTripKeepsEveryField) {
   c.candidates.random = 11;
   c.augment.flip = false;
   c.optim.lr = 1.25e-4;
-  c.optim.loss = "smoothl1";
+  c.optim.loss = Loss::kSmoothL1;
   c.optim.bf16 = true;
   c.schedule.steps = 123456789012LL;
   c.schedule.seed = 18446744073709551615ull;
@@ -110,12 +110,22 @@ TEST(TrainConfig, EnumsAreReadAndWrittenByTheirOneNameTable) {
 
 TEST(TrainConfig, ValidationNamesTheField) {
   TrainConfig c;
-  c.optim.loss = "l2";
+  c.optim.loss = Loss::kGeneratorL1;  // RSL's loss on the default ECML-CT
   try {
     ValidateTrainConfig(c);
     FAIL() << "no error";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("optim.loss"), std::string::npos) << e.what();
+  }
+  // An unknown loss is refused where it is read, with the choices.
+  try {
+    ParseTrainConfig("optim:\n  loss: l2\n", "bad.yaml");
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("config bad.yaml: optim.loss: 'l2' is not 'l1', 'smoothl1', 'ce', 'bce' or "
+                                         "'generator-l1'"),
+              std::string::npos)
+        << e.what();
   }
   TrainConfig ok;
   EXPECT_NO_THROW(ValidateTrainConfig(ok));

@@ -43,7 +43,7 @@ class TrainerTest : public testing::SimulatedDrivesTest {
   /// minutes only guards against a hang: a run cut short by a busy machine would test luck),
   /// validated at the end only (on 8 held-out frames); the caller sets its candidates.
   static TrainConfig TinyLocalizerConfig(const std::string& arch, const std::string& arch_options,
-                                         const std::string& loss) {
+                                         Loss loss) {
     TrainConfig c = TinyConfig(dir_->file(arch));
     c.model.arch = arch;
     c.model.arch_options = arch_options;
@@ -57,7 +57,7 @@ class TrainerTest : public testing::SimulatedDrivesTest {
   /// A tiny dense siamese into DIR/`name`: a +-16 px window and 8 random tiles per frame, 3
   /// epochs, validated exhaustively; `bev_px` its BEV's side (0: the tile's).
   static TrainConfig TinySiameseConfig(const std::string& name, int bev_px) {
-    TrainConfig c = TinyLocalizerConfig("siamese", R"({"hidden": 16, "embed": 8, "layers": 3})", "ce");
+    TrainConfig c = TinyLocalizerConfig("siamese", R"({"hidden": 16, "embed": 8, "layers": 3})", Loss::kCe);
     c.out_dir = dir_->file(name);
     c.model.bev_px = bev_px;
     c.candidates.dense_radius_px = 16;
@@ -304,7 +304,7 @@ TEST_F(TrainerTest, TinyClassifierBeatsRandomLocalizationOnHeldOutFrames) {
   // The paper's classifier baseline: a ResNet scores each pair as match / no match (binary
   // cross-entropy, the true tile against random distant ones); its logit ranks the poses.
   TrainConfig c =
-      TinyLocalizerConfig("classifier", R"({"base_channels": 16, "num_blocks": 2, "final_relu": false})", "bce");
+      TinyLocalizerConfig("classifier", R"({"base_channels": 16, "num_blocks": 2, "final_relu": false})", Loss::kBce);
   c.candidates.dense_radius_px = 0;
   c.candidates.random = 31;
   c.optim.batch_frames = 2;
@@ -326,7 +326,7 @@ TEST_F(TrainerTest, TinyRslBeatsRandomLocalizationOnHeldOutFrames) {
   // The paper's RSL-Net baseline: a U-Net learns to draw the lidar BEV from the map (L1 on the
   // true tile only, no candidate scored); the normalised correlation of the real BEV with the
   // generated one localizes.
-  TrainConfig c = TinyLocalizerConfig("rsl", R"({"base_channels": 8, "levels": 2})", "generator-l1");
+  TrainConfig c = TinyLocalizerConfig("rsl", R"({"base_channels": 8, "levels": 2})", Loss::kGeneratorL1);
   c.candidates.dense_radius_px = 8;
   c.candidates.random = 0;
   c.schedule.epochs = 6;

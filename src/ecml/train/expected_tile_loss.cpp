@@ -94,20 +94,22 @@ torch::Tensor PredictedTile(const Example& ex, const torch::Tensor& beta) {
   return dense + (w * ex.random_tile_centres()).sum(0);
 }
 
-torch::Tensor TileLoss(const torch::Tensor& predicted, const torch::Tensor& truth, const std::string& loss) {
-  if (loss == "l1") return torch::l1_loss(predicted, truth);
-  if (loss == "smoothl1") return torch::smooth_l1_loss(predicted, truth);
-  Fail("train: unknown tile loss '", loss, "' (l1 | smoothl1)");
+torch::Tensor TileLoss(const torch::Tensor& predicted, const torch::Tensor& truth, Loss loss) {
+  if (loss == Loss::kL1) return torch::l1_loss(predicted, truth);
+  if (loss == Loss::kSmoothL1) return torch::smooth_l1_loss(predicted, truth);
+  Fail("train: loss ", NameOf(loss), " is not a tile distance (l1 | smoothl1)");
 }
+
+bool IsCandidateSoftmax(Loss loss) { return loss != Loss::kBce && loss != Loss::kGeneratorL1; }
 
 int64_t TrueCandidateIndex(const Example& example) {
   const int64_t r = example.dense_radius_px, side = 2 * r + 1;
   return r * side + r;
 }
 
-torch::Tensor Objective(const Example& example, const torch::Tensor& scores_in, const std::string& loss,
+torch::Tensor Objective(const Example& example, const torch::Tensor& scores_in, Loss loss,
                         torch::Tensor* predicted_tile) {
-  if (loss == kGeneratorL1) Fail("train: loss generator-l1 is not a function of the scores (AccumulateExampleGradient)");
+  if (loss == Loss::kGeneratorL1) Fail("train: loss generator-l1 is not a function of the scores (AccumulateExampleGradient)");
   // Candidates off the map (a window past the border) take no part: zero weight in the softmax,
   // and no place among the classifier's negatives.
   torch::Tensor valid = example.candidate_mask();
@@ -115,13 +117,13 @@ torch::Tensor Objective(const Example& example, const torch::Tensor& scores_in, 
   const torch::Tensor scores =
       valid.defined() ? scores_in.masked_fill(valid.logical_not(), -std::numeric_limits<float>::infinity()) : scores_in;
   const auto beta = torch::softmax(scores, 0);
-  const bool tile_loss = loss != "ce" && loss != "bce";
+  const bool tile_loss = loss == Loss::kL1 || loss == Loss::kSmoothL1;
   if (predicted_tile || tile_loss) {
     auto predicted = PredictedTile(example, beta);
     if (predicted_tile) *predicted_tile = predicted.detach();
     if (tile_loss) return TileLoss(predicted, example.true_tile(), loss);
   }
-  if (loss == "bce") {
+  if (loss == Loss::kBce) {
     // The classifier baseline: the true pair is a match, every other candidate is not; the two
     // classes weigh the same (one positive against hundreds of negatives).
     const int64_t t = TrueCandidateIndex(example);
@@ -143,7 +145,7 @@ ExampleLoss AccumulateExampleGradient(model::EnergyNet& net, const Example& exam
                                       double scale) {
   const auto top_left = DenseTopLeft(example.dense_radius_px);
   const int64_t n = example.candidates();
-  if (options.loss == kGeneratorL1) {
+  if (options.loss == Loss::kGeneratorL1) {
     // RSL: the generator's BEV of the true tile against the real one; no candidate is scored.
     auto loss = GeneratorL1(GeneratedTrueTile(net, example, options.bf16), example.lidar);
     const double loss_value = loss.item<double>();
@@ -198,7 +200,7 @@ double ExampleLossValue(model::EnergyNet& net, const Example& example, const Los
   torch::NoGradGuard no_grad;
   auto s = WithAutocast(options.bf16, [&] { return ScoreCandidates(net, example, options.chunk); });
   torch::Tensor predicted;
-  if (options.loss == kGeneratorL1) {
+  if (options.loss == Loss::kGeneratorL1) {
     if (predicted_tile) *predicted_tile = PredictedTile(example, torch::softmax(s, 0));
     return GeneratorL1(GeneratedTrueTile(net, example, options.bf16), example.lidar).item<double>();
   }

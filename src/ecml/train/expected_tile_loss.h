@@ -23,11 +23,8 @@
 
 namespace ecml::train {
 
-/// The loss name of RSL's generator training.
-inline constexpr const char* kGeneratorL1 = "generator-l1";
-
 struct LossOptions {
-  std::string loss = "l1";  ///< l1 | smoothl1 | ce | bce | generator-l1
+  Loss loss = Loss::kL1;
   int chunk = 128;          ///< candidates per forward/backward pass
   bool bf16 = false;        ///< bf16 autocast for the candidate passes
 };
@@ -38,8 +35,8 @@ torch::Tensor ScoreCandidates(model::EnergyNet& net, const Example& example, int
 /// sum_i beta_i * tile_i [3, d, d] for beta over (dense grid, random tiles); differentiable in beta.
 torch::Tensor PredictedTile(const Example& example, const torch::Tensor& beta);
 
-/// Tile distance of the objective (mean over pixels and channels).
-torch::Tensor TileLoss(const torch::Tensor& predicted, const torch::Tensor& truth, const std::string& loss);
+/// Tile distance of the objective (mean over pixels and channels): kL1 or kSmoothL1.
+torch::Tensor TileLoss(const torch::Tensor& predicted, const torch::Tensor& truth, Loss loss);
 
 /// Mean |generated - bev| [Cl, d, d], the occupied (bev > 0) and the empty pixels each weighing
 /// half (a plain mean when either set is empty); differentiable in `generated`.
@@ -48,10 +45,12 @@ torch::Tensor GeneratorL1(const torch::Tensor& generated, const torch::Tensor& b
 /// Index of the true tile among the candidates (the centre of the dense grid).
 int64_t TrueCandidateIndex(const Example& example);
 
-/// The training objective of `loss` (l1 | smoothl1 | ce | bce) from the candidates' scores [N];
+/// The training objective of `loss` (any but kGeneratorL1) from the candidates' scores [N];
 /// differentiable in the scores. `predicted_tile`, when given, receives sum_i beta_i * tile_i.
-torch::Tensor Objective(const Example& example, const torch::Tensor& scores, const std::string& loss,
-                        torch::Tensor* predicted_tile);
+torch::Tensor Objective(const Example& example, const torch::Tensor& scores, Loss loss, torch::Tensor* predicted_tile);
+
+/// Whether `loss` is a function of a softmax over the candidates' scores (l1, smoothl1, ce).
+bool IsCandidateSoftmax(Loss loss);
 
 struct ExampleLoss {
   double loss = 0;

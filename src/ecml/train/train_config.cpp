@@ -237,10 +237,7 @@ void ValidateTrainConfig(const TrainConfig& c) {
   need(c.candidates.dense_radius_px > 0 || c.candidates.random + c.candidates.on_route + c.candidates.mined > 0,
        "candidates", "need at least two candidates");
   need(c.optim.lr > 0, "optim.lr", "must be > 0");
-  need(c.optim.loss == "l1" || c.optim.loss == "smoothl1" || c.optim.loss == "ce" || c.optim.loss == "bce" ||
-           c.optim.loss == "generator-l1",
-       "optim.loss", "must be 'l1', 'smoothl1', 'ce', 'bce' or 'generator-l1'");
-  need(c.optim.loss != "generator-l1" || c.model.arch == "rsl", "optim.loss",
+  need(c.optim.loss != Loss::kGeneratorL1 || c.model.arch == "rsl", "optim.loss",
        "'generator-l1' trains RSL's generator: it needs model.arch rsl");
   need(c.optim.lr_min >= 0 && c.optim.lr_min <= c.optim.lr, "optim.lr_min", "must be within 0..optim.lr");
   need(c.optim.ema_decay >= 0 && c.optim.ema_decay < 1, "optim.ema_decay", "must be in [0, 1) (0 = no average)");

@@ -16,6 +16,11 @@ namespace ecml::train {
 /// How the learning rate moves over a run: constant, or a cosine from optim.lr to optim.lr_min.
 enum class LrSchedule { kConstant, kCosine };
 
+/// The training objective (train/expected_tile_loss.h): the paper's expected-tile L1, SmoothL1
+/// (the authors' code), the cross-entropy of the true candidate, the classifier baseline's binary
+/// cross-entropy, or RSL's generator L1 (no candidate scored).
+enum class Loss { kL1, kSmoothL1, kCe, kBce, kGeneratorL1 };
+
 /// The search of validation and of `--evaluate-only`: the paper's two stages, every pose, or the
 /// cascade (a dense proposal model's poses refined by the evaluated model; evaluation only).
 enum class ValidationSearch { kTwoStage, kExhaustive, kCascade };
@@ -88,7 +93,7 @@ struct TrainConfig {
   struct Optim {
     double lr = 5e-4;                ///< Adam learning rate
     double weight_decay = 0.0;       ///< Adam weight decay
-    std::string loss = "l1";         ///< l1 (paper) | smoothl1 (authors' code) | ce | bce (the classifier baseline)
+    Loss loss = Loss::kL1;           ///< l1 (paper) | smoothl1 (authors' code) | ce | bce (the classifier baseline) | generator-l1 (rsl)
     int batch_frames = 2;            ///< frames per optimiser step
     int score_chunk = 32;            ///< candidates per forward/backward chunk (memory bound)
     bool bf16 = false;               ///< bf16 autocast (oneDNN) for the candidate passes
@@ -155,6 +160,16 @@ struct EnumNames<train::LrSchedule> {
   static const std::vector<std::pair<train::LrSchedule, std::string>>& Table() {
     static const std::vector<std::pair<train::LrSchedule, std::string>> table{{train::LrSchedule::kConstant, "constant"},
                                                                                {train::LrSchedule::kCosine, "cosine"}};
+    return table;
+  }
+};
+
+template <>
+struct EnumNames<train::Loss> {
+  static const std::vector<std::pair<train::Loss, std::string>>& Table() {
+    static const std::vector<std::pair<train::Loss, std::string>> table{
+        {train::Loss::kL1, "l1"}, {train::Loss::kSmoothL1, "smoothl1"}, {train::Loss::kCe, "ce"},
+        {train::Loss::kBce, "bce"}, {train::Loss::kGeneratorL1, "generator-l1"}};
     return table;
   }
 };

@@ -482,7 +482,7 @@ class TrainRun {
   /// The optimiser steps, until the run's last step or the time limit.
   void RunSteps() {
     const LossOptions loss_options{config_.optim.loss, config_.optim.score_chunk, config_.optim.bf16};
-    const bool candidate_softmax = config_.optim.loss != "bce" && config_.optim.loss != kGeneratorL1;
+    const bool candidate_softmax = IsCandidateSoftmax(config_.optim.loss);
     std::vector<torch::Tensor> shift_invariant = net_->ShiftInvariantParameters(candidate_softmax);
     const auto session_start = std::chrono::steady_clock::now();
     const int shard = summary_.rank, shards = summary_.world_size;
