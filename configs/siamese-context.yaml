@@ -7,6 +7,9 @@
 # holds 265. Continued from the shipped weights (INIT_FROM=models/siamese.ecml: the towers are
 # convolutions, the same weights make a template of any size) on the protocol's training places,
 # fixed training sensor, with a low learning rate and a weight average as configs/siamese-rsensor-mix.yaml.
+# Each example's window is grown by the 32-px context (Example::context_window), so that every
+# dense position's template lies on real map: cut to the template's size, the window had the
+# truth alone meet no zero features, which a model learns instead of the map.
 data:
   val_fraction: 0.08
   max_val_frames: 12
@@ -33,7 +36,7 @@ optim:
   ema_decay: 0.998
 schedule:
   epochs: 100
-  steps: 1500
+  steps: 900
   checkpoint_every: 50
   val_every: 500
   keep_checkpoints: 3

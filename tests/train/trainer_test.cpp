@@ -263,8 +263,10 @@ TEST_F(TrainerTest, TinyDenseSiameseBeatsRandomLocalizationOnHeldOutFrames) {
 TEST_F(TrainerTest, TinyDenseSiameseWithALargerBevBeatsRandomAndInitialisesAModelOfAnotherBevSide) {
   // model.bev_px: the lidar template is 40 px around 32-px tiles; the window's positions, the
   // random tiles (cropped with their context) and validation's search are the tiles' as before.
-  // (Measured here: held-out 1.53 px at 40 and 1.56 at 36 against 3.27 px at 32, the tile-sized
-  // BEV, but 5.25 / 9.58 / 10.89 px at 44 / 48 / 56 on this 64-px validation map.)
+  // Measured here (BEVPX-style sweep of this test): held-out 1.84 / 1.81 / 1.84 px at 40 / 48 / 56
+  // against 3.27 px at 32, the tile-sized BEV. Before the examples grew their window by the
+  // context (Example::context_window), 48 and 56 gave 9.58 and 10.89 px: the template cut to the
+  // window's size had learnt the window's border, which only the truth meets exactly.
   const TrainConfig c = TinySiameseConfig("siamese-context", 40);
   const ValidationReport v = TrainTinyAndReport(c);
   EXPECT_LT(v.mean_error_px, 0.5 * v.mean_random_error_px);
@@ -470,6 +472,34 @@ TEST_F(TrainerTest, WeightAverageIsTheShippedModelAndResumesExactlyWithTheCosine
   EXPECT_DOUBLE_EQ(lrs.front(), lr);
   EXPECT_NEAR(lrs.back(), lr / 10, 1e-12);
   for (std::size_t i = 1; i < lrs.size(); ++i) EXPECT_LT(lrs[i], lrs[i - 1]);
+}
+
+TEST_F(TrainerTest, ALargerBevGrowsTheWindowAndTheRandomTilesByItsContextAroundTheSameCentre) {
+  TrainConfig c = TinyConfig(dir_->file("unused"));
+  c.model.arch = "siamese";
+  c.model.arch_options = "{}";
+  c.model.bev_px = 40;
+  c.augment.brightness = c.augment.contrast = c.augment.saturation = 0;  // the crop's pixels (to rounding)
+  const int r = c.candidates.dense_radius_px, d = c.model.tile_px, p = 4;
+  const TrainingData data = LoadTrainingData(c, r);
+  const ExampleFactory factory(data, c);
+  const Batch batch = factory.MakeBatch(0);
+  ASSERT_FALSE(batch.examples.empty());
+  for (const Example& ex : batch.examples) {
+    EXPECT_EQ(ex.tile_px(), d);
+    EXPECT_EQ(ex.lidar.size(-1), 40);
+    ASSERT_TRUE(ex.context_window.defined());
+    EXPECT_EQ(ex.window.size(-1), d + 2 * r);
+    EXPECT_EQ(ex.context_window.size(-1), d + 2 * r + 2 * p);
+    // The same place, turned and flipped alike: the grown window's centre is the window.
+    EXPECT_TRUE(torch::allclose(ex.context_window.slice(1, p, p + d + 2 * r).slice(2, p, p + d + 2 * r), ex.window, 0, 1e-6));
+    EXPECT_EQ(ex.random_tiles.size(-1), 40);
+    EXPECT_EQ(ex.random_tile_centres().size(-1), d);
+  }
+  c.model.bev_px = 0;  // without context: no grown window, tiles of the tile's size
+  const Example plain = ExampleFactory(data, c).MakeBatch(0).examples.front();
+  EXPECT_FALSE(plain.context_window.defined());
+  EXPECT_EQ(plain.random_tiles.size(-1), d);
 }
 
 TEST_F(TrainerTest, MaskOffMapKeepsBorderFramesAndMasksExactlyTheDenseTilesThatLeaveTheMap) {

@@ -122,6 +122,13 @@ Example ExampleFactory::MakeExample(const TrainFrame& frame, std::mt19937_64& rn
   // off the map is their mean colour already).
   const double pivot = window.mean().item<double>();
   ex.window = transform.Apply(jitter.Apply(window, pivot));
+  const int context = (d - config_.model.tile_px) / 2;
+  if (context > 0) {
+    const int side = set.window_px + 2 * context;
+    const Image grown = map.TileFits(set.truth_cx, set.truth_cy, side) ? map.Crop(set.truth_cx, set.truth_cy, side)
+                                                                       : map.CropPadded(set.truth_cx, set.truth_cy, side);
+    ex.context_window = transform.Apply(jitter.Apply(model::ImageToTensor(grown), pivot));
+  }
   if (!set.dense_valid.empty()) {
     // The mask is the dense grid's image: it turns and flips with the window.
     const int side = 2 * set.dense_radius_px + 1;
@@ -132,6 +139,7 @@ Example ExampleFactory::MakeExample(const TrainFrame& frame, std::mt19937_64& rn
   ex.random_tiles = transform.Apply(jitter.Apply(random, pivot));
   if (degrade) {
     ex.window = degradation.Apply(ex.window);
+    if (ex.context_window.defined()) ex.context_window = degradation.Apply(ex.context_window);
     ex.random_tiles = degradation.Apply(ex.random_tiles);
   }
   return ex;

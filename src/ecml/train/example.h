@@ -23,6 +23,12 @@ struct Example {
   /// the tile with the context the lidar template sees; past the map's border the mean colour).
   torch::Tensor random_tiles;
   int dense_radius_px = 0;     ///< r
+  /// With a BEV larger than the tile (model.bev_px = d + 2p): the window grown by p on each side
+  /// [3, d + 2r + 2p], what the dense scores read, so that every dense position's template lies
+  /// on real map as a position inside a test map does (past the map's border: the mean colour).
+  /// Cut exactly to the template, the plain window would have the truth alone meet no zero
+  /// features, a mark a model can learn instead of the map. Undefined without context.
+  torch::Tensor context_window;
   /// [(2r+1)^2] bool, row-major like the dense grid: the dense tiles that are candidates (on the
   /// map); undefined when all are. The window's pixels off the map are filler.
   torch::Tensor dense_valid;

@@ -26,7 +26,13 @@ torch::Tensor ScoreRange(model::EnergyNet& net, const Example& ex, const torch::
   std::vector<torch::Tensor> parts;
   if (begin < n_dense) {
     const int64_t e = std::min(end, n_dense);
-    parts.push_back(net.ScoreWindow(ex.lidar, ex.window, top_left.slice(0, begin, e), static_cast<int>(e - begin)));
+    const torch::Tensor tl = top_left.slice(0, begin, e);
+    if (ex.context_window.defined()) {  // the same tiles in the window grown by the template's context
+      const int64_t p = (ex.context_window.size(-1) - ex.window.size(-1)) / 2;
+      parts.push_back(net.ScoreWindow(ex.lidar, ex.context_window, tl + p, static_cast<int>(e - begin)));
+    } else {
+      parts.push_back(net.ScoreWindow(ex.lidar, ex.window, tl, static_cast<int>(e - begin)));
+    }
   }
   if (end > n_dense) {
     const int64_t b = std::max(begin, n_dense) - n_dense, e = end - n_dense;
