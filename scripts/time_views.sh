@@ -31,4 +31,6 @@ four quarter turns (default)|
 four turns + mirror|--test-time-mirror
 ensemble of four, one view|--ensemble-with models/siamese-ensemble --test-time-turns 1
 ensemble of four, four turns|--ensemble-with models/siamese-ensemble
+pooled with the 96-px BEV model, four turns|--ensemble-with models/siamese-context96.ecml
+the 96-px BEV model alone, four turns|--model models/siamese-context96.ecml
 CONFIGS
