@@ -5,7 +5,9 @@
 /// the tile whose top-left pixel is (x, y) is the correlation
 ///   s(x, y) = exp(log_scale) / d^2 * sum_{c, i, j} F[c, y + i, x + j] K[c, i, j],
 /// with F and K unit vectors along C at every pixel (a scaled mean cosine similarity). Every
-/// position of a map is scored at once by one FFT correlation per heading.
+/// position of a map is scored at once by one FFT correlation per heading. With a BEV larger than
+/// the tile (ModelSpec::bev_px, D = d + 2p) the template is D x D, centred on the tile, and meets
+/// the map around it too (ScoreWithContext).
 #include <torch/torch.h>
 
 namespace ecml::model {
