@@ -112,11 +112,10 @@ Example ExampleFactory::MakeExample(const TrainFrame& frame, std::mt19937_64& rn
   torch::Tensor window = model::ImageToTensor(set.dense_valid.empty() ? map.Crop(set.truth_cx, set.truth_cy, set.window_px)
                                                                        : map.CropPadded(set.truth_cx, set.truth_cy, set.window_px));
   // Random tiles with the context a larger BEV sees (model.bev_px), as the dense grid has it.
-  const int d = std::max(config_.model.tile_px, config_.model.bev_px);
+  const int d = std::max(config_.model.tile_px, config_.model.bev_px);  // the random tiles' side
   std::vector<torch::Tensor> tiles;
   tiles.reserve(set.random.size());
-  for (const auto& c : set.random)
-    tiles.push_back(model::ImageToTensor(map.TileFits(c.cx, c.cy, d) ? map.Crop(c.cx, c.cy, d) : map.CropPadded(c.cx, c.cy, d)));
+  for (const auto& c : set.random) tiles.push_back(model::ImageToTensor(map.CropPadded(c.cx, c.cy, d)));
   torch::Tensor random = tiles.empty() ? torch::zeros({0, 3, d, d}) : torch::stack(tiles);
   // The jitter's pivot: the mean of the true tile's surroundings that are on the map (the filler
   // off the map is their mean colour already).
@@ -124,9 +123,7 @@ Example ExampleFactory::MakeExample(const TrainFrame& frame, std::mt19937_64& rn
   ex.window = transform.Apply(jitter.Apply(window, pivot));
   const int context = (d - config_.model.tile_px) / 2;
   if (context > 0) {
-    const int side = set.window_px + 2 * context;
-    const Image grown = map.TileFits(set.truth_cx, set.truth_cy, side) ? map.Crop(set.truth_cx, set.truth_cy, side)
-                                                                       : map.CropPadded(set.truth_cx, set.truth_cy, side);
+    const Image grown = map.CropPadded(set.truth_cx, set.truth_cy, set.window_px + 2 * context);
     ex.context_window = transform.Apply(jitter.Apply(model::ImageToTensor(grown), pivot));
   }
   if (!set.dense_valid.empty()) {
