@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The main job on the bundled defaults: localize the bundled scan in the bundled map with the
-# shipped model (models/siamese.ecml, the default of ecml localize), and draw the result. Called by `make demo`.
+# shipped models (the default of ecml localize: models/siamese.ecml pooled with
+# models/siamese-context96.ecml), and draw the result. Called by `make demo`.
 set -euo pipefail
 build=${1:-build}
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -17,8 +18,9 @@ if [ ! -f "$root/models/siamese.ecml" ]; then
   echo "demo: no model yet (models/siamese.ecml is not shipped); rendered the bundled scan's BEV to $out/bev.png"
   exit 0
 fi
-# The defaults: the shipped dense model, seen at four quarter turns of the map and the scan
-# (--test-time-turns 1: one view), scores every pose of the map at once (with --model
+# The defaults: the shipped dense model pooled with its partner that reads a 96-px BEV, each seen
+# at four quarter turns of the map and the scan (--test-time-turns 1: one view; --model
+# models/siamese.ecml: the first alone), scores every pose of the map at once (with --model
 # models/ecml-ct.ecml the cascade would refine its proposals with the CCT); precision bf16 where
 # the CPU has AMX or AVX512-BF16, else fp32.
 "$ecml" localize --map "$demo/map.tif" --scan "$scan" \

@@ -47,6 +47,11 @@ using nlohmann::json;
 // with --model is refined by the cascade with this same dense model's proposals.
 constexpr const char* kDefaultModel = "siamese.ecml";
 constexpr const char* kDefaultProposalModel = "siamese.ecml";
+// ... pooled by default (no --model, no --ensemble-with) with the shipped model that reads a 96-px
+// BEV (176 m of scan) around each 64-px tile: on the held-out protocol the pair gets 1.61 / 1.28 /
+// 1.31 px against 4.15 / 6.73 / 1.60 for the dense model alone, at about 2.6 times its cost
+// (models/README.md, "Session 13"). Absent from models/, the dense model is searched alone.
+constexpr const char* kDefaultPartner = "siamese-context96.ecml";
 // A dense model searched alone is seen at four quarter turns by default (test-time views): on
 // the held-out protocol 4.15 / 6.73 / 1.60 px against 5.01 / 10.68 / 3.62 px for one view, at
 // about four times the cost of one view (models/README.md).
@@ -157,7 +162,10 @@ class Localizer {
     tile_bev.size_px = net_->tile_px();
     tile_renderer_ = std::make_unique<bev::BevRenderer>(tile_bev);
     // An ensemble: the other models' energies pooled with this one's (search/ensemble.h).
-    ensemble_files_ = ModelFilesIn(a.ensemble_with, "--ensemble-with");
+    std::vector<std::string> ensemble_with = a.ensemble_with;
+    if (a.model.empty() && ensemble_with.empty())
+      if (std::optional<std::string> partner = FindShippedModel(kDefaultPartner)) ensemble_with.push_back(*partner);
+    ensemble_files_ = ModelFilesIn(ensemble_with, "--ensemble-with");
     // auto: four quarter turns for a dense model (searched alone, exhaustively), one view otherwise.
     turns_ = a.test_time_turns > 0 ? a.test_time_turns : net_->dense() ? kDenseTestTimeTurns : 1;
     if (!ensemble_files_.empty() || turns_ > 1 || a.test_time_mirror) {
@@ -405,8 +413,10 @@ void Setup(CLI::App& root) {
       ->capture_default_str();
   cmd->add_option("--oxts", a->oxts, "take the heading prior from this OXTS record's yaw (its position is ignored)");
   cmd->add_option("--model", a->model,
-                  "model file (.ecml); default: the shipped models/siamese.ecml (dense: every pose scored at once, "
-                  "seen at four quarter turns, see --test-time-turns). "
+                  "model file (.ecml), searched alone unless --ensemble-with; default: the shipped models/siamese.ecml "
+                  "pooled with models/siamese-context96.ecml (dense: every pose scored at once, each model seen at "
+                  "four quarter turns, see --test-time-turns; --model models/siamese.ecml alone is 2.6 times faster "
+                  "and less accurate on unseen places). "
                   "A CCT (e.g. models/ecml-ct.ecml) refines the dense model's proposals under --search cascade");
   cmd->add_option("--search", a->search,
                   "search method: cascade (a dense model proposes over every pose, --model refines the best "
@@ -416,7 +426,8 @@ void Setup(CLI::App& root) {
   cmd->add_option("--ensemble-with", a->ensemble_with,
                   "pool these models' energies with --model's (an ensemble: the mean of each model's energy over "
                   "its temperature, posterior at temperature 1; repeatable; a folder stands for its .ecml files, "
-                  "e.g. models/siamese-ensemble: more accurate on unseen places, K times the cost); the models must "
+                  "e.g. models/siamese-ensemble: more accurate on unseen places, K times the cost; given, it replaces "
+                  "the default partner models/siamese-context96.ecml); the models must "
                   "share tile size and resolution")
       ->check(CLI::ExistingPath);
   cmd->add_option("--test-time-turns", a->test_time_turns,

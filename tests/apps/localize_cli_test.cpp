@@ -362,7 +362,9 @@ TEST_F(LocalizeCli, EnsembleWithPoolsEnergiesOverTemperaturesAndNamesAMismatched
   EXPECT_NE(none.err.find("without .ecml model files"), std::string::npos) << none.err;
 }
 
-TEST_F(LocalizeCli, TheDefaultIsTheShippedModelSeenFourWaysAndFindsTheBundledScene) {
+// The default: the shipped dense model pooled with its 96-px-BEV partner, each seen at four quarter
+// turns; --model alone searches that model alone.
+TEST_F(LocalizeCli, TheDefaultIsTheShippedPairSeenFourWaysAndFindsTheBundledScene) {
   const fs::path models = fs::path(ECML_SOURCE_DIR) / "models", demo = fs::path(ECML_SOURCE_DIR) / "data" / "demo";
   if (!fs::exists(models / "siamese.ecml")) GTEST_SKIP() << "no shipped model in " << models;
   const auto word = [](const fs::path& p) {  // the file's one value, without its newline
@@ -376,23 +378,29 @@ TEST_F(LocalizeCli, TheDefaultIsTheShippedModelSeenFourWaysAndFindsTheBundledSce
   const Outcome o = Ecml(dir_, args);
   ASSERT_EQ(o.rc, 0) << o.err;
   const json j = json::parse(o.out);
-  EXPECT_EQ(j["ensemble_with"], json::array());
+  const bool partner = fs::exists(models / "siamese-context96.ecml");
+  ASSERT_EQ(j["ensemble_with"].size(), partner ? 1u : 0u) << o.out;
+  if (partner)
+    EXPECT_EQ(fs::path(j["ensemble_with"][0].get<std::string>()).filename(), "siamese-context96.ecml");
   EXPECT_EQ(j["test_time_turns"], 4);
   EXPECT_DOUBLE_EQ(j["temperature"].get<double>(), 1.0);
   EXPECT_EQ(j["search"], "exhaustive");
   EXPECT_LT(j["error_m"].get<double>(), 10.0) << o.out;  // the demo scene is a suburb no training used
   EXPECT_TRUE(j["reliable"].get<bool>()) << o.out;
-  // One view: the model's own temperature; the shipped ensemble as a folder: four models.
-  const Outcome single = Ecml(dir_, args + " --test-time-turns 1");
+  // --model: that model alone; one view of it is at the model's own temperature.
+  const Outcome single = Ecml(dir_, args + " --model " + (models / "siamese.ecml").string() + " --test-time-turns 1");
   ASSERT_EQ(single.rc, 0) << single.err;
   const json s1 = json::parse(single.out);
+  EXPECT_EQ(s1["ensemble_with"], json::array());
   EXPECT_EQ(s1["test_time_turns"], 1);
   EXPECT_NE(s1["temperature"].get<double>(), 1.0);
+  // --ensemble-with replaces the default partner: the shipped ensemble as a folder, four models.
   if (fs::is_directory(models / "siamese-ensemble")) {
-    const Outcome pooled = Ecml(dir_, args + " --ensemble-with " + (models / "siamese-ensemble").string());
+    const Outcome pooled = Ecml(dir_, args + " --test-time-turns 1 --ensemble-with " + (models / "siamese-ensemble").string());
     ASSERT_EQ(pooled.rc, 0) << pooled.err;
     const json p = json::parse(pooled.out);
     EXPECT_GE(p["ensemble_with"].size(), 1u);
+    for (const json& f : p["ensemble_with"]) EXPECT_NE(f.get<std::string>().find("siamese-ensemble"), std::string::npos) << f;
     EXPECT_LT(p["error_m"].get<double>(), 10.0) << pooled.out;
   }
 }
