@@ -9,6 +9,7 @@
 
 #include "ecml/model/energy_net.h"
 #include "ecml/search/localize.h"
+#include "ecml/search/posterior.h"
 
 namespace {
 
@@ -58,6 +59,69 @@ void BM_Localize(benchmark::State& state) {
 }
 
 BENCHMARK(BM_Localize)->Args({1, 10})->Args({0, 0})->Args({1, 0})->Iterations(1)->UseRealTime()->Unit(benchmark::kSecond);
+
+// The posterior of one default query: every pose of a 192-px map (129 x 129 positions) at 21
+// headings, 349,461 energies of a surface with a few basins and noise, at temperature 0.75
+// (ComputePosterior: probabilities, confidence, moments, the hypotheses' modes).
+void BM_Posterior(benchmark::State& state) {
+  search::SearchResult r;
+  std::mt19937 rng(4);
+  std::normal_distribution<float> noise(0.0f, 0.6f);
+  const int side = 129, headings = 21;
+  const float basins[4][3] = {{40, 60, 1.0f}, {100, 20, 0.8f}, {70, 110, 0.7f}, {15, 15, 0.5f}};  // x, y, depth
+  for (int h = 0; h < headings; ++h)
+    for (int y = 0; y < side; ++y)
+      for (int x = 0; x < side; ++x) {
+        float e = noise(rng);
+        for (const auto& b : basins)
+          e -= 8.0f * b[2] * std::exp(-((x - b[0]) * (x - b[0]) + (y - b[1]) * (y - b[1])) / 50.0f) *
+               std::exp(-std::abs(h - 10) / 4.0f);
+        r.scored.push_back(search::ScoredPose{x + 32, y + 32, 20.0 + h, e, 1});
+      }
+  r.best_index = static_cast<std::size_t>(
+      std::min_element(r.scored.begin(), r.scored.end(),
+                       [](const search::ScoredPose& a, const search::ScoredPose& b) { return a.energy < b.energy; }) -
+      r.scored.begin());
+  for (auto _ : state) benchmark::DoNotOptimize(search::ComputePosterior(r, 1.83, 0.75).confidence);
+  state.SetLabel(std::to_string(r.scored.size()) + " poses");
+}
+
+// The dense energy of one default query's view: a siamese of the shipped size (random weights) on
+// a 192-px map at 21 headings, every pose; the headings one at a time (a lidar-tower pass and a
+// correlation each) or announced (ModelPoseEnergy::PrepareDense: one batch). Args: BEV side
+// (64: the shipped model's, 96: the context model's), announced (0/1), threads.
+void BM_DenseView(benchmark::State& state) {
+  Fixture& f = Shared();
+  torch::set_num_threads(static_cast<int>(state.range(2)));
+  model::ModelSpec spec;
+  spec.arch = "siamese";
+  spec.bev_px = state.range(0) == 64 ? 0 : static_cast<int>(state.range(0));
+  torch::manual_seed(0);
+  auto net = model::CreateEnergyNet(spec, torch::kCPU);
+  net->train(false);
+  const bev::BevRenderer renderer(model::BevOptionsFor(net->spec()));
+  const search::PoseGrid grid(f.map.width(), f.map.height(), net->tile_px(), search::HeadingRange{30.0, 10.0});
+  std::vector<search::GridPose> poses;
+  for (int h = 0; h < grid.num_headings(); ++h)
+    for (int y = grid.y_min(); y <= grid.y_max(); ++y)
+      for (int x = grid.x_min(); x <= grid.x_max(); ++x) poses.push_back(grid.Pose(x, y, h));
+  for (auto _ : state) {
+    search::ModelPoseEnergy energy(*net, renderer, f.scan, f.map);
+    if (state.range(1) != 0) energy.PrepareDense(grid.HeadingPoses());
+    benchmark::DoNotOptimize(energy(poses));
+  }
+  state.SetLabel(std::to_string(state.range(0)) + "-px BEV, 21 headings, " +
+                 (state.range(1) != 0 ? "one batch" : "one heading at a time"));
+  torch::set_num_threads(2);
+}
+
+BENCHMARK(BM_DenseView)
+    ->ArgsProduct({{64, 96}, {0, 1}, {1, 2}})
+    ->ArgNames({"bev", "batched", "threads"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+BENCHMARK(BM_Posterior)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 

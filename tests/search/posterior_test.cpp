@@ -2,8 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <random>
 
 #include "ecml/core/error.h"
 #include "synthetic_energy.h"
@@ -143,6 +145,57 @@ TEST(Posterior, HigherTemperatureIsLessConfident) {
     EXPECT_GT(post.entropy, last_entropy);
     last_confidence = post.confidence;
     last_entropy = post.entropy;
+  }
+}
+
+// The hypotheses are a greedy non-maximum suppression in energy order: every pose joins the first
+// mode within the mode radius and heading, else opens one (at most 4 x max_hypotheses). The
+// posterior finds the modes without sorting every pose; here against the sorted greedy pass
+// itself, on a rugged surface with ties and the mode list full long before the last pose.
+TEST(Posterior, HypothesesAreTheGreedyModesInEnergyOrder) {
+  std::mt19937 rng(12);
+  std::uniform_int_distribution<int> level(0, 40);  // coarse energies: many ties
+  SearchResult r;
+  for (int h = 0; h < 5; ++h)
+    for (int y = 0; y < 40; ++y)
+      for (int x = 0; x < 40; ++x)
+        r.scored.push_back(ScoredPose{x, y, -10.0 + 5.0 * h, 0.1f * static_cast<float>(level(rng)) - 0.002f * (x + y), 1});
+  r.best_index = 0;
+  for (std::size_t i = 1; i < r.scored.size(); ++i)
+    if (r.scored[i].energy < r.scored[r.best_index].energy) r.best_index = i;
+  PosteriorOptions o;
+  o.mode_radius_m = 4 * kMpp;
+  o.mode_heading_deg = 6.0;
+  o.max_hypotheses = 3;
+  o.min_hypothesis_mass = 0.0;
+  const double temperature = 0.3;
+  const Posterior post = ComputePosterior(r, kMpp, temperature, o);
+  // The reference: sort by (energy, index), then one greedy pass.
+  const std::vector<double> p = BoltzmannProbabilities(r.scored, temperature);
+  std::vector<std::size_t> order(r.scored.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return r.scored[a].energy < r.scored[b].energy; });
+  std::vector<Hypothesis> modes;
+  for (std::size_t i : order) {
+    const ScoredPose& s = r.scored[i];
+    bool joined = false;
+    for (Hypothesis& m : modes)
+      if (std::hypot(s.x_px - m.x_px, s.y_px - m.y_px) <= 4.0 && std::abs(s.heading_deg - m.heading_deg) <= 6.0) {
+        m.probability += p[i];
+        joined = true;
+        break;
+      }
+    if (!joined && modes.size() < 12) modes.push_back(Hypothesis{double(s.x_px), double(s.y_px), s.heading_deg, s.energy, p[i]});
+  }
+  ASSERT_EQ(modes.size(), 12u);  // full: later poses outside every mode count for none
+  std::stable_sort(modes.begin(), modes.end(), [](const Hypothesis& a, const Hypothesis& b) { return a.probability > b.probability; });
+  ASSERT_EQ(post.hypotheses.size(), 3u);
+  for (std::size_t k = 0; k < 3; ++k) {
+    EXPECT_EQ(post.hypotheses[k].x_px, modes[k].x_px) << k;
+    EXPECT_EQ(post.hypotheses[k].y_px, modes[k].y_px) << k;
+    EXPECT_EQ(post.hypotheses[k].heading_deg, modes[k].heading_deg) << k;
+    EXPECT_NEAR(post.hypotheses[k].probability, modes[k].probability, 1e-12) << k;
   }
 }
 

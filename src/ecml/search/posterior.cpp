@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 #include "ecml/core/error.h"
@@ -11,35 +12,45 @@ namespace {
 
 double HeadingDifferenceDeg(double a, double b) { return std::abs(WrapDeg(a - b)); }
 
-double DistancePx(const ScoredPose& a, double x_px, double y_px) {
-  return std::hypot(a.x_px - x_px, a.y_px - y_px);
+/// Squared distance in pixels: compared with a squared radius (no square root per pose).
+double DistanceSquaredPx(const ScoredPose& a, double x_px, double y_px) {
+  const double dx = a.x_px - x_px, dy = a.y_px - y_px;
+  return dx * dx + dy * dy;
 }
 
-/// Greedy non-maximum suppression: poses by increasing energy; a pose joins the first mode
-/// within the mode radius and heading, else opens a new mode.
+/// Greedy non-maximum suppression: poses by increasing energy (ties: the earlier pose); a pose
+/// joins the first mode within the mode radius and heading, else opens a new mode (at most
+/// 4 x max_hypotheses; later poses outside them all count for none). Done without sorting every
+/// pose: a pose that opens a mode is the lowest of the poses no earlier mode holds, and every
+/// pose joins the first mode (in opening order) that holds it, which is opened before it.
 std::vector<Hypothesis> FindModes(const std::vector<ScoredPose>& scored, const std::vector<double>& p,
                                   double mpp, const PosteriorOptions& options) {
-  std::vector<std::size_t> order(scored.size());
-  std::iota(order.begin(), order.end(), std::size_t{0});
-  std::stable_sort(order.begin(), order.end(),
-                   [&scored](std::size_t a, std::size_t b) { return scored[a].energy < scored[b].energy; });
-  const double radius_px = options.mode_radius_m / mpp;
+  const double radius_px = options.mode_radius_m / mpp, radius2 = radius_px * radius_px;
+  const auto holds = [&](const Hypothesis& mode, const ScoredPose& s) {
+    return DistanceSquaredPx(s, mode.x_px, mode.y_px) <= radius2 &&
+           HeadingDifferenceDeg(s.heading_deg, mode.heading_deg) <= options.mode_heading_deg;
+  };
   // Open more modes than reported: small ones are dropped afterwards.
   const std::size_t max_modes = static_cast<std::size_t>(std::max(1, options.max_hypotheses)) * 4;
   std::vector<Hypothesis> modes;
-  for (std::size_t i : order) {
-    const ScoredPose& s = scored[i];
-    bool assigned = false;
+  std::vector<char> held(scored.size(), 0);
+  while (modes.size() < max_modes) {
+    std::size_t lowest = scored.size();
+    for (std::size_t i = 0; i < scored.size(); ++i)
+      if (!held[i] && (lowest == scored.size() || scored[i].energy < scored[lowest].energy)) lowest = i;
+    if (lowest == scored.size()) break;  // every pose is in a mode
+    const ScoredPose& s = scored[lowest];
+    modes.push_back(Hypothesis{static_cast<double>(s.x_px), static_cast<double>(s.y_px), s.heading_deg, s.energy, 0.0});
+    for (std::size_t i = 0; i < scored.size(); ++i)
+      if (!held[i] && holds(modes.back(), scored[i])) held[i] = 1;
+  }
+  for (std::size_t i = 0; i < scored.size(); ++i) {
+    if (!held[i]) continue;
     for (Hypothesis& mode : modes)
-      if (DistancePx(s, mode.x_px, mode.y_px) <= radius_px &&
-          HeadingDifferenceDeg(s.heading_deg, mode.heading_deg) <= options.mode_heading_deg) {
+      if (holds(mode, scored[i])) {
         mode.probability += p[i];
-        assigned = true;
         break;
       }
-    if (!assigned && modes.size() < max_modes)
-      modes.push_back(Hypothesis{static_cast<double>(s.x_px), static_cast<double>(s.y_px),
-                                 s.heading_deg, s.energy, p[i]});
   }
   modes.erase(std::remove_if(modes.begin(), modes.end(),
                              [&options](const Hypothesis& h) { return h.probability < options.min_hypothesis_mass; }),
@@ -80,15 +91,24 @@ Posterior ComputePosterior(const SearchResult& result, double mpp, double temper
   Posterior post;
   post.temperature = temperature;
   double mean_x = 0, mean_y = 0, cos_sum = 0, sin_sum = 0;
+  const double confidence_radius_px = options.confidence_radius_m / mpp;
+  const double confidence_radius2 = confidence_radius_px * confidence_radius_px;
+  // The searches score poses heading by heading: the cosine and sine change rarely.
+  double heading = std::numeric_limits<double>::quiet_NaN(), cos_h = 0, sin_h = 0;
   for (std::size_t i = 0; i < scored.size(); ++i) {
     const ScoredPose& s = scored[i];
-    if (DistancePx(s, best.x_px, best.y_px) * mpp <= options.confidence_radius_m &&
+    if (DistanceSquaredPx(s, best.x_px, best.y_px) <= confidence_radius2 &&
         HeadingDifferenceDeg(s.heading_deg, best.heading_deg) <= options.confidence_heading_deg)
       post.confidence += p[i];
     mean_x += p[i] * s.x_px;
     mean_y += p[i] * s.y_px;
-    cos_sum += p[i] * std::cos(DegToRad(s.heading_deg));
-    sin_sum += p[i] * std::sin(DegToRad(s.heading_deg));
+    if (s.heading_deg != heading) {
+      heading = s.heading_deg;
+      cos_h = std::cos(DegToRad(heading));
+      sin_h = std::sin(DegToRad(heading));
+    }
+    cos_sum += p[i] * cos_h;
+    sin_sum += p[i] * sin_h;
     // Entropy over grid candidates: each of the w candidates has probability p / w.
     if (p[i] > 0) post.entropy -= p[i] * std::log(p[i] / static_cast<double>(s.weight));
   }
