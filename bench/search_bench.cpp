@@ -7,6 +7,7 @@
 
 #include <random>
 
+#include "ecml/core/cpu.h"
 #include "ecml/model/energy_net.h"
 #include "ecml/search/localize.h"
 #include "ecml/search/posterior.h"
@@ -86,43 +87,14 @@ void BM_Posterior(benchmark::State& state) {
   state.SetLabel(std::to_string(r.scored.size()) + " poses");
 }
 
-// The dense energy of one default query's view: a siamese of the shipped size (random weights) on
-// a 192-px map at 21 headings, every pose; the headings one at a time (a lidar-tower pass and a
-// correlation each) or announced (ModelPoseEnergy::PrepareDense: one batch). Args: BEV side
-// (64: the shipped model's, 96: the context model's), announced (0/1), threads.
-void BM_DenseView(benchmark::State& state) {
-  Fixture& f = Shared();
-  torch::set_num_threads(static_cast<int>(state.range(2)));
-  model::ModelSpec spec;
-  spec.arch = "siamese";
-  spec.bev_px = state.range(0) == 64 ? 0 : static_cast<int>(state.range(0));
-  torch::manual_seed(0);
-  auto net = model::CreateEnergyNet(spec, torch::kCPU);
-  net->train(false);
-  const bev::BevRenderer renderer(model::BevOptionsFor(net->spec()));
-  const search::PoseGrid grid(f.map.width(), f.map.height(), net->tile_px(), search::HeadingRange{30.0, 10.0});
-  std::vector<search::GridPose> poses;
-  for (int h = 0; h < grid.num_headings(); ++h)
-    for (int y = grid.y_min(); y <= grid.y_max(); ++y)
-      for (int x = grid.x_min(); x <= grid.x_max(); ++x) poses.push_back(grid.Pose(x, y, h));
-  for (auto _ : state) {
-    search::ModelPoseEnergy energy(*net, renderer, f.scan, f.map);
-    if (state.range(1) != 0) energy.PrepareDense(grid.HeadingPoses());
-    benchmark::DoNotOptimize(energy(poses));
-  }
-  state.SetLabel(std::to_string(state.range(0)) + "-px BEV, 21 headings, " +
-                 (state.range(1) != 0 ? "one batch" : "one heading at a time"));
-  torch::set_num_threads(2);
-}
-
-BENCHMARK(BM_DenseView)
-    ->ArgsProduct({{64, 96}, {0, 1}, {1, 2}})
-    ->ArgNames({"bev", "batched", "threads"})
-    ->Unit(benchmark::kMillisecond)
-    ->UseRealTime();
-
 BENCHMARK(BM_Posterior)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  ecml::KeepFreedMemoryForReuse();  // as the ecml executable does (core/cpu.h)
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -91,15 +91,6 @@ struct Scene {
   double heading_deg;
 };
 
-/// Poses of `grid` at every heading, positions every `step_x`, `step_y` px.
-std::vector<GridPose> EveryHeading(const PoseGrid& grid, int step_x, int step_y) {
-  std::vector<GridPose> poses;
-  for (int h = 0; h < grid.num_headings(); ++h)
-    for (int y = grid.y_min(); y <= grid.y_max(); y += step_y)
-      for (int x = grid.x_min(); x <= grid.x_max(); x += step_x) poses.push_back(grid.Pose(x, y, h));
-  return poses;
-}
-
 Scene MakeScene(std::uint32_t seed, const std::string& crs = "") {
   std::mt19937 rng(seed);
   Scene scene;
@@ -274,54 +265,6 @@ TEST(Localize, ResolutionMismatchIsAnError) {
   }
 }
 
-// The exhaustive search announces every heading to a dense model's energy, which then scores
-// them in batches (one tower pass and one correlation per batch): the same energies as one
-// heading at a time, for one model with context and for its four turned views pooled.
-TEST(Localize, DenseHeadingsScoredInBatchesGiveTheEnergiesOfOneAtATime) {
-  torch::manual_seed(5);
-  model::ModelSpec spec;
-  spec.arch = "siamese";
-  spec.tile_px = kTile;
-  spec.bev_px = kTile + 8;
-  spec.mpp = kMpp;
-  spec.temperature = 0.5;
-  spec.arch_options = {{"hidden", 8}, {"embed", 4}, {"layers", 2}};
-  spec.mean = {0.2f, 0.4f, 0.45f, 0.5f};
-  spec.stdev = {0.3f, 0.25f, 0.2f, 0.22f};
-  auto net = model::CreateEnergyNet(spec, torch::kCPU);
-  net->train(false);
-  const bev::BevRenderer renderer(model::BevOptionsFor(net->spec()));
-  const Scene scene = MakeScene(9);
-  const PoseGrid grid(scene.map.width(), scene.map.height(), kTile, HeadingRange{scene.heading_deg, 5.0});
-  const std::vector<GridPose> poses = EveryHeading(grid, 2, 3);
-  ModelPoseEnergy one(*net, renderer, scene.scan, scene.map), batched(*net, renderer, scene.scan, scene.map);
-  batched.PrepareDense(grid.HeadingPoses());
-  const std::vector<float> a = one(poses), b = batched(poses);
-  ASSERT_EQ(a.size(), b.size());
-  float spread = 0.0f;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    EXPECT_NEAR(a[i], b[i], 1e-4f * (1.0f + std::abs(a[i]))) << "pose " << i;
-    spread = std::max(spread, std::abs(a[i] - a[0]));
-  }
-  EXPECT_GT(spread, 1e-3f);  // the energies differ from pose to pose: the comparison means something
-  EXPECT_EQ(one.dense_passes(), grid.num_headings());
-  EXPECT_EQ(batched.dense_passes(), 1);
-  const std::vector<EnsembleMember> views = WithQuarterTurns({{net.get(), &renderer, 0.5, "net"}}, 4);
-  EnsemblePoseEnergy pooled_one(views, scene.scan, scene.map), pooled_batched(views, scene.scan, scene.map);
-  pooled_batched.PrepareDense(grid.HeadingPoses());
-  const std::vector<float> c = pooled_one(poses), d = pooled_batched(poses);
-  for (std::size_t i = 0; i < c.size(); ++i) EXPECT_NEAR(c[i], d[i], 1e-4f * (1.0f + std::abs(c[i]))) << "pose " << i;
-  // Through the search: the same best pose.
-  SearchOptions options;
-  options.method = SearchMethod::kExhaustive;
-  options.headings = HeadingRange{scene.heading_deg, 5.0};
-  const SearchResult r = Localize(*net, renderer, scene.scan, scene.map, options);
-  const SearchResult s = SearchEnergies([&one](const std::vector<GridPose>& p) { return one(p); }, grid, options);
-  EXPECT_EQ(r.best.x_px, s.best.x_px);
-  EXPECT_EQ(r.best.y_px, s.best.y_px);
-  EXPECT_DOUBLE_EQ(r.best.heading_rad, s.best.heading_rad);
-}
-
 TEST(Ensemble, PooledEnergyIsTheMeanOfEachMembersEnergyOverItsTemperature) {
   TemplateModel match;
   DarkTileModel dark;
@@ -390,7 +333,10 @@ TEST(Ensemble, TurnedAndMirroredViewsOfAnInvariantEnergyScoreEveryPoseAlike) {
   const auto renderer = Renderer();
   const Scene scene = MakeScene(7);
   const PoseGrid grid(scene.map.width(), scene.map.height(), kTile, HeadingRange{scene.heading_deg, 3.0});
-  const std::vector<GridPose> poses = EveryHeading(grid, 3, 2);
+  std::vector<GridPose> poses;
+  for (int h = 0; h < grid.num_headings(); ++h)
+    for (int y = grid.y_min(); y <= grid.y_max(); y += 2)
+      for (int x = grid.x_min(); x <= grid.x_max(); x += 3) poses.push_back(grid.Pose(x, y, h));
   ModelPoseEnergy plain(match, renderer, scene.scan, scene.map, 9);
   const std::vector<float> e0 = plain(poses);
   for (bool mirrored : {false, true})

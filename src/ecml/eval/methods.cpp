@@ -92,12 +92,10 @@ class ModelMethod final : public Method {
       alone.Add(*net_, path_);
       search::EnsemblePoseEnergy pooled(alone.Views(options_.test_time_turns, options_.test_time_mirror), q.cloud,
                                         rgb, options_.batch);
-      if (Chosen() == search::SearchMethod::kExhaustive) pooled.PrepareDense(q.grid.HeadingPoses());
       a.result = search::SearchEnergies([&pooled](const std::vector<search::GridPose>& p) { return pooled(p); },
                                         q.grid, BaseSearch(options_, q, Chosen()));
       a.temperature = 1.0;
     } else {
-      if (Chosen() == search::SearchMethod::kExhaustive) energy->PrepareDense(q.grid.HeadingPoses());
       a.result = search::SearchEnergies(energy_fn, q.grid, BaseSearch(options_, q, Chosen()));
       a.temperature = net_->spec().temperature;
     }

@@ -162,25 +162,18 @@ EnsemblePoseEnergy::EnsemblePoseEnergy(const std::vector<EnsembleMember>& member
                                        const geo::SatelliteMap& map, int batch_size)
     : EnsemblePoseEnergy(members, cloud, MapRgb(members, map), batch_size) {}
 
-const std::vector<GridPose>& EnsemblePoseEnergy::View(std::size_t k, const std::vector<GridPose>& poses,
-                                                    std::vector<GridPose>* turned) const {
-  if (!turns_[k] && !mirrored_[k]) return poses;
-  turned->clear();
-  for (const GridPose& p : poses)
-    turned->push_back(TurnPose(mirrored_[k] ? MirrorPose(p, width_) : p, width_, height_, turns_[k]));
-  return *turned;
-}
-
-void EnsemblePoseEnergy::PrepareDense(const std::vector<GridPose>& poses) {
-  std::vector<GridPose> turned;
-  for (std::size_t k = 0; k < energies_.size(); ++k) energies_[k]->PrepareDense(View(k, poses, &turned));
-}
-
 std::vector<float> EnsemblePoseEnergy::operator()(const std::vector<GridPose>& poses) {
   std::vector<float> pooled(poses.size(), 0.0f);
   std::vector<GridPose> turned;
   for (std::size_t k = 0; k < energies_.size(); ++k) {
-    const std::vector<float> e = (*energies_[k])(View(k, poses, &turned));
+    const std::vector<GridPose>* view = &poses;
+    if (turns_[k] || mirrored_[k]) {
+      turned.clear();
+      for (const GridPose& p : poses)
+        turned.push_back(TurnPose(mirrored_[k] ? MirrorPose(p, width_) : p, width_, height_, turns_[k]));
+      view = &turned;
+    }
+    const std::vector<float> e = (*energies_[k])(*view);
     for (std::size_t i = 0; i < pooled.size(); ++i) pooled[i] += e[i] * scale_[k];
   }
   return pooled;
@@ -195,7 +188,6 @@ SearchResult LocalizeEnsemble(const std::vector<EnsembleMember>& members, const 
   CheckMapHoldsATile(map, d);
   const PoseGrid grid(map.width(), map.height(), d, options.headings, options.roi);
   EnsemblePoseEnergy energy(members, cloud, map, options.batch_size);
-  if (options.method == SearchMethod::kExhaustive) energy.PrepareDense(grid.HeadingPoses());
   SearchResult result = SearchEnergies(
       [&energy](const std::vector<GridPose>& poses) { return energy(poses); }, grid, options);
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -112,17 +112,10 @@ class EnsemblePoseEnergy {
 
   std::vector<float> operator()(const std::vector<GridPose>& poses);
 
-  /// ModelPoseEnergy::PrepareDense for every view, at the headings it sees `poses` at.
-  void PrepareDense(const std::vector<GridPose>& poses);
-
   /// How many BEVs the views have rendered so far (one per member renderer and heading).
   int bev_renders() const { return bevs_->renders(); }
 
  private:
-  /// `poses` as view k sees them: as given, or turned (and mirrored) into `turned`.
-  const std::vector<GridPose>& View(std::size_t k, const std::vector<GridPose>& poses,
-                                    std::vector<GridPose>* turned) const;
-
   std::unique_ptr<SharedBevs> bevs_;
   std::vector<std::unique_ptr<ModelPoseEnergy>> energies_;
   std::vector<float> scale_;  // 1 / (K T_k)

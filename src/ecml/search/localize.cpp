@@ -52,34 +52,12 @@ void ModelPoseEnergy::CheckModelInput() const {
 
 const torch::Tensor& ModelPoseEnergy::DenseScores(double heading_deg) {
   auto it = dense_.find(heading_deg);
-  if (it != dense_.end()) return it->second;
-  // This heading and, when PrepareDense announced it, the next announced ones: a ±10 degree
-  // prior is one batch, the full circle twelve (bounded tower activations).
-  constexpr std::size_t kHeadingsPerBatch = 32;
-  std::vector<double> batch{heading_deg};
-  auto announced = std::find(expected_.begin(), expected_.end(), heading_deg);
-  if (announced != expected_.end()) {
-    const auto end = announced + static_cast<std::ptrdiff_t>(std::min<std::size_t>(
-                                     kHeadingsPerBatch, static_cast<std::size_t>(expected_.end() - announced)));
-    batch.assign(announced, end);
-    expected_.erase(announced, end);
+  if (it == dense_.end()) {
+    torch::NoGradGuard no_grad;
+    auto scores = model_.ScoreAllPositions(Bev(heading_deg).unsqueeze(0), features_)[0];
+    it = dense_.emplace(heading_deg, scores.to(torch::kCPU, torch::kFloat32).contiguous()).first;
   }
-  torch::NoGradGuard no_grad;
-  std::vector<torch::Tensor> bevs;
-  for (double h : batch) bevs.push_back(Bev(h));
-  const torch::Tensor scores = model_.ScoreAllPositions(torch::stack(bevs), features_).to(torch::kCPU, torch::kFloat32);
-  ++dense_passes_;
-  for (std::size_t i = 0; i < batch.size(); ++i)
-    dense_.emplace(batch[i], scores[static_cast<int64_t>(i)].contiguous());
-  return dense_.at(heading_deg);
-}
-
-void ModelPoseEnergy::PrepareDense(const std::vector<GridPose>& poses) {
-  if (!model_.dense()) return;
-  for (const GridPose& p : poses)
-    if (dense_.count(p.heading_deg) == 0 &&
-        std::find(expected_.begin(), expected_.end(), p.heading_deg) == expected_.end())
-      expected_.push_back(p.heading_deg);
+  return it->second;
 }
 
 const torch::Tensor& ModelPoseEnergy::Bev(double heading_deg) {
@@ -158,7 +136,6 @@ SearchResult Localize(model::EnergyModel& model, const bev::BevRenderer& rendere
   CheckMapHoldsATile(map, model.tile_px());
   const PoseGrid grid(map.width(), map.height(), model.tile_px(), options.headings, options.roi);
   ModelPoseEnergy energy(model, renderer, cloud, map, options.batch_size);
-  if (options.method == SearchMethod::kExhaustive) energy.PrepareDense(grid.HeadingPoses());
   SearchResult result = SearchEnergies(
       [&energy](const std::vector<GridPose>& poses) { return energy(poses); }, grid, options);
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

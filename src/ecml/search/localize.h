@@ -49,14 +49,6 @@ class ModelPoseEnergy {
   /// Dense models: scores [H - d + 1, W - d + 1] of every tile top-left at `heading_deg` (cached).
   const torch::Tensor& DenseScores(double heading_deg);
 
-  /// Dense models: the headings of `poses` will all be asked for (the exhaustive search asks for
-  /// every heading of its grid, `PoseGrid::HeadingPoses`), so DenseScores computes them in batches
-  /// of up to 32 headings, one lidar-tower pass and one correlation per batch rather than one each,
-  /// when it first meets one of them. The same scores; other models: nothing.
-  void PrepareDense(const std::vector<GridPose>& poses);
-  /// Dense models: how many ScoreAllPositions calls (batches of headings) DenseScores has made.
-  int dense_passes() const { return dense_passes_; }
-
  private:
   void CheckModelInput() const;
 
@@ -69,8 +61,6 @@ class ModelPoseEnergy {
   std::map<double, torch::Tensor> bevs_;
   torch::Tensor features_;                     // dense models: MapFeatures(map_)
   std::map<double, torch::Tensor> dense_;      // dense models: heading -> scores (CPU, fp32)
-  std::vector<double> expected_;               // dense models: headings PrepareDense announced, not yet scored
-  int dense_passes_ = 0;
 };
 
 /// Throws ecml::Error naming the map when it is smaller than one tile_px x tile_px tile.

@@ -61,12 +61,6 @@ GridPose PoseGrid::Pose(int x_px, int y_px, int heading_index) const {
   return GridPose{x_px, y_px, heading_index, HeadingDeg(heading_index)};
 }
 
-std::vector<GridPose> PoseGrid::HeadingPoses() const {
-  std::vector<GridPose> poses;
-  for (int h = 0; h < num_headings_; ++h) poses.push_back(Pose(x_min_, y_min_, h));
-  return poses;
-}
-
 bool PoseGrid::ContainsPosition(int x_px, int y_px) const {
   return x_px >= x_min_ && x_px <= x_max() && y_px >= y_min_ && y_px <= y_max();
 }

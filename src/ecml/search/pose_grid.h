@@ -5,7 +5,6 @@
 #include <cstddef>
 #include <cstdint>
 #include <optional>
-#include <vector>
 
 namespace ecml::search {
 
@@ -51,9 +50,6 @@ class PoseGrid {
 
   double HeadingDeg(int heading_index) const { return first_heading_deg_ + heading_index; }
   GridPose Pose(int x_px, int y_px, int heading_index) const;
-  /// One pose per heading, in heading order, at the grid's first position (for
-  /// ModelPoseEnergy::PrepareDense).
-  std::vector<GridPose> HeadingPoses() const;
   bool ContainsPosition(int x_px, int y_px) const;
   /// `heading_index` wrapped onto the grid when circular; -1 when outside a non-circular grid.
   int WrapHeadingIndex(int heading_index) const;

@@ -138,10 +138,6 @@ LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& d
     cascade_confidence = search::CascadeConfidence(cr, net.spec().mpp, c.proposal_temperature);
     result = std::move(cr.result);
   } else {
-    if (options.method == search::SearchMethod::kExhaustive) {  // dense models: headings in batches
-      if (pooled) pooled->PrepareDense(grid.HeadingPoses());
-      else single->PrepareDense(grid.HeadingPoses());
-    }
     result = search::SearchEnergies(energy_fn, grid, options);
   }
   LocalizationOutcome out;
