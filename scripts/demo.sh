@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The main job on the bundled defaults: localize the bundled scan in the bundled map with the
 # shipped models (the default of ecml localize: models/siamese.ecml pooled with
-# models/siamese-context96.ecml), and draw the result. Called by `make demo`.
+# models/siamese-context96-v2.ecml), and draw the result. Called by `make demo`.
 set -euo pipefail
 build=${1:-build}
 root=$(cd "$(dirname "$0")/.." && pwd)

@@ -26,11 +26,12 @@ import json, statistics, sys
 lines = [json.loads(l) for l in sys.stdin]
 print(f'{sys.argv[1]:<44} {lines[0][\"precision\"]}  median {statistics.median(l[\"seconds\"] for l in lines):.2f} s per query')" "$name"
 done <<'CONFIGS'
-one view|--test-time-turns 1
-four quarter turns (default)|
-four turns + mirror|--test-time-mirror
-ensemble of four, one view|--ensemble-with models/siamese-ensemble --test-time-turns 1
-ensemble of four, four turns|--ensemble-with models/siamese-ensemble
-pooled with the 96-px BEV model, four turns|--ensemble-with models/siamese-context96.ecml
-the 96-px BEV model alone, four turns|--model models/siamese-context96.ecml
+the default (shipped + 96-px v2, four turns)|
+shipped model alone, one view|--model models/siamese.ecml --test-time-turns 1
+shipped model alone, four turns|--model models/siamese.ecml
+shipped, four turns + mirror|--model models/siamese.ecml --test-time-mirror
+ensemble of four, one view|--model models/siamese.ecml --ensemble-with models/siamese-ensemble --test-time-turns 1
+ensemble of four, four turns|--model models/siamese.ecml --ensemble-with models/siamese-ensemble
+shipped + session-13 96-px, four turns|--model models/siamese.ecml --ensemble-with models/siamese-context96.ecml
+the 96-px v2 model alone, four turns|--model models/siamese-context96-v2.ecml
 CONFIGS

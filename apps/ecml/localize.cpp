@@ -48,10 +48,11 @@ using nlohmann::json;
 constexpr const char* kDefaultModel = "siamese.ecml";
 constexpr const char* kDefaultProposalModel = "siamese.ecml";
 // ... pooled by default (no --model, no --ensemble-with) with the shipped model that reads a 96-px
-// BEV (176 m of scan) around each 64-px tile: on the held-out protocol the pair gets 1.61 / 1.28 /
-// 1.31 px against 4.15 / 6.73 / 1.60 for the dense model alone, at about 2.6 times its cost
-// (models/README.md, "Session 13"). Absent from models/, the dense model is searched alone.
-constexpr const char* kDefaultPartner = "siamese-context96.ecml";
+// BEV (176 m of scan) around each 64-px tile: on the held-out protocol the pair gets 1.48 / 1.29 /
+// 0.62 px against 4.15 / 6.73 / 1.60 for the dense model alone and 4.24 / 1.26 / 2.54 for the
+// partner alone (models/README.md, "Session 14"). Absent from models/, the dense model is
+// searched alone.
+constexpr const char* kDefaultPartner = "siamese-context96-v2.ecml";
 // A dense model searched alone is seen at four quarter turns by default (test-time views): on
 // the held-out protocol 4.15 / 6.73 / 1.60 px against 5.01 / 10.68 / 3.62 px for one view, at
 // about four times the cost of one view (models/README.md).
@@ -414,7 +415,7 @@ void Setup(CLI::App& root) {
   cmd->add_option("--oxts", a->oxts, "take the heading prior from this OXTS record's yaw (its position is ignored)");
   cmd->add_option("--model", a->model,
                   "model file (.ecml), searched alone unless --ensemble-with; default: the shipped models/siamese.ecml "
-                  "pooled with models/siamese-context96.ecml (dense: every pose scored at once, each model seen at "
+                  "pooled with models/siamese-context96-v2.ecml (dense: every pose scored at once, each model seen at "
                   "four quarter turns, see --test-time-turns; --model models/siamese.ecml alone is 2.6 times faster "
                   "and less accurate on unseen places). "
                   "A CCT (e.g. models/ecml-ct.ecml) refines the dense model's proposals under --search cascade");
@@ -427,7 +428,7 @@ void Setup(CLI::App& root) {
                   "pool these models' energies with --model's (an ensemble: the mean of each model's energy over "
                   "its temperature, posterior at temperature 1; repeatable; a folder stands for its .ecml files, "
                   "e.g. models/siamese-ensemble: more accurate on unseen places, K times the cost; given, it replaces "
-                  "the default partner models/siamese-context96.ecml); the models must "
+                  "the default partner models/siamese-context96-v2.ecml); the models must "
                   "share tile size and resolution")
       ->check(CLI::ExistingPath);
   cmd->add_option("--test-time-turns", a->test_time_turns,

@@ -378,10 +378,10 @@ TEST_F(LocalizeCli, TheDefaultIsTheShippedPairSeenFourWaysAndFindsTheBundledScen
   const Outcome o = Ecml(dir_, args);
   ASSERT_EQ(o.rc, 0) << o.err;
   const json j = json::parse(o.out);
-  const bool partner = fs::exists(models / "siamese-context96.ecml");
+  const bool partner = fs::exists(models / "siamese-context96-v2.ecml");
   ASSERT_EQ(j["ensemble_with"].size(), partner ? 1u : 0u) << o.out;
   if (partner)
-    EXPECT_EQ(fs::path(j["ensemble_with"][0].get<std::string>()).filename(), "siamese-context96.ecml");
+    EXPECT_EQ(fs::path(j["ensemble_with"][0].get<std::string>()).filename(), "siamese-context96-v2.ecml");
   EXPECT_EQ(j["test_time_turns"], 4);
   EXPECT_DOUBLE_EQ(j["temperature"].get<double>(), 1.0);
   EXPECT_EQ(j["search"], "exhaustive");

@@ -129,6 +129,19 @@ TEST(TrainConfig, ValidationNamesTheField) {
   }
   TrainConfig ok;
   EXPECT_NO_THROW(ValidateTrainConfig(ok));
+  // Sides past the ceiling of a model file (kMaxTilePx) are refused before anything is allocated.
+  for (const char* field : {"model.tile_px", "model.bev_px"}) {
+    TrainConfig big;
+    big.model.arch = "siamese";
+    (std::string(field) == "model.tile_px" ? big.model.tile_px : big.model.bev_px) = kMaxTilePx + 4;
+    try {
+      ValidateTrainConfig(big);
+      FAIL() << field << ": no error";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(std::string(field) + " must"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("1024"), std::string::npos) << e.what();
+    }
+  }
 }
 
 }  // namespace

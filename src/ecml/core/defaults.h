@@ -8,5 +8,8 @@ namespace ecml {
 inline constexpr double kDefaultMpp = 1.83;
 /// Side of the BEV and of the satellite tile, pixels (paper: 64 x 64).
 inline constexpr int kDefaultTilePx = 64;
+/// Ceiling of a tile's or a BEV's side, pixels, checked before a network or a training
+/// configuration allocates anything (a hostile or broken file must not cost gigabytes).
+inline constexpr int kMaxTilePx = 1024;
 
 }  // namespace ecml

@@ -14,8 +14,8 @@
 namespace ecml::model {
 
 /// Ceilings checked before a network is allocated (a hostile or broken model file must not make
-/// ecml allocate gigabytes): the tile side, any width (channels, embedding) and any depth.
-inline constexpr int kMaxTilePx = 1024;
+/// ecml allocate gigabytes): the tile side (ecml::kMaxTilePx, core/defaults.h), any width
+/// (channels, embedding) and any depth.
 inline constexpr std::int64_t kMaxWidth = 4096;
 inline constexpr std::int64_t kMaxDepth = 64;
 

@@ -215,10 +215,13 @@ void ValidateTrainConfig(const TrainConfig& c) {
   need(c.data.frame_stride >= 1, "data.frame_stride", "must be >= 1");
   need(c.data.val_fraction >= 0 && c.data.val_fraction < 1, "data.val_fraction", "must be in [0, 1)");
   need(c.data.heading_noise_deg >= 0, "data.heading_noise_deg", "must be >= 0");
-  need(c.model.tile_px >= 8 && c.model.tile_px % 4 == 0, "model.tile_px", "must be a multiple of 4, >= 8");
+  need(c.model.tile_px >= 8 && c.model.tile_px % 4 == 0 && c.model.tile_px <= kMaxTilePx, "model.tile_px",
+       "must be a multiple of 4, >= 8 and <= " + std::to_string(kMaxTilePx));
   need(c.model.bev_px == 0 || (c.model.bev_px >= c.model.tile_px && (c.model.bev_px - c.model.tile_px) % 2 == 0 &&
-                                c.model.bev_px <= 1024),
-       "model.bev_px", "must be 0 (the tile's size) or model.tile_px plus an even number of pixels, at most 1024");
+                                c.model.bev_px <= kMaxTilePx),
+       "model.bev_px",
+       "must be 0 (the tile's size) or model.tile_px plus an even number of pixels, at most " +
+           std::to_string(kMaxTilePx));
   need(c.model.bev_px <= c.model.tile_px || c.model.arch == "siamese", "model.bev_px",
        "larger than model.tile_px needs model.arch siamese (a lidar template larger than the tile)");
   need(c.model.mpp > 0, "model.mpp", "must be > 0 metres per pixel");
