@@ -19,8 +19,8 @@ if [ ! -f "$root/models/siamese.ecml" ]; then
   exit 0
 fi
 # The defaults: the shipped dense model pooled with its partner that reads a 96-px BEV, each seen
-# at four quarter turns of the map and the scan (--test-time-turns 1: one view; --model
-# models/siamese.ecml: the first alone), scores every pose of the map at once (with --model
+# twice, as given and with the map and the scan turned half way round (--test-time-turns 1: one
+# view; --model models/siamese.ecml: the first alone), scores every pose of the map at once (with --model
 # models/ecml-ct.ecml the cascade would refine its proposals with the CCT); precision bf16 where
 # the CPU has AMX or AVX512-BF16, else fp32.
 "$ecml" localize --map "$demo/map.tif" --scan "$scan" \

@@ -26,7 +26,8 @@ import json, statistics, sys
 lines = [json.loads(l) for l in sys.stdin]
 print(f'{sys.argv[1]:<44} {lines[0][\"precision\"]}  median {statistics.median(l[\"seconds\"] for l in lines):.2f} s per query')" "$name"
 done <<'CONFIGS'
-the default (shipped + 96-px v2, four turns)|
+the default (shipped + 96-px v2, two views each)|
+shipped + 96-px v2, four turns each|--test-time-turns 4
 shipped model alone, one view|--model models/siamese.ecml --test-time-turns 1
 shipped model alone, four turns|--model models/siamese.ecml
 shipped, four turns + mirror|--model models/siamese.ecml --test-time-mirror

@@ -57,6 +57,10 @@ constexpr const char* kDefaultPartner = "siamese-context96-v2.ecml";
 // the held-out protocol 4.15 / 6.73 / 1.60 px against 5.01 / 10.68 / 3.62 px for one view, at
 // about four times the cost of one view (models/README.md).
 constexpr int kDenseTestTimeTurns = 4;
+// The default pair is seen at two views per model (as given and turned half way round): on the
+// held-out protocol 1.52 / 1.24 / 0.67 px against 1.48 / 1.29 / 0.62 px at four quarter turns,
+// at half the cost (models/README.md, "Session 14").
+constexpr int kDefaultPairTestTimeTurns = 2;
 
 /// The exit status of --require-reliable when a fix is unreliable (an answer, not an error: 0 otherwise).
 constexpr int kUnreliableExit = 3;
@@ -164,11 +168,19 @@ class Localizer {
     tile_renderer_ = std::make_unique<bev::BevRenderer>(tile_bev);
     // An ensemble: the other models' energies pooled with this one's (search/ensemble.h).
     std::vector<std::string> ensemble_with = a.ensemble_with;
+    bool default_pair = false;
     if (a.model.empty() && ensemble_with.empty())
-      if (std::optional<std::string> partner = FindShippedModel(kDefaultPartner)) ensemble_with.push_back(*partner);
+      if (std::optional<std::string> partner = FindShippedModel(kDefaultPartner)) {
+        ensemble_with.push_back(*partner);
+        default_pair = true;
+      }
     ensemble_files_ = ModelFilesIn(ensemble_with, "--ensemble-with");
-    // auto: four quarter turns for a dense model (searched alone, exhaustively), one view otherwise.
-    turns_ = a.test_time_turns > 0 ? a.test_time_turns : net_->dense() ? kDenseTestTimeTurns : 1;
+    // auto: two views per model for the default pair, four quarter turns for another dense model
+    // (searched exhaustively), one view otherwise.
+    turns_ = a.test_time_turns > 0 ? a.test_time_turns
+             : default_pair        ? kDefaultPairTestTimeTurns
+             : net_->dense()       ? kDenseTestTimeTurns
+                                   : 1;
     if (!ensemble_files_.empty() || turns_ > 1 || a.test_time_mirror) {
       if (a.search == "cascade" && !net_->dense())
         Fail(ensemble_files_.empty() ? "--test-time-turns and --test-time-mirror" : "--ensemble-with",
@@ -415,9 +427,9 @@ void Setup(CLI::App& root) {
   cmd->add_option("--oxts", a->oxts, "take the heading prior from this OXTS record's yaw (its position is ignored)");
   cmd->add_option("--model", a->model,
                   "model file (.ecml), searched alone unless --ensemble-with; default: the shipped models/siamese.ecml "
-                  "pooled with models/siamese-context96-v2.ecml (dense: every pose scored at once, each model seen at "
-                  "four quarter turns, see --test-time-turns; --model models/siamese.ecml alone is 2.6 times faster "
-                  "and less accurate on unseen places). "
+                  "pooled with models/siamese-context96-v2.ecml (dense: every pose scored at once, each model seen "
+                  "twice, as given and turned half way, see --test-time-turns; --model FILE searches FILE alone, "
+                  "a dense one at four quarter turns). "
                   "A CCT (e.g. models/ecml-ct.ecml) refines the dense model's proposals under --search cascade");
   cmd->add_option("--search", a->search,
                   "search method: cascade (a dense model proposes over every pose, --model refines the best "
@@ -433,8 +445,8 @@ void Setup(CLI::App& root) {
       ->check(CLI::ExistingPath);
   cmd->add_option("--test-time-turns", a->test_time_turns,
                   "also score the map and scan turned by quarter turns and pool the views' energies (1: none, 2: "
-                  "and the half turn, 4: every quarter turn; test-time augmentation at N times the cost); 0: 4 "
-                  "for a dense model, 1 for the cascade")
+                  "and the half turn, 4: every quarter turn; test-time augmentation at N times the cost); 0: 2 "
+                  "for the default pair, 4 for another dense model, 1 for the cascade")
       ->capture_default_str()
       ->check(CLI::IsMember({0, 1, 2, 4}));
   cmd->add_flag("--test-time-mirror", a->test_time_mirror,

@@ -362,9 +362,9 @@ TEST_F(LocalizeCli, EnsembleWithPoolsEnergiesOverTemperaturesAndNamesAMismatched
   EXPECT_NE(none.err.find("without .ecml model files"), std::string::npos) << none.err;
 }
 
-// The default: the shipped dense model pooled with its 96-px-BEV partner, each seen at four quarter
-// turns; --model alone searches that model alone.
-TEST_F(LocalizeCli, TheDefaultIsTheShippedPairSeenFourWaysAndFindsTheBundledScene) {
+// The default: the shipped dense model pooled with its 96-px-BEV partner, each seen twice (as given
+// and turned half way); --model searches that model alone, a dense one at four quarter turns.
+TEST_F(LocalizeCli, TheDefaultIsTheShippedPairSeenTwiceAndFindsTheBundledScene) {
   const fs::path models = fs::path(ECML_SOURCE_DIR) / "models", demo = fs::path(ECML_SOURCE_DIR) / "data" / "demo";
   if (!fs::exists(models / "siamese.ecml")) GTEST_SKIP() << "no shipped model in " << models;
   const auto word = [](const fs::path& p) {  // the file's one value, without its newline
@@ -382,7 +382,7 @@ TEST_F(LocalizeCli, TheDefaultIsTheShippedPairSeenFourWaysAndFindsTheBundledScen
   ASSERT_EQ(j["ensemble_with"].size(), partner ? 1u : 0u) << o.out;
   if (partner)
     EXPECT_EQ(fs::path(j["ensemble_with"][0].get<std::string>()).filename(), "siamese-context96-v2.ecml");
-  EXPECT_EQ(j["test_time_turns"], 4);
+  EXPECT_EQ(j["test_time_turns"], partner ? 2 : 4);  // the pair twice each; one dense model four times
   EXPECT_DOUBLE_EQ(j["temperature"].get<double>(), 1.0);
   EXPECT_EQ(j["search"], "exhaustive");
   EXPECT_LT(j["error_m"].get<double>(), 10.0) << o.out;  // the demo scene is a suburb no training used
@@ -392,6 +392,9 @@ TEST_F(LocalizeCli, TheDefaultIsTheShippedPairSeenFourWaysAndFindsTheBundledScen
   ASSERT_EQ(single.rc, 0) << single.err;
   const json s1 = json::parse(single.out);
   EXPECT_EQ(s1["ensemble_with"], json::array());
+  const Outcome alone = Ecml(dir_, args + " --model " + (models / "siamese.ecml").string());
+  ASSERT_EQ(alone.rc, 0) << alone.err;
+  EXPECT_EQ(json::parse(alone.out)["test_time_turns"], 4);
   EXPECT_EQ(s1["test_time_turns"], 1);
   EXPECT_NE(s1["temperature"].get<double>(), 1.0);
   // --ensemble-with replaces the default partner: the shipped ensemble as a folder, four models.
