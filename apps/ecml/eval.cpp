@@ -16,7 +16,7 @@ namespace {
 
 struct EvalArgs {
   std::vector<std::string> drives, data_dirs, models, sweeps;
-  std::string map, methods = "ecml-ct,ecml-cnn,siamese,rsl,canny,classifier,random";
+  std::string map, methods = "default,ecml-ct,ecml-cnn,siamese,rsl,canny,classifier,random";
   eval::EvalOptions options;
   bool no_progress = false;
 };
@@ -41,10 +41,16 @@ void Run(EvalArgs& a) {
       Fail("--model ", m, ": expected NAME=FILE (e.g. --model ecml-ct=models/ecml-ct.ecml)");
     o.models[m.substr(0, eq)] = m.substr(eq + 1);
   }
-  // Learned methods without --model use the shipped model where there is one.
+  // Learned methods without --model use the shipped model where there is one; `default` is
+  // `ecml localize` with its defaults: the shipped dense model pooled with its partner.
   for (const auto& m : o.methods)
     if (eval::IsLearned(m) && !o.models.count(m))
-      if (auto shipped = FindShippedModel(m + ".ecml")) o.models[m] = *shipped;
+      if (auto shipped = FindShippedModel(m == "default" ? kDefaultModel : m + ".ecml")) o.models[m] = *shipped;
+  o.default_test_time_turns = kDenseTestTimeTurns;
+  if (auto partner = FindShippedModel(kDefaultPartner)) {
+    o.default_ensemble_with = {*partner};
+    o.default_test_time_turns = kDefaultPairTestTimeTurns;
+  }
   for (const auto& s : a.sweeps)
     for (const auto& name : SplitCommas(s)) o.sweeps.push_back(name);
   const bool cascade_swept = std::find(o.sweeps.begin(), o.sweeps.end(), "cascade") != o.sweeps.end();
@@ -63,7 +69,9 @@ void Setup(CLI::App& root) {
       "test drives, a 192-px map around each with the vehicle at a random offset, a compass prior off by up to "
       "±10 deg; every method on the same maps and priors. Writes DIR/table.md, table.csv, speed.md, figures/, "
       "examples/, runs/METHOD.jsonl (per waypoint) and report.html. Learned methods without --model use the "
-      "shipped models/METHOD.ecml; a method with no model is listed as skipped, with the reason.");
+      "shipped models/METHOD.ecml; `default` is `ecml localize` with its defaults (models/siamese.ecml pooled "
+      "with models/siamese-context96-v2.ecml, two views each); a method with no model is listed as skipped, "
+      "with the reason.");
   eval::EvalOptions& o = a->options;
   cmd->add_option("--drive", a->drives, "KITTI raw drive folder, or DRIVE@MAP (repeatable)");
   cmd->add_option("--map", a->map, "georeferenced satellite map for --drive values without @MAP");

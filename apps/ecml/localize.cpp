@@ -42,25 +42,11 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-// The dense model alone is the default: on the held-out protocol it localizes unseen places, and
-// the shipped ECML-CT's refinement made the cascade worse there (models/README.md). A CCT given
-// with --model is refined by the cascade with this same dense model's proposals.
-constexpr const char* kDefaultModel = "siamese.ecml";
+// The default is dense (kDefaultModel pooled with kDefaultPartner, shipped_model.h): on the
+// held-out protocol it localizes unseen places, and the shipped ECML-CT's refinement made the
+// cascade worse there (models/README.md). A CCT given with --model is refined by the cascade with
+// the shipped dense model's proposals.
 constexpr const char* kDefaultProposalModel = "siamese.ecml";
-// ... pooled by default (no --model, no --ensemble-with) with the shipped model that reads a 96-px
-// BEV (176 m of scan) around each 64-px tile: on the held-out protocol the pair gets 1.48 / 1.29 /
-// 0.62 px against 4.15 / 6.73 / 1.60 for the dense model alone and 4.24 / 1.26 / 2.54 for the
-// partner alone (models/README.md, "Session 14"). Absent from models/, the dense model is
-// searched alone.
-constexpr const char* kDefaultPartner = "siamese-context96-v2.ecml";
-// A dense model searched alone is seen at four quarter turns by default (test-time views): on
-// the held-out protocol 4.15 / 6.73 / 1.60 px against 5.01 / 10.68 / 3.62 px for one view, at
-// about four times the cost of one view (models/README.md).
-constexpr int kDenseTestTimeTurns = 4;
-// The default pair is seen at two views per model (as given and turned half way round): on the
-// held-out protocol 1.52 / 1.24 / 0.67 px against 1.48 / 1.29 / 0.62 px at four quarter turns,
-// at half the cost (models/README.md, "Session 14").
-constexpr int kDefaultPairTestTimeTurns = 2;
 
 /// The exit status of --require-reliable when a fix is unreliable (an answer, not an error: 0 otherwise).
 constexpr int kUnreliableExit = 3;

@@ -12,6 +12,21 @@
 
 namespace ecml::app {
 
+/// `ecml localize`'s default, which `ecml eval` reports as its `default` method: the shipped
+/// dense model pooled with the shipped model that reads a 96-px BEV (176 m of scan) around each
+/// 64-px tile, each seen at two views (as given and turned half way round). On the held-out
+/// protocol 1.52 / 1.24 / 0.67 px against 4.15 / 6.73 / 1.60 for the dense model alone at four
+/// quarter turns (models/README.md, "Session 14"). Without the partner in models/, the dense
+/// model is searched alone.
+inline constexpr const char* kDefaultModel = "siamese.ecml";
+inline constexpr const char* kDefaultPartner = "siamese-context96-v2.ecml";
+/// Two views per model lose nothing measurable against four (1.48 / 1.29 / 0.62 px), at half the cost.
+inline constexpr int kDefaultPairTestTimeTurns = 2;
+/// A dense model searched alone is seen at four quarter turns by default (test-time views): on
+/// the held-out protocol 4.15 / 6.73 / 1.60 px against 5.01 / 10.68 / 3.62 px for one view, at
+/// about four times the cost of one view (models/README.md).
+inline constexpr int kDenseTestTimeTurns = 4;
+
 /// Where a shipped model `name` (e.g. "siamese.ecml") is looked for, in order.
 inline std::vector<std::filesystem::path> ShippedModelCandidates(const std::string& name) {
   namespace fs = std::filesystem;

@@ -237,19 +237,26 @@ TEST_F(EvalTest, ReportRendersHeadlessWithEveryImageLoaded) {
   EXPECT_NE(out.find("data-broken-images=\"0\""), std::string::npos) << "some images did not load";
 }
 
-/// The command line, with the shipped dense models picked up for `siamese` and `rsl` (64-px
-/// tiles); `classifier` is not shipped and is listed as such.
+/// The command line, with the shipped dense models picked up for `default`, `siamese` and `rsl`
+/// (64-px tiles); `classifier` is not shipped and is listed as such.
 TEST_F(EvalTest, CliUsesTheShippedModelAndPrintsTheTable) {
   const fs::path shipped = fs::path(ECML_SOURCE_DIR) / "models" / "siamese.ecml";
   if (!fs::exists(shipped)) GTEST_SKIP() << "no shipped " << shipped;
   const std::string report = dir_->file("cli_report");
   const std::string cmd = std::string(ECML_BINARY_DIR) + "/ecml eval --data " + dir_->path().string() + " --report " +
-                          report + " --methods siamese,rsl,classifier,random --waypoints 3 --map-px 96 --no-progress > " +
+                          report + " --methods default,siamese,rsl,classifier,random --waypoints 3 --map-px 96 --no-progress > " +
                           dir_->file("cli.txt") + " 2>&1";
   const int status = std::system(cmd.c_str());
   const std::string out = Slurp(dir_->file("cli.txt"));
   ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << out;
   EXPECT_NE(out.find("| siamese | 3 |"), std::string::npos) << out;
+  // `default`: ecml localize's defaults, the shipped pair at two views each (or the dense model alone).
+  EXPECT_NE(out.find("| default | 3 |"), std::string::npos) << out;
+  const std::string table = Slurp(fs::path(report) / "table.md");
+  if (fs::exists(shipped.parent_path() / "siamese-context96-v2.ecml"))
+    EXPECT_NE(table.find("siamese.ecml + " + (shipped.parent_path() / "siamese-context96-v2.ecml").lexically_normal().string() +
+                         " (siamese, exhaustive search, 2 test-time views per model)"),
+              std::string::npos) << table;
   if (fs::exists(shipped.parent_path() / "rsl.ecml")) {
     EXPECT_NE(out.find("| rsl | 3 |"), std::string::npos) << out;
   }

@@ -202,7 +202,10 @@ std::unique_ptr<Method> MakeMethod(const std::string& name, const EvalOptions& o
   if (name == "random") return MakeRandomMethod();
   const auto it = o.models.find(name);
   if (it == o.models.end() || it->second.empty()) {
-    if (name == "rsl")
+    if (name == "default")
+      *why_not = "no model: `ecml localize`'s default needs the shipped models/siamese.ecml (or give `models` "
+                 "default=FILE)";
+    else if (name == "rsl")
       *why_not = "no model: give `models` rsl=FILE (train one with `ecml train --model rsl --loss generator-l1 "
                  "--config configs/rsl-cpu-budget.yaml`)";
     else if (name == "classifier")
@@ -211,6 +214,13 @@ std::unique_ptr<Method> MakeMethod(const std::string& name, const EvalOptions& o
     else
       *why_not = "no model: give `models` " + name + "=FILE (train one with `ecml train --model " + name + "`)";
     return nullptr;
+  }
+  if (name == "default") {
+    MethodOptions m = o.method;
+    m.ensemble_with = o.default_ensemble_with;
+    m.test_time_turns = o.default_test_time_turns;
+    m.test_time_mirror = false;
+    return MakeModelMethod(name, it->second, m);
   }
   return MakeModelMethod(name, it->second, o.method);
 }

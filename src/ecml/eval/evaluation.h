@@ -23,6 +23,10 @@ struct EvalOptions {
   std::vector<std::string> methods;              ///< names of KnownMethods(), in table order
   std::map<std::string, std::string> models;     ///< method -> model file (learned methods)
   MethodOptions method;                          ///< search and precision of model methods
+  /// The `default` method (`ecml localize` with its defaults): models["default"] pooled with these
+  /// files, every model at `default_test_time_turns` views; `method`'s search and precision.
+  std::vector<std::string> default_ensemble_with;
+  int default_test_time_turns = 1;
   std::string report_dir;
   bool resume = false;    ///< keep the waypoints already in report_dir/runs
   bool progress = true;

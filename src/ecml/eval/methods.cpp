@@ -56,18 +56,25 @@ class ModelMethod final : public Method {
     } else if (options_.search != "default") {
       search::ParseSearchMethod(options_.search);  // throws for an unknown name
     }
+    for (const std::string& file : options_.ensemble_with) {
+      if (Cascade()) Fail(name_, ": the cascade's scorer cannot be pooled with other models (", file, ")");
+      partners_.push_back(LoadChecked(name_ + " ensemble member", file, options_));
+    }
   }
   const std::string& name() const override { return name_; }
   std::string description() const override {
     const int views = options_.test_time_turns * (options_.test_time_mirror ? 2 : 1);
-    return path_ + " (" + net_->spec().arch + ", " + SearchName() + " search" +
-           (views > 1 && !Cascade() ? ", " + std::to_string(views) + " test-time views" : "") + ")";
+    std::string pooled;
+    for (const std::string& file : options_.ensemble_with) pooled += " + " + file;
+    return path_ + pooled + " (" + net_->spec().arch + ", " + SearchName() + " search" +
+           (views > 1 && !Cascade() ? ", " + std::to_string(views) + " test-time views" : "") +
+           (partners_.empty() ? "" : " per model") + ")";
   }
 
   Answer Localize(const Query& q) override {
     torch::NoGradGuard no_grad;
     const torch::Tensor rgb = model::ImageToTensor(q.map_rgb);
-    const bool views = (options_.test_time_turns > 1 || options_.test_time_mirror) && !Cascade();
+    const bool views = (options_.test_time_turns > 1 || options_.test_time_mirror || !partners_.empty()) && !Cascade();
     std::optional<search::ModelPoseEnergy> energy;  // one view: the model's own energy
     if (!views) energy.emplace(*net_, renderer_, q.cloud, rgb, options_.batch);
     const auto energy_fn = [&energy](const std::vector<search::GridPose>& p) { return (*energy)(p); };
@@ -87,10 +94,11 @@ class ModelMethod final : public Method {
       a.result = std::move(cr.result);
       return a;
     }
-    if (views) {  // the views pooled like an ensemble's members: the posterior at temperature 1
-      search::Ensemble alone;
-      alone.Add(*net_, path_);
-      search::EnsemblePoseEnergy pooled(alone.Views(options_.test_time_turns, options_.test_time_mirror), q.cloud,
+    if (views) {  // the views (and models) pooled as an ensemble's members: the posterior at temperature 1
+      search::Ensemble members;
+      members.Add(*net_, path_);
+      for (std::size_t k = 0; k < partners_.size(); ++k) members.Add(*partners_[k], options_.ensemble_with[k]);
+      search::EnsemblePoseEnergy pooled(members.Views(options_.test_time_turns, options_.test_time_mirror), q.cloud,
                                         rgb, options_.batch);
       a.result = search::SearchEnergies([&pooled](const std::vector<search::GridPose>& p) { return pooled(p); },
                                         q.grid, BaseSearch(options_, q, Chosen()));
@@ -117,6 +125,7 @@ class ModelMethod final : public Method {
   const std::string name_, path_;
   const MethodOptions options_;
   std::shared_ptr<model::EnergyNet> net_, proposal_;
+  std::vector<std::shared_ptr<model::EnergyNet>> partners_;  // options_.ensemble_with
   const bev::BevRenderer renderer_;
   std::unique_ptr<bev::BevRenderer> proposal_renderer_;
 };
@@ -183,7 +192,8 @@ class RandomMethod final : public Method {
 }  // namespace
 
 const std::vector<std::string>& KnownMethods() {
-  static const std::vector<std::string> names{"ecml-ct", "ecml-cnn", "siamese", "rsl", "canny", "classifier", "random"};
+  static const std::vector<std::string> names{"default", "ecml-ct", "ecml-cnn", "siamese", "rsl",
+                                              "canny",   "classifier", "random"};
   return names;
 }
 

@@ -57,6 +57,9 @@ struct MethodOptions {
   /// turns (1, 2 or 4) of the map and scan, and mirrored views; pooled, posterior at temperature 1.
   int test_time_turns = 1;
   bool test_time_mirror = false;
+  /// Model files pooled with the method's own model (search/ensemble.h; dense models, not the
+  /// cascade): the `default` method is `ecml localize`'s default pair this way.
+  std::vector<std::string> ensemble_with;
   search::CascadeOptions cascade;
 };
 
