@@ -253,10 +253,11 @@ TEST_F(EvalTest, CliUsesTheShippedModelAndPrintsTheTable) {
   // `default`: ecml localize's defaults, the shipped pair at two views each (or the dense model alone).
   EXPECT_NE(out.find("| default | 3 |"), std::string::npos) << out;
   const std::string table = Slurp(fs::path(report) / "table.md");
-  if (fs::exists(shipped.parent_path() / "siamese-context96-v2.ecml"))
+  if (fs::exists(shipped.parent_path() / "siamese-context96-v2.ecml")) {
     EXPECT_NE(table.find("siamese.ecml + " + (shipped.parent_path() / "siamese-context96-v2.ecml").lexically_normal().string() +
                          " (siamese, exhaustive search, 2 test-time views per model)"),
               std::string::npos) << table;
+  }
   if (fs::exists(shipped.parent_path() / "rsl.ecml")) {
     EXPECT_NE(out.find("| rsl | 3 |"), std::string::npos) << out;
   }

@@ -38,16 +38,7 @@ std::vector<DriveSource> ResolveSources(const std::vector<std::string>& drives, 
   return out;
 }
 
-bev::BevOptions BevOptionsFromConfig(const TrainConfig& config) {
-  bev::BevOptions o;
-  o.size_px = config.model.bev_px > 0 ? config.model.bev_px : config.model.tile_px;
-  o.mpp = config.model.mpp;
-  o.channels.clear();
-  for (const auto& name : config.model.bev_channels) o.channels.push_back(bev::ParseBevChannel(name));
-  o.height_reference = bev::ParseHeightReference(config.model.height_reference);
-  o.min_height_m = config.model.min_height_m;
-  return o;
-}
+bev::BevOptions BevOptionsFromConfig(const TrainConfig& config) { return model::BevOptionsFor(SpecFromConfig(config)); }
 
 TrainingData LoadTrainingData(const TrainConfig& config, int margin_px) {
   if (config.data.sources.empty()) Fail("train: no training drives given (`data.sources`)");

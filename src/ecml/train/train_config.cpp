@@ -262,4 +262,22 @@ void ValidateTrainConfig(const TrainConfig& c) {
        "stride_px, stride_deg and top_k must be >= 1");
 }
 
+model::ModelSpec SpecFromConfig(const TrainConfig& config) {
+  model::ModelSpec spec;
+  spec.arch = config.model.arch;
+  try {
+    spec.arch_options = nlohmann::json::parse(config.model.arch_options);
+  } catch (const nlohmann::json::exception& e) {
+    Fail("train config: model.arch_options is not a JSON object (", e.what(), ")");
+  }
+  spec.tile_px = config.model.tile_px;
+  spec.bev_px = config.model.bev_px == config.model.tile_px ? 0 : config.model.bev_px;
+  spec.mpp = config.model.mpp;
+  spec.bev_channels = config.model.bev_channels;
+  spec.height_reference = config.model.height_reference;
+  spec.min_height_m = config.model.min_height_m;
+  model::ValidateModelSpec(spec, "train config");
+  return spec;
+}
+
 }  // namespace ecml::train

@@ -10,6 +10,7 @@
 
 #include "ecml/core/defaults.h"
 #include "ecml/core/enum_names.h"
+#include "ecml/model/model_spec.h"
 
 namespace ecml::train {
 
@@ -150,6 +151,9 @@ std::string TrainConfigToYaml(const TrainConfig& config);
 nlohmann::json TrainConfigToJson(const TrainConfig& config);
 /// Checks ranges and choices; throws ecml::Error naming the bad field.
 void ValidateTrainConfig(const TrainConfig& config);
+/// The spec of a new model for `config` (no normalisation yet): what the model section says, in
+/// the model file's terms. Throws ecml::Error for arch_options that are not a JSON object.
+model::ModelSpec SpecFromConfig(const TrainConfig& config);
 
 }  // namespace ecml::train
 

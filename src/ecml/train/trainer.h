@@ -51,9 +51,6 @@ struct TrainSummary {
   int rank = 0, world_size = 1;
 };
 
-/// The spec of a new model for `config` (no normalisation yet).
-model::ModelSpec SpecFromConfig(const TrainConfig& config);
-
 /// Trains as configured into config.out_dir. Throws ecml::Error for bad data or options.
 TrainSummary Train(const TrainConfig& config, const TrainRunOptions& options);
 
