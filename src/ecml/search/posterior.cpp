@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <numeric>
 
 #include "ecml/core/error.h"
 
@@ -33,25 +32,20 @@ std::vector<Hypothesis> FindModes(const std::vector<ScoredPose>& scored, const s
   // Open more modes than reported: small ones are dropped afterwards.
   const std::size_t max_modes = static_cast<std::size_t>(std::max(1, options.max_hypotheses)) * 4;
   std::vector<Hypothesis> modes;
-  std::vector<char> held(scored.size(), 0);
+  // holder[i]: 1 + the mode that holds pose i (the first that does, in opening order), 0: none.
+  std::vector<std::size_t> holder(scored.size(), 0);
   while (modes.size() < max_modes) {
     std::size_t lowest = scored.size();
     for (std::size_t i = 0; i < scored.size(); ++i)
-      if (!held[i] && (lowest == scored.size() || scored[i].energy < scored[lowest].energy)) lowest = i;
+      if (!holder[i] && (lowest == scored.size() || scored[i].energy < scored[lowest].energy)) lowest = i;
     if (lowest == scored.size()) break;  // every pose is in a mode
     const ScoredPose& s = scored[lowest];
     modes.push_back(Hypothesis{static_cast<double>(s.x_px), static_cast<double>(s.y_px), s.heading_deg, s.energy, 0.0});
     for (std::size_t i = 0; i < scored.size(); ++i)
-      if (!held[i] && holds(modes.back(), scored[i])) held[i] = 1;
+      if (!holder[i] && holds(modes.back(), scored[i])) holder[i] = modes.size();
   }
-  for (std::size_t i = 0; i < scored.size(); ++i) {
-    if (!held[i]) continue;
-    for (Hypothesis& mode : modes)
-      if (holds(mode, scored[i])) {
-        mode.probability += p[i];
-        break;
-      }
-  }
+  for (std::size_t i = 0; i < scored.size(); ++i)
+    if (holder[i]) modes[holder[i] - 1].probability += p[i];
   modes.erase(std::remove_if(modes.begin(), modes.end(),
                              [&options](const Hypothesis& h) { return h.probability < options.min_hypothesis_mass; }),
               modes.end());
