@@ -46,11 +46,9 @@ void Run(EvalArgs& a) {
   for (const auto& m : o.methods)
     if (eval::IsLearned(m) && !o.models.count(m))
       if (auto shipped = FindShippedModel(m == "default" ? kDefaultModel : m + ".ecml")) o.models[m] = *shipped;
-  o.default_test_time_turns = kDenseTestTimeTurns;
-  if (auto partner = FindShippedModel(kDefaultPartner)) {
-    o.default_ensemble_with = {*partner};
-    o.default_test_time_turns = kDefaultPairTestTimeTurns;
-  }
+  const DefaultPartners partners = FindDefaultPartners();
+  o.default_ensemble_with = partners.files;
+  o.default_test_time_turns = partners.test_time_turns;
   for (const auto& s : a.sweeps)
     for (const auto& name : SplitCommas(s)) o.sweeps.push_back(name);
   const bool cascade_swept = std::find(o.sweeps.begin(), o.sweeps.end(), "cascade") != o.sweeps.end();

@@ -153,18 +153,14 @@ class Localizer {
     tile_bev.size_px = net_->tile_px();
     tile_renderer_ = std::make_unique<bev::BevRenderer>(tile_bev);
     // An ensemble: the other models' energies pooled with this one's (search/ensemble.h).
-    std::vector<std::string> ensemble_with = a.ensemble_with;
-    bool default_pair = false;
-    if (a.model.empty() && ensemble_with.empty())
-      if (std::optional<std::string> partner = FindShippedModel(kDefaultPartner)) {
-        ensemble_with.push_back(*partner);
-        default_pair = true;
-      }
-    ensemble_files_ = ModelFilesIn(ensemble_with, "--ensemble-with");
-    // auto: two views per model for the default pair, four quarter turns for another dense model
-    // (searched exhaustively), one view otherwise.
+    // The default (no --model, no --ensemble-with): the shipped pair and its views per model.
+    const bool shipped_default = a.model.empty() && a.ensemble_with.empty();
+    const DefaultPartners partners = shipped_default ? FindDefaultPartners() : DefaultPartners{};
+    ensemble_files_ = ModelFilesIn(shipped_default ? partners.files : a.ensemble_with, "--ensemble-with");
+    // auto: the default's views, four quarter turns for another dense model (searched
+    // exhaustively), one view otherwise.
     turns_ = a.test_time_turns > 0 ? a.test_time_turns
-             : default_pair        ? kDefaultPairTestTimeTurns
+             : shipped_default     ? partners.test_time_turns
              : net_->dense()       ? kDenseTestTimeTurns
                                    : 1;
     if (!ensemble_files_.empty() || turns_ > 1 || a.test_time_mirror) {

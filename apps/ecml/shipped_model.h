@@ -27,6 +27,13 @@ inline constexpr int kDefaultPairTestTimeTurns = 2;
 /// about four times the cost of one view (models/README.md).
 inline constexpr int kDenseTestTimeTurns = 4;
 
+/// The shipped default's partner files (kDefaultPartner, or none when it is not shipped) and the
+/// views per model that go with them.
+struct DefaultPartners {
+  std::vector<std::string> files;
+  int test_time_turns = kDenseTestTimeTurns;
+};
+
 /// Where a shipped model `name` (e.g. "siamese.ecml") is looked for, in order.
 inline std::vector<std::filesystem::path> ShippedModelCandidates(const std::string& name) {
   namespace fs = std::filesystem;
@@ -58,6 +65,15 @@ inline std::string ShippedModelPath(const std::string& name, const std::string& 
   for (const auto& c : ShippedModelCandidates(name))
     looked += (looked.empty() ? "" : ", ") + c.lexically_normal().string();
   Fail("no model: ", instead, " (no ", name, " in ", looked, ")");
+}
+
+inline DefaultPartners FindDefaultPartners() {
+  DefaultPartners d;
+  if (std::optional<std::string> partner = FindShippedModel(kDefaultPartner)) {
+    d.files.push_back(*partner);
+    d.test_time_turns = kDefaultPairTestTimeTurns;
+  }
+  return d;
 }
 
 /// Model files given on the command line (`flag`, for messages): each file as given, each folder
