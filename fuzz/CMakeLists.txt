@@ -1,6 +1,6 @@
 # libFuzzer targets for every reader of hostile input (issue 12). A separate project built with
-# clang, AddressSanitizer and UndefinedBehaviorSanitizer over the torch-free libraries (core, io,
-# geo and the training-config parser); the torch payload of model and checkpoint files sits behind
+# clang, AddressSanitizer and UndefinedBehaviorSanitizer over the torch-free libraries (core, io, bev,
+# geo, the model spec and the training-config parser); the torch payload of model and checkpoint files sits behind
 # the checked container fuzzed here (magic, length, CRC-32), and a test flips each of its bytes.
 #   cmake -S fuzz -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ && cmake --build build-fuzz -j2
 #   scripts/fuzz.sh [SECONDS]      every target for SECONDS each, seeds from fuzz/seeds.sh
@@ -21,8 +21,10 @@ find_package(Threads REQUIRED)
 find_library(LZF_LIBRARY lzf REQUIRED)
 
 set(SANITIZE -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
-file(GLOB LIB_SOURCES ${ROOT}/src/ecml/core/*.cpp ${ROOT}/src/ecml/io/*.cpp ${ROOT}/src/ecml/geo/*.cpp)
-add_library(ecml_fuzz_libs STATIC ${LIB_SOURCES} ${ROOT}/src/ecml/train/train_config.cpp)
+file(GLOB LIB_SOURCES ${ROOT}/src/ecml/core/*.cpp ${ROOT}/src/ecml/io/*.cpp ${ROOT}/src/ecml/geo/*.cpp
+     ${ROOT}/src/ecml/bev/*.cpp)
+add_library(ecml_fuzz_libs STATIC ${LIB_SOURCES} ${ROOT}/src/ecml/model/model_spec.cpp
+            ${ROOT}/src/ecml/train/train_config.cpp)
 target_include_directories(ecml_fuzz_libs PUBLIC ${ROOT}/src)
 target_compile_options(ecml_fuzz_libs PUBLIC -g -O1 ${SANITIZE} -fsanitize=fuzzer-no-link)
 target_link_options(ecml_fuzz_libs PUBLIC ${SANITIZE})

@@ -13,6 +13,9 @@ SECONDS_EACH=${1:-45}
 FUZZ_BUILD=${FUZZ_BUILD:-build-fuzz}
 OUT=${OUT:-out/fuzz}
 RSS_LIMIT_MB=${RSS_LIMIT_MB:-2048}
+mkdir -p "$OUT"
+OUT=$(cd "$OUT" && pwd)    # absolute: the fuzzers run inside their own folders
+case "$FUZZ_BUILD" in /*) ;; *) FUZZ_BUILD="$PWD/$FUZZ_BUILD" ;; esac
 TARGETS=${TARGETS:-"kitti_bin pcd npy las oxts kitti_drive manifest checked_file train_config map"}
 command -v clang++ >/dev/null || { echo "error: clang++ not found (apt install clang libclang-rt-14-dev)"; exit 1; }
 [ -x build/ecml ] && [ -x build/tests/ecml_io_tests ] || { echo "error: build/ecml and its tests first (make build)"; exit 1; }
@@ -47,8 +50,8 @@ for t in $TARGETS; do
   dir="$OUT/$t"
   mkdir -p "$dir/corpus"
   echo "== fuzz_$t for ${SECONDS_EACH}s"
-  if ! (cd "$dir" && "$OLDPWD/$FUZZ_BUILD/fuzz_$t" -max_total_time="$SECONDS_EACH" -rss_limit_mb="$RSS_LIMIT_MB" \
-          -timeout=10 -max_len=65536 -print_final_stats=1 corpus "$OLDPWD/$SEEDS/$t" > log.txt 2>&1); then
+  if ! (cd "$dir" && "$FUZZ_BUILD/fuzz_$t" -max_total_time="$SECONDS_EACH" -rss_limit_mb="$RSS_LIMIT_MB" \
+          -timeout=10 -max_len=65536 -print_final_stats=1 corpus "$SEEDS/$t" > log.txt 2>&1); then
     failed+=("$t")
     echo "   FINDING: see $dir/log.txt and $dir/crash-* / leak-* / timeout-* / oom-*"
     tail -20 "$dir/log.txt"

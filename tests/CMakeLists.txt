@@ -22,3 +22,10 @@ target_precompile_headers(ecml_apps_tests PRIVATE <torch/torch.h>)
 add_dependencies(ecml_apps_tests ecml)
 add_dependencies(ecml_train_tests ecml)
 add_dependencies(ecml_eval_tests ecml)
+
+# The config parser and model spec without LibTorch, as fuzz/ builds them (tests/torch_free/).
+ecml_test(ecml_torch_free_tests
+          SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/torch_free/shipped_configs_test.cpp
+                  ${PROJECT_SOURCE_DIR}/src/ecml/model/model_spec.cpp
+                  ${PROJECT_SOURCE_DIR}/src/ecml/train/train_config.cpp
+          DEPS ecml_core ecml_io ecml_geo ecml_bev yaml-cpp nlohmann_json::nlohmann_json)
