@@ -262,6 +262,9 @@ void Setup(CLI::App& root) {
        "(match / no-match per candidate: the classifier baseline) or generator-l1 (RSL: L1 of the generated BEV)");
   Flag(*cmd, *a, "--score-chunk", &C::optim, &C::Optim::score_chunk,
        "candidates per forward/backward pass (memory and cache)");
+  Flag(*cmd, *a, "--graph-pairs", &C::optim, &C::Optim::graph_pairs,
+       "an example with at most this many candidates is back-propagated in one graph (one forward per "
+       "candidate); more take two passes bounded in memory by --score-chunk (a second forward); 0 = always two");
   Flag(*cmd, *a, "--bf16", &C::optim, &C::Optim::bf16, "bf16 autocast for the candidate passes (true/false)");
   Flag(*cmd, *a, "--val-fraction", &C::data, &C::Data::val_fraction,
        "share of each drive held out for validation, its last frames");

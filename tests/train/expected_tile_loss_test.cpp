@@ -62,25 +62,30 @@ std::vector<torch::Tensor> ReferenceGradient(model::EnergyNet& net, const Exampl
   return grads;
 }
 
+// Both ways AccumulateExampleGradient may take: one graph for all candidates (graph_pairs at
+// least their number) and the two chunked passes (graph_pairs 0).
 void ExpectGradientsMatch(model::EnergyNet& net, const Example& ex, int chunk, Loss loss = Loss::kL1) {
   auto generator = at::detail::getDefaultCPUGenerator();
   const torch::Tensor state = generator.get_state();
   double ref_loss = 0;
   const auto ref = ReferenceGradient(net, ex, &ref_loss, loss);
-  generator.set_state(state);
-  for (auto& p : net.parameters()) p.mutable_grad() = torch::Tensor();
-  const ExampleLoss got = AccumulateExampleGradient(net, ex, {loss, chunk, false}, 1.0);
-  EXPECT_NEAR(got.loss, ref_loss, 1e-6);
-  EXPECT_EQ(got.pairs, ex.candidates());
-  const auto params = net.parameters();
-  double max_ref = 0, max_diff = 0;
-  for (std::size_t i = 0; i < params.size(); ++i) {
-    ASSERT_TRUE(params[i].grad().defined()) << "parameter " << i << " got no gradient";
-    max_ref = std::max(max_ref, ref[i].abs().max().item<double>());
-    max_diff = std::max(max_diff, (params[i].grad() - ref[i]).abs().max().item<double>());
+  for (const int graph_pairs : {0, ex.candidates()}) {
+    SCOPED_TRACE(graph_pairs == 0 ? "two passes" : "one graph");
+    generator.set_state(state);
+    for (auto& p : net.parameters()) p.mutable_grad() = torch::Tensor();
+    const ExampleLoss got = AccumulateExampleGradient(net, ex, {loss, chunk, false, graph_pairs}, 1.0);
+    EXPECT_NEAR(got.loss, ref_loss, 1e-6);
+    EXPECT_EQ(got.pairs, ex.candidates());
+    const auto params = net.parameters();
+    double max_ref = 0, max_diff = 0;
+    for (std::size_t i = 0; i < params.size(); ++i) {
+      ASSERT_TRUE(params[i].grad().defined()) << "parameter " << i << " got no gradient";
+      max_ref = std::max(max_ref, ref[i].abs().max().item<double>());
+      max_diff = std::max(max_diff, (params[i].grad() - ref[i]).abs().max().item<double>());
+    }
+    EXPECT_GT(max_ref, 0.0);
+    EXPECT_LT(max_diff, 1e-5 * std::max(1.0, max_ref)) << "max |grad| " << max_ref;
   }
-  EXPECT_GT(max_ref, 0.0);
-  EXPECT_LT(max_diff, 1e-5 * std::max(1.0, max_ref)) << "max |grad| " << max_ref;
 }
 
 TEST(ExpectedTileLoss, PredictedTileIsTheBetaWeightedSumOfTiles) {

@@ -201,8 +201,11 @@ TEST_F(TrainFaults, ADiskThatFillsMidRunStopsNamingTheLastGoodCheckpointWhichRes
   EXPECT_EQ(s.start_step + s.steps_done, 12);
   std::istringstream log(ReadFile(c.out_dir + "/train_log.jsonl"));
   int lines = 0;
-  for (std::string line; std::getline(log, line); ++lines)
-    if (!line.empty()) EXPECT_NO_THROW((void)nlohmann::json::parse(line)) << "line " << lines << ": " << line;
+  for (std::string line; std::getline(log, line); ++lines) {
+    if (!line.empty()) {
+      EXPECT_NO_THROW((void)nlohmann::json::parse(line)) << "line " << lines << ": " << line;
+    }
+  }
   EXPECT_GT(lines, 8);
 }
 

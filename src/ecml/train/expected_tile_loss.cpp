@@ -168,6 +168,20 @@ ExampleLoss AccumulateExampleGradient(model::EnergyNet& net, const Example& exam
     (loss * scale).backward();
     return {loss_value, static_cast<int>(n)};
   }
+  if (n <= options.graph_pairs) {
+    // Few candidates: every chunk keeps its graph, one backward through all of them. The same
+    // gradient as the two passes below, without their second forward.
+    std::vector<torch::Tensor> chunks;
+    for (int64_t b = 0; b < n; b += options.chunk)
+      chunks.push_back(WithAutocast(options.bf16, [&] {
+        return ScoreRange(net, example, top_left, b, std::min<int64_t>(n, b + options.chunk));
+      }).to(torch::kFloat32).cpu());
+    auto loss = Objective(example, torch::cat(chunks), options.loss, nullptr);
+    const double loss_value = loss.item<double>();
+    if (!std::isfinite(loss_value)) Fail("train: the loss is not finite (", loss_value, "); lower `optim.lr`?");
+    (loss * scale).backward();
+    return {loss_value, static_cast<int>(n)};
+  }
   const bool cpu_rng = true;
   auto generator = at::detail::getDefaultCPUGenerator();
   // Pass 1: scores without a graph, remembering the RNG state before each chunk.

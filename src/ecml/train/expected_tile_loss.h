@@ -27,6 +27,7 @@ struct LossOptions {
   Loss loss = Loss::kL1;
   int chunk = 128;          ///< candidates per forward/backward pass
   bool bf16 = false;        ///< bf16 autocast for the candidate passes
+  int graph_pairs = 256;    ///< at most this many candidates: one graph, no second forward (0: never)
 };
 
 /// Scores of all candidates of `example` [N]: dense grid (row-major, dy then dx) then random.

@@ -52,6 +52,7 @@ void VisitFields(Config& c, Visitor&& v) {
   v("optim", "loss", c.optim.loss);
   v("optim", "batch_frames", c.optim.batch_frames);
   v("optim", "score_chunk", c.optim.score_chunk);
+  v("optim", "graph_pairs", c.optim.graph_pairs);
   v("optim", "bf16", c.optim.bf16);
   v("optim", "lr_schedule", c.optim.lr_schedule);
   v("optim", "lr_min", c.optim.lr_min);
@@ -246,6 +247,7 @@ void ValidateTrainConfig(const TrainConfig& c) {
   need(c.optim.ema_decay >= 0 && c.optim.ema_decay < 1, "optim.ema_decay", "must be in [0, 1) (0 = no average)");
   need(c.optim.batch_frames >= 1, "optim.batch_frames", "must be >= 1");
   need(c.optim.score_chunk >= 1, "optim.score_chunk", "must be >= 1");
+  need(c.optim.graph_pairs >= 0, "optim.graph_pairs", "must be >= 0 (0: always two passes)");
   need(c.schedule.epochs >= 1 || c.schedule.steps > 0, "schedule.epochs", "must be >= 1 (or set steps)");
   need(c.schedule.checkpoint_every >= 1, "schedule.checkpoint_every", "must be >= 1");
   need(c.schedule.keep_checkpoints >= 1, "schedule.keep_checkpoints", "must be >= 1");

@@ -97,6 +97,10 @@ struct TrainConfig {
     Loss loss = Loss::kL1;           ///< l1 (paper) | smoothl1 (authors' code) | ce | bce (the classifier baseline) | generator-l1 (rsl)
     int batch_frames = 2;            ///< frames per optimiser step
     int score_chunk = 32;            ///< candidates per forward/backward chunk (memory bound)
+    /// An example with at most this many candidates is scored and back-propagated in one graph
+    /// (one forward per candidate); more take two passes (scores without a graph, then each chunk
+    /// recomputed with its graph: memory bounded by score_chunk, a second forward). 0 = always two.
+    int graph_pairs = 256;
     bool bf16 = false;               ///< bf16 autocast (oneDNN) for the candidate passes
     LrSchedule lr_schedule = LrSchedule::kConstant;  ///< constant | cosine (lr to lr_min over the run's total steps)
     double lr_min = 0.0;             ///< cosine: the learning rate at the last step

@@ -443,7 +443,8 @@ class TrainRun {
   }
 
   /// The step just taken: a log line every log_every steps; returns the progress bar's status.
-  std::string LogStep(double loss, double step_pairs, double seconds, double lr) {
+  /// `step_s` is the step's compute, `wait_s` the time it waited for the loader before it.
+  std::string LogStep(double loss, double step_pairs, double seconds, double wait_s, double lr) {
     const double rate = static_cast<double>(pairs_) / std::max(1e-9, train_seconds_);
     if (log_ && state_.step % config_.schedule.log_every == 0)
       WriteLog({{"type", "step"},
@@ -452,6 +453,7 @@ class TrainRun {
                    {"loss", loss},
                    {"pairs", static_cast<std::int64_t>(step_pairs)},
                    {"step_s", seconds},
+                   {"wait_s", wait_s},
                    {"pairs_per_s", rate},
                    {"lr", lr},
                    {"elapsed_s", state_.elapsed_s}});
@@ -463,7 +465,8 @@ class TrainRun {
 
   /// The optimiser steps, until the run's last step or the time limit.
   void RunSteps() {
-    const LossOptions loss_options{config_.optim.loss, config_.optim.score_chunk, config_.optim.bf16};
+    const LossOptions loss_options{config_.optim.loss, config_.optim.score_chunk, config_.optim.bf16,
+                                   config_.optim.graph_pairs};
     const bool candidate_softmax = IsCandidateSoftmax(config_.optim.loss);
     std::vector<torch::Tensor> shift_invariant = net_->ShiftInvariantParameters(candidate_softmax);
     const auto session_start = std::chrono::steady_clock::now();
@@ -495,8 +498,10 @@ class TrainRun {
             [&](std::int64_t s) { return factory_->MakeBatch(s, shard, shards, mining ? &mined : nullptr); },
             state_.step, loader_end);
       }
+      const auto wait_start = std::chrono::steady_clock::now();
       const Batch batch = loader->Next();
       ECML_CHECK(batch.step == state_.step, "batch ", batch.step, " for step ", state_.step);
+      const double wait_s = Seconds(wait_start);  // the step waited this long for its data
       const auto step_start = std::chrono::steady_clock::now();
       std::string frames;
       for (const Example& ex : batch.examples) frames += (frames.empty() ? "" : ", ") + ex.scan_path;
@@ -527,7 +532,7 @@ class TrainRun {
       pairs_ += static_cast<std::int64_t>(step_pairs);
       state_.elapsed_s += dt;
       ++state_.step;
-      bar.Advance(1, LogStep(loss, step_pairs, dt, lr));
+      bar.Advance(1, LogStep(loss, step_pairs, dt, wait_s, lr));
       const bool epoch_end = state_.step % summary_.steps_per_epoch == 0;
       const bool val_due = config_.schedule.val_every > 0 ? state_.step % config_.schedule.val_every == 0 : epoch_end;
       if (val_due && !val_.empty() && state_.step < summary_.total_steps) {

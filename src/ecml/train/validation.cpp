@@ -212,7 +212,8 @@ ValidationReport Validate(model::EnergyNet& net, const TrainingData& data, const
   TrainingData view;
   view.maps = data.maps;
   const ExampleFactory factory(view, plain);
-  const LossOptions loss_options{config.optim.loss, config.optim.score_chunk, config.optim.bf16};
+  const LossOptions loss_options{config.optim.loss, config.optim.score_chunk, config.optim.bf16,
+                                 config.optim.graph_pairs};
   ProgressBar bar("validate", frames.size(), "frames", progress);
   for (std::size_t i = 0; i < frames.size(); ++i) {
     // A frame that cannot be localized (its scan has no point above the BEV's height threshold)
