@@ -4,6 +4,7 @@
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
+#include "ecml/core/cpu.h"
 #include "ecml/model/energy_net.h"
 
 namespace {
@@ -155,6 +156,7 @@ BENCHMARK(BM_DenseHeadings)
 }  // namespace
 
 int main(int argc, char** argv) {
+  ecml::KeepFreedMemoryForReuse();  // as the ecml executable does (core/cpu.h)
   torch::set_num_threads(2);  // LibTorch starts with 1 thread here; the machine has 2 cores
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();

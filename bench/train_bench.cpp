@@ -6,6 +6,7 @@
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
+#include "ecml/core/cpu.h"
 #include "ecml/model/energy_net.h"
 #include "ecml/train/expected_tile_loss.h"
 
@@ -51,4 +52,10 @@ BENCHMARK(BM_ExampleGradient)
 
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  ecml::KeepFreedMemoryForReuse();  // as the ecml executable does (core/cpu.h)
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

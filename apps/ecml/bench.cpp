@@ -1,6 +1,7 @@
 /// `ecml bench`: how fast ecml localizes on this machine (issue 10). Times the CCT's scoring rate
-/// (fp32 and the fast precision), whole queries with each search (the paper's two-stage, the
-/// cascade default, the dense model alone, and optionally the exhaustive CCT), and the machine's
+/// (fp32 and the fast precision), whole queries with each search (`ecml localize`'s default: the
+/// shipped dense pair pooled over its views; the cascade; the dense model alone; the paper's
+/// two-stage; and optionally the exhaustive CCT), and the machine's
 /// own bound (a bf16 GEMM timed in the same run). Makes its own models and scene when none are
 /// given, so it runs on a fresh clone; then the models are untrained and only the timings mean
 /// anything (agreement of untrained models is reported but says little).
@@ -43,14 +44,14 @@ using Clock = std::chrono::steady_clock;
 struct BenchArgs {
   std::string model, proposal_model, map, scan;
   std::vector<std::string> ensemble_with;  // dense models pooled with --proposal-model ("ensemble")
-  int test_time_turns = 1;                 // ... each seen at this many quarter turns
+  int test_time_turns = 0;                 // ... each seen at this many quarter turns (0: localize's default)
   bool test_time_mirror = false;           // ... and mirrored
   std::optional<double> heading_deg;
   int queries = 3, exhaustive_queries = 0, map_px = 192, threads = 0, rate_side = 32;
   double heading_tolerance_deg = 10.0;
   std::uint64_t seed = 1;
   bool json = false, no_progress = false;
-  std::vector<std::string> searches{"default", "dense", "two-stage"};
+  std::vector<std::string> searches{"default", "cascade", "dense", "two-stage"};
   search::CascadeOptions cascade;
 };
 
@@ -175,7 +176,8 @@ void Run(const BenchArgs& a) {
   search::ValidateCascadeOptions(a.cascade);
   const auto wants = [&a](const std::string& s) { return std::find(a.searches.begin(), a.searches.end(), s) != a.searches.end(); };
   for (const std::string& s : a.searches)
-    if (s != "default" && s != "dense" && s != "two-stage") Fail("--searches: unknown search '", s, "' (default, dense, two-stage)");
+    if (s != "default" && s != "cascade" && s != "dense" && s != "two-stage")
+      Fail("--searches: unknown search '", s, "' (default, cascade, dense, two-stage)");
   const int threads = a.threads > 0 ? a.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   torch::set_num_threads(threads);
   const std::string cpu = ThisCpu().name;
@@ -188,24 +190,29 @@ void Run(const BenchArgs& a) {
   if (!proposal->dense()) Fail("--proposal-model ", a.proposal_model, ": not a dense model (ecml train --model siamese)");
   const bev::BevRenderer scorer_renderer(model::BevOptionsFor(scorer->spec()));
   const bev::BevRenderer proposal_renderer(model::BevOptionsFor(proposal->spec()));
-  // The pooled views ("ensemble"): the proposal model with these models, each at every test-time
-  // view (ecml localize's default for the shipped model: itself at four quarter turns).
-  const std::vector<std::string> ensemble_files = ModelFilesIn(a.ensemble_with, "--ensemble-with");
-  std::vector<std::shared_ptr<model::EnergyNet>> member_nets;
+  // ecml localize's default search ("default"), as localize builds it: the proposal model pooled
+  // with the shipped partner (or --ensemble-with), each at the default's views (or
+  // --test-time-turns), over every pose, in the fast precision. With --ensemble-with or
+  // --test-time-turns it is reported as "ensemble" too.
+  const bool shipped_default = a.ensemble_with.empty();
+  const DefaultPartners partners = shipped_default ? FindDefaultPartners() : DefaultPartners{};
+  const std::vector<std::string> ensemble_files =
+      ModelFilesIn(shipped_default ? partners.files : a.ensemble_with, "--ensemble-with");
+  const int turns = a.test_time_turns > 0 ? a.test_time_turns
+                    : shipped_default     ? partners.test_time_turns
+                                          : kDenseTestTimeTurns;
+  const bool custom_pool = !a.ensemble_with.empty() || a.test_time_turns > 0 || a.test_time_mirror;
+  std::vector<std::shared_ptr<model::EnergyNet>> member_nets{LoadOrCreate(a.proposal_model, "siamese")};
   search::Ensemble models;
-  std::vector<search::EnsembleMember> members;
-  if (!ensemble_files.empty() || a.test_time_turns > 1 || a.test_time_mirror) {
-    models.Add(*proposal, a.proposal_model);
-    for (const std::string& file : ensemble_files) {
-      auto net = model::LoadModelFile(file, torch::kCPU);
-      net->train(false);
-      net->set_precision(proposal->precision());
-      if (!net->dense()) Fail("--ensemble-with ", file, ": not a dense model (ecml train --model siamese)");
-      models.Add(*net, file);
-      member_nets.push_back(std::move(net));
-    }
-    members = models.Views(a.test_time_turns, a.test_time_mirror);
+  models.Add(*member_nets[0], a.proposal_model);
+  for (const std::string& file : ensemble_files) {
+    auto net = model::LoadModelFile(file, torch::kCPU);
+    net->train(false);
+    if (!net->dense()) Fail("--ensemble-with ", file, ": not a dense model (ecml train --model siamese)");
+    models.Add(*net, file);
+    member_nets.push_back(std::move(net));
   }
+  const std::vector<search::EnsembleMember> members = models.Views(turns, a.test_time_mirror);
 
   json j;
   j["cpu"] = cpu;
@@ -218,6 +225,7 @@ void Run(const BenchArgs& a) {
   j["pairs_per_s"] = {{"fp32", PairsPerSecond(*scorer, model::Precision::kFloat32, a.rate_side)},
                       {"fast", PairsPerSecond(*scorer, fast, a.rate_side)}};
   scorer->set_precision(fast);
+  for (auto& net : member_nets) net->set_precision(fast);  // as ecml localize's auto precision
 
   const fs::path tmp = fs::temp_directory_path() / ("ecml-bench-" + std::to_string(::getpid()));
   struct Cleanup {
@@ -230,9 +238,9 @@ void Run(const BenchArgs& a) {
   fs::create_directories(tmp);
   const std::vector<Query> queries = MakeQueries(a, scorer->spec().mpp, scorer->tile_px(), tmp);
 
-  std::vector<double> t_default, t_two_stage, t_dense, t_ensemble, t_exhaustive, refine_pairs;
+  std::vector<double> t_default, t_cascade, t_two_stage, t_dense, t_exhaustive, refine_pairs;
   int agree = 0;
-  std::vector<double> default_error, dense_error, ensemble_error;
+  std::vector<double> default_error, cascade_error, dense_error;
   ProgressBar bar("bench queries", queries.size(), "queries", progress);
   for (std::size_t i = 0; i < queries.size(); ++i) {
     const Query& q = queries[i];
@@ -240,26 +248,28 @@ void Run(const BenchArgs& a) {
     options.headings = search::HeadingRange{q.prior_deg, a.heading_tolerance_deg};
     search::CascadeOptions c = a.cascade;
     c.proposal_temperature = proposal->spec().temperature;
-    search::CascadeResult cascade;
+    const auto error_px = [&q](const search::SearchResult& r) {
+      return std::hypot(r.best.x_px - q.truth->x, r.best.y_px - q.truth->y);
+    };
+    search::SearchResult pooled;
     if (wants("default") || static_cast<int>(i) < a.exhaustive_queries) {
-      cascade =
+      options.method = search::SearchMethod::kExhaustive;
+      pooled = search::LocalizeEnsemble(members, q.cloud, q.map, options);
+      t_default.push_back(pooled.seconds);
+      if (q.truth) default_error.push_back(error_px(pooled));
+    }
+    if (wants("cascade")) {
+      const search::CascadeResult cascade =
           search::LocalizeCascade(*proposal, proposal_renderer, *scorer, scorer_renderer, q.cloud, q.map, options, c);
-      t_default.push_back(cascade.result.seconds);
+      t_cascade.push_back(cascade.result.seconds);
       refine_pairs.push_back(static_cast<double>(cascade.stages.back().pairs));
-      if (q.truth)
-        default_error.push_back(std::hypot(cascade.result.best.x_px - q.truth->x, cascade.result.best.y_px - q.truth->y));
+      if (q.truth) cascade_error.push_back(error_px(cascade.result));
     }
     if (wants("dense")) {
       options.method = search::SearchMethod::kExhaustive;
       const search::SearchResult dense = search::Localize(*proposal, proposal_renderer, q.cloud, q.map, options);
       t_dense.push_back(dense.seconds);
-      if (q.truth) dense_error.push_back(std::hypot(dense.best.x_px - q.truth->x, dense.best.y_px - q.truth->y));
-    }
-    if (!members.empty()) {
-      options.method = search::SearchMethod::kExhaustive;
-      const search::SearchResult pooled = search::LocalizeEnsemble(members, q.cloud, q.map, options);
-      t_ensemble.push_back(pooled.seconds);
-      if (q.truth) ensemble_error.push_back(std::hypot(pooled.best.x_px - q.truth->x, pooled.best.y_px - q.truth->y));
+      if (q.truth) dense_error.push_back(error_px(dense));
     }
     if (wants("two-stage")) {
       options.method = search::SearchMethod::kTwoStage;  // the paper's m = 3, n = 2 deg, k = 10
@@ -269,7 +279,7 @@ void Run(const BenchArgs& a) {
       options.method = search::SearchMethod::kExhaustive;
       const search::SearchResult ex = search::Localize(*scorer, scorer_renderer, q.cloud, q.map, options);
       t_exhaustive.push_back(ex.seconds);
-      agree += Agree(cascade.result, ex);
+      agree += Agree(pooled, ex);
     }
     bar.Advance(1);
   }
@@ -278,8 +288,9 @@ void Run(const BenchArgs& a) {
                               search::HeadingRange{0.0, a.heading_tolerance_deg});
   const double fast_rate = j["pairs_per_s"]["fast"].get<double>();
   const auto median_or_null = [](const std::vector<double>& v) { return v.empty() ? json(nullptr) : json(Median(v)); };
-  j["query_s"] = {{"default", median_or_null(t_default)}, {"two_stage", median_or_null(t_two_stage)},
-                  {"dense", median_or_null(t_dense)}, {"ensemble", median_or_null(t_ensemble)}};
+  j["query_s"] = {{"default", median_or_null(t_default)}, {"cascade", median_or_null(t_cascade)},
+                  {"two_stage", median_or_null(t_two_stage)}, {"dense", median_or_null(t_dense)},
+                  {"ensemble", custom_pool ? median_or_null(t_default) : json(nullptr)}};
   if (t_exhaustive.empty()) {
     // Not run (it takes grid size / rate): the estimate from the measured rate, marked as such.
     j["query_s"]["exhaustive"] = static_cast<double>(grid.size()) / fast_rate;
@@ -292,7 +303,10 @@ void Run(const BenchArgs& a) {
   }
   j["speedup_default_vs_two_stage"] =
       t_two_stage.empty() || t_default.empty() ? json(nullptr) : json(Median(t_two_stage) / Median(t_default));
-  j["default_refine_pairs"] = median_or_null(refine_pairs);
+  j["speedup_default_vs_exhaustive"] =
+      t_default.empty() ? json(nullptr) : json(j["query_s"]["exhaustive"].get<double>() / Median(t_default));
+  j["default_refine_pairs"] = t_default.empty() ? json(nullptr) : json(0);  // the default scores no CCT pair
+  j["cascade_refine_pairs"] = median_or_null(refine_pairs);
   j["cascade"] = {{"proposals", a.cascade.proposals}, {"radius_px", a.cascade.radius_px},
                   {"radius_deg", a.cascade.radius_deg}, {"nms_px", a.cascade.nms_px}};
   j["queries"] = queries.size();
@@ -302,10 +316,11 @@ void Run(const BenchArgs& a) {
   j["models"] = {{"scorer", a.model.empty() ? "untrained ecml-ct" : a.model},
                  {"proposal", a.proposal_model.empty() ? "untrained siamese" : a.proposal_model},
                  {"ensemble_with", ensemble_files},
-                 {"test_time_turns", a.test_time_turns},
+                 {"test_time_turns", turns},
                  {"test_time_mirror", a.test_time_mirror}};
-  j["median_error_px"] = {{"default", median_or_null(default_error)}, {"dense", median_or_null(dense_error)},
-                          {"ensemble", median_or_null(ensemble_error)}};
+  j["median_error_px"] = {{"default", median_or_null(default_error)}, {"cascade", median_or_null(cascade_error)},
+                          {"dense", median_or_null(dense_error)},
+                          {"ensemble", custom_pool ? median_or_null(default_error) : json(nullptr)}};
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
   j["peak_rss_mb"] = static_cast<double>(usage.ru_maxrss) / 1024.0;
@@ -326,14 +341,16 @@ void Setup(CLI::App& root) {
   cmd->add_option("--model", a->model, "the CCT scorer (.ecml); default: an untrained ECML-CT");
   cmd->add_option("--proposal-model", a->proposal_model, "the dense proposal model (.ecml); default: an untrained siamese");
   cmd->add_option("--ensemble-with", a->ensemble_with,
-                  "also time the ensemble: --proposal-model pooled with these dense models (files or folders, "
-                  "e.g. models/siamese-ensemble), searched exhaustively in fp32 like \"dense\"")
+                  "the default search pools --proposal-model with these dense models (files or folders, e.g. "
+                  "models/siamese-ensemble; also reported as \"ensemble\") instead of the shipped partner "
+                  "(models/" + std::string(kDefaultPartner) + ")")
       ->check(CLI::ExistingPath);
   cmd->add_option("--test-time-turns", a->test_time_turns,
-                  "also time the pooled views: --proposal-model (and --ensemble-with) at 1, 2 or 4 quarter turns "
-                  "(ecml localize's default for a dense model: 4)")
+                  "views per model of the default search: 1, 2 or 4 quarter turns (0: ecml localize's default, " +
+                      std::to_string(kDefaultPairTestTimeTurns) + " with the shipped partner, " +
+                      std::to_string(kDenseTestTimeTurns) + " for a dense model alone)")
       ->capture_default_str()
-      ->check(CLI::IsMember({1, 2, 4}));
+      ->check(CLI::IsMember({0, 1, 2, 4}));
   cmd->add_flag("--test-time-mirror", a->test_time_mirror, "... and mirrored (twice the views)");
   cmd->add_option("--map", a->map, "satellite map of the queries (with --scan and --heading); default: a procedural town");
   cmd->add_option("--scan", a->scan, "lidar scan of the queries");
@@ -342,7 +359,9 @@ void Setup(CLI::App& root) {
   cmd->add_option("--exhaustive-queries", a->exhaustive_queries,
                   "of them, run the exhaustive CCT on this many (slow: grid size / pairs per s each); 0: estimate it")
       ->capture_default_str();
-  cmd->add_option("--searches", a->searches, "searches timed: default (the cascade), dense, two-stage")
+  cmd->add_option("--searches", a->searches,
+                  "searches timed: default (ecml localize's: the dense pair pooled over its views), cascade (dense "
+                  "proposals refined by the CCT), dense (the proposal model alone, one view), two-stage (the paper's)")
       ->delimiter(',')
       ->capture_default_str();
   cmd->add_option("--map-px", a->map_px, "side of each procedural query map, pixels")->capture_default_str();

@@ -380,8 +380,9 @@ TEST_F(LocalizeCli, TheDefaultIsTheShippedPairSeenTwiceAndFindsTheBundledScene) 
   const json j = json::parse(o.out);
   const bool partner = fs::exists(models / "siamese-context96-v2.ecml");
   ASSERT_EQ(j["ensemble_with"].size(), partner ? 1u : 0u) << o.out;
-  if (partner)
+  if (partner) {
     EXPECT_EQ(fs::path(j["ensemble_with"][0].get<std::string>()).filename(), "siamese-context96-v2.ecml");
+  }
   EXPECT_EQ(j["test_time_turns"], partner ? 2 : 4);  // the pair twice each; one dense model four times
   EXPECT_DOUBLE_EQ(j["temperature"].get<double>(), 1.0);
   EXPECT_EQ(j["search"], "exhaustive");
@@ -544,12 +545,13 @@ TEST_F(LocalizeCli, WithoutAShippedModelTheErrorSaysHowToGetOne) {
 }
 
 // `ecml bench` on a fresh clone: its own untrained models and procedural scene, one small query;
-// the JSON carries the contract fields of the performance issue with sane values.
+// the JSON carries the contract fields of the performance issue with sane values. Its "default"
+// is ecml localize's: the dense model pooled with the shipped partner, each seen twice.
 TEST(BenchCli, JsonHasTheContractFieldsOnItsOwnScene) {
   if (!fs::exists(Binary())) GTEST_SKIP() << Binary() << " not built";
   ecml::testing::TempDir dir;
-  const Outcome o = EcmlCommand(dir, "bench", "--json --queries 1 --map-px 72 --heading-tolerance 1 --searches default,dense "
-                                              "--rate-tiles 4 --threads 2 --no-progress");
+  const Outcome o = EcmlCommand(dir, "bench", "--json --queries 1 --map-px 72 --heading-tolerance 1 "
+                                              "--searches default,cascade,dense --rate-tiles 4 --threads 2 --no-progress");
   ASSERT_EQ(o.rc, 0) << o.err;
   const json j = json::parse(o.out);
   for (const char* field : {"pairs_per_s", "query_s", "agreement_with_exhaustive", "peak_rss_mb", "threads", "cpu",
@@ -559,6 +561,14 @@ TEST(BenchCli, JsonHasTheContractFieldsOnItsOwnScene) {
   EXPECT_GT(j["pairs_per_s"]["fast"].get<double>(), 0.0);
   EXPECT_GT(j["query_s"]["default"].get<double>(), 0.0);
   EXPECT_GT(j["query_s"]["dense"].get<double>(), 0.0);
+  EXPECT_GT(j["query_s"]["cascade"].get<double>(), 0.0);
+  EXPECT_GT(j["cascade_refine_pairs"].get<double>(), 0.0);
+  EXPECT_EQ(j["default_refine_pairs"].get<double>(), 0.0);  // the default scores every pose densely
+  if (fs::exists(fs::path(ECML_SOURCE_DIR) / "models" / "siamese-context96-v2.ecml")) {
+    ASSERT_EQ(j["models"]["ensemble_with"].size(), 1u);
+    EXPECT_EQ(fs::path(j["models"]["ensemble_with"][0].get<std::string>()).filename(), "siamese-context96-v2.ecml");
+    EXPECT_EQ(j["models"]["test_time_turns"], 2);
+  }
   EXPECT_TRUE(j["query_s"]["two_stage"].is_null());  // not asked for
   EXPECT_TRUE(j["exhaustive_estimated"].get<bool>());
   EXPECT_GT(j["query_s"]["exhaustive"].get<double>(), 0.0);  // estimated: grid size / rate
@@ -573,11 +583,12 @@ TEST(BenchCli, JsonHasTheContractFieldsOnItsOwnScene) {
   torch::manual_seed(4);
   const std::string member = dir.file("member.ecml");
   model::SaveModelFile(member, *model::CreateEnergyNet(dense, torch::kCPU));
-  const Outcome e = EcmlCommand(dir, "bench", "--json --queries 1 --map-px 72 --heading-tolerance 1 --searches dense "
+  const Outcome e = EcmlCommand(dir, "bench", "--json --queries 1 --map-px 72 --heading-tolerance 1 --searches default "
                                               "--rate-tiles 2 --threads 1 --no-progress --test-time-turns 2 --ensemble-with " + member);
   ASSERT_EQ(e.rc, 0) << e.err;
   const json je = json::parse(e.out);
   EXPECT_GT(je["query_s"]["ensemble"].get<double>(), 0.0);
+  EXPECT_EQ(je["query_s"]["ensemble"], je["query_s"]["default"]);  // the default pools the given models
   EXPECT_EQ(je["models"]["ensemble_with"], json::array({member}));
   EXPECT_EQ(je["models"]["test_time_turns"], 2);
   const Outcome bad = EcmlCommand(dir, "bench", "--searches nonsense --no-progress");
