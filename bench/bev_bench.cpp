@@ -3,6 +3,7 @@
 
 #include <random>
 
+#include "bench_main.h"
 #include "ecml/bev/bev_renderer.h"
 
 namespace {
@@ -41,4 +42,4 @@ BENCHMARK(BM_RenderFourChannelsGroundPlane)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) { return ecml::bench::RunBenchmarks(argc, argv); }

@@ -4,7 +4,7 @@
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
-#include "ecml/core/cpu.h"
+#include "bench_main.h"
 #include "ecml/model/energy_net.h"
 
 namespace {
@@ -156,10 +156,6 @@ BENCHMARK(BM_DenseHeadings)
 }  // namespace
 
 int main(int argc, char** argv) {
-  ecml::KeepFreedMemoryForReuse();  // as the ecml executable does (core/cpu.h)
   torch::set_num_threads(2);  // LibTorch starts with 1 thread here; the machine has 2 cores
-  benchmark::Initialize(&argc, argv);
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
+  return ecml::bench::RunBenchmarks(argc, argv);
 }

@@ -7,7 +7,7 @@
 
 #include <random>
 
-#include "ecml/core/cpu.h"
+#include "bench_main.h"
 #include "ecml/model/energy_net.h"
 #include "ecml/search/localize.h"
 #include "ecml/search/posterior.h"
@@ -92,9 +92,5 @@ BENCHMARK(BM_Posterior)->Unit(benchmark::kMillisecond)->UseRealTime();
 }  // namespace
 
 int main(int argc, char** argv) {
-  ecml::KeepFreedMemoryForReuse();  // as the ecml executable does (core/cpu.h)
-  benchmark::Initialize(&argc, argv);
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
+  return ecml::bench::RunBenchmarks(argc, argv);
 }

@@ -2,6 +2,7 @@
 /// suburb and a town, and the world generation itself.
 #include <benchmark/benchmark.h>
 
+#include "bench_main.h"
 #include "ecml/sim/lidar_raycaster.h"
 #include "ecml/sim/procedural_world.h"
 #include "ecml/sim/route_planner.h"
@@ -48,4 +49,4 @@ BENCHMARK(BM_GenerateSuburb1km)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) { return ecml::bench::RunBenchmarks(argc, argv); }

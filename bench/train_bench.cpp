@@ -6,7 +6,7 @@
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
-#include "ecml/core/cpu.h"
+#include "bench_main.h"
 #include "ecml/model/energy_net.h"
 #include "ecml/train/expected_tile_loss.h"
 
@@ -53,9 +53,5 @@ BENCHMARK(BM_ExampleGradient)
 }  // namespace
 
 int main(int argc, char** argv) {
-  ecml::KeepFreedMemoryForReuse();  // as the ecml executable does (core/cpu.h)
-  benchmark::Initialize(&argc, argv);
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
+  return ecml::bench::RunBenchmarks(argc, argv);
 }
