@@ -77,8 +77,11 @@ void ValidateModelSpec(const ModelSpec& s, const std::string& source) {
       Fail(source, ": ", e.what());
     }
   }
-  if (s.height_reference != "sensor" && s.height_reference != "ground")
-    Fail(source, ": height_reference must be 'sensor' or 'ground', got '", s.height_reference, "'");
+  try {
+    (void)bev::ParseHeightReference(s.height_reference);  // the one name table (bev/bev_names.cpp)
+  } catch (const Error& e) {
+    Fail(source, ": height_reference: ", e.what());
+  }
   const size_t c = static_cast<size_t>(s.input_channels());
   if (s.mean.size() != s.stdev.size() || (!s.mean.empty() && s.mean.size() != c))
     Fail(source, ": mean/stdev must be empty or hold ", c, " values (lidar channels, R, G, B), got ",

@@ -227,8 +227,11 @@ void ValidateTrainConfig(const TrainConfig& c) {
        "larger than model.tile_px needs model.arch siamese (a lidar template larger than the tile)");
   need(c.model.mpp > 0, "model.mpp", "must be > 0 metres per pixel");
   need(!c.model.bev_channels.empty(), "model.bev_channels", "must name at least one channel");
-  need(c.model.height_reference == "sensor" || c.model.height_reference == "ground", "model.height_reference",
-       "must be 'sensor' or 'ground'");
+  try {
+    (void)bev::ParseHeightReference(c.model.height_reference);  // the one name table (bev/bev_names.cpp)
+  } catch (const Error& e) {
+    need(false, "model.height_reference", e.what());
+  }
   need(c.candidates.dense_radius_px >= 0, "candidates.dense_radius_px", "must be >= 0");
   need(c.candidates.random >= 0, "candidates.random", "must be >= 0");
   need(c.candidates.on_route >= 0, "candidates.on_route", "must be >= 0");
