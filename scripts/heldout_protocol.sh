@@ -41,7 +41,8 @@
 # ENSEMBLE_WITH (model files pooled with MODEL_FILE's energies in the evaluation, space-separated:
 # `ecml train --evaluate-only --ensemble-with`; default none), TURNS (1, 2 or 4: each model also
 # scores the map and scan turned by quarter turns, `--val-test-time-turns`; default 1), MIRROR (true:
-# and mirrored, `--val-test-time-mirror`; default false).
+# and mirrored, `--val-test-time-mirror`; default false), CURVE (a CSV file: append one row per place
+# with RUN's cumulative step and training hours, a point of the learning curve; default none).
 # Cost on the 2-core CPU: test data about 2 min, training data about 2 min (TRAIN=1 only);
 # ECML-CNN bf16 about 15 s per waypoint, ECML-CT bf16 about 2 min per waypoint (30 waypoints on
 # three places: about 3 hours; use a smaller WAYPOINTS for a quick check, not for a result).
@@ -272,4 +273,33 @@ with open(f"{out}/table.md", "w") as f:
     f.write("\n## Commands\n\n```sh\n" + open(f"{out}/commands.txt").read() + "```\n")
 print(open(f"{out}/table.md").read())
 EOF
+
+# A learning curve (CURVE=FILE, with TRAIN=1): one row per place appended to FILE, with the
+# run's cumulative step and training hours (its log's last step line, across every resume).
+if [ -n "${CURVE:-}" ]; then
+  [ -f "$RUN/train_log.jsonl" ] || { echo "error: CURVE needs a training log, $RUN/train_log.jsonl not found"; exit 1; }
+  python3 - "$CURVE" "$RUN/train_log.jsonl" "$OUT/table.csv" "$MODEL_FILE" <<'EOF'
+import csv, json, os, sys
+curve, log_path, table, model_file = sys.argv[1:5]
+last = None
+for line in open(log_path):
+    line = line.strip()
+    if line and '"type":"step"' in line.replace(" ", ""):
+        last = json.loads(line)
+if last is None:
+    sys.exit(f"error: no step line in {log_path}")
+rows = list(csv.DictReader(open(table)))
+new = not os.path.exists(curve)
+with open(curve, "a", newline="") as f:
+    w = csv.writer(f)
+    if new:
+        w.writerow(["step", "train_hours", "model", "place", "waypoints", "mean px", "median px", "within 5 px",
+                    "within 10 px", "e_theta mean deg", "random px", "fixes conf >= 0.5", "of them within 10 px"])
+    for r in rows:
+        w.writerow([last["step"], f'{last["elapsed_s"] / 3600:.2f}', model_file, r["place"], r["waypoints"],
+                    r["mean px"], r["median px"], r["within 5 px"], r["within 10 px"], r["e_theta mean deg"],
+                    r["random px"], r["fixes conf >= 0.5"], r["of them within 10 px"]])
+print(f"learning curve: {len(rows)} rows at step {last['step']} appended to {curve}")
+EOF
+fi
 log "done"

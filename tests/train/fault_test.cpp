@@ -189,8 +189,11 @@ TEST_F(TrainFaults, ADiskThatFillsMidRunStopsNamingTheLastGoodCheckpointWhichRes
         << what;
   }
   // Every checkpoint left on the full disk is whole; the last one is step 4's.
-  for (const auto& e : fs::directory_iterator(c.out_dir))
-    if (e.path().extension() == ".ckpt") EXPECT_NO_THROW(LoadCheckpoint(e.path().string())) << e.path();
+  for (const auto& e : fs::directory_iterator(c.out_dir)) {
+    if (e.path().extension() == ".ckpt") {
+      EXPECT_NO_THROW(LoadCheckpoint(e.path().string())) << e.path();
+    }
+  }
   EXPECT_EQ(CheckpointStep(LatestCheckpoint(c.out_dir)), 4);
   // Space again: the run resumes from it and finishes, and every line of its log is whole JSON.
   fs::remove(filler);
@@ -203,7 +206,7 @@ TEST_F(TrainFaults, ADiskThatFillsMidRunStopsNamingTheLastGoodCheckpointWhichRes
   int lines = 0;
   for (std::string line; std::getline(log, line); ++lines) {
     if (!line.empty()) {
-      EXPECT_NO_THROW((void)nlohmann::json::parse(line)) << "line " << lines << ": " << line;
+      EXPECT_TRUE(nlohmann::json::accept(line)) << "line " << lines << ": " << line;
     }
   }
   EXPECT_GT(lines, 8);
