@@ -22,7 +22,9 @@ candidates:
   random: 96
   random_min_distance_px: 24
 optim:
-  lr: 0.0005
+  # Not the paper's 5e-4: without the final ReLU, the held-out protocol's run at 5e-4 still
+  # collapsed to a constant score by step 700; at 1e-4 it kept learning (models/README.md, session 15).
+  lr: 0.0001
   loss: l1
   batch_frames: 2
   score_chunk: 32
