@@ -194,14 +194,12 @@ void Run(const BenchArgs& a) {
   // with the shipped partner (or --ensemble-with), each at the default's views (or
   // --test-time-turns), over every pose, in the fast precision. With --ensemble-with or
   // --test-time-turns it is reported as "ensemble" too.
-  const bool shipped_default = a.ensemble_with.empty();
-  const DefaultPartners partners = shipped_default ? FindDefaultPartners() : DefaultPartners{};
-  const std::vector<std::string> ensemble_files =
-      ModelFilesIn(shipped_default ? partners.files : a.ensemble_with, "--ensemble-with");
-  const int turns = a.test_time_turns > 0 ? a.test_time_turns
-                    : shipped_default     ? partners.test_time_turns
-                                          : kDenseTestTimeTurns;
+  const Pool pool = ResolvePool(a.ensemble_with.empty(), a.ensemble_with, a.test_time_turns, /*dense=*/true);
+  const std::vector<std::string>& ensemble_files = pool.files;
+  const int turns = pool.test_time_turns;
   const bool custom_pool = !a.ensemble_with.empty() || a.test_time_turns > 0 || a.test_time_mirror;
+  // A copy of the proposal model of its own: the pool runs in the fast precision, "dense" and
+  // the cascade's proposals in the proposal model's.
   std::vector<std::shared_ptr<model::EnergyNet>> member_nets{LoadOrCreate(a.proposal_model, "siamese")};
   search::Ensemble models;
   models.Add(*member_nets[0], a.proposal_model);

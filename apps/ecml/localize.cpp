@@ -155,14 +155,9 @@ class Localizer {
     // An ensemble: the other models' energies pooled with this one's (search/ensemble.h).
     // The default (no --model, no --ensemble-with): the shipped pair and its views per model.
     const bool shipped_default = a.model.empty() && a.ensemble_with.empty();
-    const DefaultPartners partners = shipped_default ? FindDefaultPartners() : DefaultPartners{};
-    ensemble_files_ = ModelFilesIn(shipped_default ? partners.files : a.ensemble_with, "--ensemble-with");
-    // auto: the default's views, four quarter turns for another dense model (searched
-    // exhaustively), one view otherwise.
-    turns_ = a.test_time_turns > 0 ? a.test_time_turns
-             : shipped_default     ? partners.test_time_turns
-             : net_->dense()       ? kDenseTestTimeTurns
-                                   : 1;
+    const Pool pool = ResolvePool(shipped_default, a.ensemble_with, a.test_time_turns, net_->dense());
+    ensemble_files_ = pool.files;
+    turns_ = pool.test_time_turns;
     if (!ensemble_files_.empty() || turns_ > 1 || a.test_time_mirror) {
       if (a.search == "cascade" && !net_->dense())
         Fail(ensemble_files_.empty() ? "--test-time-turns and --test-time-mirror" : "--ensemble-with",

@@ -98,4 +98,24 @@ inline std::vector<std::string> ModelFilesIn(const std::vector<std::string>& giv
   return files;
 }
 
+/// The models pooled with a search's own model and the views of each. `shipped_default` (no
+/// --model, no --ensemble-with): the shipped partner and its views; else the `given` files. The
+/// views: `asked_turns` when > 0, else the default pair's, four quarter turns for another dense
+/// model (searched exhaustively), one otherwise. Shared by localize and bench so they cannot drift.
+struct Pool {
+  std::vector<std::string> files;
+  int test_time_turns = 1;
+};
+
+inline Pool ResolvePool(bool shipped_default, const std::vector<std::string>& given, int asked_turns, bool dense) {
+  const DefaultPartners partners = shipped_default ? FindDefaultPartners() : DefaultPartners{};
+  Pool p;
+  p.files = ModelFilesIn(shipped_default ? partners.files : given, "--ensemble-with");
+  p.test_time_turns = asked_turns > 0      ? asked_turns
+                      : shipped_default    ? partners.test_time_turns
+                      : dense              ? kDenseTestTimeTurns
+                                           : 1;
+  return p;
+}
+
 }  // namespace ecml::app
