@@ -6,6 +6,8 @@
 
 #include "bench_main.h"
 #include "ecml/model/energy_net.h"
+#include "ecml/model/siamese.h"
+#include "ecml/model/compute.h"
 
 namespace {
 
@@ -150,6 +152,55 @@ void BM_DenseHeadings(benchmark::State& state) {
 BENCHMARK(BM_DenseHeadings)
     ->ArgsProduct({{192, 384}, {0, 1}})
     ->ArgNames({"map", "kept"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+// Where one view of a default query goes (ecml localize on a 192-px map, ±10° at 1°: 21
+// headings): the satellite tower over the map, the lidar tower over the 21 BEVs, and the FFT
+// correlation of the map's features with the 21 templates; one heading per call, as
+// ModelPoseEnergy asks, or all 21 in one call. Args: part (0 sat tower, 1 lidar tower,
+// 2 correlation), BEV side (64: the shipped siamese, 96: its partner), batched (0/1), threads.
+void BM_DenseParts(benchmark::State& state) {
+  const int part = static_cast<int>(state.range(0));
+  const int64_t bev = state.range(1), side = 192, headings = 21;
+  const bool batched = state.range(2) != 0;
+  const int threads = static_cast<int>(state.range(3));
+  ecml::model::SetComputeThreads(threads);
+  ecml::model::ModelSpec spec;
+  spec.arch = "siamese";
+  spec.bev_px = static_cast<int>(bev);
+  spec.mean = {0.1f, 0.4f, 0.4f, 0.4f};
+  spec.stdev = {0.3f, 0.2f, 0.2f, 0.2f};
+  auto net = ecml::model::CreateEnergyNet(spec, torch::kCPU);
+  net->train(false);
+  torch::NoGradGuard no_grad;
+  torch::manual_seed(3);
+  const torch::Tensor map = torch::rand({3, side, side});
+  const torch::Tensor bevs = (torch::rand({headings, 1, bev, bev}) > 0.8).to(torch::kFloat);
+  const torch::Tensor features = net->MapFeatures(map);
+  const torch::Tensor templates = net->siamese()->LidarTemplates(net->NormalizeLidar(bevs));
+  const ecml::model::FeatureSpectrum spectrum = ecml::model::SpectrumOf(features, (bev - kTile) / 2);
+  const int64_t step = batched ? headings : 1;
+  for (auto _ : state) {
+    if (part == 0) {
+      benchmark::DoNotOptimize(net->MapFeatures(map));
+      continue;
+    }
+    for (int64_t t = 0; t < headings; t += step) {
+      if (part == 1)
+        benchmark::DoNotOptimize(net->siamese()->LidarTemplates(net->NormalizeLidar(bevs.narrow(0, t, step))));
+      else
+        benchmark::DoNotOptimize(ecml::model::ScoreWithContext(spectrum, templates.narrow(0, t, step)));
+    }
+  }
+  static const char* parts[] = {"sat tower (map once)", "lidar tower", "correlation"};
+  state.SetLabel(std::string(parts[part]) + ", " + std::to_string(bev) + "-px BEV, 192-px map, 21 headings" +
+                 (part == 0 ? "" : batched ? ", one call" : ", one per call") + ", threads " + std::to_string(threads));
+}
+
+BENCHMARK(BM_DenseParts)
+    ->ArgsProduct({{0, 1, 2}, {64, 96}, {0, 1}, {1, 2}})
+    ->ArgNames({"part", "bev", "batched", "threads"})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

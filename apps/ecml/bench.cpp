@@ -2,7 +2,7 @@
 /// (fp32 and the fast precision), whole queries with each search (`ecml localize`'s default: the
 /// shipped dense pair pooled over its views; the cascade; the dense model alone; the paper's
 /// two-stage; and optionally the exhaustive CCT), and the machine's
-/// own bound (a bf16 GEMM timed in the same run). Makes its own models and scene when none are
+/// own bound (a GEMM in the fast precision timed in the same run). Makes its own models and scene when none are
 /// given, so it runs on a fresh clone; then the models are untrained and only the timings mean
 /// anything (agreement of untrained models is reported but says little).
 #include <sys/resource.h>
@@ -28,6 +28,7 @@
 #include "ecml/core/progress.h"
 #include "ecml/io/kitti_drive.h"
 #include "ecml/io/point_cloud_reader.h"
+#include "ecml/model/compute.h"
 #include "ecml/model/model_file.h"
 #include "ecml/search/ensemble.h"
 #include "ecml/search/localize.h"
@@ -65,9 +66,10 @@ double Median(std::vector<double> v) {
 }
 
 /// TFLOP/s of a 2048 x 2048 bf16 matrix product on the model's threads.
-double Bf16GemmTflops() {
+/// TFLOP/s of a 2048^2 GEMM in `dtype` (the fast precision's: bf16 where native, else fp32).
+double GemmTflops(torch::ScalarType dtype) {
   const int64_t n = 2048;
-  auto a = torch::randn({n, n}).to(torch::kBFloat16), b = torch::randn({n, n}).to(torch::kBFloat16);
+  auto a = torch::randn({n, n}).to(dtype), b = torch::randn({n, n}).to(dtype);
   auto c = torch::mm(a, b);  // warm-up
   const int reps = 6;
   const auto start = Clock::now();
@@ -179,7 +181,7 @@ void Run(const BenchArgs& a) {
     if (s != "default" && s != "cascade" && s != "dense" && s != "two-stage")
       Fail("--searches: unknown search '", s, "' (default, cascade, dense, two-stage)");
   const int threads = a.threads > 0 ? a.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  torch::set_num_threads(threads);
+  model::SetComputeThreads(threads);
   const std::string cpu = ThisCpu().name;
   const bool has_bf16 = ThisCpu().bf16;
   const bool progress = !a.no_progress;
@@ -214,9 +216,14 @@ void Run(const BenchArgs& a) {
 
   json j;
   j["cpu"] = cpu;
+  j["cpu_detail"] = ThisCpu().Describe();  // ISA and family/model: "AMD EPYC" alone names several CPUs
   j["threads"] = threads;
-  const double tflops = Bf16GemmTflops();
-  j["bf16_gemm_tflops"] = tflops;
+  // The bound is the fast precision's GEMM rate: where bf16 is emulated (no AMX, no
+  // AVX512-BF16) LibTorch's bf16 GEMM ran at 2 GFLOP/s (AMD EPYC, avx2, family 23), which bounds
+  // nothing ecml runs there; it then times the fp32 GEMM, and bf16_gemm_tflops is null.
+  const double tflops = GemmTflops(has_bf16 ? torch::kBFloat16 : torch::kFloat32);
+  j["bf16_gemm_tflops"] = has_bf16 ? json(tflops) : json(nullptr);
+  j["gemm"] = {{"dtype", has_bf16 ? "bf16" : "fp32"}, {"tflops", tflops}};
   j["bound_pairs_per_s"] = tflops * 1e12 / 0.34e9;
   const model::Precision fast = has_bf16 ? model::Precision::kBFloat16 : model::Precision::kFloat32;
   j["fast_precision"] = has_bf16 ? "bf16" : "fp32";
@@ -333,8 +340,8 @@ void Run(const BenchArgs& a) {
 void Setup(CLI::App& root) {
   auto a = std::make_shared<BenchArgs>();
   CLI::App* cmd = root.add_subcommand(
-      "bench", "Time localization on this machine: CCT pairs/s (fp32, bf16), query seconds of each search, the bf16 "
-               "GEMM bound; makes its own untrained models and scene unless given");
+      "bench", "Time localization on this machine: CCT pairs/s (fp32, bf16), query seconds of each search, the GEMM "
+               "bound (bf16 where native, else fp32); makes its own untrained models and scene unless given");
   cmd->add_flag("--json", a->json, "print one JSON line");
   cmd->add_option("--model", a->model, "the CCT scorer (.ecml); default: an untrained ECML-CT");
   cmd->add_option("--proposal-model", a->proposal_model, "the dense proposal model (.ecml); default: an untrained siamese");

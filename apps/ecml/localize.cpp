@@ -29,6 +29,7 @@
 #include "ecml/io/manifest.h"
 #include "ecml/io/oxts.h"
 #include "ecml/io/point_cloud_reader.h"
+#include "ecml/model/compute.h"
 #include "ecml/model/model_file.h"
 #include "ecml/search/ensemble.h"
 #include "ecml/search/figures.h"
@@ -139,7 +140,7 @@ std::vector<Frame> DriveFrames(const LocalizeArgs& a) {
 class Localizer {
  public:
   explicit Localizer(const LocalizeArgs& a) : args_(a) {
-    if (a.threads > 0) torch::set_num_threads(a.threads);
+    if (a.threads > 0) model::SetComputeThreads(a.threads);
     const std::string path =
         a.model.empty() ? ShippedModelPath(kDefaultModel, "pass --model or train one with ecml train") : a.model;
     net_ = model::LoadModelFile(path, torch::kCPU);

@@ -574,6 +574,10 @@ TEST(BenchCli, JsonHasTheContractFieldsOnItsOwnScene) {
   EXPECT_GT(j["query_s"]["exhaustive"].get<double>(), 0.0);  // estimated: grid size / rate
   EXPECT_EQ(j["grid_poses"].get<int>(), 9 * 9 * 3);
   EXPECT_GT(j["bound_pairs_per_s"].get<double>(), 0.0);
+  // The bound is the fast precision's GEMM: bf16 only where it is native.
+  EXPECT_EQ(j["gemm"]["dtype"], j["fast_precision"]);
+  EXPECT_EQ(j["bf16_gemm_tflops"].is_null(), j["fast_precision"] == "fp32");
+  EXPECT_NE(j["cpu_detail"].get<std::string>().find(j["cpu"].get<std::string>()), std::string::npos);
   EXPECT_GT(j["peak_rss_mb"].get<double>(), 10.0);
   EXPECT_EQ(j["threads"].get<int>(), 2);
   EXPECT_TRUE(j["query_s"]["ensemble"].is_null());  // no --ensemble-with

@@ -1,6 +1,8 @@
 #include "ecml/model/energy_net.h"
 
+#include "ecml/core/cpu.h"
 #include "ecml/core/error.h"
+#include "ecml/model/compute.h"
 #include "ecml/model/window_tiles.h"
 #include "testing.h"
 
@@ -245,7 +247,16 @@ TEST(SplitFirstConv, GradientsEqualTheJointConv) {
   EXPECT_LT((g_split - w.grad()).abs().max().item<float>(), 1e-4f * std::max(1.0f, scale));
 }
 
+/// Skips a bf16 accuracy test where LibTorch emulates bf16 without oneDNN's fp32 accumulation:
+/// on an AVX2-only CPU (AMD EPYC, family 23) its fallback GEMM accumulates in bf16 (scores
+/// correlated 0.88 with fp32, gradients 0.19); ecml runs fp32 there (model::Bf16WhereNative).
+#define ECML_SKIP_UNLESS_BF16_IS_SOUND()                                                              \
+  if (!Bf16IsNative(torch::kCPU) && ThisCpu().isa != "avx512")                                     \
+  GTEST_SKIP() << "bf16 is emulated with bf16 accumulation on this CPU (" << ThisCpu().Describe() \
+               << "); ecml runs fp32 here"
+
 TEST(EnergyNet, Bf16StaysCloseToFp32) {
+  ECML_SKIP_UNLESS_BF16_IS_SOUND();
   torch::manual_seed(14);
   for (const std::string arch : {"ecml-ct", "ecml-cnn"}) {
     auto net = CreateEnergyNet(SpecWithStats(arch), torch::kCPU);
@@ -284,6 +295,7 @@ namespace {
 TEST(EnergyNet, Bf16GradientsPointLikeFp32) {
   // Training under bf16 autocast: the weight gradients of a softmax loss over candidates keep
   // the fp32 direction (cosine similarity over all parameters).
+  ECML_SKIP_UNLESS_BF16_IS_SOUND();
   torch::manual_seed(16);
   auto net = CreateEnergyNet(SpecWithStats("ecml-ct"), torch::kCPU);
   net->train(false);  // deterministic passes

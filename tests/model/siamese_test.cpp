@@ -204,7 +204,9 @@ TEST(SiameseContext, EachPositionScoresTheWholeTemplateAsTheMeanOverTheMapPixels
       const double pixels = on_map.narrow(0, y, big).narrow(1, x, big).sum().item<double>();
       const double expected = (templates * crop).sum().item<double>() * big * big / pixels;
       EXPECT_NEAR(dense[0][y][x].item<double>(), expected, 1e-4 * (1 + std::abs(expected))) << x << ", " << y;
-      if (x == 5 && y == 7) EXPECT_EQ(pixels, big * big);  // wholly on the map: the plain correlation
+      if (x == 5 && y == 7) {
+        EXPECT_EQ(pixels, big * big);  // wholly on the map: the plain correlation
+      }
     }
   // Training takes the differentiable path: the same scores.
   torch::GradMode::set_enabled(true);

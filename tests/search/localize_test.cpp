@@ -389,6 +389,73 @@ TEST(Ensemble, ViewsShareOneRenderPerHeadingAndDrawWhatTheTurnedScanDraws) {
   EXPECT_EQ(energy.bev_renders(), grid.num_headings() + 1);
 }
 
+/// A model that fails while scoring: what a worker thread must hand back to the caller.
+class BrokenModel : public TemplateModel {
+ public:
+  torch::Tensor Score(const torch::Tensor&, const torch::Tensor&) override { Fail("broken.ecml: scoring failed"); }
+};
+
+TEST(Ensemble, ViewsScoredSideBySideGiveTheEnergiesOfOneThread) {
+  // Two dense siamese nets (untrained, a tile BEV and one with context) and the template model,
+  // each at two views: scored on two threads (the views side by side), every energy equals the
+  // one-thread pass, and the pooled sum keeps the views' order.
+  model::ModelSpec spec;
+  spec.arch = "siamese";
+  spec.tile_px = kTile;
+  spec.mpp = kMpp;
+  torch::manual_seed(5);
+  auto tile_net = model::CreateEnergyNet(spec, torch::kCPU);
+  spec.bev_px = kTile + 8;
+  auto context_net = model::CreateEnergyNet(spec, torch::kCPU);
+  tile_net->train(false);
+  context_net->train(false);
+  Ensemble ensemble;
+  ensemble.Add(*tile_net, "tile.ecml");
+  ensemble.Add(*context_net, "context.ecml");
+  TemplateModel match;
+  const auto renderer = Renderer();
+  std::vector<EnsembleMember> members = ensemble.Views(2, false);
+  for (const EnsembleMember& m : WithQuarterTurns({{&match, &renderer, 0.5, "match"}}, 2)) members.push_back(m);
+  ASSERT_EQ(members.size(), 6u);
+  const Scene scene = MakeScene(13);
+  const PoseGrid grid(scene.map.width(), scene.map.height(), kTile, HeadingRange{scene.heading_deg, 3.0});
+  std::vector<GridPose> poses;
+  for (int h = 0; h < grid.num_headings(); ++h)
+    for (int y = grid.y_min(); y <= grid.y_max(); y += 3)
+      for (int x = grid.x_min(); x <= grid.x_max(); x += 2) poses.push_back(grid.Pose(x, y, h));
+  const auto energies = [&](int threads) {
+    torch::set_num_threads(threads);
+    EnsemblePoseEnergy energy(members, scene.scan, scene.map, 64);
+    std::vector<float> e = energy(poses);
+    const std::vector<float> again = energy(poses);  // headings seen: looked up on this thread
+    EXPECT_EQ(e, again) << threads << " threads";
+    return e;
+  };
+  const std::vector<float> one = energies(1), two = energies(2);
+  EXPECT_EQ(torch::get_num_threads(), 2);  // the caller's thread count is restored
+  ASSERT_EQ(one.size(), poses.size());
+  ASSERT_EQ(two.size(), poses.size());
+  float spread = 0.0f;
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    EXPECT_NEAR(two[i], one[i], 1e-5f * (1.0f + std::abs(one[i]))) << "pose " << i;
+    spread = std::max(spread, std::abs(one[i] - one[0]));
+  }
+  EXPECT_GT(spread, 1e-3f);  // the energies are not constant
+  // A worker's failure reaches the caller with its message.
+  BrokenModel broken;
+  torch::set_num_threads(2);
+  EnsemblePoseEnergy failing({{&match, &renderer, 1.0, "match"}, {&broken, &renderer, 1.0, "broken"}}, scene.scan,
+                             scene.map, 64);
+  try {
+    failing(poses);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "broken.ecml: scoring failed");
+  }
+  EXPECT_EQ(torch::get_num_threads(), 2);
+  torch::set_num_threads(1);
+}
+
 TEST(Ensemble, TurnsAndMirrorsMapPosesExactlyAndExpandMembers) {
   const GridPose p{5, 9, 2, 30.0};
   const GridPose one = TurnPose(p, 40, 30, 1);

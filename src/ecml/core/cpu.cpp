@@ -1,8 +1,11 @@
 #include "ecml/core/cpu.h"
 
+#include <dlfcn.h>
+
 #include <cstdlib>
 #include <fstream>
 #include <limits>
+#include <sstream>
 
 #if defined(__GLIBC__)
 #include <malloc.h>
@@ -22,13 +25,35 @@ const CpuInfo& ThisCpu() {
         c.name = line.substr(line.find_first_not_of(" \t", colon + 1));
         named = true;
       }
-      if (line.rfind("flags", 0) == 0 && (line.find(" avx512_bf16") != std::string::npos ||
-                                          line.find(" amx_bf16") != std::string::npos))
-        c.bf16 = true;
+      const auto number = [&] { return colon == std::string::npos ? -1 : std::atoi(line.c_str() + colon + 1); };
+      if (c.family < 0 && line.rfind("cpu family", 0) == 0) c.family = number();
+      if (c.model < 0 && line.rfind("model\t", 0) == 0) c.model = number();
+      if (line.rfind("flags", 0) == 0 && c.isa == "other") {
+        const std::string flags = line + " ";
+        const auto has = [&flags](const char* f) { return flags.find(std::string(" ") + f + " ") != std::string::npos; };
+        c.bf16 = has("avx512_bf16") || has("amx_bf16");
+        c.isa = has("amx_bf16") ? "amx" : has("avx512_bf16") ? "avx512_bf16" : has("avx512f") ? "avx512" : has("avx2") ? "avx2" : "other";
+      }
     }
     return c;
   }();
   return info;
+}
+
+std::string CpuInfo::Describe() const {
+  std::ostringstream s;
+  s << name << " (" << isa;
+  if (family >= 0) s << ", family " << family << " model " << model;
+  s << ")";
+  return s.str();
+}
+
+bool SetBlasThreads(int threads) {
+  using SetThreads = void (*)(int);
+  static const auto set = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"));
+  if (!set || threads < 1) return false;
+  set(threads);
+  return true;
 }
 
 bool KeepFreedMemoryForReuse() {

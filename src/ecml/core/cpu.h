@@ -8,6 +8,12 @@ namespace ecml {
 struct CpuInfo {
   std::string name = "unknown";  ///< /proc/cpuinfo's model name
   bool bf16 = false;             ///< avx512_bf16 or amx_bf16 listed in the flags
+  /// The widest vector instructions listed ("amx", "avx512_bf16", "avx512", "avx2" or "other") and
+  /// the x86 family/model numbers: the model name alone ("AMD EPYC") names several generations.
+  std::string isa = "other";
+  int family = -1, model = -1;
+  /// name, ISA and family/model in one line for reports, e.g. "AMD EPYC (avx2, family 23 model 1)".
+  std::string Describe() const;
 };
 
 /// Read once from /proc/cpuinfo (on other systems: unknown, no bf16).
@@ -21,5 +27,13 @@ const CpuInfo& ThisCpu();
 /// (the process keeps its peak). Returns false where malloc is not glibc's, refused, or
 /// ECML_MALLOC_DEFAULT=1; call it once, first thing in main().
 bool KeepFreedMemoryForReuse();
+
+/// Sets the thread count of the BLAS that LibTorch's matrix products call, when that BLAS is
+/// OpenBLAS (found at run time; Debian's libopenblas0-pthread): LibTorch's set_num_threads does
+/// not reach it, and its own pool (one thread per core) busy-waits between calls. Measured on a
+/// 2-core AMD EPYC (avx2, family 23), `ecml localize --threads 1` beside a one-thread trainer:
+/// the spare OpenBLAS thread took 26% of the process's CPU samples, yielding in a loop. Returns
+/// false when no OpenBLAS is loaded. Prefer model::SetComputeThreads, which also sets LibTorch's.
+bool SetBlasThreads(int threads);
 
 }  // namespace ecml

@@ -22,6 +22,7 @@
 #include "ecml/eval/sweeps.h"
 #include "ecml/io/image_io.h"
 #include "ecml/io/point_cloud_reader.h"
+#include "ecml/model/compute.h"
 #include "ecml/model/image_tensor.h"
 #include "ecml/search/figures.h"
 #include "ecml/search/localize.h"
@@ -286,7 +287,7 @@ EvalResult RunEvaluation(const EvalOptions& o) {
       Fail("`sweeps`: unknown sweep '", s, "' (known: map-size, heading-noise, two-stage, cascade)");
   for (const auto& [name, file] : o.models)
     if (!seen.count(name)) Fail("`models` ", name, "=", file, ": '", name, "' is not among `methods`");
-  torch::set_num_threads(std::max(1, o.threads));
+  model::SetComputeThreads(o.threads);
 
   const int margin = (o.protocol.map_px - o.protocol.tile_px) / 2;
   const train::TrainingData data = train::LoadTrainingData(ProtocolDataConfig(o.protocol, o.sources), margin);

@@ -7,6 +7,7 @@
 #include "ecml/core/error.h"
 #include "ecml/core/pose.h"
 #include "ecml/model/canny_energy.h"
+#include "ecml/model/compute.h"
 #include "ecml/model/image_tensor.h"
 #include "ecml/model/model_file.h"
 #include "ecml/model/model_spec.h"
@@ -39,7 +40,8 @@ std::shared_ptr<model::EnergyNet> LoadChecked(const std::string& what, const std
     Fail(what, " model ", path, ": its tiles (", net->tile_px(), " px at ", net->spec().mpp,
          " m/px) are not the protocol's (", o.tile_px, " px at ", o.mpp, " m/px)");
   net->train(false);
-  net->set_precision(o.bf16 ? model::Precision::kBFloat16 : model::Precision::kFloat32);
+  const bool bf16 = model::Bf16WhereNative(o.bf16, torch::kCPU, what + " model, --bf16");
+  net->set_precision(bf16 ? model::Precision::kBFloat16 : model::Precision::kFloat32);
   return net;
 }
 

@@ -300,6 +300,9 @@ torch::Tensor EnergyNet::ScoreAllPositions(const torch::Tensor& lidar, const tor
   if (torch::GradMode::is_enabled() && (features.requires_grad() || templates.requires_grad()))
     return ScoreWithContext(SpectrumOf(features, pad), templates);  // training: through the features' own transform
   const auto version = static_cast<int64_t>(features._version());
+  FeatureSpectrum spectrum;  // a copy (shares the tensor): the cache may change once unlocked
+  {
+    std::lock_guard<std::mutex> lock(spectra_mutex_);
   // Dropped: features that only this cache still holds (their map's energy is gone: nobody can
   // pass them again; keeping them across queries cost 30% of an ensemble's query time in freshly
   // mapped memory), and features changed in place since.
@@ -318,7 +321,9 @@ torch::Tensor EnergyNet::ScoreAllPositions(const torch::Tensor& lidar, const tor
   } else {
     std::rotate(kept, kept + 1, spectra_.end());  // now the most recently used
   }
-  return ScoreWithContext(spectra_.back().spectrum, templates);
+    spectrum = spectra_.back().spectrum;
+  }
+  return ScoreWithContext(spectrum, templates);
 }
 
 torch::Tensor EnergyNet::ScoreWindowDense(const torch::Tensor& lidar, const torch::Tensor& window,

@@ -6,6 +6,7 @@
 #include <torch/torch.h>
 
 #include <memory>
+#include <mutex>
 #include <vector>
 
 #include "ecml/model/cct.h"
@@ -151,11 +152,17 @@ class EnergyNet : public EnergyModel {
     FeatureSpectrum spectrum;
   };
   std::vector<KeptSpectrum> spectra_;  ///< most recently used last
+  /// Guards spectra_: the views of an ensemble may score through one net from several threads
+  /// (search/ensemble.h); everything else a dense query touches here is read-only.
+  std::mutex spectra_mutex_;
  public:
   /// Spectra kept: the eight views (four turns, mirrored) of one map.
   static constexpr std::size_t kSpectraKept = 8;
   /// How many are kept now (for tests).
-  std::size_t kept_spectra() const { return spectra_.size(); }
+  std::size_t kept_spectra() {
+    std::lock_guard<std::mutex> lock(spectra_mutex_);
+    return spectra_.size();
+  }
  private:
 };
 

@@ -1,11 +1,19 @@
 #include "ecml/search/ensemble.h"
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
-#include <utility>
 #include <cmath>
+#include <exception>
+#include <functional>
+#include <numeric>
+#include <thread>
+#include <utility>
 
+#include "ecml/core/cpu.h"
 #include "ecml/core/error.h"
 #include "ecml/core/pose.h"
+#include "ecml/model/compute.h"
 #include "ecml/model/image_tensor.h"
 #include "ecml/search/pose_grid.h"
 
@@ -103,10 +111,20 @@ torch::Tensor SharedBevs::ViewBev(const EnsembleMember& member, double heading_d
   double heading = heading_deg - 90.0 * member.quarter_turns;
   if (member.mirrored) heading = 180.0 - heading;
   const auto key = std::make_pair(member.renderer, std::llround(heading * 1e6));
-  auto it = renders_.find(key);
-  if (it == renders_.end())
-    it = renders_.emplace(key, model::ImageToTensor(member.renderer->Render(cloud_, DegToRad(heading)))).first;
-  return InView(it->second, member);
+  torch::Tensor render;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);  // renders are cheap next to a tower pass
+    auto it = renders_.find(key);
+    if (it == renders_.end())
+      it = renders_.emplace(key, model::ImageToTensor(member.renderer->Render(cloud_, DegToRad(heading)))).first;
+    render = it->second;
+  }
+  return InView(render, member);
+}
+
+int SharedBevs::renders() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return static_cast<int>(renders_.size());
 }
 
 namespace {
@@ -142,6 +160,11 @@ EnsemblePoseEnergy::EnsemblePoseEnergy(const std::vector<EnsembleMember>& member
     turns_.push_back(m.quarter_turns);
     mirrored_.push_back(m.mirrored);
   }
+  order_.resize(members.size());
+  std::iota(order_.begin(), order_.end(), std::size_t{0});
+  std::stable_sort(order_.begin(), order_.end(), [&members](std::size_t a, std::size_t b) {
+    return members[a].model->lidar_px() > members[b].model->lidar_px();
+  });
 }
 
 namespace {
@@ -162,20 +185,65 @@ EnsemblePoseEnergy::EnsemblePoseEnergy(const std::vector<EnsembleMember>& member
                                        const geo::SatelliteMap& map, int batch_size)
     : EnsemblePoseEnergy(members, cloud, MapRgb(members, map), batch_size) {}
 
+bool EnsemblePoseEnergy::NewHeadings(const std::vector<GridPose>& poses) {
+  bool fresh = false;
+  for (const GridPose& p : poses) fresh |= headings_seen_.insert(std::llround(p.heading_deg * 1e6)).second;
+  return fresh;
+}
+
+namespace {
+
+/// fn(order[0]), fn(order[1]), ... on `workers` threads, each taking the next index when done,
+/// each with threads / workers of LibTorch's (and OpenBLAS's) threads; the caller's thread count
+/// is restored after. The first exception of a worker is rethrown here.
+void RunInParallel(const std::vector<std::size_t>& order, int workers, int threads,
+                   const std::function<void(std::size_t)>& fn) {
+  const int each = std::max(1, threads / workers);
+  std::atomic<std::size_t> next{0};
+  std::vector<std::exception_ptr> errors(static_cast<std::size_t>(workers));
+  std::vector<std::thread> pool;
+  SetBlasThreads(each);
+  for (int w = 0; w < workers; ++w)
+    pool.emplace_back([&, w] {
+      try {
+        torch::set_num_threads(each);  // this thread's intra-op pool (and LibTorch's default)
+        for (std::size_t i = next++; i < order.size(); i = next++) fn(order[i]);
+      } catch (...) {
+        errors[static_cast<std::size_t>(w)] = std::current_exception();
+      }
+    });
+  for (std::thread& t : pool) t.join();
+  model::SetComputeThreads(threads);
+  for (const std::exception_ptr& e : errors)
+    if (e) std::rethrow_exception(e);
+}
+
+}  // namespace
+
 std::vector<float> EnsemblePoseEnergy::operator()(const std::vector<GridPose>& poses) {
-  std::vector<float> pooled(poses.size(), 0.0f);
-  std::vector<GridPose> turned;
-  for (std::size_t k = 0; k < energies_.size(); ++k) {
+  std::vector<std::vector<float>> energies(energies_.size());
+  const auto score_view = [&](std::size_t k) {
+    std::vector<GridPose> turned;
     const std::vector<GridPose>* view = &poses;
     if (turns_[k] || mirrored_[k]) {
-      turned.clear();
+      turned.reserve(poses.size());
       for (const GridPose& p : poses)
         turned.push_back(TurnPose(mirrored_[k] ? MirrorPose(p, width_) : p, width_, height_, turns_[k]));
       view = &turned;
     }
-    const std::vector<float> e = (*energies_[k])(*view);
-    for (std::size_t i = 0; i < pooled.size(); ++i) pooled[i] += e[i] * scale_[k];
+    energies[k] = (*energies_[k])(*view);
+  };
+  const int threads = torch::get_num_threads();
+  const int workers = std::min(static_cast<int>(energies_.size()), threads);
+  // Only new headings cost a tower pass; the rest are look-ups not worth a thread.
+  if (workers > 1 && NewHeadings(poses)) {
+    RunInParallel(order_, workers, threads, score_view);
+  } else {
+    for (std::size_t k = 0; k < energies_.size(); ++k) score_view(k);
   }
+  std::vector<float> pooled(poses.size(), 0.0f);
+  for (std::size_t k = 0; k < energies_.size(); ++k)
+    for (std::size_t i = 0; i < pooled.size(); ++i) pooled[i] += energies[k][i] * scale_[k];
   return pooled;
 }
 

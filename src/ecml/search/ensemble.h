@@ -15,6 +15,8 @@
 
 #include <map>
 #include <memory>
+#include <mutex>
+#include <set>
 #include <string>
 #include <utility>
 #include <vector>
@@ -84,22 +86,28 @@ void CheckEnsembleMembers(const std::vector<EnsembleMember>& members);
 /// turned view's BEV is the render at heading - 90 k turned by torch::rot90 like the map, a
 /// mirrored view's the render at 180 - heading flipped east-west like the map. That is what
 /// rendering the turned or mirrored scan draws, but for points that lie on a pixel edge.
+/// Safe to call from several threads (the views score in parallel).
 class SharedBevs {
  public:
   explicit SharedBevs(const PointCloud& cloud) : cloud_(cloud) {}
   /// The BEV [Cl, d, d] (CPU) that `member`'s view sees at the view's heading `heading_deg`.
   torch::Tensor ViewBev(const EnsembleMember& member, double heading_deg);
   /// How many BEVs have been rendered.
-  int renders() const { return static_cast<int>(renders_.size()); }
+  int renders();
 
  private:
   const PointCloud& cloud_;
+  std::mutex mutex_;  // guards renders_
   std::map<std::pair<const bev::BevRenderer*, long long>, torch::Tensor> renders_;  // by heading in µdeg
 };
 
 /// The pooled energy of candidate poses over one map, (1/K) sum_k E_k / T_k. Each member scores
 /// through its own ModelPoseEnergy (a dense member computes every pose per heading once); their
-/// BEVs come from one SharedBevs.
+/// BEVs come from one SharedBevs. A call that brings headings not scored before runs the views
+/// side by side on up to LibTorch's thread count of worker threads, each with an equal share of
+/// the threads (one each on two cores; the largest BEVs first), since one view's lidar tower, one
+/// heading at a time, keeps a second thread idle (ecml_bench_model --benchmark_filter=BM_DenseParts);
+/// the pooled sum keeps the views' order, so the result does not depend on the schedule.
 class EnsemblePoseEnergy {
  public:
   /// rgb [3, H, W] in [0, 1] at the members' resolution. Throws ecml::Error as
@@ -116,7 +124,12 @@ class EnsemblePoseEnergy {
   int bev_renders() const { return bevs_->renders(); }
 
  private:
+  /// Whether `poses` hold a heading that no call has brought before (and remembers them).
+  bool NewHeadings(const std::vector<GridPose>& poses);
+
   std::unique_ptr<SharedBevs> bevs_;
+  std::set<long long> headings_seen_;  // in µdeg
+  std::vector<std::size_t> order_;     // the views by falling cost (BEV area): the schedule's order
   std::vector<std::unique_ptr<ModelPoseEnergy>> energies_;
   std::vector<float> scale_;  // 1 / (K T_k)
   std::vector<int> turns_;    // each member's quarter turns

@@ -3,16 +3,20 @@
 #include <algorithm>
 
 #include "ecml/core/error.h"
+#include "ecml/model/compute.h"
 #include "ecml/model/model_file.h"
 
 namespace ecml::train {
 
 nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions& options, ValidationReport* out) {
-  torch::set_num_threads(config_in.schedule.threads);
-  auto net = model::LoadModelFile(options.model_path, torch::Device(config_in.schedule.device));
-  // --bf16 true: the search runs under bf16 autocast, as training's candidate passes do.
-  net->set_precision(config_in.optim.bf16 ? model::Precision::kBFloat16 : model::Precision::kFloat32);
+  model::SetComputeThreads(config_in.schedule.threads);
+  const torch::Device device(config_in.schedule.device);
+  auto net = model::LoadModelFile(options.model_path, device);
   TrainConfig config = config_in;
+  // --bf16 true: the search runs under bf16 autocast, as training's candidate passes do (fp32
+  // where bf16 would be emulated; the report's "bf16" says which ran).
+  config.optim.bf16 = model::Bf16WhereNative(config.optim.bf16, device, "--bf16");
+  net->set_precision(config.optim.bf16 ? model::Precision::kBFloat16 : model::Precision::kFloat32);
   // The data must be read as the model sees it.
   config.model.tile_px = net->spec().tile_px;
   config.model.mpp = net->spec().mpp;

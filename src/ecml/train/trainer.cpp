@@ -14,12 +14,13 @@
 #include "ecml/core/error.h"
 #include "ecml/core/log.h"
 #include "ecml/core/progress.h"
+#include "ecml/model/compute.h"
 #include "ecml/model/model_file.h"
 #include "ecml/train/batch_loader.h"
 #include "ecml/train/checkpoint.h"
-#include "ecml/train/hard_negatives.h"
 #include "ecml/train/example.h"
 #include "ecml/train/expected_tile_loss.h"
+#include "ecml/train/hard_negatives.h"
 #include "ecml/train/normalization.h"
 
 namespace ecml::train {
@@ -221,11 +222,12 @@ class TrainRun {
       Fail("train: `optim.batch_frames` is ", config_.optim.batch_frames, " but the group has ", group_->size(),
            " ranks: each rank needs at least one frame per step");
     if (root_) CheckOutputFolder(config_.out_dir);
-    torch::set_num_threads(config_.schedule.threads);
+    model::SetComputeThreads(config_.schedule.threads);
     std::string device_name = config_.schedule.device;
     if (group_ && device_name == "cuda") device_name += ":" + std::to_string(options_.dist.local_rank);
     device_ = torch::Device(device_name);
     torch::manual_seed(config_.schedule.seed);
+    config_.optim.bf16 = model::Bf16WhereNative(config_.optim.bf16, device_, "optim.bf16 (--bf16)");
   }
 
   /// The frames, the validation frames, and the checkpoint to resume from (rank 0).
@@ -601,7 +603,7 @@ class TrainRun {
     return summary_;
   }
 
-  const TrainConfig& config_;
+  TrainConfig config_;  // a copy: optim.bf16 is resolved for this machine (model::Bf16WhereNative)
   const TrainRunOptions& options_;
   std::unique_ptr<ProcessGroup> group_;
   bool root_ = true;
