@@ -44,8 +44,11 @@
 # and mirrored, `--val-test-time-mirror`; default false), CURVE (a CSV file: append one row per place
 # with RUN's cumulative step and training hours, a point of the learning curve; default none).
 # Cost on the 2-core CPU: test data about 2 min, training data about 2 min (TRAIN=1 only);
-# ECML-CNN bf16 about 15 s per waypoint, ECML-CT bf16 about 2 min per waypoint (30 waypoints on
-# three places: about 3 hours; use a smaller WAYPOINTS for a quick check, not for a result).
+# ECML-CNN bf16 about 15 s per waypoint; ECML-CT's two-stage search about 50 s per waypoint in bf16
+# on one thread of an AMD EPYC Zen 5 (models/ecml-ct-heldout-s15.heldout), about 4 min in fp32 on
+# two threads of an AVX2-only EPYC (`ecml bench`, session 16: BF16=true runs fp32 with a warning
+# where bf16 is not native). 30 waypoints on three places: 75 min to 6 hours; use a smaller
+# WAYPOINTS for a quick check, not for a result.
 # A shipped model (models/MODEL.ecml) was trained by scripts/train_shipped_model.sh on all of
 # autzen-west outside its development region (which overlaps the test part here, but not all of
 # it) and on industrial and suburb worlds of other seeds: its numbers here are not held out in the
