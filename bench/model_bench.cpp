@@ -8,6 +8,10 @@
 #include "ecml/model/energy_net.h"
 #include "ecml/model/siamese.h"
 #include "ecml/model/compute.h"
+#include "ecml/search/localize.h"
+
+#include <map>
+#include <vector>
 
 namespace {
 
@@ -155,6 +159,18 @@ BENCHMARK(BM_DenseHeadings)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
+/// An untrained dense siamese (eval mode) with a `bev`-px BEV around its 64-px tile.
+std::shared_ptr<ecml::model::EnergyNet> UntrainedSiamese(int64_t bev) {
+  ecml::model::ModelSpec spec;
+  spec.arch = "siamese";
+  spec.bev_px = static_cast<int>(bev);
+  spec.mean = {0.1f, 0.4f, 0.4f, 0.4f};
+  spec.stdev = {0.3f, 0.2f, 0.2f, 0.2f};
+  auto net = ecml::model::CreateEnergyNet(spec, torch::kCPU);
+  net->train(false);
+  return net;
+}
+
 // Where one view of a default query goes (ecml localize on a 192-px map, ±10° at 1°: 21
 // headings): the satellite tower over the map, the lidar tower over the 21 BEVs, and the FFT
 // correlation of the map's features with the 21 templates; one heading per call, as
@@ -166,13 +182,7 @@ void BM_DenseParts(benchmark::State& state) {
   const bool batched = state.range(2) != 0;
   const int threads = static_cast<int>(state.range(3));
   ecml::model::SetComputeThreads(threads);
-  ecml::model::ModelSpec spec;
-  spec.arch = "siamese";
-  spec.bev_px = static_cast<int>(bev);
-  spec.mean = {0.1f, 0.4f, 0.4f, 0.4f};
-  spec.stdev = {0.3f, 0.2f, 0.2f, 0.2f};
-  auto net = ecml::model::CreateEnergyNet(spec, torch::kCPU);
-  net->train(false);
+  auto net = UntrainedSiamese(bev);
   torch::NoGradGuard no_grad;
   torch::manual_seed(3);
   const torch::Tensor map = torch::rand({3, side, side});
@@ -201,6 +211,45 @@ void BM_DenseParts(benchmark::State& state) {
 BENCHMARK(BM_DenseParts)
     ->ArgsProduct({{0, 1, 2}, {64, 96}, {0, 1}, {1, 2}})
     ->ArgNames({"part", "bev", "batched", "threads"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+/// One dense view of a 192-px map at 21 headings (1 deg apart), every position scored: each
+/// heading's BEV through the lidar tower (turn 0), or with templates turned by up to `turn` deg
+/// (EnergyNet::set_template_turn_deg): one tower pass per anchor, a multiple of 2 turn.
+void BM_TemplateTurn(benchmark::State& state) {
+  const int64_t bev = state.range(0), side = 192;
+  const double turn = static_cast<double>(state.range(1));
+  ecml::model::SetComputeThreads(1);
+  auto net = UntrainedSiamese(bev);
+  net->set_template_turn_deg(turn);
+  torch::NoGradGuard no_grad;
+  torch::manual_seed(3);
+  const torch::Tensor map = torch::rand({3, side, side});
+  const torch::Tensor features = net->MapFeatures(map);
+  const torch::Tensor bevs = (torch::rand({21, 1, bev, bev}) > 0.8).to(torch::kFloat);
+  const double first = 36.3;  // a compass prior's headings are not multiples of anything
+  std::map<double, std::vector<double>> anchors;  // anchor -> turns
+  for (int t = 0; t < 21; ++t) {
+    const double h = first + t;
+    const double a = turn > 0 ? ecml::search::ModelPoseEnergy::TemplateAnchor(h, turn) : h;
+    anchors[a].push_back(h - a);
+  }
+  for (auto _ : state) {
+    int t = 0;
+    for (const auto& [anchor, turns] : anchors) {
+      const torch::Tensor one = bevs.narrow(0, t++ % 21, 1);
+      benchmark::DoNotOptimize(turn > 0 ? net->ScoreTurnedTemplate(net->TurnableTemplate(one), turns, features)
+                                        : net->ScoreAllPositions(one, features));
+    }
+  }
+  state.SetLabel(std::to_string(bev) + "-px BEV, 192-px map, 21 headings, " + std::to_string(anchors.size()) +
+                 " tower passes, one thread");
+}
+
+BENCHMARK(BM_TemplateTurn)
+    ->ArgsProduct({{64, 96}, {0, 1, 2, 3, 5}})
+    ->ArgNames({"bev", "turn"})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

@@ -41,7 +41,9 @@
 # ENSEMBLE_WITH (model files pooled with MODEL_FILE's energies in the evaluation, space-separated:
 # `ecml train --evaluate-only --ensemble-with`; default none), TURNS (1, 2 or 4: each model also
 # scores the map and scan turned by quarter turns, `--val-test-time-turns`; default 1), MIRROR (true:
-# and mirrored, `--val-test-time-mirror`; default false), CURVE (a CSV file: append one row per place
+# and mirrored, `--val-test-time-mirror`; default false), TEMPLATE_TURN_DEG (dense models: each heading
+# scored from the BEV at the nearest multiple of twice this angle, its lidar template turned,
+# `--val-template-turn-deg`; default 0, exact), CURVE (a CSV file: append one row per place
 # with RUN's cumulative step and training hours, a point of the learning curve; default none).
 # Cost on the 2-core CPU: test data about 2 min, training data about 2 min (TRAIN=1 only);
 # ECML-CNN bf16 about 15 s per waypoint; ECML-CT's two-stage search about 50 s per waypoint in bf16
@@ -75,7 +77,8 @@ if [ "$VAL_SEARCH" = cascade ]; then
   [ -f "$PROPOSAL_MODEL" ] || { echo "error: VAL_SEARCH=cascade needs PROPOSAL_MODEL (a dense .ecml), got '$PROPOSAL_MODEL'"; exit 1; }
   PROPOSAL_ARGS=(--proposal-model "$PROPOSAL_MODEL")
 fi
-ENSEMBLE_ARGS=(--val-test-time-turns "${TURNS:-1}" --val-test-time-mirror "${MIRROR:-false}")
+ENSEMBLE_ARGS=(--val-test-time-turns "${TURNS:-1}" --val-test-time-mirror "${MIRROR:-false}"
+               --val-template-turn-deg "${TEMPLATE_TURN_DEG:-0}")
 for f in ${ENSEMBLE_WITH:-}; do
   [ -f "$f" ] || { echo "error: ENSEMBLE_WITH: $f not found"; exit 1; }
   ENSEMBLE_ARGS+=(--ensemble-with "$f")

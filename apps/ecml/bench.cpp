@@ -50,6 +50,7 @@ struct BenchArgs {
   std::optional<double> heading_deg;
   int queries = 3, exhaustive_queries = 0, map_px = 192, threads = 0, rate_side = 32;
   double heading_tolerance_deg = 10.0;
+  double template_turn_deg = kDefaultTemplateTurnDeg;  // as ecml localize --template-turn-deg, for every dense model
   std::uint64_t seed = 1;
   bool json = false, no_progress = false;
   std::vector<std::string> searches{"default", "cascade", "dense", "two-stage"};
@@ -231,6 +232,9 @@ void Run(const BenchArgs& a) {
                       {"fast", PairsPerSecond(*scorer, fast, a.rate_side)}};
   scorer->set_precision(fast);
   for (auto& net : member_nets) net->set_precision(fast);  // as ecml localize's auto precision
+  proposal->set_template_turn_deg(a.template_turn_deg);
+  for (auto& net : member_nets) net->set_template_turn_deg(a.template_turn_deg);
+  j["template_turn_deg"] = a.template_turn_deg;
 
   const fs::path tmp = fs::temp_directory_path() / ("ecml-bench-" + std::to_string(::getpid()));
   struct Cleanup {
@@ -376,6 +380,10 @@ void Setup(CLI::App& root) {
   cmd->add_option("--rate-tiles", a->rate_side, "pairs/s: a window of this many x this many tiles, 3 times")
       ->capture_default_str()
       ->check(CLI::Range(1, 128));
+  cmd->add_option("--template-turn-deg", a->template_turn_deg,
+                  "dense models: as ecml localize --template-turn-deg (0: every heading's BEV through the lidar tower)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, model::EnergyNet::kMaxTemplateTurnDeg));
   cmd->add_option("--seed", a->seed, "seed of the procedural scene and the priors")->capture_default_str();
   cmd->add_option("--proposals", a->cascade.proposals, "cascade: N proposals")->capture_default_str();
   cmd->add_option("--proposal-radius-px", a->cascade.radius_px, "cascade: refinement radius, pixels")->capture_default_str();

@@ -7,6 +7,7 @@
 
 #include "command.h"
 #include "shipped_model.h"
+#include "ecml/core/defaults.h"
 #include "ecml/core/error.h"
 #include "ecml/eval/evaluation.h"
 #include "ecml/eval/report.h"
@@ -102,6 +103,11 @@ void Setup(CLI::App& root) {
       ->capture_default_str();
   cmd->add_flag("--test-time-mirror", o.method.test_time_mirror, "... and the mirrored views (twice the cost)");
   cmd->add_option("--bf16", o.method.bf16, "bf16 inference of the learned methods (true/false)")->capture_default_str();
+  o.method.template_turn_deg = kDefaultTemplateTurnDeg;
+  cmd->add_option("--template-turn-deg", o.method.template_turn_deg,
+                  "dense models: as ecml localize --template-turn-deg (0: every heading's BEV through the lidar tower)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, kMaxTemplateTurnDeg));
   cmd->add_option("--threads", o.threads, "CPU threads")->capture_default_str();
   cmd->add_option("--examples", o.examples, "the first N waypoints are drawn per method (Fig. 4)")->capture_default_str();
   cmd->add_option("--sweep", a->sweeps,

@@ -76,6 +76,7 @@ struct LocalizeArgs {
   int test_time_turns = 0;  // views per model: 1, 2 or 4 quarter turns of map and scan; 0: auto
   bool test_time_mirror = false;  // ... each also mirrored
   std::string precision = "auto";
+  double template_turn_deg = kDefaultTemplateTurnDeg;  // dense models: turn a heading's lidar template up to this far
   // Outputs.
   bool json = false, no_progress = false, require_reliable = false;
   search::ReliabilityThresholds reliability;
@@ -148,6 +149,7 @@ class Localizer {
     // auto: bf16 where the CPU has bf16 matrix instructions (AVX512-BF16, AMX), else fp32.
     if (a.precision == "bf16" || (a.precision == "auto" && ThisCpu().bf16))
       net_->set_precision(model::Precision::kBFloat16);
+    net_->set_template_turn_deg(a.template_turn_deg);
     renderer_ = std::make_unique<bev::BevRenderer>(model::BevOptionsFor(net_->spec()));
     // The evidence and the overlay read the BEV of the tile itself, whatever context the model sees.
     bev::BevOptions tile_bev = renderer_->options();
@@ -169,6 +171,7 @@ class Localizer {
         std::shared_ptr<model::EnergyNet> other = model::LoadModelFile(file, torch::kCPU);
         other->train(false);
         other->set_precision(net_->precision());
+        other->set_template_turn_deg(a.template_turn_deg);
         // A dense --model's pooled energy is searched exhaustively: a CCT member would score every pose.
         if (net_->dense() && !other->dense() && a.search == "cascade")
           Fail("--ensemble-with ", file, ": a ", other->spec().arch, " model pooled with the dense ", path,
@@ -190,6 +193,7 @@ class Localizer {
               : a.proposal_model;
       proposal_ = model::LoadModelFile(proposal_path, torch::kCPU);
       proposal_->train(false);
+      proposal_->set_template_turn_deg(a.template_turn_deg);
       if (!proposal_->dense())
         Fail("--proposal-model ", proposal_path, ": a ", proposal_->spec().arch,
              " model; the cascade's proposals need a dense one (ecml train --model siamese)");
@@ -256,6 +260,7 @@ class Localizer {
     report.search = cascade ? "cascade" : net_->dense() && args_.search == "cascade" ? "exhaustive"
                                                                                      : search::SearchMethodName(options.method);
     report.precision = net_->precision() == model::Precision::kBFloat16 ? "bf16" : "fp32";
+    report.template_turn_deg = args_.template_turn_deg;
     report.ensemble_with = ensemble_files_;
     report.test_time_turns = turns_;
     report.test_time_mirror = args_.test_time_mirror;
@@ -480,6 +485,12 @@ void Setup(CLI::App& root) {
   cmd->add_option("--precision", a->precision,
                   "model arithmetic: auto (bf16 where the CPU has AMX or AVX512-BF16, else fp32), fp32 or bf16")
       ->capture_default_str();
+  cmd->add_option("--template-turn-deg", a->template_turn_deg,
+                  "dense models: score each heading from the BEV at the nearest multiple of 2 x this angle, its "
+                  "lidar template turned by the difference (one lidar-tower pass per anchor instead of per "
+                  "heading; 0: every heading's BEV through the tower)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, model::EnergyNet::kMaxTemplateTurnDeg));
   cmd->add_option("--heatmap", a->heatmap,
                   "write the energy surface (minimum over heading; bright = low energy) over the map as a PNG "
                   "(the map's working grid, north up; with the cascade: the proposal model's surface)");

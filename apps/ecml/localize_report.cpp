@@ -50,6 +50,7 @@ json ToJson(const LocalizeReport& r) {
   for (const search::SearchStage& st : r.stages)
     j["stages"].push_back({{"name", st.name}, {"pairs", st.pairs}, {"seconds", st.seconds}});
   j["precision"] = r.precision;
+  j["template_turn_deg"] = r.template_turn_deg;
   if (r.cascade)
     j["cascade"] = {{"proposals", r.cascade->proposals}, {"radius_px", r.cascade->radius_px},
                     {"radius_deg", r.cascade->radius_deg}, {"nms_px", r.cascade->nms_px},

@@ -40,6 +40,7 @@ struct LocalizeReport {
   std::string search;  ///< cascade | two-stage | exhaustive
   std::vector<search::SearchStage> stages;
   std::string precision;  ///< bf16 | fp32
+  double template_turn_deg = 0.0;  ///< --template-turn-deg (0: each heading through the lidar tower)
   std::optional<CascadeReport> cascade;
   std::vector<std::string> ensemble_with;  ///< models pooled with --model's; empty: one model
   int test_time_turns = 1;

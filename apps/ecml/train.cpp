@@ -283,6 +283,9 @@ void Setup(CLI::App& root) {
   Flag(*cmd, *a, "--val-test-time-mirror", &C::validation, &C::Validation::test_time_mirror,
        "validation: also pool the mirrored views (map flipped east-west, scan left-right; twice the cost; "
        "true/false)");
+  Flag(*cmd, *a, "--val-template-turn-deg", &C::validation, &C::Validation::template_turn_deg,
+       "validation: dense models score each heading from the BEV at the nearest multiple of twice this angle, "
+       "the lidar template turned by the difference (as ecml localize --template-turn-deg; 0: exact)");
   Flag(*cmd, *a, "--heading-noise-deg", &C::data, &C::Data::heading_noise_deg,
        "uniform ±noise added to the OXTS yaw of training BEVs, degrees");
   Flag(*cmd, *a, "--seed", &C::schedule, &C::Schedule::seed, "seed of data order, candidates, augmentation, init");

@@ -273,7 +273,10 @@ TEST_F(LocalizeCli, ADenseModelWithALargerBevSearchesTheTilesPositionsAsACascade
   torch::manual_seed(5);
   const std::string context = dir_.file("tiny-siamese-context.ecml");
   model::SaveModelFile(context, *model::CreateEnergyNet(spec, torch::kCPU));
-  const std::string args = "--map " + map_ + " --scan " + scan_ + " --heading 20 --heading-tolerance 1 --threads 1 --no-progress --json";
+  // Exact scores (no template turns): both untrained models then pick the same heading, whose BEV
+  // the evidence counts.
+  const std::string args = "--map " + map_ + " --scan " + scan_ +
+                           " --heading 20 --heading-tolerance 1 --threads 1 --no-progress --json --template-turn-deg 0";
   const Outcome plain = Ecml(dir_, args + " --model " + proposal_);
   const Outcome wide = Ecml(dir_, args + " --model " + context + " --overlay " + dir_.file("context-overlay.png"));
   ASSERT_EQ(plain.rc, 0) << plain.err;
@@ -362,19 +365,25 @@ TEST_F(LocalizeCli, EnsembleWithPoolsEnergiesOverTemperaturesAndNamesAMismatched
   EXPECT_NE(none.err.find("without .ecml model files"), std::string::npos) << none.err;
 }
 
-// The default: the shipped dense model pooled with its 96-px-BEV partner, each seen twice (as given
-// and turned half way); --model searches that model alone, a dense one at four quarter turns.
-TEST_F(LocalizeCli, TheDefaultIsTheShippedPairSeenTwiceAndFindsTheBundledScene) {
-  const fs::path models = fs::path(ECML_SOURCE_DIR) / "models", demo = fs::path(ECML_SOURCE_DIR) / "data" / "demo";
-  if (!fs::exists(models / "siamese.ecml")) GTEST_SKIP() << "no shipped model in " << models;
+/// ecml localize's arguments for the bundled scene in `demo` (data/demo): its map, scan, compass
+/// and truth, one thread, JSON.
+std::string DemoSceneArgs(const fs::path& demo) {
   const auto word = [](const fs::path& p) {  // the file's one value, without its newline
     std::string v = Slurp(p.string());
     v.erase(v.find_last_not_of(" \r\n") + 1);
     return v;
   };
-  const std::string args = "--map " + (demo / "map.tif").string() + " --scan " + (demo / "scan.bin").string() +
-                           " --heading " + word(demo / "compass_deg.txt") + " --truth " +
-                           word(demo / "truth_en.txt") + " --threads 1 --no-progress --json";
+  return "--map " + (demo / "map.tif").string() + " --scan " + (demo / "scan.bin").string() + " --heading " +
+         word(demo / "compass_deg.txt") + " --truth " + word(demo / "truth_en.txt") +
+         " --threads 1 --no-progress --json";
+}
+
+// The default: the shipped dense model pooled with its 96-px-BEV partner, each seen twice (as given
+// and turned half way); --model searches that model alone, a dense one at four quarter turns.
+TEST_F(LocalizeCli, TheDefaultIsTheShippedPairSeenTwiceAndFindsTheBundledScene) {
+  const fs::path models = fs::path(ECML_SOURCE_DIR) / "models", demo = fs::path(ECML_SOURCE_DIR) / "data" / "demo";
+  if (!fs::exists(models / "siamese.ecml")) GTEST_SKIP() << "no shipped model in " << models;
+  const std::string args = DemoSceneArgs(demo);
   const Outcome o = Ecml(dir_, args);
   ASSERT_EQ(o.rc, 0) << o.err;
   const json j = json::parse(o.out);
@@ -386,6 +395,7 @@ TEST_F(LocalizeCli, TheDefaultIsTheShippedPairSeenTwiceAndFindsTheBundledScene) 
   EXPECT_EQ(j["test_time_turns"], partner ? 2 : 4);  // the pair twice each; one dense model four times
   EXPECT_DOUBLE_EQ(j["temperature"].get<double>(), 1.0);
   EXPECT_EQ(j["search"], "exhaustive");
+  EXPECT_EQ(j["template_turn_deg"].get<double>(), 2.0);  // templates turned by up to 2 degrees
   EXPECT_LT(j["error_m"].get<double>(), 10.0) << o.out;  // the demo scene is a suburb no training used
   EXPECT_TRUE(j["reliable"].get<bool>()) << o.out;
   // --model: that model alone; one view of it is at the model's own temperature.
@@ -407,6 +417,28 @@ TEST_F(LocalizeCli, TheDefaultIsTheShippedPairSeenTwiceAndFindsTheBundledScene) 
     for (const json& f : p["ensemble_with"]) EXPECT_NE(f.get<std::string>().find("siamese-ensemble"), std::string::npos) << f;
     EXPECT_LT(p["error_m"].get<double>(), 10.0) << pooled.out;
   }
+}
+
+// --template-turn-deg: the dense models score each heading from the BEV at the nearest multiple of
+// twice the angle, their templates turned; on the bundled scene that finds the exact default's fix.
+TEST_F(LocalizeCli, TurnedTemplatesFindTheBundledSceneAsTheExactDefaultDoes) {
+  const fs::path models = fs::path(ECML_SOURCE_DIR) / "models", demo = fs::path(ECML_SOURCE_DIR) / "data" / "demo";
+  if (!fs::exists(models / "siamese.ecml")) GTEST_SKIP() << "no shipped model in " << models;
+  const std::string args = DemoSceneArgs(demo);
+  const Outcome exact = Ecml(dir_, args + " --template-turn-deg 0");
+  const Outcome turned = Ecml(dir_, args + " --template-turn-deg 2");
+  ASSERT_EQ(exact.rc, 0) << exact.err;
+  ASSERT_EQ(turned.rc, 0) << turned.err;
+  const json e = json::parse(exact.out), t = json::parse(turned.out);
+  EXPECT_EQ(e["template_turn_deg"].get<double>(), 0.0);
+  EXPECT_EQ(t["template_turn_deg"].get<double>(), 2.0);
+  EXPECT_LT(t["error_m"].get<double>(), 10.0) << turned.out;
+  EXPECT_LE(std::hypot(t["x_px"].get<double>() - e["x_px"].get<double>(), t["y_px"].get<double>() - e["y_px"].get<double>()),
+            1.5) << exact.out << "\n" << turned.out;
+  EXPECT_LE(std::abs(t["heading_deg"].get<double>() - e["heading_deg"].get<double>()), 1.01);
+  const Outcome bad = Ecml(dir_, args + " --template-turn-deg -1");
+  EXPECT_NE(bad.rc, 0);
+  EXPECT_NE(bad.err.find("--template-turn-deg"), std::string::npos) << bad.err;
 }
 
 TEST_F(LocalizeCli, BatchWritesOneJsonLinePerFrame) {

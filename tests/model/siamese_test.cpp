@@ -4,7 +4,11 @@
 
 #include <random>
 
+#include "ecml/bev/bev_renderer.h"
+#include "ecml/core/error.h"
+#include "ecml/core/pose.h"
 #include "ecml/model/energy_net.h"
+#include "ecml/model/image_tensor.h"
 #include "ecml/model/model_file.h"
 #include "ecml/model/window_tiles.h"
 #include "testing.h"
@@ -272,6 +276,101 @@ TEST(SiameseContext, TheBevSideRoundTripsAndIsRefusedWhereItCannotWork) {
   ModelSpec cct = ContextSpec();
   cct.arch = "ecml-ct";
   refused(cct, "only the siamese takes");
+}
+
+/// A scan of walls and poles around the sensor, all above it: every point is drawn.
+PointCloud StructuredScan(unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  PointCloud cloud;
+  for (int wall = 0; wall < 12; ++wall) {  // segments at random places and angles
+    const float cx = 40 * u(rng), cy = 40 * u(rng), a = 3.2f * u(rng), len = 8 + 6 * u(rng);
+    for (int i = 0; i < 200; ++i) {
+      const float t = len * u(rng);
+      cloud.points.push_back({cx + t * std::cos(a), cy + t * std::sin(a), 0.5f + 0.5f * (u(rng) + 1), 0.5f});
+    }
+  }
+  for (int pole = 0; pole < 30; ++pole) {
+    const float x = 45 * u(rng), y = 45 * u(rng);
+    for (int i = 0; i < 20; ++i) cloud.points.push_back({x + 0.2f * u(rng), y + 0.2f * u(rng), 1.0f + u(rng) * 0.5f, 0.5f});
+  }
+  return cloud;
+}
+
+double Correlation(const torch::Tensor& a, const torch::Tensor& b) {
+  auto x = a.flatten() - a.mean(), y = b.flatten() - b.mean();
+  return ((x * y).sum() / (x.norm() * y.norm())).item<double>();
+}
+
+// The drawing at heading h + a is the drawing at h turned by a: TurnImages turns the way the
+// renderer does (a wrong sign or centre would match the drawing at h - a instead).
+TEST(TurnImages, TurnsLikeTheRendererDrawsTheNextHeading) {
+  bev::BevOptions o;
+  o.size_px = 64;
+  const bev::BevRenderer renderer(o);
+  const PointCloud cloud = StructuredScan(5);
+  const double h = 30.0;
+  const auto at = [&](double deg) { return ImageToTensor(renderer.Render(cloud, DegToRad(deg))).unsqueeze(0); };
+  const torch::Tensor base = at(h);
+  for (double a : {8.0, -8.0, 20.0}) {
+    const torch::Tensor turned = TurnImages(base, {a, -a});
+    ASSERT_EQ(turned.sizes(), (std::vector<int64_t>{2, base.size(1), 64, 64}));
+    const double right = Correlation(turned[0], at(h + a)), wrong = Correlation(turned[1], at(h + a));
+    EXPECT_GT(right, 0.6) << a;
+    EXPECT_GT(right, Correlation(base, at(h + a)) + 0.3) << a;  // better than not turning
+    EXPECT_GT(right, wrong + 0.3) << a;
+  }
+  // A quarter turn on a pixel grid is exact (up to interpolation at the 1e-5 level): rot90.
+  const torch::Tensor quarter = TurnImages(base, {90.0})[0];
+  EXPECT_LT((quarter - torch::rot90(base[0], 1, {1, 2})).abs().max().item<double>(), 1e-3);
+  EXPECT_LT((TurnImages(base, {0.0})[0] - base[0]).abs().max().item<double>(), 1e-5);
+}
+
+// A turned template is close to the template of the BEV drawn at the turned heading, and the
+// dense scores made from it are close to that heading's exact scores: closer than the scores of
+// the untouched template (so the turn carries the heading's information). A turn of 0 is exact.
+TEST(TemplateTurn, TurnedScoresFollowTheHeadingAndATurnOfZeroIsExact) {
+  torch::manual_seed(12);
+  ModelSpec spec = SiameseSpec(32);
+  spec.arch_options = {{"hidden", 8}, {"embed", 4}, {"layers", 3}};
+  auto net = CreateEnergyNet(spec, torch::kCPU);
+  net->train(false);
+  torch::NoGradGuard no_grad;
+  bev::BevOptions o;
+  o.size_px = 32;
+  o.mpp = 1.83;
+  const bev::BevRenderer renderer(o);
+  const PointCloud cloud = StructuredScan(7);
+  const auto at = [&](double deg) {
+    return ImageToTensor(renderer.Render(cloud, DegToRad(deg))).narrow(0, 0, spec.lidar_channels()).unsqueeze(0);
+  };
+  auto features = net->MapFeatures(torch::rand({3, 80, 80}));
+  EXPECT_EQ(net->template_turn_deg(), 0.0);
+  EXPECT_THROW(net->TurnableTemplate(at(10)), Error);  // not switched on
+  EXPECT_THROW(net->set_template_turn_deg(-1.0), Error);
+  EXPECT_THROW(net->set_template_turn_deg(EnergyNet::kMaxTemplateTurnDeg + 1), Error);
+  net->set_template_turn_deg(4.0);
+  EXPECT_EQ(net->template_turn_deg(), 4.0);
+  const torch::Tensor lidar_template = net->TurnableTemplate(at(10));
+  EXPECT_THROW(net->ScoreTurnedTemplate(lidar_template, {4.5}, features), std::logic_error);  // beyond the set turn: a bug
+  const torch::Tensor turned = net->ScoreTurnedTemplate(lidar_template, {0.0, 4.0, -4.0}, features);
+  ASSERT_EQ(turned.sizes(), (std::vector<int64_t>{3, 49, 49}));
+  const torch::Tensor exact0 = net->ScoreAllPositions(at(10), features)[0];
+  EXPECT_LT((turned[0] - exact0).abs().max().item<double>(), 1e-5 * (1 + exact0.abs().max().item<double>()));
+  for (int t : {1, 2}) {
+    const double a = t == 1 ? 4.0 : -4.0;
+    const torch::Tensor exact = net->ScoreAllPositions(at(10 + a), features)[0];
+    EXPECT_GT(Correlation(turned[t], exact), Correlation(exact0, exact)) << a;
+    EXPECT_GT(Correlation(turned[t], exact), 0.9) << a;
+  }
+  // Templates keep their length: unit vectors times the scale over the area.
+  auto templates = net->siamese()->LidarTemplates(net->NormalizeLidar(at(10)));
+  auto t2 = net->siamese()->TurnTemplates(templates, {3.0});
+  EXPECT_NEAR(t2.norm(2, 1).mean().item<double>(), templates.norm(2, 1).mean().item<double>(), 1e-5);
+  // Nets that do not turn templates report 0 whatever they are told.
+  auto cct = CreateEnergyNet(ModelSpec{}, torch::kCPU);
+  cct->set_template_turn_deg(2.0);
+  EXPECT_EQ(cct->template_turn_deg(), 0.0);
 }
 
 }  // namespace

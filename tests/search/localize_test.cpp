@@ -265,6 +265,107 @@ TEST(Localize, ResolutionMismatchIsAnError) {
   }
 }
 
+/// An untrained dense siamese (eval mode) over the tests' tiles, its BEV `bev_px` (0: the tile).
+std::shared_ptr<model::EnergyNet> UntrainedSiamese(std::uint64_t seed, int bev_px = 0) {
+  model::ModelSpec spec;
+  spec.arch = "siamese";
+  spec.tile_px = kTile;
+  spec.mpp = kMpp;
+  spec.bev_px = bev_px;
+  torch::manual_seed(seed);
+  auto net = model::CreateEnergyNet(spec, torch::kCPU);
+  net->train(false);
+  return net;
+}
+
+/// Passes everything to a net and counts its lidar-tower passes for turned templates.
+class CountingTemplates : public model::EnergyModel {
+ public:
+  explicit CountingTemplates(model::EnergyNet& net) : net_(net) {}
+  torch::Tensor Score(const torch::Tensor& l, const torch::Tensor& s) override { return net_.Score(l, s); }
+  bool dense() const override { return true; }
+  torch::Tensor MapFeatures(const torch::Tensor& map) override { return net_.MapFeatures(map); }
+  torch::Tensor ScoreAllPositions(const torch::Tensor& l, const torch::Tensor& f) override {
+    return net_.ScoreAllPositions(l, f);
+  }
+  double template_turn_deg() const override { return net_.template_turn_deg(); }
+  torch::Tensor TurnableTemplate(const torch::Tensor& lidar) override {
+    ++tower_passes;
+    return net_.TurnableTemplate(lidar);
+  }
+  torch::Tensor ScoreTurnedTemplate(const torch::Tensor& t, const std::vector<double>& turns,
+                                    const torch::Tensor& f) override {
+    return net_.ScoreTurnedTemplate(t, turns, f);
+  }
+  int tile_px() const override { return net_.tile_px(); }
+  int lidar_px() const override { return net_.lidar_px(); }
+  int lidar_channels() const override { return net_.lidar_channels(); }
+  torch::Device device() const override { return net_.device(); }
+  int tower_passes = 0;
+
+ private:
+  model::EnergyNet& net_;
+};
+
+// With template turns up to R, each heading is scored from the BEV at the nearest multiple of
+// 2 R degrees: one render and one tower pass per anchor; at an anchor the energy is the exact one.
+TEST(TemplateTurn, HeadingsShareTheirAnchorsBevAndAnchorsScoreExactly) {
+  EXPECT_DOUBLE_EQ(ModelPoseEnergy::TemplateAnchor(10.0, 2.0), 12.0);  // 10 / 4 = 2.5 rounds away from 0
+  EXPECT_DOUBLE_EQ(ModelPoseEnergy::TemplateAnchor(13.9, 2.0), 12.0);
+  EXPECT_DOUBLE_EQ(ModelPoseEnergy::TemplateAnchor(-5.0, 2.0), -4.0);
+  EXPECT_DOUBLE_EQ(ModelPoseEnergy::TemplateAnchor(37.3, 5.0), 40.0);
+  auto net = UntrainedSiamese(8);
+  const auto renderer = Renderer();
+  const Scene scene = MakeScene(13);
+  const PoseGrid grid(scene.map.width(), scene.map.height(), kTile, HeadingRange{15.0, 5.0});  // 10..20 deg
+  std::vector<GridPose> poses;
+  for (int h = 0; h < grid.num_headings(); ++h)
+    for (int y = grid.y_min(); y <= grid.y_max(); y += 3)
+      for (int x = grid.x_min(); x <= grid.x_max(); x += 2) poses.push_back(grid.Pose(x, y, h));
+  ASSERT_EQ(grid.num_headings(), 11);
+  int renders = 0;
+  const auto counted = [&](double heading_deg) {
+    ++renders;
+    return model::ImageToTensor(renderer.Render(scene.scan, DegToRad(heading_deg)));
+  };
+  const torch::Tensor rgb = model::ImageToTensor(scene.map.rgb());
+  ModelPoseEnergy exact_energy(*net, renderer, scene.scan, rgb, 64, counted);
+  const std::vector<float> exact = exact_energy(poses);
+  EXPECT_EQ(renders, 11);
+  net->set_template_turn_deg(2.0);
+  renders = 0;
+  CountingTemplates counting(*net);
+  ModelPoseEnergy turned_energy(counting, renderer, scene.scan, rgb, 64, counted);
+  // A search scores its poses in chunks: here one heading's poses per call, in a shuffled order.
+  std::vector<float> turned(poses.size());
+  const std::size_t per_heading = poses.size() / 11;
+  for (int h : {5, 0, 10, 3, 7, 1, 9, 2, 8, 4, 6}) {
+    const std::vector<GridPose> chunk(poses.begin() + h * per_heading, poses.begin() + (h + 1) * per_heading);
+    const std::vector<float> e = turned_energy(chunk);
+    std::copy(e.begin(), e.end(), turned.begin() + h * per_heading);
+  }
+  EXPECT_EQ(renders, 3);  // anchors 12, 16 and 20 deg
+  EXPECT_EQ(counting.tower_passes, 3);  // each anchor's template kept across the calls
+  ASSERT_EQ(turned.size(), exact.size());
+  int at_anchor = 0, differ = 0;
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    const double h = poses[i].heading_deg;
+    if (h == ModelPoseEnergy::TemplateAnchor(h, 2.0)) {
+      ++at_anchor;
+      EXPECT_NEAR(turned[i], exact[i], 1e-5f * (1.0f + std::abs(exact[i]))) << "pose " << i;
+    } else {
+      differ += std::abs(turned[i] - exact[i]) > 1e-6f;
+    }
+  }
+  EXPECT_GT(at_anchor, 0);
+  EXPECT_GT(differ, 0);  // elsewhere the scores are the turned template's, not a heading's own BEV
+  // DenseScores of a heading not asked before goes through its anchor too (no new render).
+  const int before = renders;
+  turned_energy.DenseScores(13.5);
+  EXPECT_EQ(renders, before);
+  net->set_template_turn_deg(0.0);
+}
+
 TEST(Ensemble, PooledEnergyIsTheMeanOfEachMembersEnergyOverItsTemperature) {
   TemplateModel match;
   DarkTileModel dark;
@@ -399,16 +500,7 @@ TEST(Ensemble, ViewsScoredSideBySideGiveTheEnergiesOfOneThread) {
   // Two dense siamese nets (untrained, a tile BEV and one with context) and the template model,
   // each at two views: scored on two threads (the views side by side), every energy equals the
   // one-thread pass, and the pooled sum keeps the views' order.
-  model::ModelSpec spec;
-  spec.arch = "siamese";
-  spec.tile_px = kTile;
-  spec.mpp = kMpp;
-  torch::manual_seed(5);
-  auto tile_net = model::CreateEnergyNet(spec, torch::kCPU);
-  spec.bev_px = kTile + 8;
-  auto context_net = model::CreateEnergyNet(spec, torch::kCPU);
-  tile_net->train(false);
-  context_net->train(false);
+  auto tile_net = UntrainedSiamese(5), context_net = UntrainedSiamese(6, kTile + 8);
   Ensemble ensemble;
   ensemble.Add(*tile_net, "tile.ecml");
   ensemble.Add(*context_net, "context.ecml");

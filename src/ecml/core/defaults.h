@@ -11,5 +11,8 @@ inline constexpr int kDefaultTilePx = 64;
 /// Ceiling of a tile's or a BEV's side, pixels, checked before a network or a training
 /// configuration allocates anything (a hostile or broken file must not cost gigabytes).
 inline constexpr int kMaxTilePx = 1024;
+/// Largest angle by which a dense model may turn one heading's lidar template to score nearby
+/// headings (EnergyNet::set_template_turn_deg), degrees.
+inline constexpr double kMaxTemplateTurnDeg = 45.0;
 
 }  // namespace ecml

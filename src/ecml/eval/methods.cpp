@@ -42,6 +42,7 @@ std::shared_ptr<model::EnergyNet> LoadChecked(const std::string& what, const std
   net->train(false);
   const bool bf16 = model::Bf16WhereNative(o.bf16, torch::kCPU, what + " model, --bf16");
   net->set_precision(bf16 ? model::Precision::kBFloat16 : model::Precision::kFloat32);
+  net->set_template_turn_deg(o.template_turn_deg);
   return net;
 }
 

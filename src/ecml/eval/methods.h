@@ -50,6 +50,8 @@ struct MethodOptions {
   int stride_px = 3, stride_deg = 2, top_k = 10;  ///< two-stage (paper: m = 3, n = 2, k = 10)
   int batch = 64;                  ///< poses per model batch
   bool bf16 = false;               ///< bf16 inference of model methods
+  /// Dense models turn a heading's lidar template up to this angle (EnergyNet::set_template_turn_deg; 0: exact).
+  double template_turn_deg = 0.0;
   int tile_px = kDefaultTilePx;    ///< the protocol's tile (models must match it)
   double mpp = kDefaultMpp;
   std::string proposal_model;      ///< cascade: the dense model that proposes

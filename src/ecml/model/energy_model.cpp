@@ -34,4 +34,12 @@ torch::Tensor EnergyModel::ScoreAllPositions(const torch::Tensor&, const torch::
   Fail("this energy model is not dense: it scores tiles, not whole maps");
 }
 
+torch::Tensor EnergyModel::TurnableTemplate(const torch::Tensor&) {
+  Fail("this energy model does not turn lidar templates (template_turn_deg() is 0)");
+}
+
+torch::Tensor EnergyModel::ScoreTurnedTemplate(const torch::Tensor&, const std::vector<double>&, const torch::Tensor&) {
+  Fail("this energy model does not turn lidar templates (template_turn_deg() is 0)");
+}
+
 }  // namespace ecml::model

@@ -6,6 +6,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace ecml::model {
 
@@ -34,6 +35,18 @@ class EnergyModel {
   /// features of an H x W map -> [T, H - d + 1, W - d + 1]; element [t, y, x] scores the tile
   /// whose top-left pixel is (x, y), the BEV centred on that tile. Throws unless dense().
   virtual torch::Tensor ScoreAllPositions(const torch::Tensor& lidar, const torch::Tensor& features);
+  /// The largest angle, in degrees, by which a dense model turns one heading's lidar template to
+  /// score the headings near it (TurnableTemplate, ScoreTurnedTemplate); 0 (the default): every heading's BEV
+  /// goes through the lidar tower.
+  virtual double template_turn_deg() const { return 0.0; }
+  /// The lidar template of the BEV `lidar` [1, Cl, D, D] drawn at some heading h (what the lidar
+  /// tower makes of it; callers keep it for ScoreTurnedTemplate). Throws unless template_turn_deg() > 0.
+  virtual torch::Tensor TurnableTemplate(const torch::Tensor& lidar);
+  /// ScoreAllPositions of the BEVs at headings h + turns_deg[t], t = 0..T-1, from the template of
+  /// the BEV at h turned by each angle (at most template_turn_deg()) instead of each heading's BEV
+  /// through the lidar tower -> [T, H - d + 1, W - d + 1].
+  virtual torch::Tensor ScoreTurnedTemplate(const torch::Tensor& lidar_template, const std::vector<double>& turns_deg,
+                                            const torch::Tensor& features);
 
   virtual int tile_px() const = 0;         ///< d
   /// D: the BEV's side. d for every pair model; a dense model's lidar template may be larger

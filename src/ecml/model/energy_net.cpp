@@ -3,6 +3,7 @@
 #include <ATen/autocast_mode.h>
 
 #include <algorithm>
+#include <cmath>
 #include <type_traits>
 
 #include "ecml/core/error.h"
@@ -296,6 +297,33 @@ torch::Tensor EnergyNet::ScoreAllPositions(const torch::Tensor& lidar, const tor
     Bf16Autocast autocast(precision_ == Precision::kBFloat16, device_);
     templates = siamese_->LidarTemplates(NormalizeLidar(lidar));
   }
+  return ScoreTemplates(templates, features);
+}
+
+void EnergyNet::set_template_turn_deg(double degrees) {
+  if (!(degrees >= 0.0) || degrees > kMaxTemplateTurnDeg)
+    Fail("template turn ", degrees, " deg: must be between 0 (off) and ", kMaxTemplateTurnDeg, " deg");
+  template_turn_deg_ = degrees;
+}
+
+torch::Tensor EnergyNet::TurnableTemplate(const torch::Tensor& lidar) {
+  if (!(template_turn_deg() > 0.0)) return EnergyModel::TurnableTemplate(lidar);
+  TORCH_CHECK(lidar.dim() == 4 && lidar.size(0) == 1, "TurnableTemplate: lidar [1, Cl, D, D] expected, got ",
+              lidar.sizes());
+  Bf16Autocast autocast(precision_ == Precision::kBFloat16, device_);
+  return siamese_->LidarTemplates(NormalizeLidar(lidar)).to(torch::kFloat);
+}
+
+torch::Tensor EnergyNet::ScoreTurnedTemplate(const torch::Tensor& lidar_template, const std::vector<double>& turns_deg,
+                                             const torch::Tensor& features) {
+  if (!(template_turn_deg() > 0.0)) return EnergyModel::ScoreTurnedTemplate(lidar_template, turns_deg, features);
+  for (double a : turns_deg)
+    ECML_CHECK(std::abs(a) <= template_turn_deg_ + 1e-9, "template turn ", a, " deg beyond the set ",
+               template_turn_deg_, " deg");
+  return ScoreTemplates(siamese_->TurnTemplates(lidar_template, turns_deg), features);
+}
+
+torch::Tensor EnergyNet::ScoreTemplates(const torch::Tensor& templates, const torch::Tensor& features) {
   const int64_t pad = (lidar_px() - tile_px()) / 2;  // the template's context beyond the tile
   if (torch::GradMode::is_enabled() && (features.requires_grad() || templates.requires_grad()))
     return ScoreWithContext(SpectrumOf(features, pad), templates);  // training: through the features' own transform

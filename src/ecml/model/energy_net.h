@@ -71,6 +71,16 @@ class EnergyNet : public EnergyModel {
   /// turned and mirrored views that an ensemble interleaves heading by heading, transform each
   /// map once. Not for concurrent calls.
   torch::Tensor ScoreAllPositions(const torch::Tensor& lidar, const torch::Tensor& features) override;
+  /// The Siamese turns one heading's template (SiameseImpl::TurnTemplates) when
+  /// set_template_turn_deg gave a positive angle; other nets report 0.
+  double template_turn_deg() const override { return siamese_ ? template_turn_deg_ : 0.0; }
+  torch::Tensor TurnableTemplate(const torch::Tensor& lidar) override;
+  torch::Tensor ScoreTurnedTemplate(const torch::Tensor& lidar_template, const std::vector<double>& turns_deg,
+                                    const torch::Tensor& features) override;
+  /// The largest template turn searches may use (0: none, the exact scores; at most
+  /// kMaxTemplateTurnDeg); throws ecml::Error otherwise. Only the Siamese turns templates.
+  void set_template_turn_deg(double degrees);
+  static constexpr double kMaxTemplateTurnDeg = ecml::kMaxTemplateTurnDeg;
   /// The module's forward on an already normalised input [B, Cl + 3, d, d] -> [B].
   torch::Tensor Forward(const torch::Tensor& input);
 
@@ -136,9 +146,13 @@ class EnergyNet : public EnergyModel {
   torch::Tensor ScoreWindowSplit(const torch::Tensor& lidar, const torch::Tensor& window,
                                  const torch::Tensor& top_left, int batch);
 
+  /// Templates [T, C, D, D] against a map's features (the spectrum cached as ScoreAllPositions says).
+  torch::Tensor ScoreTemplates(const torch::Tensor& templates, const torch::Tensor& features);
+
   ModelSpec spec_;
   torch::Device device_;
   Precision precision_ = Precision::kFloat32;
+  double template_turn_deg_ = 0.0;
   FirstConvMode first_conv_mode_ = FirstConvMode::kAuto;
   int max_chunk_ = kCpuChunk;
   Cct cct_{nullptr};

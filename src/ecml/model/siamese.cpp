@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "ecml/core/pose.h"
+
 namespace ecml::model {
 
 namespace F = torch::nn::functional;
@@ -64,6 +66,17 @@ torch::Tensor SiameseImpl::LidarTemplates(const torch::Tensor& lidar) {
   return unit * (log_scale.exp() / area);
 }
 
+torch::Tensor SiameseImpl::TurnTemplates(const torch::Tensor& templates, const std::vector<double>& turns_deg) {
+  TORCH_CHECK(templates.dim() == 4 && templates.size(0) == 1, "TurnTemplates: templates [1, C, D, D] expected, got ",
+              templates.sizes());
+  const double area = static_cast<double>(templates.size(2) * templates.size(3));
+  auto turned = F::normalize(TurnImages(templates.to(torch::kFloat), turns_deg), F::NormalizeFuncOptions().dim(1)) *
+                (log_scale.exp() / area);
+  for (std::size_t t = 0; t < turns_deg.size(); ++t)  // a turn of 0 is no turn at all: the template itself
+    if (turns_deg[t] == 0.0) turned[static_cast<int64_t>(t)] = templates[0].to(torch::kFloat);
+  return turned;
+}
+
 torch::Tensor SiameseImpl::forward(const torch::Tensor& x) {
   const int64_t cl = options.lidar_channels();
   TORCH_CHECK(x.dim() == 4 && x.size(1) == cl + 3, "Siamese: [B, ", cl + 3, ", d, d] expected, got ", x.sizes());
@@ -76,6 +89,30 @@ torch::Tensor SiameseImpl::ScorePairs(const torch::Tensor& lidar, const torch::T
               "Siamese: lidar [B, ", options.lidar_channels(), ", D, D] and sat [B, 3, d, d] expected, got ",
               lidar.sizes(), " and ", sat.sizes());
   return CentreScores(LidarTemplates(lidar), SatFeatures(sat));  // a tile-sized map has one position
+}
+
+torch::Tensor TurnImages(const torch::Tensor& images, const std::vector<double>& turns_deg) {
+  TORCH_CHECK(images.dim() == 4 && images.size(0) == 1 && images.size(2) == images.size(3),
+              "TurnImages: square images [1, C, D, D] expected, got ", images.sizes());
+  TORCH_CHECK(!turns_deg.empty(), "TurnImages: no turn given");
+  const auto n = static_cast<int64_t>(turns_deg.size());
+  // grid_sample's normalised coordinates (align_corners false) are x_n = u / (D/2), y_n = -v / (D/2)
+  // for east u and north v from the centre. The drawing at h + a puts the point drawn at (u, v)
+  // at R(a) (u, v), so each output pixel reads the source at R(-a) (u, v):
+  // x_s = cos a x_n - sin a y_n, y_s = sin a x_n + cos a y_n.
+  auto theta = torch::zeros({n, 2, 3}, torch::kFloat);
+  auto acc = theta.accessor<float, 3>();
+  for (int64_t t = 0; t < n; ++t) {
+    const double a = DegToRad(turns_deg[static_cast<std::size_t>(t)]);
+    acc[t][0][0] = static_cast<float>(std::cos(a));
+    acc[t][0][1] = static_cast<float>(-std::sin(a));
+    acc[t][1][0] = static_cast<float>(std::sin(a));
+    acc[t][1][1] = static_cast<float>(std::cos(a));
+  }
+  const auto source = images.expand({n, -1, -1, -1});
+  const auto grid = F::affine_grid(theta.to(images.device(), images.scalar_type()), source.sizes(), false);
+  return F::grid_sample(source, grid,
+                        F::GridSampleFuncOptions().mode(torch::kBilinear).padding_mode(torch::kBorder).align_corners(false));
 }
 
 torch::Tensor CentreScores(const torch::Tensor& templates, const torch::Tensor& tile_features) {

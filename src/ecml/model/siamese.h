@@ -10,6 +10,8 @@
 /// the map around it too (ScoreWithContext).
 #include <torch/torch.h>
 
+#include <vector>
+
 namespace ecml::model {
 
 struct SiameseOptions {
@@ -41,12 +43,23 @@ class SiameseImpl : public torch::nn::Cloneable<SiameseImpl> {
   int64_t ReceptiveRadius() const { return (int64_t{1} << options.layers()) - 1; }
   /// Normalised BEVs [T, Cl, d, d] -> templates [T, C, d, d], unit vectors times scale / d^2.
   torch::Tensor LidarTemplates(const torch::Tensor& lidar);
+  /// Templates [1, C, D, D] of a BEV drawn at heading h -> templates [T, C, D, D] for the BEVs at
+  /// h + turns_deg[t], made by turning the template (TurnImages) instead of the BEV through the
+  /// tower, then back to unit vectors times scale / D^2. A turn of 0 returns the template as is.
+  /// An approximation (the tower is not rotation-equivariant); one tower pass serves many headings.
+  torch::Tensor TurnTemplates(const torch::Tensor& templates, const std::vector<double>& turns_deg);
 
   SiameseOptions options;
   torch::nn::Sequential lidar_tower{nullptr}, sat_tower{nullptr};
   torch::Tensor log_scale;
 };
 TORCH_MODULE(Siamese);
+
+/// Images [1, C, D, D] -> [T, C, D, D], image t turned by turns_deg[t] about its centre the way
+/// bev::BevRenderer's drawing turns with the heading: Render(h + a) is Render(h) turned by a
+/// (counter-clockwise on the north-up image), up to resampling. Bilinear; pixels whose source
+/// falls off the image take the nearest border pixel's value.
+torch::Tensor TurnImages(const torch::Tensor& images, const std::vector<double>& turns_deg);
 
 /// Templates [T, C, D, D] (from LidarTemplates) against the features of tiles [M, C, d, d],
 /// D >= d, D - d even, T = M or T = 1 -> [M]: the template's centre d x d with each tile, scaled

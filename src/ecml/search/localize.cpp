@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <map>
+#include <set>
 #include <utility>
 
 #include "ecml/core/error.h"
@@ -50,8 +52,38 @@ void ModelPoseEnergy::CheckModelInput() const {
          model_.lidar_px(), " x ", model_.lidar_px(), ")");
 }
 
+double ModelPoseEnergy::TemplateAnchor(double heading_deg, double turn_deg) {
+  const double step = 2.0 * turn_deg;
+  return step * std::round(heading_deg / step);
+}
+
+void ModelPoseEnergy::ScoreHeadingsTurned(const std::vector<double>& headings) {
+  const double turn = model_.template_turn_deg();
+  std::map<double, std::vector<double>> by_anchor;  // anchor -> its new headings
+  for (double h : headings)
+    if (!dense_.count(h)) {
+      std::vector<double>& group = by_anchor[TemplateAnchor(h, turn)];
+      if (std::find(group.begin(), group.end(), h) == group.end()) group.push_back(h);
+    }
+  torch::NoGradGuard no_grad;
+  for (const auto& [anchor, group] : by_anchor) {
+    std::vector<double> turns;
+    for (double h : group) turns.push_back(h - anchor);
+    auto kept = templates_.find(anchor);
+    if (kept == templates_.end()) kept = templates_.emplace(anchor, model_.TurnableTemplate(Bev(anchor).unsqueeze(0))).first;
+    const torch::Tensor scores =
+        model_.ScoreTurnedTemplate(kept->second, turns, features_).to(torch::kCPU, torch::kFloat32);
+    for (std::size_t t = 0; t < group.size(); ++t)
+      dense_.emplace(group[t], scores[static_cast<int64_t>(t)].contiguous());
+  }
+}
+
 const torch::Tensor& ModelPoseEnergy::DenseScores(double heading_deg) {
   auto it = dense_.find(heading_deg);
+  if (it == dense_.end() && model_.template_turn_deg() > 0.0) {
+    ScoreHeadingsTurned({heading_deg});
+    it = dense_.find(heading_deg);
+  }
   if (it == dense_.end()) {
     torch::NoGradGuard no_grad;
     auto scores = model_.ScoreAllPositions(Bev(heading_deg).unsqueeze(0), features_)[0];
@@ -75,6 +107,11 @@ std::vector<float> ModelPoseEnergy::operator()(const std::vector<GridPose>& pose
   const int d = model_.tile_px(), half = d / 2;
   std::vector<float> energies(poses.size());
   if (model_.dense()) {
+    if (model_.template_turn_deg() > 0.0) {  // every new heading of the call, one tower pass per anchor
+      std::set<double> headings;
+      for (const GridPose& p : poses) headings.insert(p.heading_deg);
+      ScoreHeadingsTurned({headings.begin(), headings.end()});
+    }
     for (std::size_t i = 0; i < poses.size(); ++i) {
       const torch::Tensor& s = DenseScores(poses[i].heading_deg);
       const int64_t x = poses[i].x_px - half, y = poses[i].y_px - half;

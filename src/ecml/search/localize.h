@@ -47,10 +47,19 @@ class ModelPoseEnergy {
   const torch::Tensor& Bev(double heading_deg);
 
   /// Dense models: scores [H - d + 1, W - d + 1] of every tile top-left at `heading_deg` (cached).
+  /// A model with template_turn_deg() R > 0 scores it from the BEV at the nearest multiple of
+  /// 2 R degrees, its template turned by the difference (at most R).
   const torch::Tensor& DenseScores(double heading_deg);
+
+  /// The heading whose BEV goes through the lidar tower for `heading_deg` when templates turn by
+  /// up to `turn_deg` (> 0): the nearest multiple of 2 turn_deg.
+  static double TemplateAnchor(double heading_deg, double turn_deg);
 
  private:
   void CheckModelInput() const;
+  /// Dense scores of the `headings` not scored yet from their anchors' templates (one tower pass
+  /// per anchor, kept across calls: a search scores its poses in chunks).
+  void ScoreHeadingsTurned(const std::vector<double>& headings);
 
   model::EnergyModel& model_;
   const bev::BevRenderer& renderer_;
@@ -61,6 +70,7 @@ class ModelPoseEnergy {
   std::map<double, torch::Tensor> bevs_;
   torch::Tensor features_;                     // dense models: MapFeatures(map_)
   std::map<double, torch::Tensor> dense_;      // dense models: heading -> scores (CPU, fp32)
+  std::map<double, torch::Tensor> templates_;  // dense models turning templates: anchor -> its template
 };
 
 /// Throws ecml::Error naming the map when it is smaller than one tile_px x tile_px tile.

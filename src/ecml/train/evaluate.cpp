@@ -74,6 +74,7 @@ nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions
                       {"ensemble_with", options.ensemble_paths},
                       {"test_time_turns", config.validation.test_time_turns},
                       {"test_time_mirror", config.validation.test_time_mirror},
+                      {"template_turn_deg", config.validation.template_turn_deg},
                       {"bf16", config.optim.bf16},
                       {"mean_error_px", report.mean_error_px},
                       {"median_error_px", report.median_error_px},

@@ -76,6 +76,7 @@ void VisitFields(Config& c, Visitor&& v) {
   v("validation", "frames", c.validation.frames);
   v("validation", "test_time_turns", c.validation.test_time_turns);
   v("validation", "test_time_mirror", c.validation.test_time_mirror);
+  v("validation", "template_turn_deg", c.validation.template_turn_deg);
 }
 
 struct Reader {
@@ -263,6 +264,8 @@ void ValidateTrainConfig(const TrainConfig& c) {
   need(c.validation.map_px >= c.model.tile_px, "validation.map_px", "must be >= model.tile_px");
   need(c.validation.test_time_turns == 1 || c.validation.test_time_turns == 2 || c.validation.test_time_turns == 4,
        "validation.test_time_turns", "must be 1, 2 or 4");
+  need(c.validation.template_turn_deg >= 0 && c.validation.template_turn_deg <= kMaxTemplateTurnDeg,
+       "validation.template_turn_deg", "must be between 0 (off) and " + std::to_string(static_cast<int>(kMaxTemplateTurnDeg)) + " degrees");
   need(c.validation.stride_px >= 1 && c.validation.stride_deg >= 1 && c.validation.top_k >= 1, "validation",
        "stride_px, stride_deg and top_k must be >= 1");
 }

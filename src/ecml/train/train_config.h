@@ -139,6 +139,9 @@ struct TrainConfig {
     int test_time_turns = 1;
     /// ... and also mirrored (map flipped east-west, scan left-right): twice the views.
     bool test_time_mirror = false;
+    /// Dense models score each heading from the BEV at the nearest multiple of twice this angle,
+    /// its lidar template turned by the difference (EnergyNet::set_template_turn_deg); 0: exact.
+    double template_turn_deg = 0.0;
   } validation;
 
   /// Output.

@@ -203,6 +203,20 @@ ValidationReport Validate(model::EnergyNet& net, const TrainingData& data, const
   const auto start = std::chrono::steady_clock::now();
   const bool was_training = net.is_training();
   net.train(false);
+  // Template turns for this validation only (validation.template_turn_deg), on every dense net it searches with.
+  std::vector<model::EnergyNet*> nets{&net};
+  if (proposal && proposal->net) nets.push_back(proposal->net);
+  if (ensemble) nets.insert(nets.end(), ensemble->begin(), ensemble->end());
+  struct TurnScope {
+    std::vector<std::pair<model::EnergyNet*, double>> saved;
+    ~TurnScope() {
+      for (auto& [n, deg] : saved) n->set_template_turn_deg(deg);
+    }
+  } turn_scope;
+  for (model::EnergyNet* n : nets) {
+    turn_scope.saved.emplace_back(n, n->template_turn_deg());
+    n->set_template_turn_deg(config.validation.template_turn_deg);
+  }
   ValidationReport report;
   TrainConfig plain = config;  // the objective on held-out frames: no augmentation, no noise
   plain.augment.rotate90 = plain.augment.flip = false;
