@@ -24,8 +24,8 @@ inline constexpr const char* kDefaultPartner = "siamese-context96-v2.ecml";
 inline constexpr int kDefaultPairTestTimeTurns = 2;
 /// Dense models score each heading from the BEV at the nearest multiple of 4 degrees, the lidar
 /// template turned by at most 2 degrees (--template-turn-deg): the default pair on the held-out
-/// protocol 1.08 / 1.26 / 0.73 px against 1.52 / 1.24 / 0.67 exact, at about half the
-/// lidar-tower cost (models/README.md, "Session 17").
+/// protocol 1.08 / 1.26 / 0.73 px against 1.52 / 1.24 / 0.67 exact, with 6 lidar-tower passes per
+/// view instead of 21 (models/README.md, "Session 17").
 inline constexpr double kDefaultTemplateTurnDeg = 2.0;
 /// A dense model searched alone is seen at four quarter turns by default (test-time views): on
 /// the held-out protocol 4.15 / 6.73 / 1.60 px against 5.01 / 10.68 / 3.62 px for one view, at

@@ -35,7 +35,7 @@ nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions
   if (config.validation.search == ValidationSearch::kCascade) {
     if (options.proposal_model_path.empty())
       Fail("`validation.search` cascade needs `proposal_model` (a dense model: `ecml train --model siamese`)");
-    proposal_net = model::LoadModelFile(options.proposal_model_path, torch::Device(config_in.schedule.device));
+    proposal_net = model::LoadModelFile(options.proposal_model_path, device);
     if (!proposal_net->dense())
       Fail("`proposal_model` ", options.proposal_model_path, ": a ", proposal_net->spec().arch,
            " model; the cascade's proposals need a dense one (`ecml train --model siamese`)");
@@ -51,7 +51,7 @@ nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions
   for (const std::string& path : options.ensemble_paths) {
     if (config.validation.search == ValidationSearch::kCascade)
       Fail("`ensemble_paths` ", path, ": an ensemble is searched exhaustively or in two stages, not as the cascade's scorer");
-    auto member = model::LoadModelFile(path, torch::Device(config_in.schedule.device));
+    auto member = model::LoadModelFile(path, device);
     if (member->tile_px() != net->tile_px() || member->spec().mpp != net->spec().mpp)
       Fail("`ensemble_paths` ", path, ": its tiles (", member->tile_px(), " px at ", member->spec().mpp,
            " m/px) are not the evaluated model's (", net->tile_px(), " px at ", net->spec().mpp,
