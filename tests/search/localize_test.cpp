@@ -265,6 +265,15 @@ TEST(Localize, ResolutionMismatchIsAnError) {
   }
 }
 
+/// Every heading of `grid` at every `step_x`-th column and `step_y`-th row, heading by heading.
+std::vector<GridPose> EveryNthPose(const PoseGrid& grid, int step_x, int step_y) {
+  std::vector<GridPose> poses;
+  for (int h = 0; h < grid.num_headings(); ++h)
+    for (int y = grid.y_min(); y <= grid.y_max(); y += step_y)
+      for (int x = grid.x_min(); x <= grid.x_max(); x += step_x) poses.push_back(grid.Pose(x, y, h));
+  return poses;
+}
+
 /// An untrained dense siamese (eval mode) over the tests' tiles, its BEV `bev_px` (0: the tile).
 std::shared_ptr<model::EnergyNet> UntrainedSiamese(std::uint64_t seed, int bev_px = 0) {
   model::ModelSpec spec;
@@ -318,10 +327,7 @@ TEST(TemplateTurn, HeadingsShareTheirAnchorsBevAndAnchorsScoreExactly) {
   const auto renderer = Renderer();
   const Scene scene = MakeScene(13);
   const PoseGrid grid(scene.map.width(), scene.map.height(), kTile, HeadingRange{15.0, 5.0});  // 10..20 deg
-  std::vector<GridPose> poses;
-  for (int h = 0; h < grid.num_headings(); ++h)
-    for (int y = grid.y_min(); y <= grid.y_max(); y += 3)
-      for (int x = grid.x_min(); x <= grid.x_max(); x += 2) poses.push_back(grid.Pose(x, y, h));
+  const std::vector<GridPose> poses = EveryNthPose(grid, 2, 3);
   ASSERT_EQ(grid.num_headings(), 11);
   int renders = 0;
   const auto counted = [&](double heading_deg) {
@@ -434,10 +440,7 @@ TEST(Ensemble, TurnedAndMirroredViewsOfAnInvariantEnergyScoreEveryPoseAlike) {
   const auto renderer = Renderer();
   const Scene scene = MakeScene(7);
   const PoseGrid grid(scene.map.width(), scene.map.height(), kTile, HeadingRange{scene.heading_deg, 3.0});
-  std::vector<GridPose> poses;
-  for (int h = 0; h < grid.num_headings(); ++h)
-    for (int y = grid.y_min(); y <= grid.y_max(); y += 2)
-      for (int x = grid.x_min(); x <= grid.x_max(); x += 3) poses.push_back(grid.Pose(x, y, h));
+  const std::vector<GridPose> poses = EveryNthPose(grid, 3, 2);
   ModelPoseEnergy plain(match, renderer, scene.scan, scene.map, 9);
   const std::vector<float> e0 = plain(poses);
   for (bool mirrored : {false, true})
@@ -511,10 +514,7 @@ TEST(Ensemble, ViewsScoredSideBySideGiveTheEnergiesOfOneThread) {
   ASSERT_EQ(members.size(), 6u);
   const Scene scene = MakeScene(13);
   const PoseGrid grid(scene.map.width(), scene.map.height(), kTile, HeadingRange{scene.heading_deg, 3.0});
-  std::vector<GridPose> poses;
-  for (int h = 0; h < grid.num_headings(); ++h)
-    for (int y = grid.y_min(); y <= grid.y_max(); y += 3)
-      for (int x = grid.x_min(); x <= grid.x_max(); x += 2) poses.push_back(grid.Pose(x, y, h));
+  const std::vector<GridPose> poses = EveryNthPose(grid, 2, 3);
   const auto energies = [&](int threads) {
     torch::set_num_threads(threads);
     EnsemblePoseEnergy energy(members, scene.scan, scene.map, 64);

@@ -59,12 +59,9 @@ double ModelPoseEnergy::TemplateAnchor(double heading_deg, double turn_deg) {
 
 void ModelPoseEnergy::ScoreHeadingsTurned(const std::vector<double>& headings) {
   const double turn = model_.template_turn_deg();
-  std::map<double, std::vector<double>> by_anchor;  // anchor -> its new headings
+  std::map<double, std::vector<double>> by_anchor;  // anchor -> its new headings (distinct, as given)
   for (double h : headings)
-    if (!dense_.count(h)) {
-      std::vector<double>& group = by_anchor[TemplateAnchor(h, turn)];
-      if (std::find(group.begin(), group.end(), h) == group.end()) group.push_back(h);
-    }
+    if (!dense_.count(h)) by_anchor[TemplateAnchor(h, turn)].push_back(h);
   torch::NoGradGuard no_grad;
   for (const auto& [anchor, group] : by_anchor) {
     std::vector<double> turns;
