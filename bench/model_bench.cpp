@@ -154,7 +154,7 @@ void BM_DenseHeadings(benchmark::State& state) {
 }
 
 BENCHMARK(BM_DenseHeadings)
-    ->ArgsProduct({{192, 384}, {0, 1}})
+    ->ArgsProduct({{192, 384, 768}, {0, 1}})
     ->ArgNames({"map", "kept"})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();

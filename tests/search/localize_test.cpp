@@ -372,6 +372,44 @@ TEST(TemplateTurn, HeadingsShareTheirAnchorsBevAndAnchorsScoreExactly) {
   net->set_template_turn_deg(0.0);
 }
 
+// A large map's query need not keep every heading's dense scores: with a cache too small for
+// two headings, each call keeps its own headings, the older ones go, and a heading asked again is
+// scored again to the very same energies (one more tower pass per anchor asked again).
+TEST(TemplateTurn, ADenseCacheTooSmallForTwoHeadingsGivesTheSameEnergies) {
+  auto net = UntrainedSiamese(8);
+  net->set_template_turn_deg(2.0);
+  const auto renderer = Renderer();
+  const Scene scene = MakeScene(14);
+  const PoseGrid grid(scene.map.width(), scene.map.height(), kTile, HeadingRange{15.0, 5.0});  // 10..20 deg
+  const std::vector<GridPose> poses = EveryNthPose(grid, 2, 3);
+  const torch::Tensor rgb = model::ImageToTensor(scene.map.rgb());
+  CountingTemplates kept_all(*net), kept_one(*net);
+  ModelPoseEnergy roomy(kept_all, renderer, scene.scan, rgb, 64);
+  ModelPoseEnergy tight(kept_one, renderer, scene.scan, rgb, 64);
+  tight.set_dense_cache_bytes(1);
+  const std::size_t per_heading = poses.size() / 11;
+  const auto by_heading = [&](ModelPoseEnergy& energy, std::initializer_list<int> order) {
+    std::vector<float> out(poses.size());
+    for (int h : order) {
+      const std::vector<GridPose> chunk(poses.begin() + h * per_heading, poses.begin() + (h + 1) * per_heading);
+      const std::vector<float> e = energy(chunk);
+      std::copy(e.begin(), e.end(), out.begin() + h * per_heading);
+    }
+    return out;
+  };
+  const std::vector<float> all_in_one = roomy(poses);  // 11 headings in one call: all kept while it runs
+  EXPECT_EQ(kept_all.tower_passes, 3);
+  const std::vector<float> first = by_heading(tight, {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10});
+  const std::vector<float> again = by_heading(tight, {10, 0, 5});
+  EXPECT_EQ(kept_one.tower_passes, 3);  // the anchors' templates stay: only the scores are dropped
+  for (std::size_t i = 0; i < poses.size(); ++i)
+    EXPECT_NEAR(first[i], all_in_one[i], 1e-6f * (1.0f + std::abs(all_in_one[i]))) << "pose " << i;
+  for (int h : {10, 0, 5})
+    for (std::size_t i = h * per_heading; i < (h + 1) * per_heading; ++i) EXPECT_EQ(again[i], first[i]) << "pose " << i;
+  EXPECT_EQ(tight.DenseScores(10.0).numel(), tight.DenseScores(20.0).numel());
+  net->set_template_turn_deg(0.0);
+}
+
 TEST(Ensemble, PooledEnergyIsTheMeanOfEachMembersEnergyOverItsTemperature) {
   TemplateModel match;
   DarkTileModel dark;

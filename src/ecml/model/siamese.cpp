@@ -183,6 +183,9 @@ torch::Tensor CorrelateValid(const torch::Tensor& features, const torch::Tensor&
   return CorrelateValid(SpectrumOf(features), templates);
 }
 
+/// Bytes of template spectra CorrelateValid holds at once (at least one channel of one template).
+constexpr int64_t kSpectraInFlightBytes = int64_t{32} << 20;
+
 torch::Tensor CorrelateValid(const FeatureSpectrum& features, const torch::Tensor& templates) {
   TORCH_CHECK(templates.dim() == 4 && templates.size(1) == features.channels,
               "CorrelateValid: templates [T, ", features.channels, ", h, w] expected, got ", templates.sizes());
@@ -191,14 +194,30 @@ torch::Tensor CorrelateValid(const FeatureSpectrum& features, const torch::Tenso
   TORCH_CHECK(th <= h && tw <= w, "CorrelateValid: template ", th, " x ", tw, " larger than the map ", h, " x ", w);
   const std::vector<int64_t> size{fh, fw}, dims{-2, -1};
   const torch::Tensor& spectrum = features.spectrum;
-  // Spectra of a group: T' x C x fh x (fw/2+1) complex floats; keep each group near 128 MB.
-  const int64_t per_template = c * fh * (fw / 2 + 1) * 8;
-  const int64_t group = std::max<int64_t>(1, (int64_t{128} << 20) / std::max<int64_t>(1, per_template));
+  // Template spectra in flight: T' templates x C' channels of fh x (fw/2+1) complex floats, near
+  // kSpectraInFlightBytes whatever the map's size: the products are summed over the channels
+  // chunk by chunk (on a 768-px map one template's spectra alone are 38 MB per 16 channels).
+  const int64_t per_plane = fh * (fw / 2 + 1) * 8;
+  const int64_t planes = std::max<int64_t>(1, kSpectraInFlightBytes / per_plane);
+  const int64_t group = std::clamp<int64_t>(planes / c, 1, templates.size(0));
+  const int64_t chunks = (c + std::max<int64_t>(1, planes / group) - 1) / std::max<int64_t>(1, planes / group);
+  const int64_t chunk = (c + chunks - 1) / chunks;  // channels per chunk, the chunks balanced
+  const bool in_place = !torch::GradMode::is_enabled();
   std::vector<torch::Tensor> out;
   for (int64_t t0 = 0; t0 < templates.size(0); t0 += group) {
     auto k = templates.narrow(0, t0, std::min(group, templates.size(0) - t0)).to(torch::kFloat);
-    auto k_spectrum = torch::fft::rfft2(k, size, dims);  // zero-padded to fh x fw
-    auto product = (spectrum.unsqueeze(0) * k_spectrum.conj()).sum(1);
+    torch::Tensor product;  // [T', fh, fw/2+1]: sum over channels of spectrum x conj(template spectrum)
+    for (int64_t c0 = 0; c0 < c; c0 += chunk) {
+      const int64_t n = std::min(chunk, c - c0);
+      auto k_spectrum = torch::fft::rfft2(k.narrow(1, c0, n), size, dims);  // zero-padded to fh x fw
+      auto part = (spectrum.narrow(0, c0, n).unsqueeze(0) * k_spectrum.conj()).sum(1);
+      if (!product.defined())
+        product = part;
+      else if (in_place)
+        product.add_(part);
+      else
+        product = product + part;
+    }
     auto corr = torch::fft::irfft2(product, size, dims);  // [T', fh, fw]
     out.push_back(corr.index({Slice(), Slice(0, h - th + 1), Slice(0, w - tw + 1)}));
   }

@@ -70,12 +70,27 @@ void ModelPoseEnergy::ScoreHeadingsTurned(const std::vector<double>& headings) {
     if (kept == templates_.end()) kept = templates_.emplace(anchor, model_.TurnableTemplate(Bev(anchor).unsqueeze(0))).first;
     const torch::Tensor scores =
         model_.ScoreTurnedTemplate(kept->second, turns, features_).to(torch::kCPU, torch::kFloat32);
-    for (std::size_t t = 0; t < group.size(); ++t)
-      dense_.emplace(group[t], scores[static_cast<int64_t>(t)].contiguous());
+    for (std::size_t t = 0; t < group.size(); ++t) KeepDense(group[t], scores[static_cast<int64_t>(t)].contiguous());
   }
 }
 
-const torch::Tensor& ModelPoseEnergy::DenseScores(double heading_deg) {
+void ModelPoseEnergy::KeepDense(double heading, torch::Tensor scores) {
+  dense_bytes_ += scores.numel() * static_cast<std::int64_t>(scores.element_size());
+  dense_.emplace(heading, std::move(scores));
+  dense_order_.push_back(heading);
+  for (auto it = dense_order_.begin(); dense_bytes_ > dense_cache_bytes_ && it != dense_order_.end();) {
+    if (*it == heading || in_use_.count(*it)) {
+      ++it;
+      continue;
+    }
+    const torch::Tensor& old = dense_.at(*it);
+    dense_bytes_ -= old.numel() * static_cast<std::int64_t>(old.element_size());
+    dense_.erase(*it);
+    it = dense_order_.erase(it);
+  }
+}
+
+torch::Tensor ModelPoseEnergy::DenseScores(double heading_deg) {
   auto it = dense_.find(heading_deg);
   if (it == dense_.end() && model_.template_turn_deg() > 0.0) {
     ScoreHeadingsTurned({heading_deg});
@@ -84,7 +99,8 @@ const torch::Tensor& ModelPoseEnergy::DenseScores(double heading_deg) {
   if (it == dense_.end()) {
     torch::NoGradGuard no_grad;
     auto scores = model_.ScoreAllPositions(Bev(heading_deg).unsqueeze(0), features_)[0];
-    it = dense_.emplace(heading_deg, scores.to(torch::kCPU, torch::kFloat32).contiguous()).first;
+    KeepDense(heading_deg, scores.to(torch::kCPU, torch::kFloat32).contiguous());
+    it = dense_.find(heading_deg);
   }
   return it->second;
 }
@@ -104,18 +120,23 @@ std::vector<float> ModelPoseEnergy::operator()(const std::vector<GridPose>& pose
   const int d = model_.tile_px(), half = d / 2;
   std::vector<float> energies(poses.size());
   if (model_.dense()) {
-    if (model_.template_turn_deg() > 0.0) {  // every new heading of the call, one tower pass per anchor
-      std::set<double> headings;
-      for (const GridPose& p : poses) headings.insert(p.heading_deg);
-      ScoreHeadingsTurned({headings.begin(), headings.end()});
-    }
+    in_use_.clear();  // the call's headings stay in the cache while it runs
+    for (const GridPose& p : poses) in_use_.insert(p.heading_deg);
+    // Every new heading of the call, one tower pass per anchor.
+    if (model_.template_turn_deg() > 0.0) ScoreHeadingsTurned({in_use_.begin(), in_use_.end()});
+    torch::Tensor s;
+    double s_heading = 0.0;
     for (std::size_t i = 0; i < poses.size(); ++i) {
-      const torch::Tensor& s = DenseScores(poses[i].heading_deg);
+      if (!s.defined() || poses[i].heading_deg != s_heading) {
+        s = DenseScores(poses[i].heading_deg);
+        s_heading = poses[i].heading_deg;
+      }
       const int64_t x = poses[i].x_px - half, y = poses[i].y_px - half;
       ECML_CHECK(x >= 0 && y >= 0 && x < s.size(1) && y < s.size(0), "pose (", poses[i].x_px, ", ",
                  poses[i].y_px, ") outside the dense scores ", s.sizes());
       energies[i] = -s.data_ptr<float>()[y * s.size(1) + x];
     }
+    in_use_.clear();
     return energies;
   }
   // Poses of one heading share the BEV and one window.

@@ -5,8 +5,11 @@
 ///   result = SearchEnergies(energy, grid, options)    exhaustive or two-stage
 #include <torch/torch.h>
 
+#include <cstdint>
+#include <deque>
 #include <functional>
 #include <map>
+#include <set>
 #include <vector>
 
 #include "ecml/bev/bev_renderer.h"
@@ -49,7 +52,14 @@ class ModelPoseEnergy {
   /// Dense models: scores [H - d + 1, W - d + 1] of every tile top-left at `heading_deg` (cached).
   /// A model with template_turn_deg() R > 0 scores it from the BEV at the nearest multiple of
   /// 2 R degrees, its template turned by the difference (at most R).
-  const torch::Tensor& DenseScores(double heading_deg);
+  torch::Tensor DenseScores(double heading_deg);
+
+  /// The dense scores kept: the headings last scored, up to this many bytes (a search asks for a
+  /// heading's poses together, so a large map's query need not hold every heading at once), and
+  /// always every heading of the call in progress. A heading dropped and asked again is scored
+  /// again, to the same energies.
+  static constexpr std::int64_t kDenseCacheBytes = std::int64_t{16} << 20;
+  void set_dense_cache_bytes(std::int64_t bytes) { dense_cache_bytes_ = bytes; }
 
   /// The heading whose BEV goes through the lidar tower for `heading_deg` when templates turn by
   /// up to `turn_deg` (> 0): the nearest multiple of 2 turn_deg.
@@ -60,6 +70,9 @@ class ModelPoseEnergy {
   /// Dense scores of the `headings` not scored yet from their anchors' templates (one tower pass
   /// per anchor, kept across calls: a search scores its poses in chunks).
   void ScoreHeadingsTurned(const std::vector<double>& headings);
+  /// Keeps `scores` as the dense scores of `heading`, dropping the oldest headings beyond the
+  /// cache's bytes that the call in progress does not ask for.
+  void KeepDense(double heading, torch::Tensor scores);
 
   model::EnergyModel& model_;
   const bev::BevRenderer& renderer_;
@@ -70,6 +83,10 @@ class ModelPoseEnergy {
   std::map<double, torch::Tensor> bevs_;
   torch::Tensor features_;                     // dense models: MapFeatures(map_)
   std::map<double, torch::Tensor> dense_;      // dense models: heading -> scores (CPU, fp32)
+  std::deque<double> dense_order_;             // dense_'s headings, oldest first
+  std::int64_t dense_bytes_ = 0;               // dense_'s scores, bytes
+  std::int64_t dense_cache_bytes_ = kDenseCacheBytes;
+  std::set<double> in_use_;                    // the headings of the call in progress
   std::map<double, torch::Tensor> templates_;  // dense models turning templates: anchor -> its template
 };
 
