@@ -410,6 +410,21 @@ TEST(TemplateTurn, ADenseCacheTooSmallForTwoHeadingsGivesTheSameEnergies) {
   net->set_template_turn_deg(0.0);
 }
 
+// A finished query's map leaves nothing behind in the model: its spectrum goes with the energy,
+// not at the next query (on a 768-px map that is 80 MB a view).
+TEST(DenseEnergy, AFinishedQueryLeavesNoSpectrumInTheModel) {
+  auto net = UntrainedSiamese(8);
+  const auto renderer = Renderer();
+  const Scene scene = MakeScene(15);
+  const PoseGrid grid(scene.map.width(), scene.map.height(), kTile, HeadingRange{15.0, 1.0});
+  {
+    ModelPoseEnergy energy(*net, renderer, scene.scan, scene.map, 64);
+    energy(EveryNthPose(grid, 3, 3));
+    EXPECT_EQ(net->kept_spectra(), 1u);
+  }
+  EXPECT_EQ(net->kept_spectra(), 0u);
+}
+
 TEST(Ensemble, PooledEnergyIsTheMeanOfEachMembersEnergyOverItsTemperature) {
   TemplateModel match;
   DarkTileModel dark;
@@ -536,6 +551,53 @@ class BrokenModel : public TemplateModel {
  public:
   torch::Tensor Score(const torch::Tensor&, const torch::Tensor&) override { Fail("broken.ecml: scoring failed"); }
 };
+
+// The exhaustive search of dense members goes view by view (each view's features released when
+// its headings are done): the same energies as heading by heading, the same best pose.
+TEST(Ensemble, ViewByViewGivesTheEnergiesOfHeadingByHeading) {
+  auto tile_net = UntrainedSiamese(5), context_net = UntrainedSiamese(6, kTile + 8);
+  tile_net->set_template_turn_deg(1.0);
+  Ensemble ensemble;
+  ensemble.Add(*tile_net, "tile.ecml");
+  ensemble.Add(*context_net, "context.ecml");
+  const std::vector<EnsembleMember> members = ensemble.Views(2, true);
+  ASSERT_EQ(members.size(), 8u);
+  const Scene scene = MakeScene(16);
+  const PoseGrid grid(scene.map.width(), scene.map.height(), kTile, HeadingRange{scene.heading_deg, 3.0});
+  SearchOptions options;
+  options.method = SearchMethod::kExhaustive;
+  options.headings = HeadingRange{scene.heading_deg, 3.0};
+  torch::set_num_threads(2);
+  SearchResult reference;
+  {
+    EnsemblePoseEnergy by_heading(members, scene.scan, scene.map, 64);
+    reference = SearchEnergies([&](const std::vector<GridPose>& p) { return by_heading(p); }, grid, options);
+  }
+  EnsemblePoseEnergy by_view(members, scene.scan, scene.map, 64);
+  std::size_t last_done = 0, calls = 0;
+  const std::vector<float> volume = by_view.ScoreGrid(grid, [&](std::size_t done, std::size_t total) {
+    EXPECT_EQ(total, grid.size());
+    EXPECT_GE(done, last_done);
+    last_done = done;
+    ++calls;
+  });
+  EXPECT_EQ(last_done, grid.size());
+  EXPECT_EQ(calls, members.size() * static_cast<std::size_t>(grid.num_headings()));
+  EXPECT_EQ(tile_net->kept_spectra(), 0u);  // every view's spectrum went with its view
+  EXPECT_EQ(context_net->kept_spectra(), 0u);
+  ASSERT_EQ(volume.size(), reference.scored.size());
+  for (std::size_t i = 0; i < volume.size(); ++i) {
+    const ScoredPose& s = reference.scored[i];
+    ASSERT_EQ(grid.Key(s.x_px, s.y_px, static_cast<int>(std::lround(s.heading_deg - grid.HeadingDeg(0)))), i);
+    EXPECT_NEAR(volume[i], s.energy, 1e-6f * (1.0f + std::abs(s.energy))) << "pose " << i;
+  }
+  const SearchResult r = LocalizeEnsemble(members, scene.scan, scene.map, options);
+  EXPECT_EQ(r.best.x_px, reference.best.x_px);
+  EXPECT_EQ(r.best.y_px, reference.best.y_px);
+  EXPECT_DOUBLE_EQ(r.best.heading_rad, reference.best.heading_rad);
+  EXPECT_EQ(r.pairs_scored, grid.size());
+  tile_net->set_template_turn_deg(0.0);
+}
 
 TEST(Ensemble, ViewsScoredSideBySideGiveTheEnergiesOfOneThread) {
   // Two dense siamese nets (untrained, a tile BEV and one with context) and the template model,

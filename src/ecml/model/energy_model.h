@@ -35,6 +35,9 @@ class EnergyModel {
   /// features of an H x W map -> [T, H - d + 1, W - d + 1]; element [t, y, x] scores the tile
   /// whose top-left pixel is (x, y), the BEV centred on that tile. Throws unless dense().
   virtual torch::Tensor ScoreAllPositions(const torch::Tensor& lidar, const torch::Tensor& features);
+  /// `features` (from MapFeatures) will not be scored against again: whatever the model keeps for
+  /// them can go now rather than at its next call (EnergyNet: their spectrum). Default: nothing kept.
+  virtual void ForgetMapFeatures(const torch::Tensor& features) { (void)features; }
   /// The largest angle, in degrees, by which a dense model turns one heading's lidar template to
   /// score the headings near it (TurnableTemplate, ScoreTurnedTemplate); 0 (the default): every heading's BEV
   /// goes through the lidar tower.

@@ -354,6 +354,13 @@ torch::Tensor EnergyNet::ScoreTemplates(const torch::Tensor& templates, const to
   return ScoreWithContext(spectrum, templates);
 }
 
+void EnergyNet::ForgetMapFeatures(const torch::Tensor& features) {
+  std::lock_guard<std::mutex> lock(spectra_mutex_);
+  spectra_.erase(std::remove_if(spectra_.begin(), spectra_.end(),
+                                [&](const KeptSpectrum& k) { return k.features.is_same(features); }),
+                 spectra_.end());
+}
+
 torch::Tensor EnergyNet::ScoreWindowDense(const torch::Tensor& lidar, const torch::Tensor& window,
                                           const torch::Tensor& top_left) {
   auto scores = ScoreAllPositions(lidar.unsqueeze(0), MapFeatures(window))[0];  // [H - d + 1, W - d + 1]

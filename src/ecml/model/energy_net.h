@@ -71,6 +71,8 @@ class EnergyNet : public EnergyModel {
   /// turned and mirrored views that an ensemble interleaves heading by heading, transform each
   /// map once. Not for concurrent calls.
   torch::Tensor ScoreAllPositions(const torch::Tensor& lidar, const torch::Tensor& features) override;
+  /// Drops the spectrum kept for `features` (and the hold on them): a finished query's map.
+  void ForgetMapFeatures(const torch::Tensor& features) override;
   /// The Siamese turns one heading's template (SiameseImpl::TurnTemplates) when
   /// set_template_turn_deg gave a positive angle; other nets report 0.
   double template_turn_deg() const override { return siamese_ ? template_turn_deg_ : 0.0; }

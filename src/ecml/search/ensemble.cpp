@@ -6,6 +6,7 @@
 #include <cmath>
 #include <exception>
 #include <functional>
+#include <mutex>
 #include <numeric>
 #include <thread>
 #include <utility>
@@ -141,7 +142,8 @@ std::vector<float> Scales(const std::vector<EnsembleMember>& members) {
 
 EnsemblePoseEnergy::EnsemblePoseEnergy(const std::vector<EnsembleMember>& members, const PointCloud& cloud,
                                        const torch::Tensor& rgb, int batch_size)
-    : bevs_(std::make_unique<SharedBevs>(cloud)), scale_(Scales(members)) {
+    : members_(members), cloud_(cloud), rgb_(rgb), batch_size_(batch_size),
+      bevs_(std::make_unique<SharedBevs>(cloud)), scale_(Scales(members)) {
   ECML_CHECK(rgb.dim() == 3 && rgb.size(0) == 3, "map tensor ", rgb.sizes(), ": [3, H, W] expected");
   width_ = static_cast<int>(rgb.size(2));
   height_ = static_cast<int>(rgb.size(1));
@@ -152,11 +154,7 @@ EnsemblePoseEnergy::EnsemblePoseEnergy(const std::vector<EnsembleMember>& member
     plain.quarter_turns = 0;
     plain.mirrored = false;
     bevs_->ViewBev(plain, 0.0);
-    // Each view is a ModelPoseEnergy of its own map; the BEVs come from the shared renders.
-    SharedBevs* bevs = bevs_.get();
-    energies_.push_back(std::make_unique<ModelPoseEnergy>(
-        *m.model, *m.renderer, cloud, InView(rgb, m), batch_size,
-        [bevs, m](double heading_deg) { return bevs->ViewBev(m, heading_deg); }));
+    energies_.emplace_back();  // made when first asked for (View)
     turns_.push_back(m.quarter_turns);
     mirrored_.push_back(m.mirrored);
   }
@@ -184,6 +182,22 @@ torch::Tensor MapRgb(const std::vector<EnsembleMember>& members, const geo::Sate
 EnsemblePoseEnergy::EnsemblePoseEnergy(const std::vector<EnsembleMember>& members, const PointCloud& cloud,
                                        const geo::SatelliteMap& map, int batch_size)
     : EnsemblePoseEnergy(members, cloud, MapRgb(members, map), batch_size) {}
+
+ModelPoseEnergy& EnsemblePoseEnergy::View(std::size_t k) {
+  if (!energies_[k]) {
+    // Each view is a ModelPoseEnergy of its own map; the BEVs come from the shared renders.
+    const EnsembleMember& m = members_[k];
+    SharedBevs* bevs = bevs_.get();
+    energies_[k] = std::make_unique<ModelPoseEnergy>(*m.model, *m.renderer, cloud_, InView(rgb_, m), batch_size_,
+                                                     [bevs, m](double heading_deg) { return bevs->ViewBev(m, heading_deg); });
+  }
+  return *energies_[k];
+}
+
+GridPose EnsemblePoseEnergy::ViewPose(std::size_t k, const GridPose& pose) const {
+  if (!turns_[k] && !mirrored_[k]) return pose;
+  return TurnPose(mirrored_[k] ? MirrorPose(pose, width_) : pose, width_, height_, turns_[k]);
+}
 
 bool EnsemblePoseEnergy::NewHeadings(const std::vector<GridPose>& poses) {
   bool fresh = false;
@@ -227,11 +241,10 @@ std::vector<float> EnsemblePoseEnergy::operator()(const std::vector<GridPose>& p
     const std::vector<GridPose>* view = &poses;
     if (turns_[k] || mirrored_[k]) {
       turned.reserve(poses.size());
-      for (const GridPose& p : poses)
-        turned.push_back(TurnPose(mirrored_[k] ? MirrorPose(p, width_) : p, width_, height_, turns_[k]));
+      for (const GridPose& p : poses) turned.push_back(ViewPose(k, p));
       view = &turned;
     }
-    energies[k] = (*energies_[k])(*view);
+    energies[k] = View(k)(*view);
   };
   const int threads = torch::get_num_threads();
   const int workers = std::min(static_cast<int>(energies_.size()), threads);
@@ -247,6 +260,45 @@ std::vector<float> EnsemblePoseEnergy::operator()(const std::vector<GridPose>& p
   return pooled;
 }
 
+std::vector<float> EnsemblePoseEnergy::ScoreGrid(const PoseGrid& grid,
+                                                 const std::function<void(std::size_t, std::size_t)>& progress) {
+  const std::size_t n = grid.size(), views = energies_.size();
+  std::vector<std::vector<float>> energies(views);
+  std::mutex progress_mutex;
+  std::size_t view_poses_done = 0;  // over every view; progress counts poses of the grid
+  const auto score_view = [&](std::size_t k) {
+    std::vector<float>& out = energies[k];
+    out.reserve(n);
+    std::vector<GridPose> poses;
+    for (int h = 0; h < grid.num_headings(); ++h) {
+      poses.clear();
+      for (int y = grid.y_min(); y <= grid.y_max(); ++y)
+        for (int x = grid.x_min(); x <= grid.x_max(); ++x) poses.push_back(ViewPose(k, grid.Pose(x, y, h)));
+      const std::vector<float> e = View(k)(poses);
+      out.insert(out.end(), e.begin(), e.end());
+      if (progress) {
+        std::lock_guard<std::mutex> lock(progress_mutex);
+        view_poses_done += poses.size();
+        progress(view_poses_done / views, n);
+      }
+    }
+    energies_[k].reset();  // this view's map features and spectrum go now
+  };
+  const int threads = torch::get_num_threads();
+  const int workers = std::min(static_cast<int>(views), threads);
+  if (workers > 1) {
+    RunInParallel(order_, workers, threads, score_view);
+  } else {
+    for (std::size_t k : order_) score_view(k);
+  }
+  std::vector<float> pooled(n, 0.0f);
+  for (std::size_t k = 0; k < views; ++k) {  // in the views' order, as operator() pools them
+    for (std::size_t i = 0; i < n; ++i) pooled[i] += energies[k][i] * scale_[k];
+    std::vector<float>().swap(energies[k]);
+  }
+  return pooled;
+}
+
 SearchResult LocalizeEnsemble(const std::vector<EnsembleMember>& members, const PointCloud& cloud,
                               const geo::SatelliteMap& map, const SearchOptions& options) {
   const auto start = std::chrono::steady_clock::now();
@@ -256,8 +308,28 @@ SearchResult LocalizeEnsemble(const std::vector<EnsembleMember>& members, const 
   CheckMapHoldsATile(map, d);
   const PoseGrid grid(map.width(), map.height(), d, options.headings, options.roi);
   EnsemblePoseEnergy energy(members, cloud, map, options.batch_size);
-  SearchResult result = SearchEnergies(
-      [&energy](const std::vector<GridPose>& poses) { return energy(poses); }, grid, options);
+  bool all_dense = true;
+  for (const EnsembleMember& m : members) all_dense = all_dense && m.model->dense();
+  SearchResult result;
+  if (options.method == SearchMethod::kExhaustive && all_dense) {
+    // Every pose of every view: view by view, so that a large map does not hold every view's
+    // features at once; the search then reads the pooled energies.
+    const std::vector<float> pooled = energy.ScoreGrid(grid, [&options](std::size_t done, std::size_t total) {
+      if (options.progress) options.progress("exhaustive search", done, total);
+    });
+    SearchOptions lookup = options;
+    lookup.progress = {};
+    result = SearchEnergies(
+        [&](const std::vector<GridPose>& poses) {
+          std::vector<float> e(poses.size());
+          for (std::size_t i = 0; i < poses.size(); ++i)
+            e[i] = pooled[grid.Key(poses[i].x_px, poses[i].y_px, poses[i].heading_index)];
+          return e;
+        },
+        grid, lookup);
+  } else {
+    result = SearchEnergies([&energy](const std::vector<GridPose>& poses) { return energy(poses); }, grid, options);
+  }
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
 }

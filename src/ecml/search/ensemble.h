@@ -13,6 +13,7 @@
 /// or mirrored: the map flipped east-west, the scan flipped left-right, heading 180 - h.
 #include <torch/torch.h>
 
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -120,17 +121,34 @@ class EnsemblePoseEnergy {
 
   std::vector<float> operator()(const std::vector<GridPose>& poses);
 
+  /// The pooled energy of every pose of `grid`, indexed by grid.Key (heading, row, column): the
+  /// energies operator() gives, computed view by view instead of heading by heading. Each view's
+  /// map features and spectrum (80 MB a dense view on a 768-px map) go once its headings are
+  /// done, so only the views in progress (one per worker thread) hold theirs. For exhaustive
+  /// searches of dense members; `progress(done, total)` counts poses of the grid (from the
+  /// workers, one call at a time).
+  std::vector<float> ScoreGrid(const PoseGrid& grid, const std::function<void(std::size_t, std::size_t)>& progress = {});
+
   /// How many BEVs the views have rendered so far (one per member renderer and heading).
   int bev_renders() const { return bevs_->renders(); }
 
  private:
   /// Whether `poses` hold a heading that no call has brought before (and remembers them).
   bool NewHeadings(const std::vector<GridPose>& poses);
+  /// View k's energy, made (its map features computed) when first asked for.
+  ModelPoseEnergy& View(std::size_t k);
+  /// `pose` of the map as given, in view k's turned or mirrored map.
+  GridPose ViewPose(std::size_t k, const GridPose& pose) const;
+
+  std::vector<EnsembleMember> members_;
+  const PointCloud& cloud_;
+  torch::Tensor rgb_;  // the map as given, [3, H, W]
+  int batch_size_ = 256;
 
   std::unique_ptr<SharedBevs> bevs_;
   std::set<long long> headings_seen_;  // in µdeg
   std::vector<std::size_t> order_;     // the views by falling cost (BEV area): the schedule's order
-  std::vector<std::unique_ptr<ModelPoseEnergy>> energies_;
+  std::vector<std::unique_ptr<ModelPoseEnergy>> energies_;  // per view; empty until made, and again after ScoreGrid
   std::vector<float> scale_;  // 1 / (K T_k)
   std::vector<int> turns_;    // each member's quarter turns
   std::vector<bool> mirrored_;

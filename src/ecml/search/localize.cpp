@@ -45,6 +45,10 @@ ModelPoseEnergy::ModelPoseEnergy(model::EnergyModel& model, const bev::BevRender
   }
 }
 
+ModelPoseEnergy::~ModelPoseEnergy() {
+  if (features_.defined()) model_.ForgetMapFeatures(features_);
+}
+
 void ModelPoseEnergy::CheckModelInput() const {
   if (renderer_.options().size_px != model_.lidar_px() || renderer_.channels() != model_.lidar_channels())
     Fail("the BEV (", renderer_.channels(), " x ", renderer_.options().size_px, " x ",

@@ -42,6 +42,10 @@ class ModelPoseEnergy {
   /// draws `cloud`.
   ModelPoseEnergy(model::EnergyModel& model, const bev::BevRenderer& renderer, const PointCloud& cloud,
                   torch::Tensor rgb, int batch_size = 256, BevSource bevs = {});
+  /// A dense model forgets this map's features (EnergyModel::ForgetMapFeatures).
+  ~ModelPoseEnergy();
+  ModelPoseEnergy(const ModelPoseEnergy&) = delete;
+  ModelPoseEnergy& operator=(const ModelPoseEnergy&) = delete;
 
   /// Energies (= -score) of `poses`.
   std::vector<float> operator()(const std::vector<GridPose>& poses);
@@ -58,7 +62,7 @@ class ModelPoseEnergy {
   /// heading's poses together, so a large map's query need not hold every heading at once), and
   /// always every heading of the call in progress. A heading dropped and asked again is scored
   /// again, to the same energies.
-  static constexpr std::int64_t kDenseCacheBytes = std::int64_t{16} << 20;
+  static constexpr std::int64_t kDenseCacheBytes = std::int64_t{4} << 20;
   void set_dense_cache_bytes(std::int64_t bytes) { dense_cache_bytes_ = bytes; }
 
   /// The heading whose BEV goes through the lidar tower for `heading_deg` when templates turn by

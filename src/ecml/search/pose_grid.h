@@ -55,7 +55,8 @@ class PoseGrid {
   int WrapHeadingIndex(int heading_index) const;
   /// Heading-index distance, around the circle when circular.
   int HeadingIndexDistance(int a, int b) const;
-  /// A unique key of a pose of this grid (for de-duplication).
+  /// A unique key of a pose of this grid (for de-duplication): its index in heading, row, column
+  /// order, 0 .. size() - 1.
   std::uint64_t Key(int x_px, int y_px, int heading_index) const;
 
  private:

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 
 #include "ecml/core/error.h"
@@ -30,10 +31,12 @@ std::vector<Hypothesis> FindModes(const std::vector<ScoredPose>& scored, const s
            HeadingDifferenceDeg(s.heading_deg, mode.heading_deg) <= options.mode_heading_deg;
   };
   // Open more modes than reported: small ones are dropped afterwards.
-  const std::size_t max_modes = static_cast<std::size_t>(std::max(1, options.max_hypotheses)) * 4;
+  const std::size_t max_modes =
+      std::min<std::size_t>(static_cast<std::size_t>(std::max(1, options.max_hypotheses)) * 4, 65535);
   std::vector<Hypothesis> modes;
   // holder[i]: 1 + the mode that holds pose i (the first that does, in opening order), 0: none.
-  std::vector<std::size_t> holder(scored.size(), 0);
+  // Two bytes a pose: a large map's query scores tens of millions.
+  std::vector<std::uint16_t> holder(scored.size(), 0);
   while (modes.size() < max_modes) {
     std::size_t lowest = scored.size();
     for (std::size_t i = 0; i < scored.size(); ++i)
@@ -42,7 +45,7 @@ std::vector<Hypothesis> FindModes(const std::vector<ScoredPose>& scored, const s
     const ScoredPose& s = scored[lowest];
     modes.push_back(Hypothesis{static_cast<double>(s.x_px), static_cast<double>(s.y_px), s.heading_deg, s.energy, 0.0});
     for (std::size_t i = 0; i < scored.size(); ++i)
-      if (!holder[i] && holds(modes.back(), scored[i])) holder[i] = modes.size();
+      if (!holder[i] && holds(modes.back(), scored[i])) holder[i] = static_cast<std::uint16_t>(modes.size());
   }
   for (std::size_t i = 0; i < scored.size(); ++i)
     if (holder[i]) modes[holder[i] - 1].probability += p[i];
