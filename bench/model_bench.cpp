@@ -253,6 +253,22 @@ BENCHMARK(BM_TemplateTurn)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
+// One turned template (SiameseImpl::TurnTemplates, a turn of 1 deg): what each heading between two
+// anchors costs besides its correlation. Args: BEV side (64, 96).
+void BM_TurnTemplates(benchmark::State& state) {
+  const int64_t bev = state.range(0);
+  ecml::model::SetComputeThreads(1);
+  auto net = UntrainedSiamese(bev);
+  net->set_template_turn_deg(2.0);
+  torch::NoGradGuard no_grad;
+  torch::manual_seed(3);
+  const torch::Tensor kept = net->TurnableTemplate((torch::rand({1, 1, bev, bev}) > 0.8).to(torch::kFloat));
+  for (auto _ : state) benchmark::DoNotOptimize(net->siamese()->TurnTemplates(kept, {1.0}));
+  state.SetLabel(std::to_string(bev) + "-px BEV, " + std::to_string(kept.size(1)) + " channels, one turn, one thread");
+}
+
+BENCHMARK(BM_TurnTemplates)->Arg(64)->Arg(96)->ArgName("bev")->Unit(benchmark::kMillisecond)->UseRealTime();
+
 }  // namespace
 
 int main(int argc, char** argv) {
