@@ -103,8 +103,7 @@ class ModelMethod final : public Method {
       for (std::size_t k = 0; k < partners_.size(); ++k) members.Add(*partners_[k], options_.ensemble_with[k]);
       search::EnsemblePoseEnergy pooled(members.Views(options_.test_time_turns, options_.test_time_mirror), q.cloud,
                                         rgb, options_.batch);
-      a.result = search::SearchEnergies([&pooled](const std::vector<search::GridPose>& p) { return pooled(p); },
-                                        q.grid, BaseSearch(options_, q, Chosen()));
+      a.result = search::SearchEnsemble(pooled, q.grid, BaseSearch(options_, q, Chosen()));
       a.temperature = 1.0;
     } else {
       a.result = search::SearchEnergies(energy_fn, q.grid, BaseSearch(options_, q, Chosen()));

@@ -299,6 +299,34 @@ std::vector<float> EnsemblePoseEnergy::ScoreGrid(const PoseGrid& grid,
   return pooled;
 }
 
+bool EnsemblePoseEnergy::dense() const {
+  return std::all_of(members_.begin(), members_.end(), [](const EnsembleMember& m) { return m.model->dense(); });
+}
+
+SearchResult SearchEnsemble(EnsemblePoseEnergy& energy, const PoseGrid& grid, const SearchOptions& options) {
+  if (options.method != SearchMethod::kExhaustive || !energy.dense())
+    return SearchEnergies([&energy](const std::vector<GridPose>& poses) { return energy(poses); }, grid, options);
+  ValidateSearchOptions(options);
+  const auto start = std::chrono::steady_clock::now();
+  // Every pose of every view, view by view, so that a large map does not hold every view's
+  // features at once; the search then reads the pooled energies.
+  const std::vector<float> pooled = energy.ScoreGrid(grid, [&options](std::size_t done, std::size_t total) {
+    if (options.progress) options.progress("exhaustive search", done, total);
+  });
+  SearchOptions lookup = options;
+  lookup.progress = {};
+  SearchResult result = SearchEnergies(
+      [&](const std::vector<GridPose>& poses) {
+        std::vector<float> e(poses.size());
+        for (std::size_t i = 0; i < poses.size(); ++i)
+          e[i] = pooled[grid.Key(poses[i].x_px, poses[i].y_px, poses[i].heading_index)];
+        return e;
+      },
+      grid, lookup);
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
 SearchResult LocalizeEnsemble(const std::vector<EnsembleMember>& members, const PointCloud& cloud,
                               const geo::SatelliteMap& map, const SearchOptions& options) {
   const auto start = std::chrono::steady_clock::now();
@@ -308,28 +336,7 @@ SearchResult LocalizeEnsemble(const std::vector<EnsembleMember>& members, const 
   CheckMapHoldsATile(map, d);
   const PoseGrid grid(map.width(), map.height(), d, options.headings, options.roi);
   EnsemblePoseEnergy energy(members, cloud, map, options.batch_size);
-  bool all_dense = true;
-  for (const EnsembleMember& m : members) all_dense = all_dense && m.model->dense();
-  SearchResult result;
-  if (options.method == SearchMethod::kExhaustive && all_dense) {
-    // Every pose of every view: view by view, so that a large map does not hold every view's
-    // features at once; the search then reads the pooled energies.
-    const std::vector<float> pooled = energy.ScoreGrid(grid, [&options](std::size_t done, std::size_t total) {
-      if (options.progress) options.progress("exhaustive search", done, total);
-    });
-    SearchOptions lookup = options;
-    lookup.progress = {};
-    result = SearchEnergies(
-        [&](const std::vector<GridPose>& poses) {
-          std::vector<float> e(poses.size());
-          for (std::size_t i = 0; i < poses.size(); ++i)
-            e[i] = pooled[grid.Key(poses[i].x_px, poses[i].y_px, poses[i].heading_index)];
-          return e;
-        },
-        grid, lookup);
-  } else {
-    result = SearchEnergies([&energy](const std::vector<GridPose>& poses) { return energy(poses); }, grid, options);
-  }
+  SearchResult result = SearchEnsemble(energy, grid, options);
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
 }

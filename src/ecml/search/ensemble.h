@@ -129,6 +129,9 @@ class EnsemblePoseEnergy {
   /// workers, one call at a time).
   std::vector<float> ScoreGrid(const PoseGrid& grid, const std::function<void(std::size_t, std::size_t)>& progress = {});
 
+  /// Whether every view's model is dense (scores every position of a heading in one pass).
+  bool dense() const;
+
   /// How many BEVs the views have rendered so far (one per member renderer and heading).
   int bev_renders() const { return bevs_->renders(); }
 
@@ -154,6 +157,12 @@ class EnsemblePoseEnergy {
   std::vector<bool> mirrored_;
   int width_ = 0, height_ = 0;  // of the map as given
 };
+
+/// SearchEnergies over `energy`'s pooled energy. The exhaustive search of dense views goes view
+/// by view (ScoreGrid; progress as "exhaustive search") and reads the pooled energies from there:
+/// the same result, with each view's map features released once its headings are done. What
+/// LocalizeEnsemble, training-time validation and `ecml eval` search an ensemble with.
+SearchResult SearchEnsemble(EnsemblePoseEnergy& energy, const PoseGrid& grid, const SearchOptions& options);
 
 /// Localize (localize.h) with an ensemble's pooled energy; the caller takes the posterior at
 /// temperature 1. Throws ecml::Error as Localize and CheckEnsembleMembers do.

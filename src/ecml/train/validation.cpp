@@ -138,7 +138,7 @@ LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& d
     cascade_confidence = search::CascadeConfidence(cr, net.spec().mpp, c.proposal_temperature);
     result = std::move(cr.result);
   } else {
-    result = search::SearchEnergies(energy_fn, grid, options);
+    result = pooled ? search::SearchEnsemble(*pooled, grid, options) : search::SearchEnergies(energy_fn, grid, options);
   }
   LocalizationOutcome out;
   out.scan_path = frame.scan_path;
