@@ -18,21 +18,16 @@ double SecondsSince(std::chrono::steady_clock::time_point start) {
 }  // namespace
 
 double CascadeConfidence(const CascadeResult& cascade, double mpp, double proposal_temperature) {
-  SearchResult dense;
-  dense.scored = cascade.proposed;
   const MapPose& b = cascade.result.best;
   const double best_deg = RadToDeg(b.heading_rad);
-  bool found = false;
-  for (std::size_t i = 0; i < dense.scored.size() && !found; ++i) {
-    const ScoredPose& s = dense.scored[i];
-    if (s.x_px == b.x_px && s.y_px == b.y_px && std::abs(WrapDeg(s.heading_deg - best_deg)) < 1e-6) {
-      dense.best_index = i;
-      found = true;
-    }
+  const std::vector<ScoredPose>& proposed = cascade.proposed;
+  for (std::size_t i = 0; i < proposed.size(); ++i) {
+    const ScoredPose& s = proposed[i];
+    if (s.x_px == b.x_px && s.y_px == b.y_px && std::abs(WrapDeg(s.heading_deg - best_deg)) < 1e-6)
+      return ComputePosterior(proposed, i, mpp, proposal_temperature).confidence;
   }
-  ECML_CHECK(found, "the cascade's best pose is not among its proposal poses");
-  dense.best = b;
-  return ComputePosterior(dense, mpp, proposal_temperature).confidence;
+  ECML_CHECK(false, "the cascade's best pose is not among its proposal poses");
+  return 0.0;
 }
 
 void ValidateCascadeOptions(const CascadeOptions& options) {
@@ -74,27 +69,56 @@ CascadeResult CascadeSearch(const PoseEnergyFn& proposal, const PoseEnergyFn& sc
   const auto start = std::chrono::steady_clock::now();
   CascadeResult out;
 
-  // Stage 1: the proposal energy over every pose of the grid.
-  std::vector<GridPose> all;
-  all.reserve(grid.size());
-  for (int h = 0; h < grid.num_headings(); ++h)
-    for (int y = grid.y_min(); y <= grid.y_max(); ++y)
-      for (int x = grid.x_min(); x <= grid.x_max(); ++x) all.push_back(grid.Pose(x, y, h));
+  // Stage 1: the proposal energy over every pose of the grid, heading by heading: `proposed` in
+  // heading, row, column order, so that proposed[i] is the pose whose grid.Key is i.
   std::vector<ScoredPose>& proposed = out.proposed;
-  proposed.reserve(all.size());
-  ScorePoses(proposal, all, std::max<int>(options.batch_size, static_cast<int>(std::min<std::size_t>(all.size(), 1 << 16))),
-             &proposed);
-  std::vector<float> energies(proposed.size());
-  for (std::size_t i = 0; i < proposed.size(); ++i) energies[i] = proposed[i].energy;
-  out.stages.push_back({"proposal", all.size(), SecondsSince(start)});
+  proposed.reserve(grid.size());
+  const std::size_t positions = static_cast<std::size_t>(grid.num_x()) * static_cast<std::size_t>(grid.num_y());
+  const auto pose_of = [&grid, positions](std::size_t i) {
+    const auto at = static_cast<int>(i % positions);
+    return grid.Pose(grid.x_min() + at % grid.num_x(), grid.y_min() + at / grid.num_x(), static_cast<int>(i / positions));
+  };
+  {
+    std::vector<GridPose> heading_poses;
+    const int batch = std::max<int>(options.batch_size, static_cast<int>(std::min<std::size_t>(positions, 1 << 16)));
+    for (int h = 0; h < grid.num_headings(); ++h) {
+      heading_poses.clear();
+      for (int y = grid.y_min(); y <= grid.y_max(); ++y)
+        for (int x = grid.x_min(); x <= grid.x_max(); ++x) heading_poses.push_back(grid.Pose(x, y, h));
+      ScorePoses(proposal, heading_poses, batch, &proposed);
+    }
+  }
+  out.stages.push_back({"proposal", proposed.size(), SecondsSince(start)});
 
-  // The N distinct minima and their neighbourhoods (each pose once).
+  // The N distinct minima. A suppression radius of a pixel or more never keeps two headings of
+  // one position, so each position's lowest energy (its first heading on ties) stands for it.
   const auto refine_start = std::chrono::steady_clock::now();
-  const std::vector<std::size_t> minima = DistinctMinima(all, energies, cascade.proposals, cascade.nms_px);
+  std::vector<std::size_t> candidates;  // indices into `proposed`, increasing
+  if (cascade.nms_px >= 1) {
+    candidates.resize(positions);
+    for (std::size_t i = 0; i < proposed.size(); ++i) {
+      std::size_t& best = candidates[i % positions];
+      if (i < positions || proposed[i].energy < proposed[best].energy) best = i;
+    }
+    std::sort(candidates.begin(), candidates.end());  // ties then fall as over every pose
+  } else {
+    candidates.resize(proposed.size());
+    std::iota(candidates.begin(), candidates.end(), std::size_t{0});
+  }
+  std::vector<GridPose> candidate_poses;
+  std::vector<float> candidate_energies;
+  candidate_poses.reserve(candidates.size());
+  candidate_energies.reserve(candidates.size());
+  for (std::size_t i : candidates) {
+    candidate_poses.push_back(pose_of(i));
+    candidate_energies.push_back(proposed[i].energy);
+  }
+  const std::vector<std::size_t> minima =
+      DistinctMinima(candidate_poses, candidate_energies, cascade.proposals, cascade.nms_px);
   std::unordered_set<std::uint64_t> seen;
   std::vector<GridPose> neighbourhood;
-  for (std::size_t i : minima) {
-    const GridPose& seed = all[i];
+  for (std::size_t k : minima) {
+    const GridPose& seed = candidate_poses[k];
     out.proposals.push_back(seed);
     for (int dh = -cascade.radius_deg; dh <= cascade.radius_deg; ++dh) {
       const int h = grid.WrapHeadingIndex(seed.heading_index + dh);
@@ -105,13 +129,24 @@ CascadeResult CascadeSearch(const PoseEnergyFn& proposal, const PoseEnergyFn& sc
             neighbourhood.push_back(grid.Pose(x, y, h));
     }
   }
+  std::vector<GridPose>().swap(candidate_poses);
+  std::vector<float>().swap(candidate_energies);
   std::sort(neighbourhood.begin(), neighbourhood.end(), [](const GridPose& a, const GridPose& b) {
     return std::tie(a.heading_index, a.y_px, a.x_px) < std::tie(b.heading_index, b.y_px, b.x_px);
   });
-  // How much of the proposal posterior the scorer looks at.
-  const std::vector<double> p = BoltzmannProbabilities(proposed, cascade.proposal_temperature);
-  for (std::size_t i = 0; i < all.size(); ++i)
-    if (seen.count(grid.Key(all[i].x_px, all[i].y_px, all[i].heading_index))) out.coverage += p[i];
+  // How much of the proposal posterior the scorer looks at: its Boltzmann mass on the
+  // neighbourhoods, summed here rather than from a probability per pose.
+  float e_min = proposed.front().energy;
+  for (const ScoredPose& s : proposed) e_min = std::min(e_min, s.energy);
+  double z = 0.0, covered = 0.0;
+  for (std::size_t i = 0; i < proposed.size(); ++i) {
+    const double w = static_cast<double>(proposed[i].weight) *
+                     std::exp(-(static_cast<double>(proposed[i].energy) - static_cast<double>(e_min)) /
+                              cascade.proposal_temperature);
+    z += w;
+    if (seen.count(static_cast<std::uint64_t>(i))) covered += w;
+  }
+  out.coverage = covered / z;
 
   // Stage 2: the scorer on the neighbourhoods.
   SearchResult& r = out.result;
@@ -121,7 +156,7 @@ CascadeResult CascadeSearch(const PoseEnergyFn& proposal, const PoseEnergyFn& sc
   }
   out.stages.push_back({"refine", neighbourhood.size(), SecondsSince(refine_start)});
   SetBest(&r);
-  r.pairs_scored = all.size() + r.scored.size();
+  r.pairs_scored = proposed.size() + r.scored.size();
   r.grid_size = grid.size();
   r.seconds = SecondsSince(start);
   return out;

@@ -80,10 +80,14 @@ std::vector<double> BoltzmannProbabilities(const std::vector<ScoredPose>& scored
 
 Posterior ComputePosterior(const SearchResult& result, double mpp, double temperature,
                            const PosteriorOptions& options) {
+  return ComputePosterior(result.scored, result.best_index, mpp, temperature, options);
+}
+
+Posterior ComputePosterior(const std::vector<ScoredPose>& scored, std::size_t best_index, double mpp,
+                           double temperature, const PosteriorOptions& options) {
   ECML_CHECK(mpp > 0, "mpp ", mpp);
-  const std::vector<ScoredPose>& scored = result.scored;
   const std::vector<double> p = BoltzmannProbabilities(scored, temperature);
-  const ScoredPose& best = scored.at(result.best_index);
+  const ScoredPose& best = scored.at(best_index);
 
   Posterior post;
   post.temperature = temperature;

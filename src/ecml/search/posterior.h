@@ -45,6 +45,10 @@ struct Posterior {
 /// The posterior of `result` on a map of `mpp` metres per pixel at `temperature` (> 0).
 Posterior ComputePosterior(const SearchResult& result, double mpp, double temperature,
                            const PosteriorOptions& options = {});
+/// The same over `scored` with scored[best_index] as the best pose (poses no SearchResult holds,
+/// such as the cascade's proposal stage, without a copy of them).
+Posterior ComputePosterior(const std::vector<ScoredPose>& scored, std::size_t best_index, double mpp,
+                           double temperature, const PosteriorOptions& options = {});
 
 /// Normalised probabilities p_i of Eq. 3 over `scored` (weights included), summing to 1.
 std::vector<double> BoltzmannProbabilities(const std::vector<ScoredPose>& scored, double temperature);
