@@ -74,17 +74,11 @@ CascadeResult CascadeSearch(const PoseEnergyFn& proposal, const PoseEnergyFn& sc
   std::vector<ScoredPose>& proposed = out.proposed;
   proposed.reserve(grid.size());
   const std::size_t positions = static_cast<std::size_t>(grid.num_x()) * static_cast<std::size_t>(grid.num_y());
-  const auto pose_of = [&grid, positions](std::size_t i) {
-    const auto at = static_cast<int>(i % positions);
-    return grid.Pose(grid.x_min() + at % grid.num_x(), grid.y_min() + at / grid.num_x(), static_cast<int>(i / positions));
-  };
   {
     std::vector<GridPose> heading_poses;
     const int batch = std::max<int>(options.batch_size, static_cast<int>(std::min<std::size_t>(positions, 1 << 16)));
     for (int h = 0; h < grid.num_headings(); ++h) {
-      heading_poses.clear();
-      for (int y = grid.y_min(); y <= grid.y_max(); ++y)
-        for (int x = grid.x_min(); x <= grid.x_max(); ++x) heading_poses.push_back(grid.Pose(x, y, h));
+      grid.HeadingPoses(h, &heading_poses);
       ScorePoses(proposal, heading_poses, batch, &proposed);
     }
   }
@@ -110,7 +104,7 @@ CascadeResult CascadeSearch(const PoseEnergyFn& proposal, const PoseEnergyFn& sc
   candidate_poses.reserve(candidates.size());
   candidate_energies.reserve(candidates.size());
   for (std::size_t i : candidates) {
-    candidate_poses.push_back(pose_of(i));
+    candidate_poses.push_back(grid.PoseAt(i));
     candidate_energies.push_back(proposed[i].energy);
   }
   const std::vector<std::size_t> minima =

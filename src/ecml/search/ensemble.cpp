@@ -271,9 +271,8 @@ std::vector<float> EnsemblePoseEnergy::ScoreGrid(const PoseGrid& grid,
     out.reserve(n);
     std::vector<GridPose> poses;
     for (int h = 0; h < grid.num_headings(); ++h) {
-      poses.clear();
-      for (int y = grid.y_min(); y <= grid.y_max(); ++y)
-        for (int x = grid.x_min(); x <= grid.x_max(); ++x) poses.push_back(ViewPose(k, grid.Pose(x, y, h)));
+      grid.HeadingPoses(h, &poses);
+      for (GridPose& p : poses) p = ViewPose(k, p);
       const std::vector<float> e = View(k)(poses);
       out.insert(out.end(), e.begin(), e.end());
       if (progress) {

@@ -82,4 +82,16 @@ std::uint64_t PoseGrid::Key(int x_px, int y_px, int heading_index) const {
   return (ih * static_cast<std::uint64_t>(num_y_) + iy) * static_cast<std::uint64_t>(num_x_) + ix;
 }
 
+GridPose PoseGrid::PoseAt(std::size_t index) const {
+  const std::size_t positions = static_cast<std::size_t>(num_x_) * static_cast<std::size_t>(num_y_);
+  const auto at = static_cast<int>(index % positions);
+  return Pose(x_min_ + at % num_x_, y_min_ + at / num_x_, static_cast<int>(index / positions));
+}
+
+void PoseGrid::HeadingPoses(int heading_index, std::vector<GridPose>* poses) const {
+  poses->clear();
+  for (int y = y_min(); y <= y_max(); ++y)
+    for (int x = x_min(); x <= x_max(); ++x) poses->push_back(Pose(x, y, heading_index));
+}
+
 }  // namespace ecml::search

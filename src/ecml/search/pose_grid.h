@@ -5,6 +5,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <optional>
+#include <vector>
 
 namespace ecml::search {
 
@@ -58,6 +59,10 @@ class PoseGrid {
   /// A unique key of a pose of this grid (for de-duplication): its index in heading, row, column
   /// order, 0 .. size() - 1.
   std::uint64_t Key(int x_px, int y_px, int heading_index) const;
+  /// The pose whose Key is `index`.
+  GridPose PoseAt(std::size_t index) const;
+  /// Every position at heading `heading_index`, row by row, in *poses (cleared first).
+  void HeadingPoses(int heading_index, std::vector<GridPose>* poses) const;
 
  private:
   int x_min_ = 0, y_min_ = 0, num_x_ = 0, num_y_ = 0;

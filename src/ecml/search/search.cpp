@@ -19,9 +19,7 @@ void ExhaustiveSearch(const PoseEnergyFn& energy, const PoseGrid& grid, const Se
   scored->reserve(grid.size());
   std::vector<GridPose> heading_poses;
   for (int h = 0; h < grid.num_headings(); ++h) {
-    heading_poses.clear();
-    for (int y = grid.y_min(); y <= grid.y_max(); ++y)
-      for (int x = grid.x_min(); x <= grid.x_max(); ++x) heading_poses.push_back(grid.Pose(x, y, h));
+    grid.HeadingPoses(h, &heading_poses);
     ScorePoses(energy, heading_poses, options.batch_size, scored, &bar);
   }
 }
