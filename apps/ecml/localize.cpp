@@ -212,6 +212,7 @@ class Localizer {
     options.headings = search::HeadingRange{f.heading_deg, args_.heading_tolerance_deg};
     if (progress) options.progress = SearchBars();
     if (!args_.roi.empty()) options.roi = Roi(map);
+    options.posterior_temperature = temperature_;  // a large map's search sums its posterior as it goes
     search::SearchResult r, proposal_surface;  // the cascade's heatmap shows the proposal energy
     LocalizeReport report;
     double cascade_confidence = 0.0;
@@ -479,6 +480,16 @@ void Setup(CLI::App& root) {
   cmd->add_option("--refine-deg", o.refine_deg, "two-stage: refinement radius, degrees (-1: stride-deg - 1)")
       ->capture_default_str();
   cmd->add_option("--batch-size", o.batch_size, "poses scored per model call")->capture_default_str();
+  cmd->add_option("--max-kept-poses", o.max_kept_poses,
+                  "dense ensembles (the default): poses whose energies are kept for the posterior's confidence and "
+                  "hypotheses (the lowest; 0: all); the other poses count in its sums only, so memory does not grow "
+                  "with the map")
+      ->capture_default_str();
+  cmd->add_option("--window-positions", o.window_positions,
+                  "dense ensembles (the default): score maps in windows of at most this many tile positions a side, "
+                  "each over its own crop (0: the whole map at once)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--roi", a->roi, "search only tile centres inside X0,Y0,X1,Y1 (MAP's own pixels)")->delimiter(',');
   cmd->add_option("--temperature", a->temperature, "Boltzmann temperature of the posterior (default: the model file's)");
   cmd->add_option("--threads", a->threads, "CPU threads for the model (0: LibTorch's default)")->capture_default_str();

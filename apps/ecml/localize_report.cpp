@@ -34,6 +34,7 @@ json ToJson(const LocalizeReport& r) {
   j["covariance_m2"] = {{post.covariance_m2[0], post.covariance_m2[1]}, {post.covariance_m2[2], post.covariance_m2[3]}};
   j["heading_std_deg"] = post.heading_std_deg;
   j["entropy"] = post.entropy;
+  j["kept_mass"] = post.kept_mass;  // 1 unless a large map's search kept only its lowest energies
   j["hypotheses"] = json::array();
   for (const PlacedHypothesis& h : r.hypotheses) {
     json hj = PoseJson(h.pose);

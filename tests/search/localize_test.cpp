@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <optional>
 #include <random>
 
 #include "ecml/core/error.h"
@@ -554,13 +556,30 @@ class BrokenModel : public TemplateModel {
 
 // The exhaustive search of dense members goes view by view (each view's features released when
 // its headings are done): the same energies as heading by heading, the same best pose.
-TEST(Ensemble, ViewByViewGivesTheEnergiesOfHeadingByHeading) {
-  auto tile_net = UntrainedSiamese(5), context_net = UntrainedSiamese(6, kTile + 8);
-  tile_net->set_template_turn_deg(1.0);
+/// Two untrained dense nets, one with a tile BEV and one with context, each at two quarter turns,
+/// mirrored too: eight views.
+struct TwoNetViews {
+  TwoNetViews(std::uint64_t seed, bool turn_tile_templates)
+      : tile_net(UntrainedSiamese(seed)), context_net(UntrainedSiamese(seed + 1, kTile + 8)) {
+    (turn_tile_templates ? tile_net : context_net)->set_template_turn_deg(1.0);
+    ensemble.Add(*tile_net, "tile.ecml");
+    ensemble.Add(*context_net, "context.ecml");
+    members = ensemble.Views(2, true);
+  }
+  ~TwoNetViews() {
+    tile_net->set_template_turn_deg(0.0);
+    context_net->set_template_turn_deg(0.0);
+  }
+  std::shared_ptr<model::EnergyNet> tile_net, context_net;
   Ensemble ensemble;
-  ensemble.Add(*tile_net, "tile.ecml");
-  ensemble.Add(*context_net, "context.ecml");
-  const std::vector<EnsembleMember> members = ensemble.Views(2, true);
+  std::vector<EnsembleMember> members;
+};
+
+TEST(Ensemble, ViewByViewGivesTheEnergiesOfHeadingByHeading) {
+  const TwoNetViews nets(5, true);
+  const std::vector<EnsembleMember>& members = nets.members;
+  auto& tile_net = nets.tile_net;
+  auto& context_net = nets.context_net;
   ASSERT_EQ(members.size(), 8u);
   const Scene scene = MakeScene(16);
   const PoseGrid grid(scene.map.width(), scene.map.height(), kTile, HeadingRange{scene.heading_deg, 3.0});
@@ -596,7 +615,135 @@ TEST(Ensemble, ViewByViewGivesTheEnergiesOfHeadingByHeading) {
   EXPECT_EQ(r.best.y_px, reference.best.y_px);
   EXPECT_DOUBLE_EQ(r.best.heading_rad, reference.best.heading_rad);
   EXPECT_EQ(r.pairs_scored, grid.size());
-  tile_net->set_template_turn_deg(0.0);
+}
+
+/// A scene on a map large enough for windows whose crops end inside it (the towers see 15 px).
+Scene MakeLargeScene(std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  Scene scene;
+  Image img = BlobMap(150, 120, &rng);
+  scene.cx = 60;
+  scene.cy = 50;
+  scene.heading_deg = 24.0;
+  scene.scan = ScanOf(img, scene.cx, scene.cy, scene.heading_deg);
+  scene.map = geo::SatelliteMap::FromImage(std::move(img), kMpp, geo::GeoTransform::NorthUp(500000.0, 4500000.0, kMpp), "");
+  return scene;
+}
+
+// A large map is scored window by window, each window over its own crop of the map with the
+// margin the features see: the energies of the whole map at once, for turned and mirrored views,
+// a tile BEV and one with context, windows at the map's edges and inside it, with and without an ROI.
+TEST(Ensemble, WindowsGiveTheEnergiesOfTheWholeMap) {
+  const TwoNetViews nets(15, false);
+  const std::vector<EnsembleMember>& members = nets.members;
+  const Scene scene = MakeLargeScene(5);
+  torch::set_num_threads(2);
+  for (const std::optional<RegionPx> roi : {std::optional<RegionPx>{}, std::optional<RegionPx>{RegionPx{30, 12, 101, 77}}}) {
+    const PoseGrid grid(scene.map.width(), scene.map.height(), kTile, HeadingRange{scene.heading_deg, 2.0}, roi);
+    EnsemblePoseEnergy whole(members, scene.scan, scene.map, 64);
+    const std::vector<float> reference = whole.ScoreGrid(grid);
+    EnsemblePoseEnergy windowed(members, scene.scan, scene.map, 64);
+    const int window = 23;
+    const int expected_windows = ((grid.num_x() + window - 1) / window) * ((grid.num_y() + window - 1) / window);
+    EXPECT_EQ(windowed.Windows(grid, window), expected_windows);
+    EXPECT_GE(expected_windows, 6);
+    EXPECT_EQ(windowed.Windows(grid, 0), 1);
+    std::vector<float> volume(grid.size(), std::numeric_limits<float>::quiet_NaN());
+    std::size_t visits = 0, last_done = 0;
+    windowed.ScoreWindows(
+        grid, window,
+        [&](int h, int x0, int y0, int w, int rows, const float* e) {
+          ++visits;
+          for (int j = 0; j < rows; ++j)
+            for (int i = 0; i < w; ++i) {
+              float& v = volume[grid.Key(x0 + i, y0 + j, h)];
+              EXPECT_TRUE(std::isnan(v)) << "pose visited twice";
+              v = e[static_cast<std::size_t>(j) * static_cast<std::size_t>(w) + static_cast<std::size_t>(i)];
+            }
+        },
+        [&](std::size_t done, std::size_t total) {
+          EXPECT_EQ(total, grid.size());
+          EXPECT_GE(done, last_done);
+          last_done = done;
+        });
+    EXPECT_EQ(visits, static_cast<std::size_t>(expected_windows * grid.num_headings()));
+    EXPECT_EQ(last_done, grid.size());
+    float spread = 0.0f;
+    for (std::size_t i = 0; i < volume.size(); ++i) {
+      ASSERT_FALSE(std::isnan(volume[i])) << "pose " << i << " never visited";
+      EXPECT_NEAR(volume[i], reference[i], 1e-4f * (1.0f + std::abs(reference[i]))) << "pose " << i;
+      spread = std::max(spread, std::abs(reference[i] - reference[0]));
+    }
+    EXPECT_GT(spread, 1e-3f);
+  }
+  EXPECT_EQ(nets.tile_net->kept_spectra(), 0u);
+  EXPECT_EQ(nets.context_net->kept_spectra(), 0u);
+}
+
+// A grid of more poses than max_kept_poses, scored in windows: the same best pose as the search
+// that keeps every pose; `scored` holds the lowest energies, and the posterior's moments and
+// entropy, summed over every pose, are those of the whole posterior.
+TEST(Ensemble, ALargeGridKeepsItsLowestEnergiesAndSumsTheRest) {
+  auto tile_net = UntrainedSiamese(17);
+  Ensemble ensemble;
+  ensemble.Add(*tile_net, "tile.ecml");
+  const std::vector<EnsembleMember> members = ensemble.Views(1, true);
+  const Scene scene = MakeLargeScene(4);
+  SearchOptions all;
+  all.method = SearchMethod::kExhaustive;
+  all.headings = HeadingRange{scene.heading_deg, 2.0};
+  all.max_kept_poses = 0;
+  all.window_positions = 0;
+  const SearchResult reference = LocalizeEnsemble(members, scene.scan, scene.map, all);
+  ASSERT_FALSE(reference.sums);
+  SearchOptions bounded = all;
+  bounded.max_kept_poses = 3000;
+  bounded.window_positions = 40;
+  bounded.posterior_temperature = 0.05;
+  const SearchResult r = LocalizeEnsemble(members, scene.scan, scene.map, bounded);
+  ASSERT_TRUE(r.sums);
+  EXPECT_EQ(r.scored.size(), 3000u);
+  EXPECT_EQ(r.pairs_scored, reference.scored.size());
+  EXPECT_EQ(r.grid_size, reference.grid_size);
+  EXPECT_EQ(r.best.x_px, reference.best.x_px);
+  EXPECT_EQ(r.best.y_px, reference.best.y_px);
+  EXPECT_DOUBLE_EQ(r.best.heading_rad, reference.best.heading_rad);
+  EXPECT_NEAR(r.energy, reference.energy, 1e-4f * (1.0f + std::abs(reference.energy)));
+  // The kept poses are the 3,000 lowest (up to the windows' rounding), in grid order.
+  const PoseGrid grid(scene.map.width(), scene.map.height(), kTile, all.headings);
+  const auto KeyOf = [&grid](const ScoredPose& s) {
+    return grid.Key(s.x_px, s.y_px, static_cast<int>(std::lround(s.heading_deg - grid.HeadingDeg(0))));
+  };
+  std::vector<float> energies;
+  for (const ScoredPose& s : reference.scored) energies.push_back(s.energy);
+  std::nth_element(energies.begin(), energies.begin() + 2999, energies.end());
+  const float cut = energies[2999];
+  for (std::size_t i = 0; i < r.scored.size(); ++i) {
+    EXPECT_LE(r.scored[i].energy, cut + 1e-4f * (1.0f + std::abs(cut)));
+    if (i) EXPECT_LT(KeyOf(r.scored[i - 1]), KeyOf(r.scored[i])) << "pose " << i;
+  }
+  const Posterior a = ComputePosterior(reference, kMpp, 0.05), b = ComputePosterior(r, kMpp, 0.05);
+  EXPECT_DOUBLE_EQ(a.kept_mass, 1.0);
+  EXPECT_LT(b.kept_mass, 1.0);
+  EXPECT_GT(b.kept_mass, 0.0);
+  EXPECT_NEAR(b.mean_x_px, a.mean_x_px, 1e-3);
+  EXPECT_NEAR(b.mean_y_px, a.mean_y_px, 1e-3);
+  for (int k = 0; k < 4; ++k) EXPECT_NEAR(b.covariance_m2[k], a.covariance_m2[k], 1e-3 * (1.0 + std::abs(a.covariance_m2[k])));
+  EXPECT_NEAR(b.entropy, a.entropy, 1e-4 * (1.0 + a.entropy));
+  EXPECT_NEAR(b.heading_std_deg, a.heading_std_deg, 1e-3 * (1.0 + a.heading_std_deg));
+  // Over the kept poses: short of the whole by at most the mass left out.
+  EXPECT_LE(b.confidence, a.confidence + 1e-5);
+  EXPECT_GE(b.confidence, a.confidence - (1.0 - b.kept_mass) - 1e-5);
+  ASSERT_FALSE(b.hypotheses.empty());
+  EXPECT_EQ(b.hypotheses[0].x_px, a.hypotheses[0].x_px);
+  EXPECT_EQ(b.hypotheses[0].y_px, a.hypotheses[0].y_px);
+  // The posterior asked at another temperature than the one summed: an error that says so.
+  try {
+    ComputePosterior(r, kMpp, 1.0);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("posterior_temperature"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Ensemble, ViewsScoredSideBySideGiveTheEnergiesOfOneThread) {

@@ -4,6 +4,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <string>
+#include <utility>
+#include <vector>
 #include <numeric>
 #include <random>
 
@@ -196,6 +200,113 @@ TEST(Posterior, HypothesesAreTheGreedyModesInEnergyOrder) {
     EXPECT_EQ(post.hypotheses[k].y_px, modes[k].y_px) << k;
     EXPECT_EQ(post.hypotheses[k].heading_deg, modes[k].heading_deg) << k;
     EXPECT_NEAR(post.hypotheses[k].probability, modes[k].probability, 1e-12) << k;
+  }
+}
+
+/// Feeds every pose of `grid` (energies from e) to a PosteriorStream in windows of `w` x `h`
+/// positions, headings last first and windows from the bottom right, so that the reference
+/// energy moves down as they come.
+SearchResult Streamed(const SyntheticEnergy& e, const PoseGrid& grid, double temperature, std::size_t keep, int w,
+                      int h) {
+  PosteriorStream stream(grid, temperature, keep);
+  std::vector<float> window;
+  for (int k = grid.num_headings() - 1; k >= 0; --k)
+    for (int y0 = grid.y_max(); y0 >= grid.y_min(); y0 -= h)
+      for (int x0 = grid.x_max(); x0 >= grid.x_min(); x0 -= w) {
+        const int wx0 = std::max(grid.x_min(), x0 - w + 1), wy0 = std::max(grid.y_min(), y0 - h + 1);
+        window.clear();
+        for (int y = wy0; y <= y0; ++y)
+          for (int x = wx0; x <= x0; ++x) window.push_back(e.At(x, y, grid.HeadingDeg(k)));
+        stream.AddWindow(k, wx0, wy0, x0 - wx0 + 1, y0 - wy0 + 1, window.data());
+      }
+  return stream.Finish();
+}
+
+// Streamed in windows and keeping every pose: the posterior of the search that holds them all.
+/// Two wells in noise on a 56 x 60 px map (41 x 45 positions, 13 headings).
+SyntheticEnergy TwoWellsInNoise() {
+  SyntheticEnergy e;
+  e.wells = std::vector<Well>{Well{30, 22, 4, 6.0, 3.0, 2.0}, Well{14, 40, -3, 5.5, 2.0, 3.0}};
+  e.noise = 0.3;
+  return e;
+}
+
+TEST(PosteriorStream, KeepingEveryPoseGivesThePosteriorOfTheWholeSearch) {
+  SyntheticEnergy e = TwoWellsInNoise();
+  const PoseGrid grid(56, 60, 16, HeadingRange{0.0, 6.0});
+  const SearchResult whole = Exhaustive(&e, grid);
+  const SearchResult r = Streamed(e, grid, 0.4, grid.size(), 7, 5);
+  ASSERT_TRUE(r.sums);
+  ASSERT_EQ(r.scored.size(), whole.scored.size());
+  for (std::size_t i = 0; i < r.scored.size(); ++i) {  // grid order, the same energies
+    EXPECT_EQ(r.scored[i].x_px, whole.scored[i].x_px);
+    EXPECT_EQ(r.scored[i].y_px, whole.scored[i].y_px);
+    EXPECT_EQ(r.scored[i].heading_deg, whole.scored[i].heading_deg);
+    EXPECT_EQ(r.scored[i].energy, whole.scored[i].energy);
+  }
+  EXPECT_EQ(r.best_index, whole.best_index);
+  EXPECT_EQ(r.pairs_scored, grid.size());
+  const Posterior a = ComputePosterior(whole, kMpp, 0.4), b = ComputePosterior(r, kMpp, 0.4);
+  EXPECT_NEAR(b.kept_mass, 1.0, 1e-12);
+  EXPECT_NEAR(b.confidence, a.confidence, 1e-12);
+  EXPECT_NEAR(b.mean_x_px, a.mean_x_px, 1e-9);
+  EXPECT_NEAR(b.mean_y_px, a.mean_y_px, 1e-9);
+  for (int k = 0; k < 4; ++k) EXPECT_NEAR(b.covariance_m2[k], a.covariance_m2[k], 1e-7) << k;
+  EXPECT_NEAR(b.heading_std_deg, a.heading_std_deg, 1e-7);
+  EXPECT_NEAR(b.entropy, a.entropy, 1e-9);
+  ASSERT_EQ(b.hypotheses.size(), a.hypotheses.size());
+  ASSERT_GE(a.hypotheses.size(), 2u);
+  for (std::size_t k = 0; k < a.hypotheses.size(); ++k) {
+    EXPECT_EQ(b.hypotheses[k].x_px, a.hypotheses[k].x_px) << k;
+    EXPECT_EQ(b.hypotheses[k].y_px, a.hypotheses[k].y_px) << k;
+    EXPECT_NEAR(b.hypotheses[k].probability, a.hypotheses[k].probability, 1e-12) << k;
+  }
+}
+
+// Keeping fewer poses: the lowest energies (ties by grid order), the same best pose, the moments
+// and entropy of every pose, the confidence short by at most the mass left out.
+TEST(PosteriorStream, KeepingFewPosesKeepsTheLowestEnergies) {
+  SyntheticEnergy e = TwoWellsInNoise();
+  const PoseGrid grid(56, 60, 16, HeadingRange{0.0, 6.0});
+  const SearchResult whole = Exhaustive(&e, grid);
+  for (const std::size_t keep : {std::size_t{1}, std::size_t{2}, std::size_t{37}, std::size_t{500}}) {
+    const SearchResult r = Streamed(e, grid, 0.4, keep, 9, 4);
+    ASSERT_EQ(r.scored.size(), keep);
+    std::vector<std::pair<float, std::size_t>> order;
+    for (std::size_t i = 0; i < whole.scored.size(); ++i) order.emplace_back(whole.scored[i].energy, i);
+    std::sort(order.begin(), order.end());
+    std::vector<std::size_t> lowest;
+    for (std::size_t i = 0; i < keep; ++i) lowest.push_back(order[i].second);
+    std::sort(lowest.begin(), lowest.end());
+    for (std::size_t i = 0; i < keep; ++i) {
+      const ScoredPose& want = whole.scored[lowest[i]];
+      EXPECT_EQ(r.scored[i].x_px, want.x_px) << keep << " " << i;
+      EXPECT_EQ(r.scored[i].y_px, want.y_px) << keep << " " << i;
+      EXPECT_EQ(r.scored[i].energy, want.energy) << keep << " " << i;
+    }
+    EXPECT_EQ(r.best.x_px, whole.best.x_px);
+    EXPECT_EQ(r.best.y_px, whole.best.y_px);
+    EXPECT_DOUBLE_EQ(r.best.heading_rad, whole.best.heading_rad);
+    const Posterior a = ComputePosterior(whole, kMpp, 0.4), b = ComputePosterior(r, kMpp, 0.4);
+    EXPECT_LT(b.kept_mass, 1.0);
+    EXPECT_NEAR(b.mean_x_px, a.mean_x_px, 1e-9);
+    EXPECT_NEAR(b.entropy, a.entropy, 1e-9);
+    EXPECT_LE(b.confidence, a.confidence + 1e-12);
+    EXPECT_GE(b.confidence, a.confidence - (1.0 - b.kept_mass) - 1e-12);
+  }
+}
+
+TEST(PosteriorStream, BadInputIsAnError) {
+  const PoseGrid grid(20, 20, 16, HeadingRange{0.0, 1.0});
+  EXPECT_THROW(PosteriorStream(grid, 0.0, 10), Error);
+  EXPECT_THROW(PosteriorStream(grid, 1.0, 0), Error);
+  PosteriorStream stream(grid, 1.0, 10);
+  const std::vector<float> energies = {0.0f, 1.0f, std::numeric_limits<float>::quiet_NaN(), 2.0f};
+  try {
+    stream.AddWindow(1, grid.x_min(), grid.y_min(), 2, 2, energies.data());
+    FAIL() << "no error";
+  } catch (const Error& err) {
+    EXPECT_NE(std::string(err.what()).find("non-finite energy"), std::string::npos) << err.what();
   }
 }
 

@@ -38,6 +38,10 @@ class EnergyModel {
   /// `features` (from MapFeatures) will not be scored against again: whatever the model keeps for
   /// them can go now rather than at its next call (EnergyNet: their spectrum). Default: nothing kept.
   virtual void ForgetMapFeatures(const torch::Tensor& features) { (void)features; }
+  /// Dense models: how many pixels around a map pixel its features see (MapFeatures of a crop
+  /// with this margin gives the whole map's features inside the margin, so a large map can be
+  /// scored in windows); -1 (the default): features that depend on the whole map.
+  virtual int map_feature_radius() const { return -1; }
   /// The largest angle, in degrees, by which a dense model turns one heading's lidar template to
   /// score the headings near it (TurnableTemplate, ScoreTurnedTemplate); 0 (the default): every heading's BEV
   /// goes through the lidar tower.

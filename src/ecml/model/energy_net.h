@@ -73,6 +73,9 @@ class EnergyNet : public EnergyModel {
   torch::Tensor ScoreAllPositions(const torch::Tensor& lidar, const torch::Tensor& features) override;
   /// Drops the spectrum kept for `features` (and the hold on them): a finished query's map.
   void ForgetMapFeatures(const torch::Tensor& features) override;
+  /// The Siamese's towers are convolutions: its features see SiameseImpl::ReceptiveRadius() px.
+  /// RSL's U-Net is not shift-equivariant (-1).
+  int map_feature_radius() const override { return siamese_ ? static_cast<int>(siamese_->ReceptiveRadius()) : -1; }
   /// The Siamese turns one heading's template (SiameseImpl::TurnTemplates) when
   /// set_template_turn_deg gave a positive angle; other nets report 0.
   double template_turn_deg() const override { return siamese_ ? template_turn_deg_ : 0.0; }

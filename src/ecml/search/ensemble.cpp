@@ -17,6 +17,7 @@
 #include "ecml/model/compute.h"
 #include "ecml/model/image_tensor.h"
 #include "ecml/search/pose_grid.h"
+#include "ecml/search/posterior.h"
 
 namespace ecml::search {
 
@@ -142,8 +143,12 @@ std::vector<float> Scales(const std::vector<EnsembleMember>& members) {
 
 EnsemblePoseEnergy::EnsemblePoseEnergy(const std::vector<EnsembleMember>& members, const PointCloud& cloud,
                                        const torch::Tensor& rgb, int batch_size)
-    : members_(members), cloud_(cloud), rgb_(rgb), batch_size_(batch_size),
-      bevs_(std::make_unique<SharedBevs>(cloud)), scale_(Scales(members)) {
+    : EnsemblePoseEnergy(members, cloud, rgb, batch_size, std::make_shared<SharedBevs>(cloud)) {}
+
+EnsemblePoseEnergy::EnsemblePoseEnergy(const std::vector<EnsembleMember>& members, const PointCloud& cloud,
+                                       const torch::Tensor& rgb, int batch_size, std::shared_ptr<SharedBevs> bevs)
+    : members_(members), cloud_(cloud), rgb_(rgb), batch_size_(batch_size), bevs_(std::move(bevs)),
+      scale_(Scales(members)) {
   ECML_CHECK(rgb.dim() == 3 && rgb.size(0) == 3, "map tensor ", rgb.sizes(), ": [3, H, W] expected");
   width_ = static_cast<int>(rgb.size(2));
   height_ = static_cast<int>(rgb.size(1));
@@ -298,6 +303,70 @@ std::vector<float> EnsemblePoseEnergy::ScoreGrid(const PoseGrid& grid,
   return pooled;
 }
 
+int EnsemblePoseEnergy::WindowMargin() const {
+  int margin = 0;
+  for (const EnsembleMember& m : members_) {
+    const int radius = m.model->map_feature_radius();
+    if (radius < 0) return -1;
+    // A tile's template reaches (D - d) / 2 px beyond it, and its features `radius` px further.
+    margin = std::max(margin, (m.model->lidar_px() - m.model->tile_px() + 1) / 2 + radius);
+  }
+  return margin;
+}
+
+namespace {
+
+int CeilDiv(int a, int b) { return (a + b - 1) / b; }
+
+}  // namespace
+
+int EnsemblePoseEnergy::Windows(const PoseGrid& grid, int window) const {
+  if (window <= 0 || WindowMargin() < 0) return 1;
+  return CeilDiv(grid.num_x(), window) * CeilDiv(grid.num_y(), window);
+}
+
+void EnsemblePoseEnergy::ScoreWindows(const PoseGrid& grid, int window, const WindowFn& visit,
+                                      const std::function<void(std::size_t, std::size_t)>& progress) {
+  if (Windows(grid, window) == 1) {
+    const std::vector<float> pooled = ScoreGrid(grid, progress);
+    const std::size_t plane = static_cast<std::size_t>(grid.num_x()) * static_cast<std::size_t>(grid.num_y());
+    for (int h = 0; h < grid.num_headings(); ++h)
+      visit(h, grid.x_min(), grid.y_min(), grid.num_x(), grid.num_y(), pooled.data() + h * plane);
+    return;
+  }
+  const int margin = WindowMargin(), d = grid.tile_px(), half = d / 2;
+  const int nx = CeilDiv(grid.num_x(), window), ny = CeilDiv(grid.num_y(), window);
+  const int wx = CeilDiv(grid.num_x(), nx), wy = CeilDiv(grid.num_y(), ny);  // even windows
+  std::size_t done = 0;
+  for (int ty = 0; ty < ny; ++ty)
+    for (int tx = 0; tx < nx; ++tx) {
+      const int cx0 = grid.x_min() + tx * wx, cx1 = std::min(grid.x_max(), cx0 + wx - 1);
+      const int cy0 = grid.y_min() + ty * wy, cy1 = std::min(grid.y_max(), cy0 + wy - 1);
+      // The tile centred on corner c covers pixels c - d/2 .. c - d/2 + d - 1; the crop adds the margin.
+      const int x0 = std::max(0, cx0 - half - margin), x1 = std::min(width_, cx1 - half + d + margin);
+      const int y0 = std::max(0, cy0 - half - margin), y1 = std::min(height_, cy1 - half + d + margin);
+      const PoseGrid window_grid(x1 - x0, y1 - y0, d, grid.headings(),
+                                 RegionPx{cx0 - x0, cy0 - y0, cx1 - x0, cy1 - y0});
+      ECML_CHECK(window_grid.num_x() == cx1 - cx0 + 1 && window_grid.num_y() == cy1 - cy0 + 1 &&
+                     window_grid.num_headings() == grid.num_headings(),
+                 "window ", tx, ", ", ty, " of the grid does not hold its positions");
+      std::vector<float> pooled;
+      {
+        const torch::Tensor crop = rgb_.slice(1, y0, y1).slice(2, x0, x1).contiguous();
+        EnsemblePoseEnergy part(members_, cloud_, crop, batch_size_, bevs_);
+        std::function<void(std::size_t, std::size_t)> part_progress;
+        if (progress)
+          part_progress = [&](std::size_t part_done, std::size_t) { progress(done + part_done, grid.size()); };
+        pooled = part.ScoreGrid(window_grid, part_progress);
+      }
+      const std::size_t plane =
+          static_cast<std::size_t>(window_grid.num_x()) * static_cast<std::size_t>(window_grid.num_y());
+      for (int h = 0; h < grid.num_headings(); ++h)
+        visit(h, cx0, cy0, window_grid.num_x(), window_grid.num_y(), pooled.data() + h * plane);
+      done += window_grid.size();
+    }
+}
+
 bool EnsemblePoseEnergy::dense() const {
   return std::all_of(members_.begin(), members_.end(), [](const EnsembleMember& m) { return m.model->dense(); });
 }
@@ -307,6 +376,20 @@ SearchResult SearchEnsemble(EnsemblePoseEnergy& energy, const PoseGrid& grid, co
     return SearchEnergies([&energy](const std::vector<GridPose>& poses) { return energy(poses); }, grid, options);
   ValidateSearchOptions(options);
   const auto start = std::chrono::steady_clock::now();
+  const std::size_t keep = options.max_kept_poses ? std::min(options.max_kept_poses, grid.size()) : grid.size();
+  if (keep < grid.size() || energy.Windows(grid, options.window_positions) > 1) {
+    // A large map: window by window into the posterior's sums, keeping the lowest energies.
+    PosteriorStream stream(grid, options.posterior_temperature, keep);
+    energy.ScoreWindows(
+        grid, options.window_positions,
+        [&stream](int h, int x0, int y0, int w, int rows, const float* e) { stream.AddWindow(h, x0, y0, w, rows, e); },
+        [&options](std::size_t done, std::size_t total) {
+          if (options.progress) options.progress("exhaustive search", done, total);
+        });
+    SearchResult result = stream.Finish();
+    result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return result;
+  }
   // Every pose of every view, view by view, so that a large map does not hold every view's
   // features at once; the search then reads the pooled energies.
   const std::vector<float> pooled = energy.ScoreGrid(grid, [&options](std::size_t done, std::size_t total) {

@@ -129,6 +129,21 @@ class EnsemblePoseEnergy {
   /// workers, one call at a time).
   std::vector<float> ScoreGrid(const PoseGrid& grid, const std::function<void(std::size_t, std::size_t)>& progress = {});
 
+  /// The energies of one heading over a window of the grid's positions: x0 .. x0 + w - 1,
+  /// y0 .. y0 + h - 1 (map pixel corners), row by row.
+  using WindowFn = std::function<void(int heading_index, int x0, int y0, int w, int h, const float* energies)>;
+  /// ScoreGrid window by window: the grid's positions in windows of at most `window` a side
+  /// (0: one window), each scored by the views over its own crop of the map with the margin
+  /// their features see (the context around a tile plus EnergyModel::map_feature_radius), which
+  /// gives the energies of the whole map; `visit` gets each window's headings in turn. Features,
+  /// spectra and energies are then held for one window at a time, whatever the map's size. A view
+  /// whose features depend on the whole map (map_feature_radius -1) makes it one window.
+  /// `progress(done, total)` counts poses of the grid.
+  void ScoreWindows(const PoseGrid& grid, int window, const WindowFn& visit,
+                    const std::function<void(std::size_t, std::size_t)>& progress = {});
+  /// How many windows ScoreWindows takes for `grid`.
+  int Windows(const PoseGrid& grid, int window) const;
+
   /// Whether every view's model is dense (scores every position of a heading in one pass).
   bool dense() const;
 
@@ -136,6 +151,11 @@ class EnsemblePoseEnergy {
   int bev_renders() const { return bevs_->renders(); }
 
  private:
+  /// The same, with renders shared with another energy (a window's, ScoreWindows).
+  EnsemblePoseEnergy(const std::vector<EnsembleMember>& members, const PointCloud& cloud, const torch::Tensor& rgb,
+                     int batch_size, std::shared_ptr<SharedBevs> bevs);
+  /// Pixels a window's crop reaches beyond its tiles; -1 when a view cannot be windowed.
+  int WindowMargin() const;
   /// Whether `poses` hold a heading that no call has brought before (and remembers them).
   bool NewHeadings(const std::vector<GridPose>& poses);
   /// View k's energy, made (its map features computed) when first asked for.
@@ -148,7 +168,7 @@ class EnsemblePoseEnergy {
   torch::Tensor rgb_;  // the map as given, [3, H, W]
   int batch_size_ = 256;
 
-  std::unique_ptr<SharedBevs> bevs_;
+  std::shared_ptr<SharedBevs> bevs_;
   std::set<long long> headings_seen_;  // in µdeg
   std::vector<std::size_t> order_;     // the views by falling cost (BEV area): the schedule's order
   std::vector<std::unique_ptr<ModelPoseEnergy>> energies_;  // per view; empty until made, and again after ScoreGrid
@@ -160,8 +180,12 @@ class EnsemblePoseEnergy {
 
 /// SearchEnergies over `energy`'s pooled energy. The exhaustive search of dense views goes view
 /// by view (ScoreGrid; progress as "exhaustive search") and reads the pooled energies from there:
-/// the same result, with each view's map features released once its headings are done. What
-/// LocalizeEnsemble, training-time validation and `ecml eval` search an ensemble with.
+/// the same result, with each view's map features released once its headings are done. A grid
+/// of more than options.max_kept_poses poses, or of more than one window of
+/// options.window_positions, is scored window by window (ScoreWindows) into a PosteriorStream at
+/// options.posterior_temperature: the same best pose, `scored` holding the lowest energies and
+/// `sums` the rest, in memory that does not grow with the map. What LocalizeEnsemble,
+/// training-time validation and `ecml eval` search an ensemble with.
 SearchResult SearchEnsemble(EnsemblePoseEnergy& energy, const PoseGrid& grid, const SearchOptions& options);
 
 /// Localize (localize.h) with an ensemble's pooled energy; the caller takes the posterior at

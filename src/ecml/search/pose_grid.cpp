@@ -10,7 +10,7 @@ namespace ecml::search {
 
 PoseGrid::PoseGrid(int map_width, int map_height, int tile_px, const HeadingRange& headings,
                    const std::optional<RegionPx>& roi)
-    : tile_px_(tile_px) {
+    : tile_px_(tile_px), headings_(headings) {
   ECML_CHECK(tile_px > 0, "tile_px ", tile_px);
   // A tile centred on corner c covers pixels c - d/2 .. c - d/2 + d - 1 (SatelliteMap::Crop).
   const int half = tile_px / 2;

@@ -45,6 +45,8 @@ class PoseGrid {
   int tile_px() const { return tile_px_; }
   /// Headings wrap around (the full circle is searched).
   bool circular() const { return circular_; }
+  /// The heading range the grid was made from (a window of the grid takes the same headings).
+  const HeadingRange& headings() const { return headings_; }
   /// The index of the prior heading (0 without a prior).
   int prior_index() const { return prior_index_; }
   std::size_t size() const;
@@ -69,6 +71,7 @@ class PoseGrid {
   int num_headings_ = 0, prior_index_ = 0, tile_px_ = 0;
   double first_heading_deg_ = 0;
   bool circular_ = false;
+  HeadingRange headings_;
 };
 
 }  // namespace ecml::search

@@ -6,6 +6,8 @@
 /// for its whole coarse cell, i.e. the unscored candidates are taken to have the energy of the
 /// nearest coarse pose). T comes from the model file (fitted on validation data, FitTemperature).
 #include <array>
+#include <cstddef>
+#include <cstdint>
 #include <vector>
 
 #include "ecml/search/search.h"
@@ -38,17 +40,55 @@ struct Posterior {
   double mean_x_px = 0, mean_y_px = 0;  ///< posterior mean position (working pixels)
   double heading_std_deg = 0;  ///< circular standard deviation sqrt(-2 ln R) of the heading
   double entropy = 0;          ///< nats, of the distribution over grid candidates (uniform: ln N)
+  /// The mass of the poses SearchResult::scored holds (1 unless the search kept only its lowest
+  /// energies): the confidence and the hypotheses are over those poses, so each is short of its
+  /// value over every pose by at most 1 - kept_mass (the confidence by far less: every pose left out
+  /// has less probability than any kept one).
+  double kept_mass = 1;
   /// Distinct modes by non-maximum suppression (lowest energy first), sorted by probability.
   std::vector<Hypothesis> hypotheses;
 };
 
-/// The posterior of `result` on a map of `mpp` metres per pixel at `temperature` (> 0).
+/// The posterior of `result` on a map of `mpp` metres per pixel at `temperature` (> 0). When the
+/// search kept only its lowest energies (result.sums), the mean, covariance, heading spread and
+/// entropy come from the sums over every pose, the confidence and the hypotheses from the poses
+/// kept (Posterior::kept_mass); `temperature` must then be the one the sums were gathered at.
 Posterior ComputePosterior(const SearchResult& result, double mpp, double temperature,
                            const PosteriorOptions& options = {});
 /// The same over `scored` with scored[best_index] as the best pose (poses no SearchResult holds,
 /// such as the cascade's proposal stage, without a copy of them).
 Posterior ComputePosterior(const std::vector<ScoredPose>& scored, std::size_t best_index, double mpp,
                            double temperature, const PosteriorOptions& options = {});
+
+/// Gathers a search over a grid too large to keep every pose in memory: PosteriorSums over every
+/// pose added, and the `keep` lowest energies (ties: the lower PoseGrid::Key) as ScoredPose.
+/// Memory: 16 bytes a kept pose, 1.5 x keep at most, whatever the grid.
+class PosteriorStream {
+ public:
+  /// Throws ecml::Error unless temperature > 0 and keep >= 1.
+  PosteriorStream(const PoseGrid& grid, double temperature, std::size_t keep);
+  /// The energies of heading `heading_index` at the positions x0 .. x0 + w - 1, y0 .. y0 + h - 1
+  /// (map pixel corners of the grid; `energies` row by row). Throws ecml::Error for a
+  /// non-finite energy. Every pose of the grid is to be added once.
+  void AddWindow(int heading_index, int x0, int y0, int w, int h, const float* energies);
+  /// The search's result: `scored` the kept poses in grid order (Key), `best` the lowest of
+  /// them, `sums` over every pose added; pairs_scored = poses added, grid_size.
+  SearchResult Finish();
+
+ private:
+  struct Kept {
+    float energy;
+    std::uint64_t key;
+  };
+  void Prune();
+
+  const PoseGrid& grid_;
+  std::size_t keep_;
+  PosteriorSums sums_;
+  std::vector<Kept> kept_;
+  float threshold_;  // a pose above it cannot be among the lowest `keep`
+  bool pruned_ = false;
+};
 
 /// Normalised probabilities p_i of Eq. 3 over `scored` (weights included), summing to 1.
 std::vector<double> BoltzmannProbabilities(const std::vector<ScoredPose>& scored, double temperature);

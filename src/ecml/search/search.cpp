@@ -227,6 +227,9 @@ void ValidateSearchOptions(const SearchOptions& options) {
   if (options.refine_px < -1) Fail("refinement radius ", options.refine_px, " px: must be >= 0 (or -1: stride - 1)");
   if (options.refine_deg < -1) Fail("refinement radius ", options.refine_deg, " deg: must be >= 0 (or -1: stride - 1)");
   if (options.batch_size < 1) Fail("batch size ", options.batch_size, ": must be >= 1");
+  if (!(options.posterior_temperature > 0) || !std::isfinite(options.posterior_temperature))
+    Fail("posterior temperature ", options.posterior_temperature, ": must be a positive number");
+  if (options.window_positions < 0) Fail("window of ", options.window_positions, " positions: must be >= 0 (0: one window)");
 }
 
 SearchResult SearchEnergies(const PoseEnergyFn& energy, const PoseGrid& grid,

@@ -40,12 +40,24 @@ struct SearchOptions {
   // Scoring.
   int batch_size = 256;        ///< poses per energy call (and per model batch)
   SearchProgressFn progress;   ///< empty: silent
+  // Memory that does not grow with the map (an exhaustive search of dense ensembles, SearchEnsemble).
+  /// Poses kept in SearchResult::scored at most (0: every pose). A larger grid keeps its lowest
+  /// energies, and the posterior's sums over every pose are gathered as they are scored
+  /// (SearchResult::sums), at posterior_temperature.
+  std::size_t max_kept_poses = std::size_t{1} << 21;
+  double posterior_temperature = 1.0;  ///< the temperature the posterior will be taken at
+  /// Maps whose grid has more positions a side than this are scored in windows of at most this
+  /// many positions a side, each over its own crop of the map with the margin its features see
+  /// (EnergyModel::map_feature_radius): the same energies, with features held for one window at a
+  /// time. 0: one window.
+  int window_positions = 768;
 };
 
 /// One scored candidate. `weight` is how many candidates of the grid the score stands for:
 /// 1, except for coarse poses of the two-stage search whose cell (the candidates nearer to
 /// them than to any other coarse pose) was not refined; those unscored candidates are taken
-/// to have the coarse pose's energy. The weights of a search sum to the grid size.
+/// to have the coarse pose's energy. The weights of a search sum to the grid size (of the poses
+/// kept, when SearchResult::sums is set).
 struct ScoredPose {
   int x_px = 0;  ///< tile centre, map pixel corner
   int y_px = 0;
@@ -54,12 +66,25 @@ struct ScoredPose {
   float weight = 1;
 };
 
+/// Sums over every pose of a search whose `scored` keeps only its lowest energies, at the
+/// temperature T its posterior is taken at: with w_i = weight_i exp(-(E_i - energy_ref) / T),
+/// z = sum w_i, and the w-weighted sums of x, y (pixel corners), x^2, x y, y^2, the cosine and sine
+/// of the heading, and (E_i - energy_ref) / T.
+struct PosteriorSums {
+  double temperature = 1, energy_ref = 0;
+  double z = 0, x = 0, y = 0, xx = 0, xy = 0, yy = 0, cos = 0, sin = 0, e = 0;
+  std::size_t poses = 0;  ///< every pose summed
+};
+
 struct SearchResult {
   MapPose best;                     ///< the lowest-energy pose (pixel corner, heading)
   float energy = 0;                 ///< its energy
   std::size_t best_index = 0;       ///< its index in `scored`
-  std::vector<ScoredPose> scored;   ///< every pose scored
-  std::size_t pairs_scored = 0;     ///< energy evaluations (= scored.size())
+  std::vector<ScoredPose> scored;   ///< every pose scored (the lowest energies, when `sums` is set)
+  /// Set when `scored` keeps only the lowest energies (SearchOptions::max_kept_poses): the sums
+  /// over every pose, which ComputePosterior reads for what needs them all.
+  std::optional<PosteriorSums> sums;
+  std::size_t pairs_scored = 0;     ///< energy evaluations (= scored.size() unless `sums` is set)
   std::size_t grid_size = 0;        ///< candidates in the grid
   double seconds = 0;               ///< wall time of the search
 };
