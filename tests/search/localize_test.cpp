@@ -720,7 +720,9 @@ TEST(Ensemble, ALargeGridKeepsItsLowestEnergiesAndSumsTheRest) {
   const float cut = energies[2999];
   for (std::size_t i = 0; i < r.scored.size(); ++i) {
     EXPECT_LE(r.scored[i].energy, cut + 1e-4f * (1.0f + std::abs(cut)));
-    if (i) EXPECT_LT(KeyOf(r.scored[i - 1]), KeyOf(r.scored[i])) << "pose " << i;
+    if (i) {
+      EXPECT_LT(KeyOf(r.scored[i - 1]), KeyOf(r.scored[i])) << "pose " << i;
+    }
   }
   const Posterior a = ComputePosterior(reference, kMpp, 0.05), b = ComputePosterior(r, kMpp, 0.05);
   EXPECT_DOUBLE_EQ(a.kept_mass, 1.0);

@@ -179,7 +179,10 @@ torch::Tensor MapRgb(const std::vector<EnsembleMember>& members, const geo::Sate
   if (std::abs(map.mpp() - mpp) > 1e-6 * mpp)
     Fail("map ", map.source_path().empty() ? std::string("(in memory)") : map.source_path(), ": ", map.mpp(),
          " m/px, but the ensemble works at ", mpp, " m/px");
-  return model::ImageToTensor(map.rgb());
+  // The map's own pixels, not a copy (12 bytes a pixel: 64 MB on a 2,304-px map): the map
+  // outlives the energy, as the scan does, and nothing writes to them.
+  const Image& rgb = map.rgb();
+  return torch::from_blob(const_cast<float*>(rgb.data.data()), {rgb.channels, rgb.height, rgb.width}, torch::kFloat32);
 }
 
 }  // namespace
@@ -267,6 +270,25 @@ std::vector<float> EnsemblePoseEnergy::operator()(const std::vector<GridPose>& p
 
 std::vector<float> EnsemblePoseEnergy::ScoreGrid(const PoseGrid& grid,
                                                  const std::function<void(std::size_t, std::size_t)>& progress) {
+  // A grid over part of the map (a region of interest, a window): scored over its crop alone, with
+  // the margin the views' features see, which gives the same energies (the towers are convolutions).
+  const int margin = WindowMargin();
+  if (margin >= 0) {
+    const int d = grid.tile_px(), half = d / 2;
+    // The tile centred on corner c covers pixels c - d/2 .. c - d/2 + d - 1; the crop adds the margin.
+    const int x0 = std::max(0, grid.x_min() - half - margin), x1 = std::min(width_, grid.x_max() - half + d + margin);
+    const int y0 = std::max(0, grid.y_min() - half - margin), y1 = std::min(height_, grid.y_max() - half + d + margin);
+    if (x0 > 0 || y0 > 0 || x1 < width_ || y1 < height_) {
+      const torch::Tensor crop = rgb_.slice(1, y0, y1).slice(2, x0, x1).contiguous();
+      EnsemblePoseEnergy part(members_, cloud_, crop, batch_size_, bevs_);
+      const PoseGrid part_grid(x1 - x0, y1 - y0, d, grid.headings(),
+                               RegionPx{grid.x_min() - x0, grid.y_min() - y0, grid.x_max() - x0, grid.y_max() - y0});
+      ECML_CHECK(part_grid.num_x() == grid.num_x() && part_grid.num_y() == grid.num_y() &&
+                     part_grid.num_headings() == grid.num_headings(),
+                 "the crop of the grid's positions does not hold them");
+      return part.ScoreGrid(part_grid, progress);  // the same keys: Key counts from the grid's first position
+    }
+  }
   const std::size_t n = grid.size(), views = energies_.size();
   std::vector<std::vector<float>> energies(views);
   std::mutex progress_mutex;
@@ -334,7 +356,6 @@ void EnsemblePoseEnergy::ScoreWindows(const PoseGrid& grid, int window, const Wi
       visit(h, grid.x_min(), grid.y_min(), grid.num_x(), grid.num_y(), pooled.data() + h * plane);
     return;
   }
-  const int margin = WindowMargin(), d = grid.tile_px(), half = d / 2;
   const int nx = CeilDiv(grid.num_x(), window), ny = CeilDiv(grid.num_y(), window);
   const int wx = CeilDiv(grid.num_x(), nx), wy = CeilDiv(grid.num_y(), ny);  // even windows
   std::size_t done = 0;
@@ -342,23 +363,11 @@ void EnsemblePoseEnergy::ScoreWindows(const PoseGrid& grid, int window, const Wi
     for (int tx = 0; tx < nx; ++tx) {
       const int cx0 = grid.x_min() + tx * wx, cx1 = std::min(grid.x_max(), cx0 + wx - 1);
       const int cy0 = grid.y_min() + ty * wy, cy1 = std::min(grid.y_max(), cy0 + wy - 1);
-      // The tile centred on corner c covers pixels c - d/2 .. c - d/2 + d - 1; the crop adds the margin.
-      const int x0 = std::max(0, cx0 - half - margin), x1 = std::min(width_, cx1 - half + d + margin);
-      const int y0 = std::max(0, cy0 - half - margin), y1 = std::min(height_, cy1 - half + d + margin);
-      const PoseGrid window_grid(x1 - x0, y1 - y0, d, grid.headings(),
-                                 RegionPx{cx0 - x0, cy0 - y0, cx1 - x0, cy1 - y0});
-      ECML_CHECK(window_grid.num_x() == cx1 - cx0 + 1 && window_grid.num_y() == cy1 - cy0 + 1 &&
-                     window_grid.num_headings() == grid.num_headings(),
-                 "window ", tx, ", ", ty, " of the grid does not hold its positions");
-      std::vector<float> pooled;
-      {
-        const torch::Tensor crop = rgb_.slice(1, y0, y1).slice(2, x0, x1).contiguous();
-        EnsemblePoseEnergy part(members_, cloud_, crop, batch_size_, bevs_);
-        std::function<void(std::size_t, std::size_t)> part_progress;
-        if (progress)
-          part_progress = [&](std::size_t part_done, std::size_t) { progress(done + part_done, grid.size()); };
-        pooled = part.ScoreGrid(window_grid, part_progress);
-      }
+      const PoseGrid window_grid(width_, height_, grid.tile_px(), grid.headings(), RegionPx{cx0, cy0, cx1, cy1});
+      std::function<void(std::size_t, std::size_t)> window_progress;
+      if (progress)
+        window_progress = [&](std::size_t window_done, std::size_t) { progress(done + window_done, grid.size()); };
+      const std::vector<float> pooled = ScoreGrid(window_grid, window_progress);  // over the window's crop
       const std::size_t plane =
           static_cast<std::size_t>(window_grid.num_x()) * static_cast<std::size_t>(window_grid.num_y());
       for (int h = 0; h < grid.num_headings(); ++h)

@@ -115,7 +115,8 @@ class EnsemblePoseEnergy {
   /// CheckEnsembleMembers and ModelPoseEnergy do.
   EnsemblePoseEnergy(const std::vector<EnsembleMember>& members, const PointCloud& cloud, const torch::Tensor& rgb,
                      int batch_size = 256);
-  /// The same over a map file's pixels (its resolution checked against the renderers').
+  /// The same over a map file's pixels (its resolution checked against the renderers'), which
+  /// are read in place: `map`, like `cloud`, must outlive the energy.
   EnsemblePoseEnergy(const std::vector<EnsembleMember>& members, const PointCloud& cloud,
                      const geo::SatelliteMap& map, int batch_size = 256);
 
@@ -126,7 +127,8 @@ class EnsemblePoseEnergy {
   /// map features and spectrum (80 MB a dense view on a 768-px map) go once its headings are
   /// done, so only the views in progress (one per worker thread) hold theirs. For exhaustive
   /// searches of dense members; `progress(done, total)` counts poses of the grid (from the
-  /// workers, one call at a time).
+  /// workers, one call at a time). A grid over part of the map (a region of interest) is scored
+  /// over its crop alone when every view's features see a bounded margin (ScoreWindows).
   std::vector<float> ScoreGrid(const PoseGrid& grid, const std::function<void(std::size_t, std::size_t)>& progress = {});
 
   /// The energies of one heading over a window of the grid's positions: x0 .. x0 + w - 1,
