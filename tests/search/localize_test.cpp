@@ -11,6 +11,7 @@
 #include "ecml/core/error.h"
 #include "ecml/model/energy_net.h"
 #include "ecml/model/image_tensor.h"
+#include "ecml/search/cascade.h"
 #include "ecml/search/ensemble.h"
 #include "ecml/search/placed_pose.h"
 #include "ecml/search/posterior.h"
@@ -746,6 +747,56 @@ TEST(Ensemble, ALargeGridKeepsItsLowestEnergiesAndSumsTheRest) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("posterior_temperature"), std::string::npos) << e.what();
   }
+}
+
+// The cascade on a large map: its dense proposals scored window by window, the proposal posterior
+// summed as they come with only the lowest energies kept. The same proposals and best pose as
+// the cascade over the whole map at once; the coverage and the confidence short by at most the
+// proposal mass left out.
+TEST(Cascade, WindowedProposalsGiveTheCascadeOfTheWholeMap) {
+  auto proposal = UntrainedSiamese(21);
+  const bev::BevRenderer proposal_renderer(model::BevOptionsFor(proposal->spec()));
+  TemplateModel scorer;
+  const auto scorer_renderer = Renderer();
+  const Scene scene = MakeLargeScene(4);
+  SearchOptions whole;
+  whole.headings = HeadingRange{scene.heading_deg, 2.0};
+  whole.max_kept_poses = 0;
+  whole.window_positions = 0;
+  CascadeOptions c;
+  c.proposal_temperature = 0.05;
+  const CascadeResult a =
+      LocalizeCascade(*proposal, proposal_renderer, scorer, scorer_renderer, scene.scan, scene.map, whole, c);
+  SearchOptions windowed = whole;
+  windowed.max_kept_poses = 4000;
+  windowed.window_positions = 30;
+  const CascadeResult b =
+      LocalizeCascade(*proposal, proposal_renderer, scorer, scorer_renderer, scene.scan, scene.map, windowed, c);
+  ASSERT_EQ(a.proposed.size(), a.result.grid_size);
+  EXPECT_EQ(b.proposed.size(), 4000u);
+  ASSERT_TRUE(b.proposed_sums);
+  EXPECT_EQ(b.proposed_sums->poses, a.result.grid_size);
+  ASSERT_EQ(b.proposals.size(), a.proposals.size());
+  for (std::size_t k = 0; k < a.proposals.size(); ++k) {
+    EXPECT_EQ(b.proposals[k].x_px, a.proposals[k].x_px) << k;
+    EXPECT_EQ(b.proposals[k].y_px, a.proposals[k].y_px) << k;
+    EXPECT_EQ(b.proposals[k].heading_index, a.proposals[k].heading_index) << k;
+  }
+  EXPECT_EQ(b.result.best.x_px, a.result.best.x_px);
+  EXPECT_EQ(b.result.best.y_px, a.result.best.y_px);
+  EXPECT_DOUBLE_EQ(b.result.best.heading_rad, a.result.best.heading_rad);
+  EXPECT_EQ(b.result.pairs_scored, a.result.pairs_scored);
+  SearchResult kept_view;
+  kept_view.scored = b.proposed;
+  kept_view.sums = b.proposed_sums;
+  const double kept_mass = ComputePosterior(kept_view, kMpp, 0.05).kept_mass;
+  EXPECT_LT(kept_mass, 1.0);
+  EXPECT_LE(b.coverage, a.coverage + 1e-6);
+  EXPECT_GE(b.coverage, a.coverage - (1.0 - kept_mass) - 1e-6);
+  const double conf_a = CascadeConfidence(a, kMpp, 0.05), conf_b = CascadeConfidence(b, kMpp, 0.05);
+  EXPECT_LE(conf_b, conf_a + 1e-6);
+  EXPECT_GE(conf_b, conf_a - (1.0 - kept_mass) - 1e-6);
+  EXPECT_GT(conf_a, 0.0);
 }
 
 TEST(Ensemble, ViewsScoredSideBySideGiveTheEnergiesOfOneThread) {

@@ -3,8 +3,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <numeric>
 #include <unordered_set>
+#include <utility>
 
 #include "ecml/core/error.h"
 
@@ -18,16 +21,11 @@ double SecondsSince(std::chrono::steady_clock::time_point start) {
 }  // namespace
 
 double CascadeConfidence(const CascadeResult& cascade, double mpp, double proposal_temperature) {
-  const MapPose& b = cascade.result.best;
-  const double best_deg = RadToDeg(b.heading_rad);
   const std::vector<ScoredPose>& proposed = cascade.proposed;
-  for (std::size_t i = 0; i < proposed.size(); ++i) {
-    const ScoredPose& s = proposed[i];
-    if (s.x_px == b.x_px && s.y_px == b.y_px && std::abs(WrapDeg(s.heading_deg - best_deg)) < 1e-6)
-      return ComputePosterior(proposed, i, mpp, proposal_temperature).confidence;
-  }
-  ECML_CHECK(false, "the cascade's best pose is not among its proposal poses");
-  return 0.0;
+  ECML_CHECK(!proposed.empty() && !cascade.result.scored.empty(), "the cascade has no poses");
+  // The grid's own heading of the best pose (a whole degree), not one back from radians.
+  const ScoredPose& b = cascade.result.scored.at(cascade.result.best_index);
+  return MassNear(proposed, cascade.proposed_sums, b.x_px, b.y_px, b.heading_deg, mpp, proposal_temperature);
 }
 
 void ValidateCascadeOptions(const CascadeOptions& options) {
@@ -64,49 +62,85 @@ std::vector<std::size_t> DistinctMinima(const std::vector<GridPose>& poses, cons
 
 CascadeResult CascadeSearch(const PoseEnergyFn& proposal, const PoseEnergyFn& scorer, const PoseGrid& grid,
                             const SearchOptions& options, const CascadeOptions& cascade) {
+  // Heading by heading, every position of the grid at once.
+  const ProposalStageFn stage = [&](const WindowVisitFn& visit) {
+    std::vector<GridPose> heading_poses;
+    std::vector<ScoredPose> scored;
+    const std::size_t positions = static_cast<std::size_t>(grid.num_x()) * static_cast<std::size_t>(grid.num_y());
+    const int batch = std::max<int>(options.batch_size, static_cast<int>(std::min<std::size_t>(positions, 1 << 16)));
+    std::vector<float> energies;
+    for (int h = 0; h < grid.num_headings(); ++h) {
+      grid.HeadingPoses(h, &heading_poses);
+      scored.clear();
+      ScorePoses(proposal, heading_poses, batch, &scored);
+      energies.resize(scored.size());
+      for (std::size_t i = 0; i < scored.size(); ++i) energies[i] = scored[i].energy;
+      visit(h, grid.x_min(), grid.y_min(), grid.num_x(), grid.num_y(), energies.data());
+    }
+  };
+  return CascadeSearch(stage, scorer, grid, options, cascade);
+}
+
+CascadeResult CascadeSearch(const ProposalStageFn& proposal, const PoseEnergyFn& scorer, const PoseGrid& grid,
+                            const SearchOptions& options, const CascadeOptions& cascade) {
   ValidateSearchOptions(options);
   ValidateCascadeOptions(cascade);
   const auto start = std::chrono::steady_clock::now();
   CascadeResult out;
 
-  // Stage 1: the proposal energy over every pose of the grid, heading by heading: `proposed` in
-  // heading, row, column order, so that proposed[i] is the pose whose grid.Key is i.
-  std::vector<ScoredPose>& proposed = out.proposed;
-  proposed.reserve(grid.size());
+  // Stage 1: the proposal energy over every pose of the grid, into the proposal posterior's sums
+  // (the lowest energies kept) and each position's lowest energy over its headings (the first
+  // heading on ties).
   const std::size_t positions = static_cast<std::size_t>(grid.num_x()) * static_cast<std::size_t>(grid.num_y());
-  {
-    std::vector<GridPose> heading_poses;
-    const int batch = std::max<int>(options.batch_size, static_cast<int>(std::min<std::size_t>(positions, 1 << 16)));
-    for (int h = 0; h < grid.num_headings(); ++h) {
-      grid.HeadingPoses(h, &heading_poses);
-      ScorePoses(proposal, heading_poses, batch, &proposed);
-    }
-  }
-  out.stages.push_back({"proposal", proposed.size(), SecondsSince(start)});
+  const std::size_t keep = options.max_kept_poses ? std::min(options.max_kept_poses, grid.size()) : grid.size();
+  PosteriorStream stream(grid, cascade.proposal_temperature, keep);
+  std::vector<float> position_energy(positions, std::numeric_limits<float>::infinity());
+  std::vector<std::uint16_t> position_heading(positions, 0);
+  proposal([&](int h, int x0, int y0, int w, int rows, const float* e) {
+    stream.AddWindow(h, x0, y0, w, rows, e);
+    for (int j = 0; j < rows; ++j)
+      for (int i = 0; i < w; ++i) {
+        const std::size_t p = static_cast<std::size_t>(y0 + j - grid.y_min()) * static_cast<std::size_t>(grid.num_x()) +
+                              static_cast<std::size_t>(x0 + i - grid.x_min());
+        const float v = e[static_cast<std::size_t>(j) * static_cast<std::size_t>(w) + static_cast<std::size_t>(i)];
+        if (v < position_energy[p] || (v == position_energy[p] && h < position_heading[p])) {
+          position_energy[p] = v;
+          position_heading[p] = static_cast<std::uint16_t>(h);
+        }
+      }
+  });
+  SearchResult proposed = stream.Finish();
+  out.stages.push_back({"proposal", proposed.pairs_scored, SecondsSince(start)});
 
   // The N distinct minima. A suppression radius of a pixel or more never keeps two headings of
-  // one position, so each position's lowest energy (its first heading on ties) stands for it.
+  // one position, so each position's lowest energy (its first heading on ties) stands for it; the
+  // candidates go in grid order (Key), so that ties fall as over every pose. Without suppression
+  // every pose is a candidate: the lowest ones are those kept.
   const auto refine_start = std::chrono::steady_clock::now();
-  std::vector<std::size_t> candidates;  // indices into `proposed`, increasing
-  if (cascade.nms_px >= 1) {
-    candidates.resize(positions);
-    for (std::size_t i = 0; i < proposed.size(); ++i) {
-      std::size_t& best = candidates[i % positions];
-      if (i < positions || proposed[i].energy < proposed[best].energy) best = i;
-    }
-    std::sort(candidates.begin(), candidates.end());  // ties then fall as over every pose
-  } else {
-    candidates.resize(proposed.size());
-    std::iota(candidates.begin(), candidates.end(), std::size_t{0});
-  }
   std::vector<GridPose> candidate_poses;
   std::vector<float> candidate_energies;
-  candidate_poses.reserve(candidates.size());
-  candidate_energies.reserve(candidates.size());
-  for (std::size_t i : candidates) {
-    candidate_poses.push_back(grid.PoseAt(i));
-    candidate_energies.push_back(proposed[i].energy);
+  if (cascade.nms_px >= 1) {
+    std::vector<std::pair<std::uint64_t, std::size_t>> order(positions);  // (key, position)
+    for (std::size_t p = 0; p < positions; ++p) {
+      const int x = grid.x_min() + static_cast<int>(p % static_cast<std::size_t>(grid.num_x()));
+      const int y = grid.y_min() + static_cast<int>(p / static_cast<std::size_t>(grid.num_x()));
+      order[p] = {grid.Key(x, y, position_heading[p]), p};
+    }
+    std::sort(order.begin(), order.end());
+    candidate_poses.reserve(positions);
+    candidate_energies.reserve(positions);
+    for (const auto& [key, p] : order) {
+      candidate_poses.push_back(grid.PoseAt(static_cast<std::size_t>(key)));
+      candidate_energies.push_back(position_energy[p]);
+    }
+  } else {
+    for (const ScoredPose& s : proposed.scored) {
+      candidate_poses.push_back(grid.Pose(s.x_px, s.y_px, static_cast<int>(std::lround(s.heading_deg - grid.HeadingDeg(0)))));
+      candidate_energies.push_back(s.energy);
+    }
   }
+  std::vector<float>().swap(position_energy);
+  std::vector<std::uint16_t>().swap(position_heading);
   const std::vector<std::size_t> minima =
       DistinctMinima(candidate_poses, candidate_energies, cascade.proposals, cascade.nms_px);
   std::unordered_set<std::uint64_t> seen;
@@ -129,18 +163,25 @@ CascadeResult CascadeSearch(const PoseEnergyFn& proposal, const PoseEnergyFn& sc
     return std::tie(a.heading_index, a.y_px, a.x_px) < std::tie(b.heading_index, b.y_px, b.x_px);
   });
   // How much of the proposal posterior the scorer looks at: its Boltzmann mass on the
-  // neighbourhoods, summed here rather than from a probability per pose.
-  float e_min = proposed.front().energy;
-  for (const ScoredPose& s : proposed) e_min = std::min(e_min, s.energy);
+  // neighbourhoods, over the proposal poses kept (every pose, unless the grid has more than
+  // options.max_kept_poses: each pose left out has less mass than any kept one).
+  const std::vector<ScoredPose>& kept = proposed.scored;
+  const PosteriorSums& sums = *proposed.sums;
+  const bool all_kept = kept.size() == sums.poses;
+  float e_min = kept.front().energy;
+  for (const ScoredPose& s : kept) e_min = std::min(e_min, s.energy);
+  const double ref = all_kept ? static_cast<double>(e_min) : sums.energy_ref;
   double z = 0.0, covered = 0.0;
-  for (std::size_t i = 0; i < proposed.size(); ++i) {
-    const double w = static_cast<double>(proposed[i].weight) *
-                     std::exp(-(static_cast<double>(proposed[i].energy) - static_cast<double>(e_min)) /
-                              cascade.proposal_temperature);
+  for (const ScoredPose& s : kept) {
+    const double w = static_cast<double>(s.weight) *
+                     std::exp(-(static_cast<double>(s.energy) - ref) / cascade.proposal_temperature);
     z += w;
-    if (seen.count(static_cast<std::uint64_t>(i))) covered += w;
+    if (seen.count(grid.Key(s.x_px, s.y_px, static_cast<int>(std::lround(s.heading_deg - grid.HeadingDeg(0))))))
+      covered += w;
   }
-  out.coverage = covered / z;
+  out.coverage = std::min(1.0, covered / (all_kept ? z : sums.z));
+  out.proposed_sums = sums;
+  out.proposed = std::move(proposed.scored);
 
   // Stage 2: the scorer on the neighbourhoods.
   SearchResult& r = out.result;
@@ -150,7 +191,7 @@ CascadeResult CascadeSearch(const PoseEnergyFn& proposal, const PoseEnergyFn& sc
   }
   out.stages.push_back({"refine", neighbourhood.size(), SecondsSince(refine_start)});
   SetBest(&r);
-  r.pairs_scored = proposed.size() + r.scored.size();
+  r.pairs_scored = out.stages.front().pairs + r.scored.size();
   r.grid_size = grid.size();
   r.seconds = SecondsSince(start);
   return out;

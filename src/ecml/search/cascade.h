@@ -6,6 +6,8 @@
 /// only: the posterior of Eq. 3 is over them, and `coverage` (the proposal energy's own Boltzmann
 /// mass on those neighbourhoods) says how much of the proposal posterior they hold.
 #include <cstddef>
+#include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -33,7 +35,11 @@ struct CascadeResult {
   SearchResult result;               ///< the scorer's poses; best = the scorer's lowest energy
   std::vector<SearchStage> stages;   ///< proposal, refine
   std::vector<GridPose> proposals;   ///< the N distinct proposal poses, best first
-  std::vector<ScoredPose> proposed;  ///< every pose of the grid with its proposal energy
+  /// The poses of the grid with their proposal energy: every pose, in grid order (Key), or the
+  /// lowest options.max_kept_poses of them on a larger grid.
+  std::vector<ScoredPose> proposed;
+  /// The proposal posterior's sums over every pose (at proposal_temperature).
+  std::optional<PosteriorSums> proposed_sums;
   double coverage = 0;  ///< proposal posterior mass (at proposal_temperature) on the refined poses
 };
 
@@ -55,6 +61,19 @@ std::vector<std::size_t> DistinctMinima(const std::vector<GridPose>& poses, cons
 /// batches of options.batch_size); `scorer` on the neighbourhoods. Throws ecml::Error for
 /// invalid options or a non-finite energy.
 CascadeResult CascadeSearch(const PoseEnergyFn& proposal, const PoseEnergyFn& scorer, const PoseGrid& grid,
+                            const SearchOptions& options, const CascadeOptions& cascade);
+
+/// The proposal energies of one heading over a window of the grid's positions x0 .. x0 + w - 1,
+/// y0 .. y0 + h - 1 (map pixel corners), row by row.
+using WindowVisitFn = std::function<void(int heading_index, int x0, int y0, int w, int h, const float* energies)>;
+/// Scores every pose of the grid once with the proposal energy, handing the energies to `visit`
+/// window by window (each window's headings in increasing order), as
+/// EnsemblePoseEnergy::ScoreWindows does.
+using ProposalStageFn = std::function<void(const WindowVisitFn& visit)>;
+/// The cascade with a proposal stage that scores the grid window by window: the proposals, their
+/// posterior's sums and the lowest options.max_kept_poses energies are gathered as the windows
+/// come, so that memory does not grow with the poses of the grid.
+CascadeResult CascadeSearch(const ProposalStageFn& proposal, const PoseEnergyFn& scorer, const PoseGrid& grid,
                             const SearchOptions& options, const CascadeOptions& cascade);
 
 }  // namespace ecml::search

@@ -9,6 +9,8 @@
 
 #include "ecml/core/error.h"
 #include "ecml/model/image_tensor.h"
+#include "ecml/search/cascade.h"
+#include "ecml/search/ensemble.h"
 #include "ecml/search/pose_grid.h"
 
 namespace ecml::search {
@@ -217,12 +219,20 @@ CascadeResult LocalizeCascade(model::EnergyModel& proposal, const bev::BevRender
   const PoseGrid grid(map.width(), map.height(), scorer.tile_px(), options.headings, options.roi);
   // The map's features and every heading's dense scores are computed inside the proposal stage.
   const auto proposal_start = std::chrono::steady_clock::now();
-  ModelPoseEnergy proposal_energy(proposal, proposal_renderer, cloud, map, options.batch_size);
-  ModelPoseEnergy scorer_energy(scorer, scorer_renderer, cloud, map, options.batch_size);
+  ModelPoseEnergy scorer_energy(scorer, scorer_renderer, cloud, map, options.batch_size);  // checks the map first
+  // The proposal model as a one-view ensemble at temperature 1 (its energies as they are): a large
+  // map is scored window by window over crops (EnsemblePoseEnergy::ScoreWindows).
+  EnsemblePoseEnergy proposal_energy({{&proposal, &proposal_renderer, 1.0, "the proposal model"}}, cloud, map,
+                                     options.batch_size);
   const double setup_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - proposal_start).count();
-  CascadeResult out = CascadeSearch([&](const std::vector<GridPose>& p) { return proposal_energy(p); },
-                                    [&](const std::vector<GridPose>& p) { return scorer_energy(p); }, grid, options,
-                                    cascade);
+  const ProposalStageFn proposal_stage = [&](const WindowVisitFn& visit) {
+    proposal_energy.ScoreWindows(grid, options.window_positions, visit,
+                                 [&options](std::size_t done, std::size_t total) {
+                                   if (options.progress) options.progress("cascade proposals", done, total);
+                                 });
+  };
+  CascadeResult out = CascadeSearch(proposal_stage, [&](const std::vector<GridPose>& p) { return scorer_energy(p); },
+                                    grid, options, cascade);
   out.stages.front().seconds += setup_s;
   out.result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;

@@ -80,16 +80,36 @@ std::vector<double> BoltzmannProbabilities(const std::vector<ScoredPose>& scored
 
 namespace {
 
-/// The mass of `p` within the confidence radius and heading of `best`.
-double MassNear(const std::vector<ScoredPose>& scored, const std::vector<double>& p, const ScoredPose& best,
-                double mpp, const PosteriorOptions& options) {
+/// The mass of `p` within the confidence radius and heading of (x_px, y_px, heading_deg).
+double MassOf(const std::vector<ScoredPose>& scored, const std::vector<double>& p, double x_px, double y_px,
+              double heading_deg, double mpp, const PosteriorOptions& options) {
   const double radius_px = options.confidence_radius_m / mpp, radius2 = radius_px * radius_px;
   double mass = 0;
   for (std::size_t i = 0; i < scored.size(); ++i)
-    if (DistanceSquaredPx(scored[i], best.x_px, best.y_px) <= radius2 &&
-        HeadingDifferenceDeg(scored[i].heading_deg, best.heading_deg) <= options.confidence_heading_deg)
+    if (DistanceSquaredPx(scored[i], x_px, y_px) <= radius2 &&
+        HeadingDifferenceDeg(scored[i].heading_deg, heading_deg) <= options.confidence_heading_deg)
       mass += p[i];
   return std::min(mass, 1.0);
+}
+
+double MassNear(const std::vector<ScoredPose>& scored, const std::vector<double>& p, const ScoredPose& best,
+                double mpp, const PosteriorOptions& options) {
+  return MassOf(scored, p, best.x_px, best.y_px, best.heading_deg, mpp, options);
+}
+
+/// p_i over the kept poses of a search, normalised by its sums over every pose.
+std::vector<double> KeptProbabilities(const std::vector<ScoredPose>& scored, const PosteriorSums& sums,
+                                      double temperature) {
+  if (!(temperature > 0) || !std::isfinite(temperature))
+    Fail("posterior temperature ", temperature, ": must be a positive number");
+  if (std::abs(temperature - sums.temperature) > 1e-9 * sums.temperature)
+    Fail("posterior temperature ", temperature, ": the search kept only its lowest energies and summed every pose at ",
+         sums.temperature, " (SearchOptions::posterior_temperature)");
+  std::vector<double> p(scored.size());
+  for (std::size_t i = 0; i < scored.size(); ++i)
+    p[i] = static_cast<double>(scored[i].weight) *
+           std::exp(-(static_cast<double>(scored[i].energy) - sums.energy_ref) / temperature) / sums.z;
+  return p;
 }
 
 /// The posterior of a search that kept only its lowest energies: the moments and the entropy from
@@ -97,18 +117,9 @@ double MassNear(const std::vector<ScoredPose>& scored, const std::vector<double>
 Posterior PosteriorFromSums(const std::vector<ScoredPose>& scored, std::size_t best_index, const PosteriorSums& sums,
                             double mpp, double temperature, const PosteriorOptions& options) {
   ECML_CHECK(!scored.empty() && sums.z > 0, "no scored poses");
-  if (!(temperature > 0) || !std::isfinite(temperature))
-    Fail("posterior temperature ", temperature, ": must be a positive number");
-  if (std::abs(temperature - sums.temperature) > 1e-9 * sums.temperature)
-    Fail("posterior temperature ", temperature, ": the search kept only its lowest energies and summed every pose at ",
-         sums.temperature, " (SearchOptions::posterior_temperature)");
-  std::vector<double> p(scored.size());
+  const std::vector<double> p = KeptProbabilities(scored, sums, temperature);
   double kept = 0;
-  for (std::size_t i = 0; i < scored.size(); ++i) {
-    p[i] = static_cast<double>(scored[i].weight) *
-           std::exp(-(static_cast<double>(scored[i].energy) - sums.energy_ref) / temperature) / sums.z;
-    kept += p[i];
-  }
+  for (double v : p) kept += v;
   Posterior post;
   post.temperature = temperature;
   post.kept_mass = std::min(kept, 1.0);
@@ -177,6 +188,15 @@ Posterior ComputePosterior(const std::vector<ScoredPose>& scored, std::size_t be
   post.heading_std_deg = RadToDeg(std::sqrt(-2.0 * std::log(r)));
   post.hypotheses = FindModes(scored, p, mpp, options);
   return post;
+}
+
+double MassNear(const std::vector<ScoredPose>& scored, const std::optional<PosteriorSums>& sums, double x_px,
+                double y_px, double heading_deg, double mpp, double temperature, const PosteriorOptions& options) {
+  ECML_CHECK(mpp > 0, "mpp ", mpp);
+  // Every pose kept: normalised over them, as ComputePosterior does.
+  const std::vector<double> p = sums && sums->poses > scored.size() ? KeptProbabilities(scored, *sums, temperature)
+                                                                     : BoltzmannProbabilities(scored, temperature);
+  return MassOf(scored, p, x_px, y_px, heading_deg, mpp, options);
 }
 
 PosteriorStream::PosteriorStream(const PoseGrid& grid, double temperature, std::size_t keep)

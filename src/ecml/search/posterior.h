@@ -8,6 +8,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "ecml/search/search.h"
@@ -89,6 +90,12 @@ class PosteriorStream {
   float threshold_;  // a pose above it cannot be among the lowest `keep`
   bool pruned_ = false;
 };
+
+/// The posterior mass of `scored` at `temperature` within the confidence radius and heading of
+/// the pose (x_px, y_px, heading_deg), which need not be among them: over the poses as given, or,
+/// with `sums` of a search that kept only its lowest energies, normalised over every pose.
+double MassNear(const std::vector<ScoredPose>& scored, const std::optional<PosteriorSums>& sums, double x_px,
+                double y_px, double heading_deg, double mpp, double temperature, const PosteriorOptions& options = {});
 
 /// Normalised probabilities p_i of Eq. 3 over `scored` (weights included), summing to 1.
 std::vector<double> BoltzmannProbabilities(const std::vector<ScoredPose>& scored, double temperature);

@@ -22,7 +22,7 @@ SearchMethod ParseSearchMethod(const std::string& name);
 std::string SearchMethodName(SearchMethod method);
 
 /// Progress of a search, for the caller to show (the library draws nothing): the stage
-/// ("exhaustive search", "coarse search", "refinement", "cascade refinement"), the poses scored
+/// ("exhaustive search", "coarse search", "refinement", "cascade proposals", "cascade refinement"), the poses scored
 /// in it so far and its total; called after every batch.
 using SearchProgressFn = std::function<void(const std::string& stage, std::size_t done, std::size_t total)>;
 
