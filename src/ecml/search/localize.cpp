@@ -17,12 +17,17 @@ namespace ecml::search {
 
 namespace {
 
-/// The map's RGB [3, H, W]; throws ecml::Error when its resolution is not the renderer's.
-torch::Tensor RgbAtRendererResolution(const geo::SatelliteMap& map, const bev::BevRenderer& renderer) {
+/// Throws ecml::Error when the map's resolution is not the renderer's.
+void CheckMapResolution(const geo::SatelliteMap& map, const bev::BevRenderer& renderer) {
   const double mpp = renderer.options().mpp;
   if (std::abs(map.mpp() - mpp) > 1e-6 * mpp)
     Fail("map ", map.source_path().empty() ? std::string("(in memory)") : map.source_path(), ": ",
          map.mpp(), " m/px, but the model works at ", mpp, " m/px");
+}
+
+/// The map's RGB [3, H, W]; throws ecml::Error when its resolution is not the renderer's.
+torch::Tensor RgbAtRendererResolution(const geo::SatelliteMap& map, const bev::BevRenderer& renderer) {
+  CheckMapResolution(map, renderer);
   return model::ImageToTensor(map.rgb());
 }
 
@@ -196,9 +201,17 @@ SearchResult Localize(model::EnergyModel& model, const bev::BevRenderer& rendere
   ValidateSearchOptions(options);
   CheckMapHoldsATile(map, model.tile_px());
   const PoseGrid grid(map.width(), map.height(), model.tile_px(), options.headings, options.roi);
-  ModelPoseEnergy energy(model, renderer, cloud, map, options.batch_size);
-  SearchResult result = SearchEnergies(
-      [&energy](const std::vector<GridPose>& poses) { return energy(poses); }, grid, options);
+  SearchResult result;
+  if (model.dense() && options.method == SearchMethod::kExhaustive) {
+    // A one-view ensemble at temperature 1 (the model's energies as they are): a large map is
+    // scored window by window over crops, its posterior summed as it goes (SearchEnsemble).
+    CheckMapResolution(map, renderer);
+    EnsemblePoseEnergy energy({{&model, &renderer, 1.0, "the model"}}, cloud, map, options.batch_size);
+    result = SearchEnsemble(energy, grid, options);
+  } else {
+    ModelPoseEnergy energy(model, renderer, cloud, map, options.batch_size);
+    result = SearchEnergies([&energy](const std::vector<GridPose>& poses) { return energy(poses); }, grid, options);
+  }
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
 }
