@@ -117,6 +117,9 @@ CascadeResult CascadeSearch(const ProposalStageFn& proposal, const PoseEnergyFn&
   // candidates go in grid order (Key), so that ties fall as over every pose. Without suppression
   // every pose is a candidate: the lowest ones are those kept.
   const auto refine_start = std::chrono::steady_clock::now();
+  const auto heading_index = [&grid](const ScoredPose& s) {
+    return static_cast<int>(std::lround(s.heading_deg - grid.HeadingDeg(0)));
+  };
   std::vector<GridPose> candidate_poses;
   std::vector<float> candidate_energies;
   if (cascade.nms_px >= 1) {
@@ -135,7 +138,7 @@ CascadeResult CascadeSearch(const ProposalStageFn& proposal, const PoseEnergyFn&
     }
   } else {
     for (const ScoredPose& s : proposed.scored) {
-      candidate_poses.push_back(grid.Pose(s.x_px, s.y_px, static_cast<int>(std::lround(s.heading_deg - grid.HeadingDeg(0)))));
+      candidate_poses.push_back(grid.Pose(s.x_px, s.y_px, heading_index(s)));
       candidate_energies.push_back(s.energy);
     }
   }
@@ -168,16 +171,12 @@ CascadeResult CascadeSearch(const ProposalStageFn& proposal, const PoseEnergyFn&
   const std::vector<ScoredPose>& kept = proposed.scored;
   const PosteriorSums& sums = *proposed.sums;
   const bool all_kept = kept.size() == sums.poses;
-  float e_min = kept.front().energy;
-  for (const ScoredPose& s : kept) e_min = std::min(e_min, s.energy);
-  const double ref = all_kept ? static_cast<double>(e_min) : sums.energy_ref;
-  double z = 0.0, covered = 0.0;
+  double z = 0.0, covered = 0.0;  // relative to the lowest energy (the sums' reference)
   for (const ScoredPose& s : kept) {
     const double w = static_cast<double>(s.weight) *
-                     std::exp(-(static_cast<double>(s.energy) - ref) / cascade.proposal_temperature);
+                     std::exp(-(static_cast<double>(s.energy) - sums.energy_ref) / cascade.proposal_temperature);
     z += w;
-    if (seen.count(grid.Key(s.x_px, s.y_px, static_cast<int>(std::lround(s.heading_deg - grid.HeadingDeg(0))))))
-      covered += w;
+    if (seen.count(grid.Key(s.x_px, s.y_px, heading_index(s)))) covered += w;
   }
   out.coverage = std::min(1.0, covered / (all_kept ? z : sums.z));
   out.proposed_sums = sums;

@@ -349,14 +349,8 @@ int EnsemblePoseEnergy::Windows(const PoseGrid& grid, int window) const {
 
 void EnsemblePoseEnergy::ScoreWindows(const PoseGrid& grid, int window, const WindowFn& visit,
                                       const std::function<void(std::size_t, std::size_t)>& progress) {
-  if (Windows(grid, window) == 1) {
-    const std::vector<float> pooled = ScoreGrid(grid, progress);
-    const std::size_t plane = static_cast<std::size_t>(grid.num_x()) * static_cast<std::size_t>(grid.num_y());
-    for (int h = 0; h < grid.num_headings(); ++h)
-      visit(h, grid.x_min(), grid.y_min(), grid.num_x(), grid.num_y(), pooled.data() + h * plane);
-    return;
-  }
-  const int nx = CeilDiv(grid.num_x(), window), ny = CeilDiv(grid.num_y(), window);
+  const bool one = Windows(grid, window) == 1;
+  const int nx = one ? 1 : CeilDiv(grid.num_x(), window), ny = one ? 1 : CeilDiv(grid.num_y(), window);
   const int wx = CeilDiv(grid.num_x(), nx), wy = CeilDiv(grid.num_y(), ny);  // even windows
   std::size_t done = 0;
   for (int ty = 0; ty < ny; ++ty)
