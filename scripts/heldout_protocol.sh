@@ -32,7 +32,9 @@
 # configs/MODEL-cpu-budget.yaml when it exists), TRAIN (0/1, default 0), TIME_LIMIT_MIN (default 45),
 # RUN (default out/heldout-run-MODEL), MODEL_FILE (evaluated model: RUN/model.ecml after training,
 # else models/MODEL.ecml), VAL_SEARCH (two-stage; exhaustive for siamese; cascade with PROPOSAL_MODEL, a
-# dense .ecml that proposes for MODEL_FILE), RESUME_CKPT (TRAIN=1: continue from this checkpoint when RUN has
+# dense .ecml that proposes for MODEL_FILE, pooled with PROPOSAL_WITH's dense models, space-separated, each at
+# PROPOSAL_TURNS views, default 1; the default pair: PROPOSAL_MODEL=models/siamese.ecml
+# PROPOSAL_WITH=models/siamese-context96-v2.ecml PROPOSAL_TURNS=2), RESUME_CKPT (TRAIN=1: continue from this checkpoint when RUN has
 # none, e.g. models/siamese.ckpt), INIT_FROM (TRAIN=1: else start from this model file's weights with a fresh
 # optimiser, e.g. models/siamese.ecml when its checkpoint is of an earlier step), DATA_ONLY (1: only write the data), TRAIN_SENSOR (fixed | random | both, default fixed), WAYPOINTS (default 30), BF16 (bf16 search, default true), THREADS
 # (default 2), OUT (default out/heldout-MODEL), PLACES (default "autzen-test industrial-test
@@ -75,7 +77,11 @@ PROPOSAL_MODEL=${PROPOSAL_MODEL:-}
 PROPOSAL_ARGS=()
 if [ "$VAL_SEARCH" = cascade ]; then
   [ -f "$PROPOSAL_MODEL" ] || { echo "error: VAL_SEARCH=cascade needs PROPOSAL_MODEL (a dense .ecml), got '$PROPOSAL_MODEL'"; exit 1; }
-  PROPOSAL_ARGS=(--proposal-model "$PROPOSAL_MODEL")
+  PROPOSAL_ARGS=(--proposal-model "$PROPOSAL_MODEL" --proposal-test-time-turns "${PROPOSAL_TURNS:-1}")
+  for f in ${PROPOSAL_WITH:-}; do
+    [ -f "$f" ] || { echo "error: PROPOSAL_WITH: $f not found"; exit 1; }
+    PROPOSAL_ARGS+=(--proposal-ensemble-with "$f")
+  done
 fi
 ENSEMBLE_ARGS=(--val-test-time-turns "${TURNS:-1}" --val-test-time-mirror "${MIRROR:-false}"
                --val-template-turn-deg "${TEMPLATE_TURN_DEG:-0}")

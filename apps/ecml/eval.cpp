@@ -20,6 +20,7 @@ struct EvalArgs {
   std::string map, methods = "default,ecml-ct,ecml-cnn,siamese,rsl,canny,classifier,random";
   eval::EvalOptions options;
   bool no_progress = false;
+  int proposal_turns = 0;  // --proposal-test-time-turns; 0: the default
 };
 
 std::vector<std::string> SplitCommas(const std::string& s) {
@@ -53,8 +54,16 @@ void Run(EvalArgs& a) {
   for (const auto& s : a.sweeps)
     for (const auto& name : SplitCommas(s)) o.sweeps.push_back(name);
   const bool cascade_swept = std::find(o.sweeps.begin(), o.sweeps.end(), "cascade") != o.sweeps.end();
-  if ((o.method.search == "cascade" || cascade_swept) && o.method.proposal_model.empty())
-    o.method.proposal_model = ShippedModelPath("siamese.ecml", "--search cascade needs --proposal-model");
+  // The cascade's default proposals are `ecml localize`'s: the shipped pair at its views.
+  if ((o.method.search == "cascade" || cascade_swept) && o.method.proposal_model.empty()) {
+    o.method.proposal_model = ShippedModelPath(kDefaultModel, "--search cascade needs --proposal-model");
+    if (o.method.proposal_ensemble_with.empty()) {
+      o.method.proposal_ensemble_with = partners.files;
+      if (a.proposal_turns == 0) o.method.proposal_test_time_turns = partners.test_time_turns;
+    }
+  }
+  if (a.proposal_turns > 0) o.method.proposal_test_time_turns = a.proposal_turns;
+  o.method.proposal_ensemble_with = ModelFilesIn(o.method.proposal_ensemble_with, "--proposal-ensemble-with");
   const eval::EvalResult r = eval::RunEvaluation(o);
   std::printf("%s", eval::TableMarkdown(r).c_str());
   std::printf("\nreport: %s/report.html (%.1f s)\n", o.report_dir.c_str(), r.seconds);
@@ -92,8 +101,15 @@ void Setup(CLI::App& root) {
   cmd->add_option("--stride-deg", o.method.stride_deg, "two-stage: coarse stride n, degrees")->capture_default_str();
   cmd->add_option("--top-k", o.method.top_k, "two-stage: coarse poses refined")->capture_default_str();
   cmd->add_option("--proposal-model", o.method.proposal_model,
-                  "--search cascade: the dense model that proposes (default: the shipped models/siamese.ecml)")
+                  "--search cascade: the dense model that proposes (default: the shipped models/siamese.ecml, pooled with "
+                  "its partner as ecml localize pools them)")
       ->check(CLI::ExistingFile);
+  cmd->add_option("--proposal-ensemble-with", o.method.proposal_ensemble_with,
+                  "--search cascade: dense model files (or folders of them) pooled with --proposal-model's proposals "
+                  "(default with no --proposal-model: the shipped models/siamese-context96-v2.ecml)");
+  cmd->add_option("--proposal-test-time-turns", a->proposal_turns,
+                  "--search cascade: views of each proposal model, 1, 2 or 4 (default: 2 for the shipped pair, else 1)")
+      ->check(CLI::IsMember({1, 2, 4}));
   cmd->add_option("--proposals", o.method.cascade.proposals, "--search cascade: distinct proposals refined")->capture_default_str();
   cmd->add_option("--batch", o.method.batch, "poses per model batch")->capture_default_str();
   cmd->add_option("--test-time-turns", o.method.test_time_turns,
@@ -122,7 +138,8 @@ void Setup(CLI::App& root) {
   NameFields(cmd, {
            {"drive", "--drive"}, {"map", "--map"}, {"data", "--data"}, {"waypoints", "--waypoints"},
            {"map_px", "--map-px"}, {"heading_noise_deg", "--heading-noise-deg"}, {"search", "--search"},
-           {"proposal_model", "--proposal-model"}, {"resume", "--resume"}, {"report_dir", "--report"},
+           {"proposal_model", "--proposal-model"}, {"proposal_ensemble_with", "--proposal-ensemble-with"},
+           {"resume", "--resume"}, {"report_dir", "--report"},
            {"methods", "--methods"}, {"sweeps", "--sweep"}, {"models", "--model"}});
   cmd->callback([a, cmd] {
     std::ostringstream line;

@@ -56,6 +56,8 @@ struct LocalizeArgs {
   const CLI::App* command = nullptr;  // for UserMessage
   // Inputs.
   std::string map, scan, model, proposal_model, oxts, batch, drive;
+  std::vector<std::string> proposal_ensemble_with;  // dense models pooled with --proposal-model
+  int proposal_test_time_turns = 0;                 // 0: the default (the pair's, or four for one model)
   std::vector<std::string> ensemble_with;  // model files or folders of them, pooled with --model
   std::optional<double> map_mpp;
   double max_map_pixels = geo::MapLoadOptions{}.max_pixels;
@@ -183,21 +185,34 @@ class Localizer {
     }
     // The pooled energies are already over each member's temperature: the ensemble's posterior is at 1.
     temperature_ = a.temperature.value_or(members_.empty() ? net_->spec().temperature : 1.0);
-    // The cascade: a dense model proposes, the model refines. A dense model alone needs no proposals.
+    // The cascade: dense models propose, the model refines. A dense model alone needs no proposals.
+    // The proposals are pooled as the dense search alone pools them: by default the shipped pair
+    // at its views, else --proposal-model with --proposal-ensemble-with (ResolvePool).
     if (a.search == "cascade" && !net_->dense()) {
+      const bool shipped_proposals = a.proposal_model.empty() && a.proposal_ensemble_with.empty();
       const std::string proposal_path =
           a.proposal_model.empty()
               ? ShippedModelPath(kDefaultProposalModel,
                                  "the cascade search needs a dense proposal model: pass --proposal-model (a model "
                                  "trained with ecml train --model siamese) or use --search two-stage")
               : a.proposal_model;
-      proposal_ = model::LoadModelFile(proposal_path, torch::kCPU);
-      proposal_->train(false);
-      proposal_->set_template_turn_deg(a.template_turn_deg);
-      if (!proposal_->dense())
-        Fail("--proposal-model ", proposal_path, ": a ", proposal_->spec().arch,
-             " model; the cascade's proposals need a dense one (ecml train --model siamese)");
-      proposal_renderer_ = std::make_unique<bev::BevRenderer>(model::BevOptionsFor(proposal_->spec()));
+      const Pool proposal_pool =
+          ResolvePool(shipped_proposals, a.proposal_ensemble_with, a.proposal_test_time_turns, /*dense=*/true);
+      proposal_files_ = {proposal_path};
+      proposal_files_.insert(proposal_files_.end(), proposal_pool.files.begin(), proposal_pool.files.end());
+      proposal_turns_ = proposal_pool.test_time_turns;
+      for (const std::string& file : proposal_files_) {
+        std::shared_ptr<model::EnergyNet> p = model::LoadModelFile(file, torch::kCPU);
+        p->train(false);
+        p->set_precision(net_->precision());
+        p->set_template_turn_deg(a.template_turn_deg);
+        if (!p->dense())
+          Fail(file == proposal_path ? "--proposal-model " : "--proposal-ensemble-with ", file, ": a ",
+               p->spec().arch, " model; the cascade's proposals need a dense one (ecml train --model siamese)");
+        proposal_ensemble_.Add(*p, file);
+        proposal_nets_.push_back(std::move(p));
+      }
+      proposal_views_ = proposal_ensemble_.Views(proposal_turns_, false);
     }
   }
 
@@ -207,7 +222,7 @@ class Localizer {
     const PointCloud cloud = io::ReadPointCloud(f.scan, args_.read_limits);
     search::SearchOptions options = args_.options;
     // A dense model alone is searched exhaustively: one pass per heading scores every pose.
-    const bool cascade = args_.search == "cascade" && proposal_;
+    const bool cascade = args_.search == "cascade" && !proposal_views_.empty();
     options.method = args_.search == "cascade" ? search::SearchMethod::kExhaustive : search::ParseSearchMethod(args_.search);
     options.headings = search::HeadingRange{f.heading_deg, args_.heading_tolerance_deg};
     if (progress) options.progress = SearchBars();
@@ -218,14 +233,15 @@ class Localizer {
     double cascade_confidence = 0.0;
     if (cascade) {
       search::CascadeOptions c = args_.cascade;
-      c.proposal_temperature = proposal_->spec().temperature;
+      c.proposal_temperature = 1.0;  // each proposal view over its own temperature, pooled
       search::CascadeResult cr =
-          search::LocalizeCascade(*proposal_, *proposal_renderer_, *net_, *renderer_, cloud, map, options, c);
+          search::LocalizeCascade(proposal_views_, *net_, *renderer_, cloud, map, options, c);
       cascade_confidence = search::CascadeConfidence(cr, map.mpp(), c.proposal_temperature);
       r = std::move(cr.result);
       proposal_surface.scored = std::move(cr.proposed);
       report.stages = cr.stages;
-      report.cascade = CascadeReport{c.proposals, c.radius_px, c.radius_deg, c.nms_px, cr.coverage, 0.0};
+      report.cascade = CascadeReport{c.proposals, c.radius_px, c.radius_deg, c.nms_px, cr.coverage, 0.0,
+                                     proposal_files_,   proposal_turns_};
     } else {
       bool all_dense = net_->dense();
       if (members_.empty()) {
@@ -311,8 +327,12 @@ class Localizer {
   std::shared_ptr<model::EnergyNet> net_;
   std::unique_ptr<bev::BevRenderer> renderer_;       // the model's input (ModelSpec::lidar_px)
   std::unique_ptr<bev::BevRenderer> tile_renderer_;  // the tile's BEV (tile_px)
-  std::shared_ptr<model::EnergyNet> proposal_;  // the cascade's dense proposal model
-  std::unique_ptr<bev::BevRenderer> proposal_renderer_;
+  // The cascade's dense proposal models and their views (the Ensemble owns the views' renderers).
+  std::vector<std::shared_ptr<model::EnergyNet>> proposal_nets_;
+  std::vector<std::string> proposal_files_;
+  int proposal_turns_ = 1;
+  search::Ensemble proposal_ensemble_;
+  std::vector<search::EnsembleMember> proposal_views_;
   std::vector<std::string> ensemble_files_;  // --ensemble-with, folders expanded
   std::vector<std::shared_ptr<model::EnergyNet>> member_nets_;
   search::Ensemble ensemble_;                    // owns the members' renderers
@@ -437,7 +457,15 @@ void Setup(CLI::App& root) {
                 "also score the mirrored views (map flipped east-west, scan left-right) and pool them (twice the cost)");
   cmd->add_option("--proposal-model", a->proposal_model,
                   "cascade: the dense proposal model (.ecml, ecml train --model siamese); default: the shipped "
-                  "models/siamese.ecml");
+                  "models/siamese.ecml pooled with models/siamese-context96-v2.ecml, two views each, as the "
+                  "dense search alone pools them");
+  cmd->add_option("--proposal-ensemble-with", a->proposal_ensemble_with,
+                  "cascade: dense models (files or folders) pooled with --proposal-model's proposals (repeatable)")
+      ->check(CLI::ExistingPath);
+  cmd->add_option("--proposal-test-time-turns", a->proposal_test_time_turns,
+                  "cascade: views of each proposal model, 1, 2 or 4 (default: 2 for the shipped pair, 4 for a "
+                  "--proposal-model alone)")
+      ->check(CLI::IsMember({1, 2, 4}));
   cmd->add_option("--proposals", a->cascade.proposals, "cascade: N distinct proposal poses refined by --model")
       ->capture_default_str();
   cmd->add_option("--proposal-radius-px", a->cascade.radius_px,

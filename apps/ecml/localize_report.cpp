@@ -55,7 +55,9 @@ json ToJson(const LocalizeReport& r) {
   if (r.cascade)
     j["cascade"] = {{"proposals", r.cascade->proposals}, {"radius_px", r.cascade->radius_px},
                     {"radius_deg", r.cascade->radius_deg}, {"nms_px", r.cascade->nms_px},
-                    {"coverage", r.cascade->coverage},   {"refine_confidence", r.cascade->refine_confidence}};
+                    {"coverage", r.cascade->coverage},   {"refine_confidence", r.cascade->refine_confidence},
+                    {"proposal_models", r.cascade->proposal_models},
+                    {"proposal_test_time_turns", r.cascade->proposal_test_time_turns}};
   j["ensemble_with"] = r.ensemble_with;
   j["test_time_turns"] = r.test_time_turns;
   j["test_time_mirror"] = r.test_time_mirror;

@@ -26,6 +26,8 @@ struct CascadeReport {
   int proposals = 0, radius_px = 0, radius_deg = 0, nms_px = 0;
   double coverage = 1;           ///< proposal posterior mass on the refined poses
   double refine_confidence = 0;  ///< the scorer's confidence times the coverage
+  std::vector<std::string> proposal_models;  ///< the dense models whose pooled energy proposed
+  int proposal_test_time_turns = 1;          ///< views of each proposal model
 };
 
 struct LocalizeReport {

@@ -23,7 +23,8 @@ namespace {
 struct TrainArgs {
   std::vector<std::string> drives, data_dirs;
   std::string map, out, config_file, evaluate_model, evaluate_json, proposal_model, init_from;
-  std::vector<std::string> ensemble_with;
+  std::vector<std::string> ensemble_with, proposal_ensemble_with;
+  int proposal_test_time_turns = 1;
   search::CascadeOptions cascade;
   bool resume = false, no_progress = false;
   int waypoints = 100;
@@ -127,6 +128,8 @@ void Run(TrainArgs& a) {
     options.waypoints = a.waypoints;
     options.progress = !a.no_progress;
     options.proposal_model_path = a.proposal_model;
+    options.proposal_ensemble_paths = a.proposal_ensemble_with;
+    options.proposal_test_time_turns = a.proposal_test_time_turns;
     options.ensemble_paths = a.ensemble_with;
     options.cascade = a.cascade;
     const nlohmann::json result = train::EvaluateModel(config, options);
@@ -331,6 +334,13 @@ void Setup(CLI::App& root) {
   cmd->add_option("--proposal-model", a->proposal_model,
                   "--evaluate-only with --val-search cascade: the dense proposal model (.ecml, --model siamese)")
       ->check(CLI::ExistingFile);
+  cmd->add_option("--proposal-ensemble-with", a->proposal_ensemble_with,
+                  "--val-search cascade: dense model files pooled with --proposal-model's proposals (repeatable)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--proposal-test-time-turns", a->proposal_test_time_turns,
+                  "--val-search cascade: views of each proposal model (1, 2 or 4 quarter turns)")
+      ->check(CLI::IsMember({1, 2, 4}))
+      ->capture_default_str();
   cmd->add_option("--proposals", a->cascade.proposals, "--val-search cascade: N distinct proposals refined")
       ->capture_default_str();
   cmd->add_option("--proposal-radius-px", a->cascade.radius_px, "--val-search cascade: refinement radius, pixels")
@@ -345,7 +355,7 @@ void Setup(CLI::App& root) {
            {"out_dir", "--out"}, {"resume", "--resume"}, {"init_from", "--init-from"}, {"model.arch", "--model"},
            {"optim.batch_frames", "--batch-frames"}, {"optim.lr", "--lr"}, {"optim.loss", "--loss"},
            {"validation.map_px", "--val-map-px"}, {"validation.search", "--val-search"},
-           {"proposal_model", "--proposal-model"}, {"ensemble_paths", "--ensemble-with"}, {"rank", "--rank"},
+           {"proposal_model", "--proposal-model"}, {"proposal_ensemble_paths", "--proposal-ensemble-with"}, {"ensemble_paths", "--ensemble-with"}, {"rank", "--rank"},
            {"world_size", "--world-size"}, {"master_addr", "--master-addr"}, {"master_port", "--master-port"},
            {"timeout_s", "--dist-timeout-s"}, {"source_mpp", "--map-mpp"}});
   cmd->callback([a, cmd] {

@@ -289,7 +289,28 @@ TEST_F(LocalizeCli, ADenseModelWithALargerBevSearchesTheTilesPositionsAsACascade
   const Outcome cascade = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + " --model " + model_ + " --proposal-model " +
                                          context + " --heading 20 --heading-tolerance 1 --threads 1 --no-progress --json");
   ASSERT_EQ(cascade.rc, 0) << cascade.err;
-  EXPECT_EQ(json::parse(cascade.out)["stages"][0]["pairs"].get<int>(), 17 * 17 * 3);
+  const json c = json::parse(cascade.out);
+  EXPECT_EQ(c["stages"][0]["pairs"].get<int>(), 17 * 17 * 3);
+  // A --proposal-model alone proposes at the dense search's own four views.
+  EXPECT_EQ(c["cascade"]["proposal_models"], json::array({context}));
+  EXPECT_EQ(c["cascade"]["proposal_test_time_turns"], 4);
+  // Pooled proposals: the two dense models at two views each, as the report says.
+  const Outcome pooled = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + " --model " + model_ + " --proposal-model " +
+                                        context + " --proposal-ensemble-with " + proposal_ +
+                                        " --proposal-test-time-turns 2 --heading 20 --heading-tolerance 1 --threads 1 "
+                                        "--no-progress --json");
+  ASSERT_EQ(pooled.rc, 0) << pooled.err;
+  const json q = json::parse(pooled.out);
+  EXPECT_EQ(q["search"], "cascade");
+  EXPECT_EQ(q["cascade"]["proposal_models"], json::array({context, proposal_}));
+  EXPECT_EQ(q["cascade"]["proposal_test_time_turns"], 2);
+  EXPECT_EQ(q["stages"][0]["pairs"].get<int>(), 17 * 17 * 3);
+  // A CCT among the proposals is refused, naming the file.
+  const Outcome bad = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + " --model " + model_ + " --proposal-model " +
+                                     context + " --proposal-ensemble-with " + model_ +
+                                     " --heading 20 --heading-tolerance 1 --threads 1 --no-progress --json");
+  EXPECT_NE(bad.rc, 0);
+  EXPECT_NE(bad.err.find("--proposal-ensemble-with " + model_), std::string::npos) << bad.err;
 }
 
 TEST_F(LocalizeCli, EnsembleWithPoolsEnergiesOverTemperaturesAndNamesAMismatchedFile) {

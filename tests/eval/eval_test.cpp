@@ -14,6 +14,8 @@
 #include <sstream>
 
 #include "ecml/eval/report.h"
+#include "ecml/model/energy_net.h"
+#include "ecml/model/model_file.h"
 #include "ecml/train/trainer.h"
 #include "testing.h"
 #include "train/simulated_drives.h"
@@ -154,6 +156,43 @@ TEST_F(EvalTest, EveryMethodHasARowAndTheTrainedModelBeatsRandom) {
   EXPECT_NE(ct2.description.find("2 test-time views"), std::string::npos) << ct2.description;
   EXPECT_LT(ct2.summary.error_px.mean, 0.5 * ct2.summary.random_error_px);
   std::printf("ecml-ct with 2 views %.2f px\n", ct2.summary.error_px.mean);
+
+  // The cascade with pooled proposals: two dense models at two views each propose, the CCT
+  // refines; the row names them all.
+  model::ModelSpec dense;
+  dense.arch = "siamese";
+  dense.tile_px = 32;
+  dense.arch_options = {{"hidden", 8}, {"embed", 4}, {"layers", 2}};
+  const std::string first = dir_->file("proposal-a.ecml"), second = dir_->file("proposal-b.ecml");
+  torch::manual_seed(11);
+  model::SaveModelFile(first, *model::CreateEnergyNet(dense, torch::kCPU));
+  dense.bev_px = 40;
+  model::SaveModelFile(second, *model::CreateEnergyNet(dense, torch::kCPU));
+  EvalOptions cascade = Options(dir_->file("report-cascade"));
+  cascade.models = o.models;
+  cascade.methods = {"ecml-ct"};
+  cascade.protocol.waypoints = 4;
+  cascade.method.search = "cascade";
+  cascade.method.proposal_model = first;
+  cascade.method.proposal_ensemble_with = {second};
+  cascade.method.proposal_test_time_turns = 2;
+  const EvalResult c = RunEvaluation(cascade);
+  const MethodRow& ct3 = Row(c, "ecml-ct");
+  ASSERT_TRUE(ct3.ran) << ct3.description;
+  EXPECT_NE(ct3.description.find("cascade search, proposals from " + first + " + " + second + " at 2 views each"),
+            std::string::npos)
+      << ct3.description;
+  EXPECT_EQ(ct3.summary.waypoints + ct3.summary.skipped, 4);
+  EXPECT_GT(ct3.summary.mean_pairs, 0);
+  // A CCT among the proposals is refused, naming the file.
+  cascade.method.proposal_ensemble_with = {model};
+  cascade.report_dir = dir_->file("report-cascade-bad");
+  try {
+    RunEvaluation(cascade);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(model), std::string::npos) << e.what();
+  }
 }
 
 TEST_F(EvalTest, SweepsVaryOneSettingAndDrawTheirFigures) {

@@ -7,6 +7,8 @@
 #include <limits>
 #include <optional>
 #include <random>
+#include <set>
+#include <tuple>
 
 #include "ecml/core/error.h"
 #include "ecml/model/energy_net.h"
@@ -882,6 +884,67 @@ TEST(Ensemble, TurnsAndMirrorsMapPosesExactlyAndExpandMembers) {
   EXPECT_TRUE(mirrored[1].mirrored);
   EXPECT_EQ(mirrored[1].name, "a");
   EXPECT_EQ(WithQuarterTurns(WithMirror(base), 4).size(), 16u);
+}
+
+// The cascade's proposals pooled from several dense views (the shipped pair at two views each,
+// as the dense search alone pools them): the proposals are the distinct minima of the pooled
+// energy of every pose, which differs from the first model's own, and the coverage is the pooled
+// posterior's mass (at temperature 1) on the refined poses. A view that is not dense is refused.
+TEST(Cascade, PooledViewsPropose) {
+  const TwoNetViews nets(31, false);
+  const std::vector<EnsembleMember> views = nets.ensemble.Views(2, false);
+  ASSERT_EQ(views.size(), 4u);
+  TemplateModel scorer;
+  const auto scorer_renderer = Renderer();
+  const Scene scene = MakeScene(17);
+  SearchOptions options;
+  options.headings = HeadingRange{scene.heading_deg, 2.0};
+  CascadeOptions c;
+  c.proposals = 3;
+  c.proposal_temperature = 1.0;
+  const CascadeResult r = LocalizeCascade(views, scorer, scorer_renderer, scene.scan, scene.map, options, c);
+
+  const PoseGrid grid(scene.map.width(), scene.map.height(), kTile, options.headings);
+  EnsemblePoseEnergy pooled(views, scene.scan, scene.map);
+  const std::vector<float> energies = pooled.ScoreGrid(grid);
+  std::vector<GridPose> poses;
+  for (std::size_t k = 0; k < grid.size(); ++k) poses.push_back(grid.PoseAt(k));
+  const std::vector<std::size_t> minima = DistinctMinima(poses, energies, c.proposals, c.nms_px);
+  ASSERT_EQ(r.proposals.size(), minima.size());
+  for (std::size_t k = 0; k < minima.size(); ++k) {
+    EXPECT_EQ(r.proposals[k].x_px, poses[minima[k]].x_px) << k;
+    EXPECT_EQ(r.proposals[k].y_px, poses[minima[k]].y_px) << k;
+    EXPECT_EQ(r.proposals[k].heading_index, poses[minima[k]].heading_index) << k;
+  }
+  // The first model alone scores otherwise: the pooling is not a no-op.
+  EnsemblePoseEnergy first({views.front()}, scene.scan, scene.map);
+  const std::vector<float> alone = first.ScoreGrid(grid);
+  double differ = 0;
+  for (std::size_t k = 0; k < alone.size(); ++k) differ = std::max(differ, std::abs(double(alone[k]) - energies[k]));
+  EXPECT_GT(differ, 1e-3);
+  // The coverage: the pooled posterior at temperature 1 on the refined poses.
+  const double e0 = *std::min_element(energies.begin(), energies.end());
+  double total = 0, refined = 0;
+  const auto key = [](int x, int y, double deg) { return std::make_tuple(x, y, std::llround(deg * 1000)); };
+  std::set<std::tuple<int, int, long long>> refined_poses;
+  for (const ScoredPose& s : r.result.scored) refined_poses.insert(key(s.x_px, s.y_px, s.heading_deg));
+  ASSERT_FALSE(refined_poses.empty());
+  for (std::size_t k = 0; k < energies.size(); ++k) {
+    const double w = std::exp(-(double(energies[k]) - e0));
+    total += w;
+    if (refined_poses.count(key(poses[k].x_px, poses[k].y_px, poses[k].heading_deg))) refined += w;
+  }
+  EXPECT_NEAR(r.coverage, refined / total, 1e-4);
+
+  std::vector<EnsembleMember> with_cct = views;
+  const auto renderer = Renderer();
+  with_cct.push_back({&scorer, &renderer, 1.0, "cct.ecml"});
+  try {
+    LocalizeCascade(with_cct, scorer, scorer_renderer, scene.scan, scene.map, options, c);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("dense"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

@@ -55,7 +55,16 @@ class ModelMethod final : public Method {
       if (options_.proposal_model.empty()) Fail(name_, ": `search` cascade needs `proposal_model` (a dense model)");
       proposal_ = LoadChecked(name_ + " proposal", options_.proposal_model, options_);
       if (!proposal_->dense()) Fail("`proposal_model` ", options_.proposal_model, ": not a dense model");
-      proposal_renderer_ = std::make_unique<bev::BevRenderer>(model::BevOptionsFor(proposal_->spec()));
+      proposals_.Add(*proposal_, options_.proposal_model);
+      for (const std::string& file : options_.proposal_ensemble_with) {
+        proposal_partners_.push_back(LoadChecked(name_ + " proposal ensemble member", file, options_));
+        if (!proposal_partners_.back()->dense()) Fail("`proposal_ensemble_with` ", file, ": not a dense model");
+        proposals_.Add(*proposal_partners_.back(), file);
+      }
+      proposal_views_ = proposals_.Views(options_.proposal_test_time_turns, false);
+    } else if (!options_.proposal_ensemble_with.empty()) {
+      Fail(name_, ": `proposal_ensemble_with` ", options_.proposal_ensemble_with.front(),
+           " is for `search` cascade");
     } else if (options_.search != "default") {
       search::ParseSearchMethod(options_.search);  // throws for an unknown name
     }
@@ -69,7 +78,14 @@ class ModelMethod final : public Method {
     const int views = options_.test_time_turns * (options_.test_time_mirror ? 2 : 1);
     std::string pooled;
     for (const std::string& file : options_.ensemble_with) pooled += " + " + file;
-    return path_ + pooled + " (" + net_->spec().arch + ", " + SearchName() + " search" +
+    std::string proposed;
+    if (Cascade()) {
+      proposed = ", proposals from " + options_.proposal_model;
+      for (const std::string& file : options_.proposal_ensemble_with) proposed += " + " + file;
+      if (options_.proposal_test_time_turns > 1)
+        proposed += " at " + std::to_string(options_.proposal_test_time_turns) + " views each";
+    }
+    return path_ + pooled + " (" + net_->spec().arch + ", " + SearchName() + " search" + proposed +
            (views > 1 && !Cascade() ? ", " + std::to_string(views) + " test-time views" : "") +
            (partners_.empty() ? "" : " per model") + ")";
   }
@@ -86,12 +102,12 @@ class ModelMethod final : public Method {
     const double mpp = net_->spec().mpp;
     // A dense model is the cascade's first stage already: it refines nothing, it scores everything.
     if (Cascade()) {
-      search::ModelPoseEnergy proposal(*proposal_, *proposal_renderer_, q.cloud, rgb, options_.batch);
+      // Each proposal view over its own temperature: the pooled proposal posterior is at 1.
+      search::EnsemblePoseEnergy proposal(proposal_views_, q.cloud, rgb, options_.batch);
       search::CascadeOptions c = options_.cascade;
-      c.proposal_temperature = proposal_->spec().temperature;
-      search::CascadeResult cr = search::CascadeSearch(
-          [&proposal](const std::vector<search::GridPose>& p) { return proposal(p); }, energy_fn, q.grid,
-          BaseSearch(options_, q, search::SearchMethod::kExhaustive), c);
+      c.proposal_temperature = 1.0;
+      search::CascadeResult cr = search::CascadeEnsemble(
+          proposal, energy_fn, q.grid, BaseSearch(options_, q, search::SearchMethod::kExhaustive), c);
       a.confidence = search::CascadeConfidence(cr, mpp, c.proposal_temperature);
       a.temperature = net_->spec().temperature;
       a.result = std::move(cr.result);
@@ -129,7 +145,9 @@ class ModelMethod final : public Method {
   std::shared_ptr<model::EnergyNet> net_, proposal_;
   std::vector<std::shared_ptr<model::EnergyNet>> partners_;  // options_.ensemble_with
   const bev::BevRenderer renderer_;
-  std::unique_ptr<bev::BevRenderer> proposal_renderer_;
+  std::vector<std::shared_ptr<model::EnergyNet>> proposal_partners_;  // options_.proposal_ensemble_with
+  search::Ensemble proposals_;  // owns the renderers proposal_views_ read through
+  std::vector<search::EnsembleMember> proposal_views_;
 };
 
 class CannyMethod final : public Method {

@@ -55,6 +55,10 @@ struct MethodOptions {
   int tile_px = kDefaultTilePx;    ///< the protocol's tile (models must match it)
   double mpp = kDefaultMpp;
   std::string proposal_model;      ///< cascade: the dense model that proposes
+  /// cascade: dense models pooled with proposal_model's proposals, each model at
+  /// proposal_test_time_turns views (the posterior pooled at temperature 1).
+  std::vector<std::string> proposal_ensemble_with;
+  int proposal_test_time_turns = 1;
   /// Test-time views of each learned method outside the cascade (search/ensemble.h): quarter
   /// turns (1, 2 or 4) of the map and scan, and mirrored views; pooled, posterior at temperature 1.
   int test_time_turns = 1;

@@ -426,4 +426,17 @@ SearchResult LocalizeEnsemble(const std::vector<EnsembleMember>& members, const 
   return result;
 }
 
+CascadeResult CascadeEnsemble(EnsemblePoseEnergy& proposals, const PoseEnergyFn& scorer, const PoseGrid& grid,
+                              const SearchOptions& options, const CascadeOptions& cascade) {
+  if (!proposals.dense())
+    Fail("the cascade's proposals need dense models (ecml train --model siamese): a view that is not would score "
+         "every pose of the grid one by one");
+  const ProposalStageFn stage = [&](const WindowVisitFn& visit) {
+    proposals.ScoreWindows(grid, options.window_positions, visit, [&options](std::size_t done, std::size_t total) {
+      if (options.progress) options.progress("cascade proposals", done, total);
+    });
+  };
+  return CascadeSearch(stage, scorer, grid, options, cascade);
+}
+
 }  // namespace ecml::search

@@ -27,6 +27,7 @@
 #include "ecml/geo/satellite_map.h"
 #include "ecml/model/energy_model.h"
 #include "ecml/model/energy_net.h"
+#include "ecml/search/cascade.h"
 #include "ecml/search/localize.h"
 #include "ecml/search/search.h"
 
@@ -194,5 +195,20 @@ SearchResult SearchEnsemble(EnsemblePoseEnergy& energy, const PoseGrid& grid, co
 /// temperature 1. Throws ecml::Error as Localize and CheckEnsembleMembers do.
 SearchResult LocalizeEnsemble(const std::vector<EnsembleMember>& members, const PointCloud& cloud,
                               const geo::SatelliteMap& map, const SearchOptions& options);
+
+/// The cascade (cascade.h) whose proposal energy is `proposals`' pooled energy (dense views, each
+/// over its own temperature), scored window by window (ScoreWindows, progress "cascade
+/// proposals"); `scorer` refines. The pooled posterior is at temperature 1, so the result's
+/// coverage and CascadeConfidence are at 1 too. Throws ecml::Error when a view is not dense
+/// (it would score every pose of the grid one by one) or as CascadeSearch does.
+CascadeResult CascadeEnsemble(EnsemblePoseEnergy& proposals, const PoseEnergyFn& scorer, const PoseGrid& grid,
+                              const SearchOptions& options, const CascadeOptions& cascade);
+
+/// LocalizeCascade (localize.h) with the pooled proposals of `proposal_views` (Ensemble::Views
+/// of dense models: the shipped pair, say, as the dense search alone pools it). Throws
+/// ecml::Error as LocalizeCascade and CheckEnsembleMembers do.
+CascadeResult LocalizeCascade(const std::vector<EnsembleMember>& proposal_views, model::EnergyModel& scorer,
+                              const bev::BevRenderer& scorer_renderer, const PointCloud& cloud,
+                              const geo::SatelliteMap& map, const SearchOptions& options, const CascadeOptions& cascade);
 
 }  // namespace ecml::search

@@ -216,39 +216,41 @@ SearchResult Localize(model::EnergyModel& model, const bev::BevRenderer& rendere
   return result;
 }
 
-CascadeResult LocalizeCascade(model::EnergyModel& proposal, const bev::BevRenderer& proposal_renderer,
-                              model::EnergyModel& scorer, const bev::BevRenderer& scorer_renderer,
-                              const PointCloud& cloud, const geo::SatelliteMap& map, const SearchOptions& options,
-                              const CascadeOptions& cascade) {
+CascadeResult LocalizeCascade(const std::vector<EnsembleMember>& proposal_views, model::EnergyModel& scorer,
+                              const bev::BevRenderer& scorer_renderer, const PointCloud& cloud,
+                              const geo::SatelliteMap& map, const SearchOptions& options, const CascadeOptions& cascade) {
   const auto start = std::chrono::steady_clock::now();
   ValidateSearchOptions(options);
   ValidateCascadeOptions(cascade);
-  if (proposal.tile_px() != scorer.tile_px() ||
-      std::abs(proposal_renderer.options().mpp - scorer_renderer.options().mpp) > 1e-9)
-    Fail("the cascade's proposal model (", proposal.tile_px(), " px tiles at ", proposal_renderer.options().mpp,
-         " m/px) and scorer (", scorer.tile_px(), " px at ", scorer_renderer.options().mpp,
-         " m/px) must share tile size and resolution");
+  CheckEnsembleMembers(proposal_views);
+  const EnsembleMember& first = proposal_views.front();
+  if (first.model->tile_px() != scorer.tile_px() ||
+      std::abs(first.renderer->options().mpp - scorer_renderer.options().mpp) > 1e-9)
+    Fail("the cascade's proposal model ", first.name, " (", first.model->tile_px(), " px tiles at ",
+         first.renderer->options().mpp, " m/px) and scorer (", scorer.tile_px(), " px at ",
+         scorer_renderer.options().mpp, " m/px) must share tile size and resolution");
   CheckMapHoldsATile(map, scorer.tile_px());
   const PoseGrid grid(map.width(), map.height(), scorer.tile_px(), options.headings, options.roi);
   // The map's features and every heading's dense scores are computed inside the proposal stage.
   const auto proposal_start = std::chrono::steady_clock::now();
   ModelPoseEnergy scorer_energy(scorer, scorer_renderer, cloud, map, options.batch_size);  // checks the map first
-  // The proposal model as a one-view ensemble at temperature 1 (its energies as they are): a large
-  // map is scored window by window over crops (EnsemblePoseEnergy::ScoreWindows).
-  EnsemblePoseEnergy proposal_energy({{&proposal, &proposal_renderer, 1.0, "the proposal model"}}, cloud, map,
-                                     options.batch_size);
+  EnsemblePoseEnergy proposal_energy(proposal_views, cloud, map, options.batch_size);
   const double setup_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - proposal_start).count();
-  const ProposalStageFn proposal_stage = [&](const WindowVisitFn& visit) {
-    proposal_energy.ScoreWindows(grid, options.window_positions, visit,
-                                 [&options](std::size_t done, std::size_t total) {
-                                   if (options.progress) options.progress("cascade proposals", done, total);
-                                 });
-  };
-  CascadeResult out = CascadeSearch(proposal_stage, [&](const std::vector<GridPose>& p) { return scorer_energy(p); },
-                                    grid, options, cascade);
+  CascadeResult out = CascadeEnsemble(
+      proposal_energy, [&](const std::vector<GridPose>& p) { return scorer_energy(p); }, grid, options, cascade);
   out.stages.front().seconds += setup_s;
   out.result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;
+}
+
+CascadeResult LocalizeCascade(model::EnergyModel& proposal, const bev::BevRenderer& proposal_renderer,
+                              model::EnergyModel& scorer, const bev::BevRenderer& scorer_renderer,
+                              const PointCloud& cloud, const geo::SatelliteMap& map, const SearchOptions& options,
+                              const CascadeOptions& cascade) {
+  // The proposal model as a one-view ensemble at temperature 1: its energies as they are, and the
+  // coverage at the caller's cascade.proposal_temperature.
+  return LocalizeCascade({{&proposal, &proposal_renderer, 1.0, "the proposal model"}}, scorer, scorer_renderer, cloud,
+                         map, options, cascade);
 }
 
 }  // namespace ecml::search

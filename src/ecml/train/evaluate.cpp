@@ -45,6 +45,23 @@ nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions
     proposal_net->train(false);
     proposal.net = proposal_net.get();
     proposal.options = options.cascade;
+    proposal.test_time_turns = options.proposal_test_time_turns;
+  } else if (!options.proposal_ensemble_paths.empty()) {
+    Fail("`proposal_ensemble_paths` ", options.proposal_ensemble_paths.front(),
+         ": proposals are for `validation.search` cascade");
+  }
+  std::vector<std::shared_ptr<model::EnergyNet>> proposal_members;
+  for (const std::string& path : options.proposal_ensemble_paths) {
+    auto member = model::LoadModelFile(path, device);
+    if (!member->dense())
+      Fail("`proposal_ensemble_paths` ", path, ": a ", member->spec().arch,
+           " model; the cascade's proposals need dense ones (`ecml train --model siamese`)");
+    if (member->tile_px() != net->tile_px() || member->spec().mpp != net->spec().mpp)
+      Fail("`proposal_ensemble_paths` ", path, ": its tiles (", member->tile_px(), " px at ", member->spec().mpp,
+           " m/px) are not the model's (", net->tile_px(), " px at ", net->spec().mpp, " m/px)");
+    member->train(false);
+    proposal.pooled_with.push_back(member.get());
+    proposal_members.push_back(std::move(member));
   }
   std::vector<std::shared_ptr<model::EnergyNet>> members;
   EnsembleMembers ensemble;
@@ -71,6 +88,8 @@ nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions
                       {"search", NameOf(config.validation.search)},
                       {"proposal_model", options.proposal_model_path.empty() ? nlohmann::json(nullptr)
                                                                             : nlohmann::json(options.proposal_model_path)},
+                      {"proposal_ensemble_with", options.proposal_ensemble_paths},
+                      {"proposal_test_time_turns", options.proposal_test_time_turns},
                       {"ensemble_with", options.ensemble_paths},
                       {"test_time_turns", config.validation.test_time_turns},
                       {"test_time_mirror", config.validation.test_time_mirror},

@@ -17,6 +17,9 @@ struct EvaluateOptions {
   int waypoints = 100;     ///< frames evaluated, spread evenly over all drives' frames
   bool progress = true;
   std::string proposal_model_path;  ///< validation.search cascade: the dense proposal model
+  /// validation.search cascade: dense models pooled with proposal_model_path's proposals.
+  std::vector<std::string> proposal_ensemble_paths;
+  int proposal_test_time_turns = 1;  ///< validation.search cascade: views of each proposal model (1, 2, 4)
   search::CascadeOptions cascade;   ///< validation.search cascade: N, r, suppression
   /// Model files pooled with model_path's (an ensemble, validation.h): the same tile size,
   /// resolution and BEV input; exhaustive or two-stage search.

@@ -128,13 +128,16 @@ LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& d
     if (is_ensemble)
       Fail("validation: an ensemble or test-time turns cannot be the cascade's scorer (search exhaustive or two-stage)");
     if (!proposal || !proposal->net) Fail("`validation.search` cascade needs a proposal model (`proposal_model`)");
-    const bev::BevRenderer proposal_renderer(BevOptionsFor(proposal->net->spec()));
-    search::ModelPoseEnergy proposal_energy(*proposal->net, proposal_renderer, cloud, crop_rgb, options.batch_size);
+    // The proposal models' views, each over its own temperature: the pooled posterior is at 1.
+    search::Ensemble proposal_models;
+    proposal_models.Add(*proposal->net, "the proposal model");
+    for (std::size_t k = 0; k < proposal->pooled_with.size(); ++k)
+      proposal_models.Add(*proposal->pooled_with[k], "proposal ensemble member " + std::to_string(k + 1));
+    search::EnsemblePoseEnergy proposal_energy(proposal_models.Views(proposal->test_time_turns, false), cloud,
+                                               crop_rgb, options.batch_size);
     search::CascadeOptions c = proposal->options;
-    c.proposal_temperature = proposal->net->spec().temperature;
-    search::CascadeResult cr = search::CascadeSearch(
-        [&proposal_energy](const std::vector<search::GridPose>& poses) { return proposal_energy(poses); }, energy_fn,
-        grid, options, c);
+    c.proposal_temperature = 1.0;
+    search::CascadeResult cr = search::CascadeEnsemble(proposal_energy, energy_fn, grid, options, c);
     cascade_confidence = search::CascadeConfidence(cr, net.spec().mpp, c.proposal_temperature);
     result = std::move(cr.result);
   } else {
@@ -206,6 +209,7 @@ ValidationReport Validate(model::EnergyNet& net, const TrainingData& data, const
   // Template turns for this validation only (validation.template_turn_deg), on every dense net it searches with.
   std::vector<model::EnergyNet*> nets{&net};
   if (proposal && proposal->net) nets.push_back(proposal->net);
+  if (proposal) nets.insert(nets.end(), proposal->pooled_with.begin(), proposal->pooled_with.end());
   if (ensemble) nets.insert(nets.end(), ensemble->begin(), ensemble->end());
   struct TurnScope {
     std::vector<std::pair<model::EnergyNet*, double>> saved;

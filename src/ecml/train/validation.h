@@ -54,7 +54,12 @@ struct ValidationReport {
 /// it proposes, the evaluated net refines.
 struct CascadeProposal {
   model::EnergyNet* net = nullptr;  ///< a dense model (siamese), in eval mode
-  search::CascadeOptions options;   ///< its proposal_temperature is taken from the net's spec
+  /// Dense models pooled with `net` (an ensemble's members: the proposals of the shipped pair,
+  /// say), each seen at test_time_turns quarter turns; with them the proposal posterior is
+  /// pooled at temperature 1, else it is at net's own temperature.
+  std::vector<model::EnergyNet*> pooled_with;
+  int test_time_turns = 1;
+  search::CascadeOptions options;  ///< its proposal_temperature is set from the models
 };
 
 /// Other models pooled with the evaluated one (an ensemble, search/ensemble.h): the search scores
