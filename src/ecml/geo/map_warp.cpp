@@ -5,8 +5,10 @@
 #include <gdal_utils.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "ecml/core/error.h"
@@ -21,8 +23,6 @@ struct WarpOptionsFree {
 struct TransformerFree {
   void operator()(void* t) const { GDALDestroyGenImgProjTransformer(t); }
 };
-
-std::string Num(double v) { return CPLSPrintf("%.17g", v); }
 
 /// GDAL's progress callback feeding a ProgressBar in percent.
 struct WarpProgress {
@@ -114,21 +114,37 @@ WorkingGrid PlanGrid(GDALDatasetH rgb, const std::string& dst_wkt, double mpp, d
 
 Image WarpToGrid(const RgbRaster& rgb, const std::string& dst_wkt, const WorkingGrid& grid, bool average,
                  bool progress, const std::string& path) {
-  const double east1 = grid.east0 + grid.width * grid.mpp, south = grid.north0 - grid.height * grid.mpp;
+  // GDAL warps straight into the image's planes and an alpha plane: a MEM dataset whose bands
+  // point at them, so the map is held once while it is made (16 bytes a pixel, not 33).
+  Image image(3, grid.height, grid.width);
+  std::vector<float> alpha(static_cast<std::size_t>(grid.width) * static_cast<std::size_t>(grid.height), 0.0f);
+  GDALDriverH mem = GDALGetDriverByName("MEM");
+  if (!mem) Fail("map ", path, ": GDAL has no MEM driver");
+  DatasetPtr dst(GDALCreate(mem, "", grid.width, grid.height, 0, GDT_Float32, nullptr));
+  if (!dst) Fail("map ", path, ": cannot make the working grid (", LastGdalError(), ")");
+  for (int b = 0; b < 4; ++b) {
+    float* data = b < 3 ? image.plane(b) : alpha.data();
+    CPLStringList band;
+    band.SetNameValue("DATAPOINTER", CPLSPrintf("%p", static_cast<void*>(data)));
+    band.SetNameValue("PIXELOFFSET", "4");
+    band.SetNameValue("LINEOFFSET", std::to_string(4LL * grid.width).c_str());
+    if (GDALAddBand(dst.get(), GDT_Float32, band.List()) != CE_None)
+      Fail("map ", path, ": cannot make the working grid's band ", b + 1, " (", LastGdalError(), ")");
+  }
+  std::array<double, 6> gt{grid.east0, grid.mpp, 0.0, grid.north0, 0.0, -grid.mpp};
+  GDALSetGeoTransform(dst.get(), gt.data());
+  // No reprojection: the working grid is in the source's own (metric) CRS.
+  const char* source_wkt = GDALGetProjectionRef(rgb.vrt.get());
+  const std::string wkt = !dst_wkt.empty() ? dst_wkt : source_wkt ? source_wkt : "";
+  if (!wkt.empty()) GDALSetProjection(dst.get(), wkt.c_str());
   CPLStringList args;
-  for (const std::string& a :
-       {std::string("-of"), std::string("MEM"), std::string("-ot"), std::string("Float32"), std::string("-te"),
-        Num(grid.east0), Num(south), Num(east1), Num(grid.north0), std::string("-ts"), std::to_string(grid.width),
-        std::to_string(grid.height), std::string("-r"), std::string(average ? "average" : "bilinear"),
-        std::string("-dstalpha"), std::string("-et"), std::string("0.01"), std::string("-wm"), std::string("256"),
-        // Full resolution: overviews are often built by nearest neighbour (gdaladdo default).
-        std::string("-ovr"), std::string("NONE")})
+  for (const std::string& a : {std::string("-r"), std::string(average ? "average" : "bilinear"), std::string("-dstalpha"),
+                               std::string("-et"), std::string("0.01"), std::string("-wm"), std::string("64"),
+                               std::string("-wo"), std::string("INIT_DEST=0"),
+                               // Full resolution: overviews are often built by nearest neighbour (gdaladdo default).
+                               std::string("-ovr"), std::string("NONE")})
     args.AddString(a.c_str());
   if (rgb.has_alpha) args.AddString("-srcalpha");
-  if (!dst_wkt.empty()) {
-    args.AddString("-t_srs");
-    args.AddString(dst_wkt.c_str());
-  }
   std::unique_ptr<GDALWarpAppOptions, WarpOptionsFree> options(GDALWarpAppOptionsNew(args.List(), nullptr));
   if (!options) Fail("map ", path, ": bad warp options (", LastGdalError(), ")");
   const double source_pixels = static_cast<double>(GDALGetRasterXSize(rgb.vrt.get())) *
@@ -137,20 +153,15 @@ Image WarpToGrid(const RgbRaster& rgb, const std::string& dst_wkt, const Working
   GDALWarpAppOptionsSetProgress(options.get(), WarpProgress::Report, &report);
   GDALDatasetH sources[] = {rgb.vrt.get()};
   int usage_error = 0;
-  DatasetPtr out(GDALWarp("", nullptr, 1, sources, options.get(), &usage_error));
-  if (!out) Fail("map ", path, ": warping to the working grid failed (", LastGdalError(), ")");
+  if (!GDALWarp(nullptr, dst.get(), 1, sources, options.get(), &usage_error))
+    Fail("map ", path, ": warping to the working grid failed (", LastGdalError(), ")");
+  GDALFlushCache(dst.get());
+  dst.reset();  // the bands point at image and alpha: gone before they are read
   report.bar.Finish();
 
-  Image image(3, grid.height, grid.width);
-  std::vector<float> alpha(static_cast<std::size_t>(grid.width) * static_cast<std::size_t>(grid.height));
-  for (int b = 1; b <= 4; ++b) {
-    float* dst = b <= 3 ? image.plane(b - 1) : alpha.data();
-    if (GDALRasterIO(GDALGetRasterBand(out.get(), b), GF_Read, 0, 0, grid.width, grid.height, dst, grid.width,
-                     grid.height, GDT_Float32, 0, 0) != CE_None)
-      Fail("map ", path, ": reading the warped band ", b, " failed (", LastGdalError(), ")");
-  }
   std::vector<std::uint8_t> valid(alpha.size());
   for (std::size_t i = 0; i < alpha.size(); ++i) valid[i] = alpha[i] > 0.0f;
+  alpha = {};
   Normalise(image, valid, rgb.scale);
   return image;
 }
