@@ -34,7 +34,8 @@
 # else models/MODEL.ecml), VAL_SEARCH (two-stage; exhaustive for siamese; cascade with PROPOSAL_MODEL, a
 # dense .ecml that proposes for MODEL_FILE, pooled with PROPOSAL_WITH's dense models, space-separated, each at
 # PROPOSAL_TURNS views, default 1; the default pair: PROPOSAL_MODEL=models/siamese.ecml
-# PROPOSAL_WITH=models/siamese-context96-v2.ecml PROPOSAL_TURNS=2), RESUME_CKPT (TRAIN=1: continue from this checkpoint when RUN has
+# PROPOSAL_WITH=models/siamese-context96-v2.ecml PROPOSAL_TURNS=2; POOL_WEIGHT: the refined energies pooled with
+# the proposals', `--proposal-pool-weight`, default 0), RESUME_CKPT (TRAIN=1: continue from this checkpoint when RUN has
 # none, e.g. models/siamese.ckpt), INIT_FROM (TRAIN=1: else start from this model file's weights with a fresh
 # optimiser, e.g. models/siamese.ecml when its checkpoint is of an earlier step), DATA_ONLY (1: only write the data), TRAIN_SENSOR (fixed | random | both, default fixed), WAYPOINTS (default 30), BF16 (bf16 search, default true), THREADS
 # (default 2), OUT (default out/heldout-MODEL), PLACES (default "autzen-test industrial-test
@@ -46,7 +47,10 @@
 # and mirrored, `--val-test-time-mirror`; default false), TEMPLATE_TURN_DEG (dense models: each heading
 # scored from the BEV at the nearest multiple of twice this angle, its lidar template turned,
 # `--val-template-turn-deg`; default 0, exact), CURVE (a CSV file: append one row per place
-# with RUN's cumulative step and training hours, a point of the learning curve; default none).
+# with RUN's cumulative step and training hours and the search, a point of the learning curve; default none;
+# CURVE_STEP: the evaluated model's step when it is not the log's last, e.g. a kept earlier model;
+# CURVE_HOURS: its cumulative hours when the log holds no line of that step), TABLE_ONLY (1: no evaluation;
+# the table and the curve rows from OUT's per-place JSON files of an earlier run).
 # Cost on the 2-core CPU: test data about 2 min, training data about 2 min (TRAIN=1 only);
 # ECML-CNN bf16 about 15 s per waypoint; ECML-CT's two-stage search about 50 s per waypoint in bf16
 # on one thread of an AMD EPYC Zen 5 (models/ecml-ct-heldout-s15.heldout), about 4 min in fp32 on
@@ -77,7 +81,8 @@ PROPOSAL_MODEL=${PROPOSAL_MODEL:-}
 PROPOSAL_ARGS=()
 if [ "$VAL_SEARCH" = cascade ]; then
   [ -f "$PROPOSAL_MODEL" ] || { echo "error: VAL_SEARCH=cascade needs PROPOSAL_MODEL (a dense .ecml), got '$PROPOSAL_MODEL'"; exit 1; }
-  PROPOSAL_ARGS=(--proposal-model "$PROPOSAL_MODEL" --proposal-test-time-turns "${PROPOSAL_TURNS:-1}")
+  PROPOSAL_ARGS=(--proposal-model "$PROPOSAL_MODEL" --proposal-test-time-turns "${PROPOSAL_TURNS:-1}"
+                 --proposal-pool-weight "${POOL_WEIGHT:-0}")
   for f in ${PROPOSAL_WITH:-}; do
     [ -f "$f" ] || { echo "error: PROPOSAL_WITH: $f not found"; exit 1; }
     PROPOSAL_ARGS+=(--proposal-ensemble-with "$f")
@@ -241,6 +246,10 @@ MODEL_FILE=${MODEL_FILE:-$DEFAULT_MODEL_FILE}
 
 # 3. The paper protocol on each held-out place.
 for place in $PLACES; do
+  if [ "${TABLE_ONLY:-0}" = 1 ]; then
+    [ -f "$OUT/$place.json" ] || { echo "error: TABLE_ONLY=1: $OUT/$place.json not found"; exit 1; }
+    continue
+  fi
   log "evaluate $MODEL_FILE on $place ($WAYPOINTS waypoints)"
   run "$ECML" train --evaluate-only "$MODEL_FILE" --data "$DATA/$place" --waypoints "$WAYPOINTS" \
     --val-map-px 192 --val-heading-noise-deg 10 --val-search "$VAL_SEARCH" "${PROPOSAL_ARGS[@]}" "${ENSEMBLE_ARGS[@]}" --bf16 "$BF16" --threads "$THREADS" --no-progress \
@@ -290,27 +299,34 @@ EOF
 # run's cumulative step and training hours (its log's last step line, across every resume).
 if [ -n "${CURVE:-}" ]; then
   [ -f "$RUN/train_log.jsonl" ] || { echo "error: CURVE needs a training log, $RUN/train_log.jsonl not found"; exit 1; }
-  python3 - "$CURVE" "$RUN/train_log.jsonl" "$OUT/table.csv" "$MODEL_FILE" <<'EOF'
+  python3 - "$CURVE" "$RUN/train_log.jsonl" "$OUT/table.csv" "$MODEL_FILE" "$VAL_SEARCH${PROPOSAL_MODEL:+ (proposals: $PROPOSAL_MODEL${PROPOSAL_WITH:+ + $PROPOSAL_WITH}, views each: ${PROPOSAL_TURNS:-1})}" "${CURVE_STEP:-}" "${CURVE_HOURS:-}" <<'EOF'
 import csv, json, os, sys
-curve, log_path, table, model_file = sys.argv[1:5]
+curve, log_path, table, model_file, search, want, hours = sys.argv[1:8]
 last = None
 for line in open(log_path):
     line = line.strip()
     if line and '"type":"step"' in line.replace(" ", ""):
-        last = json.loads(line)
+        step = json.loads(line)
+        if not want or step["step"] == int(want):
+            last = step
+if hours:  # the hours given (a step whose line the log no longer holds)
+    if not want:
+        sys.exit("error: CURVE_HOURS needs CURVE_STEP")
+    last = {"step": int(want), "elapsed_s": float(hours) * 3600}
 if last is None:
-    sys.exit(f"error: no step line in {log_path}")
+    sys.exit(f"error: no step line{' of step ' + want if want else ''} in {log_path} (CURVE_HOURS gives the hours)")
 rows = list(csv.DictReader(open(table)))
 new = not os.path.exists(curve)
 with open(curve, "a", newline="") as f:
     w = csv.writer(f)
     if new:
         w.writerow(["step", "train_hours", "model", "place", "waypoints", "mean px", "median px", "within 5 px",
-                    "within 10 px", "e_theta mean deg", "random px", "fixes conf >= 0.5", "of them within 10 px"])
+                    "within 10 px", "e_theta mean deg", "random px", "fixes conf >= 0.5", "of them within 10 px",
+                    "search"])
     for r in rows:
         w.writerow([last["step"], f'{last["elapsed_s"] / 3600:.2f}', model_file, r["place"], r["waypoints"],
                     r["mean px"], r["median px"], r["within 5 px"], r["within 10 px"], r["e_theta mean deg"],
-                    r["random px"], r["fixes conf >= 0.5"], r["of them within 10 px"]])
+                    r["random px"], r["fixes conf >= 0.5"], r["of them within 10 px"], search])
 print(f"learning curve: {len(rows)} rows at step {last['step']} appended to {curve}")
 EOF
 fi

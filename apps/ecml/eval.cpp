@@ -110,6 +110,11 @@ void Setup(CLI::App& root) {
   cmd->add_option("--proposal-test-time-turns", a->proposal_turns,
                   "--search cascade: views of each proposal model, 1, 2 or 4 (default: 2 for the shipped pair, else 1)")
       ->check(CLI::IsMember({1, 2, 4}));
+  cmd->add_option("--proposal-pool-weight", o.method.cascade.proposal_weight,
+                  "--search cascade: refined energies = the method's over its temperature + this weight times the "
+                  "pooled proposal energy (0: the method's alone)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   cmd->add_option("--proposals", o.method.cascade.proposals, "--search cascade: distinct proposals refined")->capture_default_str();
   cmd->add_option("--batch", o.method.batch, "poses per model batch")->capture_default_str();
   cmd->add_option("--test-time-turns", o.method.test_time_turns,

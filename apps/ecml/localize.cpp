@@ -234,6 +234,7 @@ class Localizer {
     if (cascade) {
       search::CascadeOptions c = args_.cascade;
       c.proposal_temperature = 1.0;  // each proposal view over its own temperature, pooled
+      c.scorer_temperature = temperature_;
       search::CascadeResult cr =
           search::LocalizeCascade(proposal_views_, *net_, *renderer_, cloud, map, options, c);
       cascade_confidence = search::CascadeConfidence(cr, map.mpp(), c.proposal_temperature);
@@ -241,7 +242,7 @@ class Localizer {
       proposal_surface.scored = std::move(cr.proposed);
       report.stages = cr.stages;
       report.cascade = CascadeReport{c.proposals, c.radius_px, c.radius_deg, c.nms_px, cr.coverage, 0.0,
-                                     proposal_files_,   proposal_turns_};
+                                     proposal_files_,   proposal_turns_,   c.proposal_weight};
     } else {
       bool all_dense = net_->dense();
       if (members_.empty()) {
@@ -252,7 +253,9 @@ class Localizer {
       }
       report.stages.push_back({all_dense ? "dense" : search::SearchMethodName(options.method), r.pairs_scored, r.seconds});
     }
-    const search::Posterior post = search::ComputePosterior(r, map.mpp(), temperature_);
+    // Refined energies pooled with the proposals' are at temperature 1.
+    const double posterior_temperature = cascade && args_.cascade.proposal_weight > 0 ? 1.0 : temperature_;
+    const search::Posterior post = search::ComputePosterior(r, map.mpp(), posterior_temperature);
 
     std::optional<PixelXY> truth_px;
     if (f.truth_crs) {
@@ -466,6 +469,11 @@ void Setup(CLI::App& root) {
                   "cascade: views of each proposal model, 1, 2 or 4 (default: 2 for the shipped pair, 4 for a "
                   "--proposal-model alone)")
       ->check(CLI::IsMember({1, 2, 4}));
+  cmd->add_option("--proposal-pool-weight", a->cascade.proposal_weight,
+                  "cascade: each refined pose's energy is --model's over its temperature plus this weight times the "
+                  "pooled proposal energy (log-linear pooling; 0: --model's energy alone)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   cmd->add_option("--proposals", a->cascade.proposals, "cascade: N distinct proposal poses refined by --model")
       ->capture_default_str();
   cmd->add_option("--proposal-radius-px", a->cascade.radius_px,

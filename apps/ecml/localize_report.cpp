@@ -57,7 +57,8 @@ json ToJson(const LocalizeReport& r) {
                     {"radius_deg", r.cascade->radius_deg}, {"nms_px", r.cascade->nms_px},
                     {"coverage", r.cascade->coverage},   {"refine_confidence", r.cascade->refine_confidence},
                     {"proposal_models", r.cascade->proposal_models},
-                    {"proposal_test_time_turns", r.cascade->proposal_test_time_turns}};
+                    {"proposal_test_time_turns", r.cascade->proposal_test_time_turns},
+                    {"proposal_pool_weight", r.cascade->proposal_pool_weight}};
   j["ensemble_with"] = r.ensemble_with;
   j["test_time_turns"] = r.test_time_turns;
   j["test_time_mirror"] = r.test_time_mirror;

@@ -28,6 +28,7 @@ struct CascadeReport {
   double refine_confidence = 0;  ///< the scorer's confidence times the coverage
   std::vector<std::string> proposal_models;  ///< the dense models whose pooled energy proposed
   int proposal_test_time_turns = 1;          ///< views of each proposal model
+  double proposal_pool_weight = 0;           ///< the proposal energy's weight in the refined energies
 };
 
 struct LocalizeReport {

@@ -341,6 +341,11 @@ void Setup(CLI::App& root) {
                   "--val-search cascade: views of each proposal model (1, 2 or 4 quarter turns)")
       ->check(CLI::IsMember({1, 2, 4}))
       ->capture_default_str();
+  cmd->add_option("--proposal-pool-weight", a->cascade.proposal_weight,
+                  "--val-search cascade: refined energies = the model's over its temperature + this weight times the "
+                  "pooled proposal energy (0: the model's alone)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   cmd->add_option("--proposals", a->cascade.proposals, "--val-search cascade: N distinct proposals refined")
       ->capture_default_str();
   cmd->add_option("--proposal-radius-px", a->cascade.radius_px, "--val-search cascade: refinement radius, pixels")

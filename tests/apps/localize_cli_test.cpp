@@ -305,6 +305,18 @@ TEST_F(LocalizeCli, ADenseModelWithALargerBevSearchesTheTilesPositionsAsACascade
   EXPECT_EQ(q["cascade"]["proposal_models"], json::array({context, proposal_}));
   EXPECT_EQ(q["cascade"]["proposal_test_time_turns"], 2);
   EXPECT_EQ(q["stages"][0]["pairs"].get<int>(), 17 * 17 * 3);
+  EXPECT_EQ(q["cascade"]["proposal_pool_weight"].get<double>(), 0.0);
+  // The refined energies pooled with the proposals': the same poses refined, the posterior at 1.
+  const Outcome weighed = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + " --model " + model_ + " --proposal-model " +
+                                         context + " --proposal-ensemble-with " + proposal_ +
+                                         " --proposal-test-time-turns 2 --proposal-pool-weight 1 --heading 20 "
+                                         "--heading-tolerance 1 --threads 1 --no-progress --json");
+  ASSERT_EQ(weighed.rc, 0) << weighed.err;
+  const json pw = json::parse(weighed.out);
+  EXPECT_EQ(pw["cascade"]["proposal_pool_weight"].get<double>(), 1.0);
+  EXPECT_EQ(pw["stages"][1]["pairs"], q["stages"][1]["pairs"]);
+  EXPECT_DOUBLE_EQ(pw["temperature"].get<double>(), 1.0);
+  EXPECT_NE(pw["energy"].get<double>(), q["energy"].get<double>());
   // A CCT among the proposals is refused, naming the file.
   const Outcome bad = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + " --model " + model_ + " --proposal-model " +
                                      context + " --proposal-ensemble-with " + model_ +

@@ -128,11 +128,42 @@ TEST(CascadeSearch, InvalidOptionsAndNonFiniteEnergiesAreErrors) {
   bad([](CascadeOptions& c) { c.radius_deg = -1; });
   bad([](CascadeOptions& c) { c.nms_px = -1; });
   bad([](CascadeOptions& c) { c.proposal_temperature = 0; });
+  bad([](CascadeOptions& c) { c.scorer_temperature = 0; });
+  bad([](CascadeOptions& c) { c.proposal_weight = -1; });
   const PoseEnergyFn nan = [](const std::vector<GridPose>& p) {
     return std::vector<float>(p.size(), std::numeric_limits<float>::quiet_NaN());
   };
   EXPECT_THROW(CascadeSearch(nan, e.Fn(), grid, SearchOptions{}, CascadeOptions{}), Error);
   EXPECT_THROW(CascadeSearch(e.Fn(), nan, grid, SearchOptions{}, CascadeOptions{}), Error);
+}
+
+// Pooled refinement: each refined pose's energy is E_s / T_s + w E_p / T_p. Two proposals, the
+// scorer preferring the proposal energy's second well: alone it picks that one; pooled with a
+// weight that makes the proposal energy dominate, the first. The same poses are refined.
+TEST(CascadeSearch, PoolingWeighsTheProposalEnergyIntoTheRefinedPoses) {
+  const PoseGrid grid(60, 40, 8, HeadingRange{0.0, 2.0});
+  SyntheticEnergy proposal, scorer;
+  proposal.wells = {Well{15, 20, 0, 3.0, 2.0, 2.0}, Well{45, 20, 0, 2.0, 2.0, 2.0}};
+  scorer.wells = {Well{15, 20, 0, 1.0, 2.0, 2.0}, Well{45, 20, 0, 1.5, 2.0, 2.0}};
+  CascadeOptions c;
+  c.proposals = 2;
+  c.proposal_temperature = 0.5;
+  c.scorer_temperature = 2.0;
+  const CascadeResult alone = CascadeSearch(proposal.Fn(), scorer.Fn(), grid, SearchOptions{}, c);
+  EXPECT_EQ(alone.result.best.x_px, 45);
+  c.proposal_weight = 1.0;
+  const CascadeResult pooled = CascadeSearch(proposal.Fn(), scorer.Fn(), grid, SearchOptions{}, c);
+  EXPECT_EQ(pooled.result.best.x_px, 15);
+  EXPECT_EQ(pooled.result.best.y_px, 20);
+  ASSERT_EQ(pooled.result.scored.size(), alone.result.scored.size());
+  std::vector<GridPose> poses;
+  for (const ScoredPose& s : pooled.result.scored)
+    poses.push_back(grid.Pose(s.x_px, s.y_px, static_cast<int>(std::lround(s.heading_deg - grid.HeadingDeg(0)))));
+  const std::vector<float> e_s = scorer.Fn()(poses), e_p = proposal.Fn()(poses);
+  for (std::size_t k = 0; k < poses.size(); ++k) {
+    EXPECT_EQ(pooled.result.scored[k].x_px, alone.result.scored[k].x_px);
+    EXPECT_NEAR(pooled.result.scored[k].energy, e_s[k] / 2.0 + e_p[k] / 0.5, 1e-4) << k;
+  }
 }
 
 TEST(DistinctMinima, KeepsTheBestPosesApartInPosition) {

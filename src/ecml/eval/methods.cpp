@@ -106,10 +106,11 @@ class ModelMethod final : public Method {
       search::EnsemblePoseEnergy proposal(proposal_views_, q.cloud, rgb, options_.batch);
       search::CascadeOptions c = options_.cascade;
       c.proposal_temperature = 1.0;
+      c.scorer_temperature = net_->spec().temperature;
       search::CascadeResult cr = search::CascadeEnsemble(
           proposal, energy_fn, q.grid, BaseSearch(options_, q, search::SearchMethod::kExhaustive), c);
       a.confidence = search::CascadeConfidence(cr, mpp, c.proposal_temperature);
-      a.temperature = net_->spec().temperature;
+      a.temperature = c.proposal_weight > 0 ? 1.0 : net_->spec().temperature;  // pooled: at 1
       a.result = std::move(cr.result);
       return a;
     }

@@ -18,6 +18,32 @@ double SecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
+/// The grid's heading index of a scored pose (the cascade's grids step 1 degree).
+int HeadingIndex(const PoseGrid& grid, const ScoredPose& s) {
+  return static_cast<int>(std::lround(s.heading_deg - grid.HeadingDeg(0)));
+}
+
+/// E_scorer / T_s + w E_proposal / T_p on each refined pose (CascadeOptions::proposal_weight).
+/// `proposed` is in grid order (Key); a pose that is not among them (a large grid keeps only its
+/// lowest proposal energies) takes the highest kept one, which is no higher than its own.
+void PoolWithProposals(const PoseGrid& grid, const std::vector<ScoredPose>& proposed, const CascadeOptions& cascade,
+                       std::vector<ScoredPose>* refined) {
+  const auto key = [&grid](const ScoredPose& s) {
+    return grid.Key(s.x_px, s.y_px, HeadingIndex(grid, s));
+  };
+  std::vector<std::uint64_t> keys;
+  keys.reserve(proposed.size());
+  float highest = -std::numeric_limits<float>::infinity();
+  for (const ScoredPose& s : proposed) keys.push_back(key(s)), highest = std::max(highest, s.energy);
+  for (ScoredPose& s : *refined) {
+    const auto it = std::lower_bound(keys.begin(), keys.end(), key(s));
+    const float e_p = it != keys.end() && *it == key(s) ? proposed[static_cast<std::size_t>(it - keys.begin())].energy
+                                                        : highest;
+    s.energy = static_cast<float>(static_cast<double>(s.energy) / cascade.scorer_temperature +
+                                  cascade.proposal_weight * static_cast<double>(e_p) / cascade.proposal_temperature);
+  }
+}
+
 }  // namespace
 
 double CascadeConfidence(const CascadeResult& cascade, double mpp, double proposal_temperature) {
@@ -35,6 +61,10 @@ void ValidateCascadeOptions(const CascadeOptions& options) {
   if (options.nms_px < 0) Fail("cascade suppression radius ", options.nms_px, " px: must be >= 0");
   if (!(options.proposal_temperature > 0) || !std::isfinite(options.proposal_temperature))
     Fail("cascade proposal temperature ", options.proposal_temperature, ": must be a positive number");
+  if (!(options.scorer_temperature > 0) || !std::isfinite(options.scorer_temperature))
+    Fail("cascade scorer temperature ", options.scorer_temperature, ": must be a positive number");
+  if (!(options.proposal_weight >= 0) || !std::isfinite(options.proposal_weight))
+    Fail("cascade `proposal_weight` ", options.proposal_weight, ": must be 0 or more");
 }
 
 std::vector<std::size_t> DistinctMinima(const std::vector<GridPose>& poses, const std::vector<float>& energies,
@@ -117,9 +147,7 @@ CascadeResult CascadeSearch(const ProposalStageFn& proposal, const PoseEnergyFn&
   // candidates go in grid order (Key), so that ties fall as over every pose. Without suppression
   // every pose is a candidate: the lowest ones are those kept.
   const auto refine_start = std::chrono::steady_clock::now();
-  const auto heading_index = [&grid](const ScoredPose& s) {
-    return static_cast<int>(std::lround(s.heading_deg - grid.HeadingDeg(0)));
-  };
+  const auto heading_index = [&grid](const ScoredPose& s) { return HeadingIndex(grid, s); };
   std::vector<GridPose> candidate_poses;
   std::vector<float> candidate_energies;
   if (cascade.nms_px >= 1) {
@@ -188,6 +216,7 @@ CascadeResult CascadeSearch(const ProposalStageFn& proposal, const PoseEnergyFn&
     StageProgress bar(options, "cascade refinement", neighbourhood.size());
     ScorePoses(scorer, neighbourhood, options.batch_size, &r.scored, &bar);
   }
+  if (cascade.proposal_weight > 0) PoolWithProposals(grid, out.proposed, cascade, &r.scored);
   out.stages.push_back({"refine", neighbourhood.size(), SecondsSince(refine_start)});
   SetBest(&r);
   r.pairs_scored = out.stages.front().pairs + r.scored.size();

@@ -22,6 +22,11 @@ struct CascadeOptions {
   int radius_deg = 1;         ///< neighbourhood radius, degrees (at 1 deg)
   int nms_px = 6;             ///< proposals closer than this (any heading) are one proposal
   double proposal_temperature = 1.0;  ///< temperature of the proposal energy for `coverage`
+  /// Pooling (log-linear, as an ensemble's): with a weight w > 0 each refined pose's energy is
+  /// E_scorer / scorer_temperature + w E_proposal / proposal_temperature, and its posterior is at
+  /// temperature 1; 0: the scorer's energy alone (its posterior at its own temperature).
+  double proposal_weight = 0.0;
+  double scorer_temperature = 1.0;  ///< the scorer's temperature, for proposal_weight > 0
 };
 
 /// Pairs and seconds of one stage.

@@ -137,6 +137,7 @@ LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& d
                                                crop_rgb, options.batch_size);
     search::CascadeOptions c = proposal->options;
     c.proposal_temperature = 1.0;
+    c.scorer_temperature = net.spec().temperature;
     search::CascadeResult cr = search::CascadeEnsemble(proposal_energy, energy_fn, grid, options, c);
     cascade_confidence = search::CascadeConfidence(cr, net.spec().mpp, c.proposal_temperature);
     result = std::move(cr.result);
