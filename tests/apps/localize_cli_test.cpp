@@ -286,8 +286,12 @@ TEST_F(LocalizeCli, ADenseModelWithALargerBevSearchesTheTilesPositionsAsACascade
   EXPECT_EQ(w["test_time_turns"], 4);
   EXPECT_EQ(w["reliability"]["bev_pixels"], p["reliability"]["bev_pixels"]);
   EXPECT_TRUE(fs::exists(dir_.file("context-overlay.png")));
-  const Outcome cascade = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + " --model " + model_ + " --proposal-model " +
-                                         context + " --heading 20 --heading-tolerance 1 --threads 1 --no-progress --json");
+  // The CCT refines what the context model proposes, with `extra` flags.
+  const auto cascade_with = [&](const std::string& extra) {
+    return Ecml(dir_, "--map " + map_ + " --scan " + scan_ + " --model " + model_ + " --proposal-model " + context +
+                          extra + " --heading 20 --heading-tolerance 1 --threads 1 --no-progress --json");
+  };
+  const Outcome cascade = cascade_with("");
   ASSERT_EQ(cascade.rc, 0) << cascade.err;
   const json c = json::parse(cascade.out);
   EXPECT_EQ(c["stages"][0]["pairs"].get<int>(), 17 * 17 * 3);
@@ -295,10 +299,8 @@ TEST_F(LocalizeCli, ADenseModelWithALargerBevSearchesTheTilesPositionsAsACascade
   EXPECT_EQ(c["cascade"]["proposal_models"], json::array({context}));
   EXPECT_EQ(c["cascade"]["proposal_test_time_turns"], 4);
   // Pooled proposals: the two dense models at two views each, as the report says.
-  const Outcome pooled = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + " --model " + model_ + " --proposal-model " +
-                                        context + " --proposal-ensemble-with " + proposal_ +
-                                        " --proposal-test-time-turns 2 --heading 20 --heading-tolerance 1 --threads 1 "
-                                        "--no-progress --json");
+  const std::string pair = " --proposal-ensemble-with " + proposal_ + " --proposal-test-time-turns 2";
+  const Outcome pooled = cascade_with(pair);
   ASSERT_EQ(pooled.rc, 0) << pooled.err;
   const json q = json::parse(pooled.out);
   EXPECT_EQ(q["search"], "cascade");
@@ -307,10 +309,7 @@ TEST_F(LocalizeCli, ADenseModelWithALargerBevSearchesTheTilesPositionsAsACascade
   EXPECT_EQ(q["stages"][0]["pairs"].get<int>(), 17 * 17 * 3);
   EXPECT_EQ(q["cascade"]["proposal_pool_weight"].get<double>(), 0.0);
   // The refined energies pooled with the proposals': the same poses refined, the posterior at 1.
-  const Outcome weighed = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + " --model " + model_ + " --proposal-model " +
-                                         context + " --proposal-ensemble-with " + proposal_ +
-                                         " --proposal-test-time-turns 2 --proposal-pool-weight 1 --heading 20 "
-                                         "--heading-tolerance 1 --threads 1 --no-progress --json");
+  const Outcome weighed = cascade_with(pair + " --proposal-pool-weight 1");
   ASSERT_EQ(weighed.rc, 0) << weighed.err;
   const json pw = json::parse(weighed.out);
   EXPECT_EQ(pw["cascade"]["proposal_pool_weight"].get<double>(), 1.0);
@@ -318,9 +317,7 @@ TEST_F(LocalizeCli, ADenseModelWithALargerBevSearchesTheTilesPositionsAsACascade
   EXPECT_DOUBLE_EQ(pw["temperature"].get<double>(), 1.0);
   EXPECT_NE(pw["energy"].get<double>(), q["energy"].get<double>());
   // A CCT among the proposals is refused, naming the file.
-  const Outcome bad = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + " --model " + model_ + " --proposal-model " +
-                                     context + " --proposal-ensemble-with " + model_ +
-                                     " --heading 20 --heading-tolerance 1 --threads 1 --no-progress --json");
+  const Outcome bad = cascade_with(" --proposal-ensemble-with " + model_);
   EXPECT_NE(bad.rc, 0);
   EXPECT_NE(bad.err.find("--proposal-ensemble-with " + model_), std::string::npos) << bad.err;
 }
