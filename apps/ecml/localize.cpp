@@ -45,8 +45,10 @@ using nlohmann::json;
 
 // The default is dense (kDefaultModel pooled with kDefaultPartner, shipped_model.h): on the
 // held-out protocol it localizes unseen places, and the shipped ECML-CT's refinement made the
-// cascade worse there (models/README.md). A CCT given with --model is refined by the cascade with
-// the shipped dense model's proposals.
+// cascade worse there (models/README.md). A CCT given with --model refines, in the cascade, the
+// proposals of the shipped pair at its views (ResolvePool, as the dense search alone pools them);
+// pooled with their energy (--proposal-pool-weight 1) it is even with the pair alone on the
+// held-out protocol (models/README.md, "Session 20").
 constexpr const char* kDefaultProposalModel = "siamese.ecml";
 
 /// The exit status of --require-reliable when a fix is unreliable (an answer, not an error: 0 otherwise).
