@@ -30,38 +30,34 @@ nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions
   std::vector<TrainFrame> frames;
   const std::size_t n = std::min<std::size_t>(data.train.size(), static_cast<std::size_t>(std::max(1, options.waypoints)));
   for (std::size_t k = 0; k < n; ++k) frames.push_back(data.train[k * data.train.size() / n]);
+  // A dense model that proposes for the cascade, on the evaluated model's tiles; `field` names it.
+  const auto load_proposal = [&](const std::string& path, const std::string& field) {
+    auto p = model::LoadModelFile(path, device);
+    if (!p->dense())
+      Fail(field, " ", path, ": a ", p->spec().arch,
+           " model; the cascade's proposals need a dense one (`ecml train --model siamese`)");
+    if (p->tile_px() != net->tile_px() || p->spec().mpp != net->spec().mpp)
+      Fail(field, " ", path, ": its tiles (", p->tile_px(), " px at ", p->spec().mpp, " m/px) are not the model's (",
+           net->tile_px(), " px at ", net->spec().mpp, " m/px)");
+    p->train(false);
+    return p;
+  };
   CascadeProposal proposal;
-  std::shared_ptr<model::EnergyNet> proposal_net;
+  std::vector<std::shared_ptr<model::EnergyNet>> proposal_nets;  // keeps `proposal`'s models alive
   if (config.validation.search == ValidationSearch::kCascade) {
     if (options.proposal_model_path.empty())
       Fail("`validation.search` cascade needs `proposal_model` (a dense model: `ecml train --model siamese`)");
-    proposal_net = model::LoadModelFile(options.proposal_model_path, device);
-    if (!proposal_net->dense())
-      Fail("`proposal_model` ", options.proposal_model_path, ": a ", proposal_net->spec().arch,
-           " model; the cascade's proposals need a dense one (`ecml train --model siamese`)");
-    if (proposal_net->tile_px() != net->tile_px() || proposal_net->spec().mpp != net->spec().mpp)
-      Fail("`proposal_model` ", options.proposal_model_path, ": its tiles (", proposal_net->tile_px(), " px at ",
-           proposal_net->spec().mpp, " m/px) are not the model's (", net->tile_px(), " px at ", net->spec().mpp, " m/px)");
-    proposal_net->train(false);
-    proposal.net = proposal_net.get();
+    proposal_nets.push_back(load_proposal(options.proposal_model_path, "`proposal_model`"));
+    proposal.net = proposal_nets.back().get();
     proposal.options = options.cascade;
     proposal.test_time_turns = options.proposal_test_time_turns;
+    for (const std::string& path : options.proposal_ensemble_paths) {
+      proposal_nets.push_back(load_proposal(path, "`proposal_ensemble_paths`"));
+      proposal.pooled_with.push_back(proposal_nets.back().get());
+    }
   } else if (!options.proposal_ensemble_paths.empty()) {
     Fail("`proposal_ensemble_paths` ", options.proposal_ensemble_paths.front(),
          ": proposals are for `validation.search` cascade");
-  }
-  std::vector<std::shared_ptr<model::EnergyNet>> proposal_members;
-  for (const std::string& path : options.proposal_ensemble_paths) {
-    auto member = model::LoadModelFile(path, device);
-    if (!member->dense())
-      Fail("`proposal_ensemble_paths` ", path, ": a ", member->spec().arch,
-           " model; the cascade's proposals need dense ones (`ecml train --model siamese`)");
-    if (member->tile_px() != net->tile_px() || member->spec().mpp != net->spec().mpp)
-      Fail("`proposal_ensemble_paths` ", path, ": its tiles (", member->tile_px(), " px at ", member->spec().mpp,
-           " m/px) are not the model's (", net->tile_px(), " px at ", net->spec().mpp, " m/px)");
-    member->train(false);
-    proposal.pooled_with.push_back(member.get());
-    proposal_members.push_back(std::move(member));
   }
   std::vector<std::shared_ptr<model::EnergyNet>> members;
   EnsembleMembers ensemble;

@@ -55,8 +55,8 @@ struct ValidationReport {
 struct CascadeProposal {
   model::EnergyNet* net = nullptr;  ///< a dense model (siamese), in eval mode
   /// Dense models pooled with `net` (an ensemble's members: the proposals of the shipped pair,
-  /// say), each seen at test_time_turns quarter turns; with them the proposal posterior is
-  /// pooled at temperature 1, else it is at net's own temperature.
+  /// say). Every model is seen at test_time_turns quarter turns, each view's energy over its
+  /// model's temperature, so the pooled proposal posterior is at temperature 1.
   std::vector<model::EnergyNet*> pooled_with;
   int test_time_turns = 1;
   search::CascadeOptions options;  ///< its proposal_temperature is set from the models
