@@ -9,6 +9,6 @@ endfunction()
 
 ecml_bench(bev SOURCES bev_bench.cpp DEPS ecml_bev)
 ecml_bench(sim SOURCES sim_bench.cpp DEPS ecml_sim)
-ecml_bench(model SOURCES model_bench.cpp DEPS ecml_model ecml_search)
-ecml_bench(search SOURCES search_bench.cpp DEPS ecml_search)
+ecml_bench(model SOURCES model_bench.cpp DEPS ecml_model ecml_localize)
+ecml_bench(search SOURCES search_bench.cpp DEPS ecml_localize)
 ecml_bench(train SOURCES train_bench.cpp DEPS ecml_train)

@@ -8,7 +8,7 @@
 #include "ecml/model/energy_net.h"
 #include "ecml/model/siamese.h"
 #include "ecml/model/compute.h"
-#include "ecml/search/localize.h"
+#include "ecml/localize/localize.h"
 
 #include <map>
 #include <vector>
@@ -232,7 +232,7 @@ void BM_TemplateTurn(benchmark::State& state) {
   std::map<double, std::vector<double>> anchors;  // anchor -> turns
   for (int t = 0; t < 21; ++t) {
     const double h = first + t;
-    const double a = turn > 0 ? ecml::search::ModelPoseEnergy::TemplateAnchor(h, turn) : h;
+    const double a = turn > 0 ? ecml::localize::ModelPoseEnergy::TemplateAnchor(h, turn) : h;
     anchors[a].push_back(h - a);
   }
   for (auto _ : state) {

@@ -9,7 +9,7 @@
 
 #include "bench_main.h"
 #include "ecml/model/energy_net.h"
-#include "ecml/search/localize.h"
+#include "ecml/localize/localize.h"
 #include "ecml/search/posterior.h"
 
 namespace {
@@ -49,7 +49,7 @@ void BM_Localize(benchmark::State& state) {
   options.headings = search::HeadingRange{30.0, static_cast<double>(state.range(1))};
   std::size_t pairs = 0;
   for (auto _ : state) {
-    const search::SearchResult r = search::Localize(*f.net, renderer, f.scan, f.map, options);
+    const search::SearchResult r = localize::Localize(*f.net, renderer, f.scan, f.map, options);
     pairs = r.pairs_scored;
     benchmark::DoNotOptimize(r.energy);
   }

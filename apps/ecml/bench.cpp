@@ -24,14 +24,15 @@
 #include "command.h"
 #include "shipped_model.h"
 #include "ecml/core/cpu.h"
+#include "ecml/core/defaults.h"
 #include "ecml/core/error.h"
 #include "ecml/core/progress.h"
 #include "ecml/io/kitti_drive.h"
 #include "ecml/io/point_cloud_reader.h"
 #include "ecml/model/compute.h"
 #include "ecml/model/model_file.h"
-#include "ecml/search/ensemble.h"
-#include "ecml/search/localize.h"
+#include "ecml/localize/ensemble.h"
+#include "ecml/localize/localize.h"
 #include "ecml/sim/procedural_world.h"
 #include "ecml/sim/raster_world.h"
 #include "ecml/sim/simulator.h"
@@ -204,7 +205,7 @@ void Run(const BenchArgs& a) {
   // A copy of the proposal model of its own: the pool runs in the fast precision, "dense" and
   // the cascade's proposals in the proposal model's.
   std::vector<std::shared_ptr<model::EnergyNet>> member_nets{LoadOrCreate(a.proposal_model, "siamese")};
-  search::Ensemble models;
+  localize::Ensemble models;
   models.Add(*member_nets[0], a.proposal_model);
   for (const std::string& file : ensemble_files) {
     auto net = model::LoadModelFile(file, torch::kCPU);
@@ -213,7 +214,7 @@ void Run(const BenchArgs& a) {
     models.Add(*net, file);
     member_nets.push_back(std::move(net));
   }
-  const std::vector<search::EnsembleMember> members = models.Views(turns, a.test_time_mirror);
+  const std::vector<localize::EnsembleMember> members = models.Views(turns, a.test_time_mirror);
 
   json j;
   j["cpu"] = cpu;
@@ -263,30 +264,30 @@ void Run(const BenchArgs& a) {
     search::SearchResult pooled;
     if (wants("default") || static_cast<int>(i) < a.exhaustive_queries) {
       options.method = search::SearchMethod::kExhaustive;
-      pooled = search::LocalizeEnsemble(members, q.cloud, q.map, options);
+      pooled = localize::LocalizeEnsemble(members, q.cloud, q.map, options);
       t_default.push_back(pooled.seconds);
       if (q.truth) default_error.push_back(error_px(pooled));
     }
     if (wants("cascade")) {
       const search::CascadeResult cascade =
-          search::LocalizeCascade(*proposal, proposal_renderer, *scorer, scorer_renderer, q.cloud, q.map, options, c);
+          localize::LocalizeCascade(*proposal, proposal_renderer, *scorer, scorer_renderer, q.cloud, q.map, options, c);
       t_cascade.push_back(cascade.result.seconds);
       refine_pairs.push_back(static_cast<double>(cascade.stages.back().pairs));
       if (q.truth) cascade_error.push_back(error_px(cascade.result));
     }
     if (wants("dense")) {
       options.method = search::SearchMethod::kExhaustive;
-      const search::SearchResult dense = search::Localize(*proposal, proposal_renderer, q.cloud, q.map, options);
+      const search::SearchResult dense = localize::Localize(*proposal, proposal_renderer, q.cloud, q.map, options);
       t_dense.push_back(dense.seconds);
       if (q.truth) dense_error.push_back(error_px(dense));
     }
     if (wants("two-stage")) {
       options.method = search::SearchMethod::kTwoStage;  // the paper's m = 3, n = 2 deg, k = 10
-      t_two_stage.push_back(search::Localize(*scorer, scorer_renderer, q.cloud, q.map, options).seconds);
+      t_two_stage.push_back(localize::Localize(*scorer, scorer_renderer, q.cloud, q.map, options).seconds);
     }
     if (static_cast<int>(i) < a.exhaustive_queries) {
       options.method = search::SearchMethod::kExhaustive;
-      const search::SearchResult ex = search::Localize(*scorer, scorer_renderer, q.cloud, q.map, options);
+      const search::SearchResult ex = localize::Localize(*scorer, scorer_renderer, q.cloud, q.map, options);
       t_exhaustive.push_back(ex.seconds);
       agree += Agree(pooled, ex);
     }
@@ -383,7 +384,7 @@ void Setup(CLI::App& root) {
   cmd->add_option("--template-turn-deg", a->template_turn_deg,
                   "dense models: as ecml localize --template-turn-deg (0: every heading's BEV through the lidar tower)")
       ->capture_default_str()
-      ->check(CLI::Range(0.0, model::EnergyNet::kMaxTemplateTurnDeg));
+      ->check(CLI::Range(0.0, kMaxTemplateTurnDeg));
   cmd->add_option("--seed", a->seed, "seed of the procedural scene and the priors")->capture_default_str();
   cmd->add_option("--proposals", a->cascade.proposals, "cascade: N proposals")->capture_default_str();
   cmd->add_option("--proposal-radius-px", a->cascade.radius_px, "cascade: refinement radius, pixels")->capture_default_str();

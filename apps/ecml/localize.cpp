@@ -22,6 +22,7 @@
 #include "shipped_model.h"
 #include "ecml/core/atomic_file.h"
 #include "ecml/core/cpu.h"
+#include "ecml/core/defaults.h"
 #include "ecml/core/error.h"
 #include "ecml/core/progress.h"
 #include "ecml/io/image_io.h"
@@ -31,9 +32,9 @@
 #include "ecml/io/point_cloud_reader.h"
 #include "ecml/model/compute.h"
 #include "ecml/model/model_file.h"
-#include "ecml/search/ensemble.h"
+#include "ecml/localize/ensemble.h"
 #include "ecml/search/figures.h"
-#include "ecml/search/localize.h"
+#include "ecml/localize/localize.h"
 #include "ecml/search/placed_pose.h"
 #include "ecml/search/posterior.h"
 #include "ecml/search/reliability.h"
@@ -159,7 +160,7 @@ class Localizer {
     bev::BevOptions tile_bev = renderer_->options();
     tile_bev.size_px = net_->tile_px();
     tile_renderer_ = std::make_unique<bev::BevRenderer>(tile_bev);
-    // An ensemble: the other models' energies pooled with this one's (search/ensemble.h).
+    // An ensemble: the other models' energies pooled with this one's (localize/ensemble.h).
     // The default (no --model, no --ensemble-with): the shipped pair and its views per model.
     const bool shipped_default = a.model.empty() && a.ensemble_with.empty();
     const Pool pool = ResolvePool(shipped_default, a.ensemble_with, a.test_time_turns, net_->dense());
@@ -233,12 +234,12 @@ class Localizer {
     search::SearchResult r, proposal_surface;  // the cascade's heatmap shows the proposal energy
     LocalizeReport report;
     double cascade_confidence = 0.0;
+    double posterior_temperature = temperature_;
     if (cascade) {
-      search::CascadeOptions c = args_.cascade;
-      c.proposal_temperature = 1.0;  // each proposal view over its own temperature, pooled
-      c.scorer_temperature = temperature_;
+      const search::CascadeOptions c = search::WithPooledProposals(args_.cascade, temperature_);
+      posterior_temperature = search::RefinedPosteriorTemperature(c);
       search::CascadeResult cr =
-          search::LocalizeCascade(proposal_views_, *net_, *renderer_, cloud, map, options, c);
+          localize::LocalizeCascade(proposal_views_, *net_, *renderer_, cloud, map, options, c);
       cascade_confidence = search::CascadeConfidence(cr, map.mpp(), c.proposal_temperature);
       r = std::move(cr.result);
       proposal_surface.scored = std::move(cr.proposed);
@@ -248,15 +249,13 @@ class Localizer {
     } else {
       bool all_dense = net_->dense();
       if (members_.empty()) {
-        r = search::Localize(*net_, *renderer_, cloud, map, options);
+        r = localize::Localize(*net_, *renderer_, cloud, map, options);
       } else {
-        r = search::LocalizeEnsemble(members_, cloud, map, options);
-        for (const search::EnsembleMember& m : members_) all_dense = all_dense && m.model->dense();
+        r = localize::LocalizeEnsemble(members_, cloud, map, options);
+        for (const localize::EnsembleMember& m : members_) all_dense = all_dense && m.model->dense();
       }
       report.stages.push_back({all_dense ? "dense" : search::SearchMethodName(options.method), r.pairs_scored, r.seconds});
     }
-    // Refined energies pooled with the proposals' are at temperature 1.
-    const double posterior_temperature = cascade && args_.cascade.proposal_weight > 0 ? 1.0 : temperature_;
     const search::Posterior post = search::ComputePosterior(r, map.mpp(), posterior_temperature);
 
     std::optional<PixelXY> truth_px;
@@ -336,12 +335,12 @@ class Localizer {
   std::vector<std::shared_ptr<model::EnergyNet>> proposal_nets_;
   std::vector<std::string> proposal_files_;
   int proposal_turns_ = 1;
-  search::Ensemble proposal_ensemble_;
-  std::vector<search::EnsembleMember> proposal_views_;
+  localize::Ensemble proposal_ensemble_;
+  std::vector<localize::EnsembleMember> proposal_views_;
   std::vector<std::string> ensemble_files_;  // --ensemble-with, folders expanded
   std::vector<std::shared_ptr<model::EnergyNet>> member_nets_;
-  search::Ensemble ensemble_;                    // owns the members' renderers
-  std::vector<search::EnsembleMember> members_;  // --model first, then the files; empty: no ensemble
+  localize::Ensemble ensemble_;                    // owns the members' renderers
+  std::vector<localize::EnsembleMember> members_;  // --model first, then the files; empty: no ensemble
   double temperature_ = 1.0;
   int turns_ = 1;  // test-time quarter turns in effect
   std::string map_path_;
@@ -539,7 +538,7 @@ void Setup(CLI::App& root) {
                   "lidar template turned by the difference (one lidar-tower pass per anchor instead of per "
                   "heading; 0: every heading's BEV through the tower)")
       ->capture_default_str()
-      ->check(CLI::Range(0.0, model::EnergyNet::kMaxTemplateTurnDeg));
+      ->check(CLI::Range(0.0, kMaxTemplateTurnDeg));
   cmd->add_option("--heatmap", a->heatmap,
                   "write the energy surface (minimum over heading; bright = low energy) over the map as a PNG "
                   "(the map's working grid, north up; with the cascade: the proposal model's surface)");

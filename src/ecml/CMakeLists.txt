@@ -1,5 +1,6 @@
-# Data flows one way: io -> bev / geo -> model -> search -> outputs; sim and train sit beside;
-# eval (the paper's experiment and its report, drawn by report) sits on top.
+# Data flows one way: io -> bev / geo -> model; search (pose grids, searches, posteriors) needs no
+# LibTorch; localize is where models meet the search (energies of poses, ensembles, the cascade);
+# sim and train sit beside; eval (the paper's experiment and its report, drawn by report) sits on top.
 find_library(LZF_LIBRARY lzf REQUIRED)
 
 add_subdirectory(core)
@@ -9,6 +10,7 @@ add_subdirectory(bev)
 add_subdirectory(sim)
 add_subdirectory(model)
 add_subdirectory(search)
+add_subdirectory(localize)
 add_subdirectory(train)
 add_subdirectory(report)
 add_subdirectory(eval)

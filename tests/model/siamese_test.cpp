@@ -5,6 +5,7 @@
 #include <random>
 
 #include "ecml/bev/bev_renderer.h"
+#include "ecml/core/defaults.h"
 #include "ecml/core/error.h"
 #include "ecml/core/pose.h"
 #include "ecml/model/energy_net.h"
@@ -348,7 +349,7 @@ TEST(TemplateTurn, TurnedScoresFollowTheHeadingAndATurnOfZeroIsExact) {
   EXPECT_EQ(net->template_turn_deg(), 0.0);
   EXPECT_THROW(net->TurnableTemplate(at(10)), Error);  // not switched on
   EXPECT_THROW(net->set_template_turn_deg(-1.0), Error);
-  EXPECT_THROW(net->set_template_turn_deg(EnergyNet::kMaxTemplateTurnDeg + 1), Error);
+  EXPECT_THROW(net->set_template_turn_deg(kMaxTemplateTurnDeg + 1), Error);
   net->set_template_turn_deg(4.0);
   EXPECT_EQ(net->template_turn_deg(), 4.0);
   const torch::Tensor lidar_template = net->TurnableTemplate(at(10));

@@ -166,6 +166,21 @@ TEST(CascadeSearch, PoolingWeighsTheProposalEnergyIntoTheRefinedPoses) {
   }
 }
 
+TEST(CascadeOptions, PooledProposalsAreAtOneAndTheRefinedPosteriorFollowsTheWeight) {
+  CascadeOptions c;
+  c.proposals = 4;
+  c.proposal_temperature = 0.3;
+  const CascadeOptions pooled = WithPooledProposals(c, 1.7);
+  EXPECT_EQ(pooled.proposal_temperature, 1.0);
+  EXPECT_EQ(pooled.scorer_temperature, 1.7);
+  EXPECT_EQ(pooled.proposals, 4);
+  // The scorer's energy alone: its own temperature; pooled with the proposals': 1.
+  EXPECT_EQ(RefinedPosteriorTemperature(pooled), 1.7);
+  CascadeOptions weighted = pooled;
+  weighted.proposal_weight = 0.5;
+  EXPECT_EQ(RefinedPosteriorTemperature(weighted), 1.0);
+}
+
 TEST(DistinctMinima, KeepsTheBestPosesApartInPosition) {
   const std::vector<GridPose> poses = {{0, 0, 0, 0}, {1, 0, 1, 1}, {10, 0, 0, 0}, {10, 3, 0, 0}, {30, 30, 0, 0}};
   const std::vector<float> energies = {-5, -4, -3, -2, -1};

@@ -15,7 +15,7 @@
 #include "ecml/model/image_tensor.h"
 #include "ecml/model/model_file.h"
 #include "ecml/model/model_spec.h"
-#include "ecml/search/localize.h"
+#include "ecml/localize/localize.h"
 #include "ecml/sim/procedural_world.h"
 #include "ecml/sim/raster_world.h"
 #include "ecml/sim/simulator.h"
@@ -173,9 +173,9 @@ TEST_F(TrainerTest, TinyModelBeatsRandomLocalizationOnHeldOutFrames) {
       so.headings.tolerance_deg = 5.0;
       so.method = search::SearchMethod::kExhaustive;
       const auto& map = *data.maps[static_cast<std::size_t>(f.map_index)];
-      const auto exhaustive = search::Localize(*net, renderer, cloud, map, so);
+      const auto exhaustive = localize::Localize(*net, renderer, cloud, map, so);
       so.method = search::SearchMethod::kTwoStage;
-      const auto two_stage = search::Localize(*net, renderer, cloud, map, so);
+      const auto two_stage = localize::Localize(*net, renderer, cloud, map, so);
       EXPECT_LT(two_stage.pairs_scored, exhaustive.pairs_scored);
       // The two-stage search scores a subset of the exhaustive poses: it can never do better
       // (up to the last bits: a pose scored in another batch may round differently).

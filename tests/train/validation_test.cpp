@@ -14,7 +14,7 @@
 #include "ecml/io/point_cloud_reader.h"
 #include "ecml/model/image_tensor.h"
 #include "ecml/model/model_spec.h"
-#include "ecml/search/localize.h"
+#include "ecml/localize/localize.h"
 #include "ecml/sim/procedural_world.h"
 #include "ecml/sim/raster_world.h"
 #include "ecml/sim/simulator.h"

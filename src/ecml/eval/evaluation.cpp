@@ -25,7 +25,7 @@
 #include "ecml/model/compute.h"
 #include "ecml/model/image_tensor.h"
 #include "ecml/search/figures.h"
-#include "ecml/search/localize.h"
+#include "ecml/localize/localize.h"
 #include "ecml/search/posterior.h"
 #include "ecml/search/reliability.h"
 #include "ecml/train/example.h"

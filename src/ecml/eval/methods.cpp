@@ -11,8 +11,8 @@
 #include "ecml/model/image_tensor.h"
 #include "ecml/model/model_file.h"
 #include "ecml/model/model_spec.h"
-#include "ecml/search/ensemble.h"
-#include "ecml/search/localize.h"
+#include "ecml/localize/ensemble.h"
+#include "ecml/localize/localize.h"
 #include "ecml/search/posterior.h"
 
 namespace ecml::eval {
@@ -94,7 +94,7 @@ class ModelMethod final : public Method {
     torch::NoGradGuard no_grad;
     const torch::Tensor rgb = model::ImageToTensor(q.map_rgb);
     const bool views = (options_.test_time_turns > 1 || options_.test_time_mirror || !partners_.empty()) && !Cascade();
-    std::optional<search::ModelPoseEnergy> energy;  // one view: the model's own energy
+    std::optional<localize::ModelPoseEnergy> energy;  // one view: the model's own energy
     if (!views) energy.emplace(*net_, renderer_, q.cloud, rgb, options_.batch);
     const auto energy_fn = [&energy](const std::vector<search::GridPose>& p) { return (*energy)(p); };
     Answer a;
@@ -102,25 +102,22 @@ class ModelMethod final : public Method {
     const double mpp = net_->spec().mpp;
     // A dense model is the cascade's first stage already: it refines nothing, it scores everything.
     if (Cascade()) {
-      // Each proposal view over its own temperature: the pooled proposal posterior is at 1.
-      search::EnsemblePoseEnergy proposal(proposal_views_, q.cloud, rgb, options_.batch);
-      search::CascadeOptions c = options_.cascade;
-      c.proposal_temperature = 1.0;
-      c.scorer_temperature = net_->spec().temperature;
-      search::CascadeResult cr = search::CascadeEnsemble(
+      localize::EnsemblePoseEnergy proposal(proposal_views_, q.cloud, rgb, options_.batch);
+      const search::CascadeOptions c = search::WithPooledProposals(options_.cascade, net_->spec().temperature);
+      search::CascadeResult cr = localize::CascadeEnsemble(
           proposal, energy_fn, q.grid, BaseSearch(options_, q, search::SearchMethod::kExhaustive), c);
       a.confidence = search::CascadeConfidence(cr, mpp, c.proposal_temperature);
-      a.temperature = c.proposal_weight > 0 ? 1.0 : net_->spec().temperature;  // pooled: at 1
+      a.temperature = search::RefinedPosteriorTemperature(c);
       a.result = std::move(cr.result);
       return a;
     }
     if (views) {  // the views (and models) pooled as an ensemble's members: the posterior at temperature 1
-      search::Ensemble members;
+      localize::Ensemble members;
       members.Add(*net_, path_);
       for (std::size_t k = 0; k < partners_.size(); ++k) members.Add(*partners_[k], options_.ensemble_with[k]);
-      search::EnsemblePoseEnergy pooled(members.Views(options_.test_time_turns, options_.test_time_mirror), q.cloud,
+      localize::EnsemblePoseEnergy pooled(members.Views(options_.test_time_turns, options_.test_time_mirror), q.cloud,
                                         rgb, options_.batch);
-      a.result = search::SearchEnsemble(pooled, q.grid, BaseSearch(options_, q, Chosen()));
+      a.result = localize::SearchEnsemble(pooled, q.grid, BaseSearch(options_, q, Chosen()));
       a.temperature = 1.0;
     } else {
       a.result = search::SearchEnergies(energy_fn, q.grid, BaseSearch(options_, q, Chosen()));
@@ -147,8 +144,8 @@ class ModelMethod final : public Method {
   std::vector<std::shared_ptr<model::EnergyNet>> partners_;  // options_.ensemble_with
   const bev::BevRenderer renderer_;
   std::vector<std::shared_ptr<model::EnergyNet>> proposal_partners_;  // options_.proposal_ensemble_with
-  search::Ensemble proposals_;  // owns the renderers proposal_views_ read through
-  std::vector<search::EnsembleMember> proposal_views_;
+  localize::Ensemble proposals_;  // owns the renderers proposal_views_ read through
+  std::vector<localize::EnsembleMember> proposal_views_;
 };
 
 class CannyMethod final : public Method {
@@ -161,7 +158,7 @@ class CannyMethod final : public Method {
            (options_.search == "two-stage" ? "two-stage" : "exhaustive") + " search)";
   }
   Answer Localize(const Query& q) override {
-    search::ModelPoseEnergy energy(energy_, renderer_, q.cloud, model::ImageToTensor(q.map_rgb), options_.batch);
+    localize::ModelPoseEnergy energy(energy_, renderer_, q.cloud, model::ImageToTensor(q.map_rgb), options_.batch);
     // Dense, so exhaustive by default; the two-stage search when asked (its speed/accuracy sweep).
     const search::SearchMethod method =
         options_.search == "two-stage" ? search::SearchMethod::kTwoStage : search::SearchMethod::kExhaustive;

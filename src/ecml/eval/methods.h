@@ -59,11 +59,11 @@ struct MethodOptions {
   /// proposal_test_time_turns views (the posterior pooled at temperature 1).
   std::vector<std::string> proposal_ensemble_with;
   int proposal_test_time_turns = 1;
-  /// Test-time views of each learned method outside the cascade (search/ensemble.h): quarter
+  /// Test-time views of each learned method outside the cascade (localize/ensemble.h): quarter
   /// turns (1, 2 or 4) of the map and scan, and mirrored views; pooled, posterior at temperature 1.
   int test_time_turns = 1;
   bool test_time_mirror = false;
-  /// Model files pooled with the method's own model (search/ensemble.h; dense models, not the
+  /// Model files pooled with the method's own model (localize/ensemble.h; dense models, not the
   /// cascade): the `default` method is `ecml localize`'s default pair this way.
   std::vector<std::string> ensemble_with;
   search::CascadeOptions cascade;

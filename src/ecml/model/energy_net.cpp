@@ -6,6 +6,7 @@
 #include <cmath>
 #include <type_traits>
 
+#include "ecml/core/defaults.h"
 #include "ecml/core/error.h"
 #include "ecml/model/window_tiles.h"
 

@@ -83,9 +83,8 @@ class EnergyNet : public EnergyModel {
   torch::Tensor ScoreTurnedTemplate(const torch::Tensor& lidar_template, const std::vector<double>& turns_deg,
                                     const torch::Tensor& features) override;
   /// The largest template turn searches may use (0: none, the exact scores; at most
-  /// kMaxTemplateTurnDeg); throws ecml::Error otherwise. Only the Siamese turns templates.
+  /// kMaxTemplateTurnDeg, core/defaults.h); throws ecml::Error otherwise. Only the Siamese turns templates.
   void set_template_turn_deg(double degrees);
-  static constexpr double kMaxTemplateTurnDeg = ecml::kMaxTemplateTurnDeg;
   /// The module's forward on an already normalised input [B, Cl + 3, d, d] -> [B].
   torch::Tensor Forward(const torch::Tensor& input);
 
@@ -172,7 +171,7 @@ class EnergyNet : public EnergyModel {
   };
   std::vector<KeptSpectrum> spectra_;  ///< most recently used last
   /// Guards spectra_: the views of an ensemble may score through one net from several threads
-  /// (search/ensemble.h); everything else a dense query touches here is read-only.
+  /// (localize/ensemble.h); everything else a dense query touches here is read-only.
   std::mutex spectra_mutex_;
  public:
   /// Spectra kept: the eight views (four turns, mirrored) of one map.

@@ -54,6 +54,16 @@ double CascadeConfidence(const CascadeResult& cascade, double mpp, double propos
   return MassNear(proposed, cascade.proposed_sums, b.x_px, b.y_px, b.heading_deg, mpp, proposal_temperature);
 }
 
+CascadeOptions WithPooledProposals(CascadeOptions cascade, double scorer_temperature) {
+  cascade.proposal_temperature = 1.0;
+  cascade.scorer_temperature = scorer_temperature;
+  return cascade;
+}
+
+double RefinedPosteriorTemperature(const CascadeOptions& cascade) {
+  return cascade.proposal_weight > 0 ? 1.0 : cascade.scorer_temperature;
+}
+
 void ValidateCascadeOptions(const CascadeOptions& options) {
   if (options.proposals < 1) Fail("cascade proposals ", options.proposals, ": must be >= 1");
   if (options.radius_px < 0) Fail("cascade radius ", options.radius_px, " px: must be >= 0");

@@ -54,6 +54,15 @@ struct CascadeResult {
 /// says nothing about the rest of the map.
 double CascadeConfidence(const CascadeResult& cascade, double mpp, double proposal_temperature);
 
+/// `cascade` for proposals pooled from several views, each view's energy over its own temperature
+/// (so the pooled proposal posterior is at temperature 1), refined by a scorer at
+/// `scorer_temperature` (its model file's).
+CascadeOptions WithPooledProposals(CascadeOptions cascade, double scorer_temperature);
+
+/// The temperature of the refined poses' posterior: 1 when they pool the proposals' energy
+/// (proposal_weight > 0: every term is already over its own temperature), else the scorer's.
+double RefinedPosteriorTemperature(const CascadeOptions& cascade);
+
 /// Throws ecml::Error naming the option when `options` is invalid.
 void ValidateCascadeOptions(const CascadeOptions& options);
 

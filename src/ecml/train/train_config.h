@@ -135,7 +135,7 @@ struct TrainConfig {
     int top_k = 10;                  ///< two-stage: coarse poses refined
     int frames = 0;                  ///< validation frames used per evaluation; 0 = all held out
     /// Test-time views: each model also scores the map and scan turned by quarter turns and the
-    /// energies are pooled (search/ensemble.h): 1 (none), 2 (also the half turn) or 4.
+    /// energies are pooled (localize/ensemble.h): 1 (none), 2 (also the half turn) or 4.
     int test_time_turns = 1;
     /// ... and also mirrored (map flipped east-west, scan left-right): twice the views.
     bool test_time_mirror = false;

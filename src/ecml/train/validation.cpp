@@ -13,8 +13,8 @@
 #include "ecml/io/point_cloud_reader.h"
 #include "ecml/model/image_tensor.h"
 #include "ecml/model/model_spec.h"
-#include "ecml/search/ensemble.h"
-#include "ecml/search/localize.h"
+#include "ecml/localize/ensemble.h"
+#include "ecml/localize/localize.h"
 #include "ecml/search/posterior.h"
 #include "ecml/search/search.h"
 #include "ecml/search/temperature.h"
@@ -102,10 +102,10 @@ LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& d
   const PointCloud cloud = io::ReadPointCloud(frame.scan_path);
 
   const auto start = std::chrono::steady_clock::now();
-  // The evaluated model alone, or pooled with the ensemble's other models (search/ensemble.h).
-  std::optional<search::ModelPoseEnergy> single;
-  search::Ensemble models;  // owns the renderers `pooled` reads through: declared first, destroyed last
-  std::optional<search::EnsemblePoseEnergy> pooled;
+  // The evaluated model alone, or pooled with the ensemble's other models (localize/ensemble.h).
+  std::optional<localize::ModelPoseEnergy> single;
+  localize::Ensemble models;  // owns the renderers `pooled` reads through: declared first, destroyed last
+  std::optional<localize::EnsemblePoseEnergy> pooled;
   // Test-time turns pool the views of each model like an ensemble's members.
   const int turns = config.validation.test_time_turns;
   const bool mirror = config.validation.test_time_mirror;
@@ -129,20 +129,18 @@ LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& d
       Fail("validation: an ensemble or test-time turns cannot be the cascade's scorer (search exhaustive or two-stage)");
     if (!proposal || !proposal->net) Fail("`validation.search` cascade needs a proposal model (`proposal_model`)");
     // The proposal models' views, each over its own temperature: the pooled posterior is at 1.
-    search::Ensemble proposal_models;
+    localize::Ensemble proposal_models;
     proposal_models.Add(*proposal->net, "the proposal model");
     for (std::size_t k = 0; k < proposal->pooled_with.size(); ++k)
       proposal_models.Add(*proposal->pooled_with[k], "proposal ensemble member " + std::to_string(k + 1));
-    search::EnsemblePoseEnergy proposal_energy(proposal_models.Views(proposal->test_time_turns, false), cloud,
+    localize::EnsemblePoseEnergy proposal_energy(proposal_models.Views(proposal->test_time_turns, false), cloud,
                                                crop_rgb, options.batch_size);
-    search::CascadeOptions c = proposal->options;
-    c.proposal_temperature = 1.0;
-    c.scorer_temperature = net.spec().temperature;
-    search::CascadeResult cr = search::CascadeEnsemble(proposal_energy, energy_fn, grid, options, c);
+    const search::CascadeOptions c = search::WithPooledProposals(proposal->options, net.spec().temperature);
+    search::CascadeResult cr = localize::CascadeEnsemble(proposal_energy, energy_fn, grid, options, c);
     cascade_confidence = search::CascadeConfidence(cr, net.spec().mpp, c.proposal_temperature);
     result = std::move(cr.result);
   } else {
-    result = pooled ? search::SearchEnsemble(*pooled, grid, options) : search::SearchEnergies(energy_fn, grid, options);
+    result = pooled ? localize::SearchEnsemble(*pooled, grid, options) : search::SearchEnergies(energy_fn, grid, options);
   }
   LocalizationOutcome out;
   out.scan_path = frame.scan_path;

@@ -62,7 +62,7 @@ struct CascadeProposal {
   search::CascadeOptions options;  ///< its proposal_temperature is set from the models
 };
 
-/// Other models pooled with the evaluated one (an ensemble, search/ensemble.h): the search scores
+/// Other models pooled with the evaluated one (an ensemble, localize/ensemble.h): the search scores
 /// the mean of the members' temperature-scaled energies, (1/K) sum_k E_k / T_k, and the posterior
 /// is taken at temperature 1 (log-linear pooling of the members' posteriors). The members score
 /// the evaluated net's tiles (same size and resolution), each from its own BEV, in eval mode.
@@ -85,7 +85,7 @@ ProtocolDraw DrawProtocolMap(const geo::SatelliteMap& map, const TrainFrame& fra
 /// Mean distance of the grid's positions from the truth: the error of a uniformly random pose.
 double RandomErrorPx(const search::PoseGrid& grid, double truth_x_px, double truth_y_px);
 
-/// Localizes `frame` on its val map (seeded by (seed, index)) with search::ModelPoseEnergy;
+/// Localizes `frame` on its val map (seeded by (seed, index)) with localize::ModelPoseEnergy;
 /// with_truth_scores adds the exhaustive position scores at the true heading.
 LocalizationOutcome LocalizeOneShot(model::EnergyNet& net, const TrainingData& data, const TrainFrame& frame,
                                     const TrainConfig& config, std::uint64_t index, bool with_truth_scores,

@@ -1,5 +1,6 @@
 #pragma once
-/// Localize: one lidar scan against a satellite map with a learned energy (paper Sec. III-D):
+/// Localize: one lidar scan against a satellite map with a learned energy (paper Sec. III-D). The
+/// glue where the models (model/) meet the torch-free search (search/):
 ///   grid = PoseGrid(map, tile, headings, roi)         the candidate poses
 ///   energy = ModelPoseEnergy(model, renderer, scan)   E(pose) = -score(BEV(heading), tile(x, y))
 ///   result = SearchEnergies(energy, grid, options)    exhaustive or two-stage
@@ -19,7 +20,7 @@
 #include "ecml/search/cascade.h"
 #include "ecml/search/search.h"
 
-namespace ecml::search {
+namespace ecml::localize {
 
 /// The learned energy of candidate poses. The BEV is rendered once per heading (points rotated,
 /// exact) and cached; for each heading the poses of a batch are scored with
@@ -48,7 +49,7 @@ class ModelPoseEnergy {
   ModelPoseEnergy& operator=(const ModelPoseEnergy&) = delete;
 
   /// Energies (= -score) of `poses`.
-  std::vector<float> operator()(const std::vector<GridPose>& poses);
+  std::vector<float> operator()(const std::vector<search::GridPose>& poses);
 
   /// The BEV [Cl, d, d] at `heading_deg` (cached by heading).
   const torch::Tensor& Bev(double heading_deg);
@@ -99,17 +100,17 @@ void CheckMapHoldsATile(const geo::SatelliteMap& map, int tile_px);
 
 /// Searches `map` for the pose of `cloud`. Throws ecml::Error for user errors (map smaller than
 /// one tile, resolution mismatch, empty scan, bad options).
-SearchResult Localize(model::EnergyModel& model, const bev::BevRenderer& renderer, const PointCloud& cloud,
-                      const geo::SatelliteMap& map, const SearchOptions& options);
+search::SearchResult Localize(model::EnergyModel& model, const bev::BevRenderer& renderer, const PointCloud& cloud,
+                      const geo::SatelliteMap& map, const search::SearchOptions& options);
 
-/// The cascade (cascade.h) on `map`: `proposal` (a dense model: every pose in one pass per
+/// The cascade (search/cascade.h) on `map`: `proposal` (a dense model: every pose in one pass per
 /// heading) proposes, `scorer` (ECML-CT) refines. Each model renders the scan with its own
 /// renderer (the caller sets cascade.proposal_temperature, normally the proposal model file's).
 /// Throws ecml::Error as Localize
 /// does, and when the two models do not share tile size and resolution.
-CascadeResult LocalizeCascade(model::EnergyModel& proposal, const bev::BevRenderer& proposal_renderer,
+search::CascadeResult LocalizeCascade(model::EnergyModel& proposal, const bev::BevRenderer& proposal_renderer,
                               model::EnergyModel& scorer, const bev::BevRenderer& scorer_renderer,
-                              const PointCloud& cloud, const geo::SatelliteMap& map, const SearchOptions& options,
-                              const CascadeOptions& cascade);
+                              const PointCloud& cloud, const geo::SatelliteMap& map, const search::SearchOptions& options,
+                              const search::CascadeOptions& cascade);
 
-}  // namespace ecml::search
+}  // namespace ecml::localize

@@ -1,4 +1,4 @@
-#include "ecml/search/ensemble.h"
+#include "ecml/localize/ensemble.h"
 
 #include <algorithm>
 #include <atomic>
@@ -19,7 +19,9 @@
 #include "ecml/search/pose_grid.h"
 #include "ecml/search/posterior.h"
 
-namespace ecml::search {
+namespace ecml::localize {
+
+using namespace search;  // the torch-free search this glue feeds (search/)
 
 void CheckEnsembleMembers(const std::vector<EnsembleMember>& members) {
   if (members.empty()) Fail("an ensemble needs at least one model");
@@ -439,4 +441,4 @@ CascadeResult CascadeEnsemble(EnsemblePoseEnergy& proposals, const PoseEnergyFn&
   return CascadeSearch(stage, scorer, grid, options, cascade);
 }
 
-}  // namespace ecml::search
+}  // namespace ecml::localize

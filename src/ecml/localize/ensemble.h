@@ -28,10 +28,10 @@
 #include "ecml/model/energy_model.h"
 #include "ecml/model/energy_net.h"
 #include "ecml/search/cascade.h"
-#include "ecml/search/localize.h"
+#include "ecml/localize/localize.h"
 #include "ecml/search/search.h"
 
-namespace ecml::search {
+namespace ecml::localize {
 
 /// One model of an ensemble: the model (eval mode), the renderer of its own BEV input, and the
 /// temperature its energies are divided by (normally its model file's).
@@ -67,7 +67,7 @@ class Ensemble {
 };
 
 /// The pose of a W x H map's grid in the mirrored map: (x, y) -> (W - x, y), heading 180 - h.
-GridPose MirrorPose(const GridPose& pose, int width);
+search::GridPose MirrorPose(const search::GridPose& pose, int width);
 
 /// `members`, each repeated at 0, 1, .., turns - 1 quarter turns (turns 1: as given; 2: also the
 /// half turn; 4: every quarter turn). Throws ecml::Error unless turns is 1, 2 or 4.
@@ -75,7 +75,7 @@ std::vector<EnsembleMember> WithQuarterTurns(const std::vector<EnsembleMember>& 
 
 /// The pose of a W x H map's grid in the map turned by `quarter_turns` x 90 degrees
 /// counter-clockwise: tile centres (pixel corners) map exactly, (x, y) -> (y, W - x) per turn.
-GridPose TurnPose(const GridPose& pose, int width, int height, int quarter_turns);
+search::GridPose TurnPose(const search::GridPose& pose, int width, int height, int quarter_turns);
 
 /// Throws ecml::Error naming the member when the members do not score the same poses: every
 /// member needs the first one's tile size (the pose grid) and resolution (the map's pixels), and
@@ -121,7 +121,7 @@ class EnsemblePoseEnergy {
   EnsemblePoseEnergy(const std::vector<EnsembleMember>& members, const PointCloud& cloud,
                      const geo::SatelliteMap& map, int batch_size = 256);
 
-  std::vector<float> operator()(const std::vector<GridPose>& poses);
+  std::vector<float> operator()(const std::vector<search::GridPose>& poses);
 
   /// The pooled energy of every pose of `grid`, indexed by grid.Key (heading, row, column): the
   /// energies operator() gives, computed view by view instead of heading by heading. Each view's
@@ -130,7 +130,7 @@ class EnsemblePoseEnergy {
   /// searches of dense members; `progress(done, total)` counts poses of the grid (from the
   /// workers, one call at a time). A grid over part of the map (a region of interest) is scored
   /// over its crop alone when every view's features see a bounded margin (ScoreWindows).
-  std::vector<float> ScoreGrid(const PoseGrid& grid, const std::function<void(std::size_t, std::size_t)>& progress = {});
+  std::vector<float> ScoreGrid(const search::PoseGrid& grid, const std::function<void(std::size_t, std::size_t)>& progress = {});
 
   /// The energies of one heading over a window of the grid's positions: x0 .. x0 + w - 1,
   /// y0 .. y0 + h - 1 (map pixel corners), row by row.
@@ -142,10 +142,10 @@ class EnsemblePoseEnergy {
   /// spectra and energies are then held for one window at a time, whatever the map's size. A view
   /// whose features depend on the whole map (map_feature_radius -1) makes it one window.
   /// `progress(done, total)` counts poses of the grid.
-  void ScoreWindows(const PoseGrid& grid, int window, const WindowFn& visit,
+  void ScoreWindows(const search::PoseGrid& grid, int window, const WindowFn& visit,
                     const std::function<void(std::size_t, std::size_t)>& progress = {});
   /// How many windows ScoreWindows takes for `grid`.
-  int Windows(const PoseGrid& grid, int window) const;
+  int Windows(const search::PoseGrid& grid, int window) const;
 
   /// Whether every view's model is dense (scores every position of a heading in one pass).
   bool dense() const;
@@ -160,11 +160,11 @@ class EnsemblePoseEnergy {
   /// Pixels a window's crop reaches beyond its tiles; -1 when a view cannot be windowed.
   int WindowMargin() const;
   /// Whether `poses` hold a heading that no call has brought before (and remembers them).
-  bool NewHeadings(const std::vector<GridPose>& poses);
+  bool NewHeadings(const std::vector<search::GridPose>& poses);
   /// View k's energy, made (its map features computed) when first asked for.
   ModelPoseEnergy& View(std::size_t k);
   /// `pose` of the map as given, in view k's turned or mirrored map.
-  GridPose ViewPose(std::size_t k, const GridPose& pose) const;
+  search::GridPose ViewPose(std::size_t k, const search::GridPose& pose) const;
 
   std::vector<EnsembleMember> members_;
   const PointCloud& cloud_;
@@ -189,26 +189,26 @@ class EnsemblePoseEnergy {
 /// options.posterior_temperature: the same best pose, `scored` holding the lowest energies and
 /// `sums` the rest, in memory that does not grow with the map. What LocalizeEnsemble,
 /// training-time validation and `ecml eval` search an ensemble with.
-SearchResult SearchEnsemble(EnsemblePoseEnergy& energy, const PoseGrid& grid, const SearchOptions& options);
+search::SearchResult SearchEnsemble(EnsemblePoseEnergy& energy, const search::PoseGrid& grid, const search::SearchOptions& options);
 
 /// Localize (localize.h) with an ensemble's pooled energy; the caller takes the posterior at
 /// temperature 1. Throws ecml::Error as Localize and CheckEnsembleMembers do.
-SearchResult LocalizeEnsemble(const std::vector<EnsembleMember>& members, const PointCloud& cloud,
-                              const geo::SatelliteMap& map, const SearchOptions& options);
+search::SearchResult LocalizeEnsemble(const std::vector<EnsembleMember>& members, const PointCloud& cloud,
+                              const geo::SatelliteMap& map, const search::SearchOptions& options);
 
-/// The cascade (cascade.h) whose proposal energy is `proposals`' pooled energy (dense views, each
+/// The cascade (search/cascade.h) whose proposal energy is `proposals`' pooled energy (dense views, each
 /// over its own temperature), scored window by window (ScoreWindows, progress "cascade
 /// proposals"); `scorer` refines. The pooled posterior is at temperature 1, so the result's
 /// coverage and CascadeConfidence are at 1 too. Throws ecml::Error when a view is not dense
 /// (it would score every pose of the grid one by one) or as CascadeSearch does.
-CascadeResult CascadeEnsemble(EnsemblePoseEnergy& proposals, const PoseEnergyFn& scorer, const PoseGrid& grid,
-                              const SearchOptions& options, const CascadeOptions& cascade);
+search::CascadeResult CascadeEnsemble(EnsemblePoseEnergy& proposals, const search::PoseEnergyFn& scorer, const search::PoseGrid& grid,
+                              const search::SearchOptions& options, const search::CascadeOptions& cascade);
 
 /// LocalizeCascade (localize.h) with the pooled proposals of `proposal_views` (Ensemble::Views
 /// of dense models: the shipped pair, say, as the dense search alone pools it). Throws
 /// ecml::Error as LocalizeCascade and CheckEnsembleMembers do.
-CascadeResult LocalizeCascade(const std::vector<EnsembleMember>& proposal_views, model::EnergyModel& scorer,
+search::CascadeResult LocalizeCascade(const std::vector<EnsembleMember>& proposal_views, model::EnergyModel& scorer,
                               const bev::BevRenderer& scorer_renderer, const PointCloud& cloud,
-                              const geo::SatelliteMap& map, const SearchOptions& options, const CascadeOptions& cascade);
+                              const geo::SatelliteMap& map, const search::SearchOptions& options, const search::CascadeOptions& cascade);
 
-}  // namespace ecml::search
+}  // namespace ecml::localize

@@ -1,4 +1,4 @@
-#include "ecml/search/localize.h"
+#include "ecml/localize/localize.h"
 
 #include <algorithm>
 #include <chrono>
@@ -10,10 +10,12 @@
 #include "ecml/core/error.h"
 #include "ecml/model/image_tensor.h"
 #include "ecml/search/cascade.h"
-#include "ecml/search/ensemble.h"
+#include "ecml/localize/ensemble.h"
 #include "ecml/search/pose_grid.h"
 
-namespace ecml::search {
+namespace ecml::localize {
+
+using namespace search;  // the torch-free search this glue feeds (search/)
 
 namespace {
 
@@ -253,4 +255,4 @@ CascadeResult LocalizeCascade(model::EnergyModel& proposal, const bev::BevRender
                          map, options, cascade);
 }
 
-}  // namespace ecml::search
+}  // namespace ecml::localize

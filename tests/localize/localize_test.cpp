@@ -1,4 +1,4 @@
-#include "ecml/search/localize.h"
+#include "ecml/localize/localize.h"
 
 #include <gtest/gtest.h>
 
@@ -14,11 +14,14 @@
 #include "ecml/model/energy_net.h"
 #include "ecml/model/image_tensor.h"
 #include "ecml/search/cascade.h"
-#include "ecml/search/ensemble.h"
+#include "ecml/localize/ensemble.h"
 #include "ecml/search/placed_pose.h"
 #include "ecml/search/posterior.h"
 
-namespace ecml::search {
+namespace ecml::localize {
+
+using namespace search;  // the torch-free search the models feed
+
 namespace {
 
 constexpr double kMpp = 1.83;
@@ -948,4 +951,4 @@ TEST(Cascade, PooledViewsPropose) {
 }
 
 }  // namespace
-}  // namespace ecml::search
+}  // namespace ecml::localize
