@@ -276,8 +276,9 @@ TEST_F(EvalTest, ReportRendersHeadlessWithEveryImageLoaded) {
   EXPECT_NE(out.find("data-broken-images=\"0\""), std::string::npos) << "some images did not load";
 }
 
-/// The command line, with the shipped dense models picked up for `default`, `siamese` and `rsl`
-/// (64-px tiles); `classifier` is not shipped and is listed as such.
+/// The command line, with the shipped models picked up for `default`, `siamese`, `rsl` and
+/// `classifier` (64-px tiles; the classifier refines the shipped siamese's cascade proposals); a
+/// method without a model is listed as such (the library test above covers that row).
 TEST_F(EvalTest, CliUsesTheShippedModelAndPrintsTheTable) {
   const fs::path shipped = fs::path(ECML_SOURCE_DIR) / "models" / "siamese.ecml";
   if (!fs::exists(shipped)) GTEST_SKIP() << "no shipped " << shipped;
@@ -300,7 +301,10 @@ TEST_F(EvalTest, CliUsesTheShippedModelAndPrintsTheTable) {
   if (fs::exists(shipped.parent_path() / "rsl.ecml")) {
     EXPECT_NE(out.find("| rsl | 3 |"), std::string::npos) << out;
   }
-  EXPECT_NE(out.find("| classifier | 0 | no model"), std::string::npos) << out;
+  if (fs::exists(shipped.parent_path() / "classifier.ecml"))
+    EXPECT_NE(out.find("| classifier | 3 |"), std::string::npos) << out;
+  else
+    EXPECT_NE(out.find("| classifier | 0 | no model"), std::string::npos) << out;
   EXPECT_NE(Slurp(fs::path(report) / "table.md").find("siamese.ecml (siamese, exhaustive search)"), std::string::npos);
   // A bad --model value names itself.
   const std::string bad = std::string(ECML_BINARY_DIR) + "/ecml eval --data " + dir_->path().string() + " --report " +
