@@ -8,7 +8,7 @@ data:
   heading_noise_deg: 2
 model:
   arch: classifier
-  arch_options: '{"final_relu": false}'
+  arch_options: {final_relu: false}
   tile_px: 64
   mpp: 1.83
   bev_channels: [occupancy]

@@ -12,7 +12,7 @@ model:
   # No ReLU after the last block: with it, a run on the session-3 data collapsed to a constant
   # score (validation loss 0.0656 at every check from step 100; models/README.md). The shipped
   # models/ecml-cnn.ecml is older and was trained with it.
-  arch_options: '{"final_relu": false}'
+  arch_options: {final_relu: false}
   tile_px: 64
   mpp: 1.83
   bev_channels: [occupancy]

@@ -8,7 +8,7 @@ data:
   heading_noise_deg: 0
 model:
   arch: ecml-ct
-  arch_options: "{}"
+  arch_options: {}
   tile_px: 64
   mpp: 1.83
   bev_channels: [occupancy]

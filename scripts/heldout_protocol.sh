@@ -50,7 +50,8 @@
 # with RUN's cumulative step and training hours and the search, a point of the learning curve; default none;
 # CURVE_STEP: the evaluated model's step when it is not the log's last, e.g. a kept earlier model;
 # CURVE_HOURS: its cumulative hours when the log holds no line of that step), TABLE_ONLY (1: no evaluation;
-# the table and the curve rows from OUT's per-place JSON files of an earlier run).
+# the table and the curve rows from OUT's per-place JSON files of an earlier run), TRAIN_ARGS (TRAIN=1: more
+# `ecml train` flags, space-separated, e.g. "--steps 6000 --lr-schedule cosine --lr-min 0.00005").
 # Cost on the 2-core CPU: test data about 2 min, training data about 2 min (TRAIN=1 only);
 # ECML-CNN bf16 about 15 s per waypoint; ECML-CT's two-stage search about 50 s per waypoint in bf16
 # on one thread of an AMD EPYC Zen 5 (models/ecml-ct-heldout-s15.heldout), about 4 min in fp32 on
@@ -234,7 +235,7 @@ if [ "$TRAIN" = 1 ]; then
   fi
   log "train $MODEL into $RUN for $TIME_LIMIT_MIN min (${CONFIG_ARGS[*]:-default config} ${RESUME[*]:-})"
   run "$ECML" train "${CONFIG_ARGS[@]}" "${TRAIN_DATA[@]}" --out "$RUN" --model "$MODEL" --threads "$THREADS" \
-    --time-limit-min "$TIME_LIMIT_MIN" "${RESUME[@]}" --no-progress
+    --time-limit-min "$TIME_LIMIT_MIN" "${RESUME[@]}" ${TRAIN_ARGS:-} --no-progress
   # model.ecml carries the fitted posterior temperature; best.ecml when the run did not finish.
   DEFAULT_MODEL_FILE="$RUN/model.ecml"
   [ -f "$DEFAULT_MODEL_FILE" ] || DEFAULT_MODEL_FILE="$RUN/best.ecml"

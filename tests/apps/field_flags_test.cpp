@@ -62,6 +62,17 @@ TEST(FieldFlags, TrainAndEvalErrorsNameTheirOwnFlags) {
   EXPECT_NE(o.err.find("--drive " + empty + ": no map for it (give --map MAP, or the drive as DRIVE@MAP)"),
             std::string::npos)
       << o.err;
+  // The architecture and its options are checked before any data is read.
+  o = Ecml(dir, "train --out " + dir.file("run") + " --model transformer");
+  EXPECT_EQ(o.rc, 1) << o.err;
+  EXPECT_NE(o.err.find("--model: unknown model architecture 'transformer'"), std::string::npos) << o.err;
+  o = Ecml(dir, "train --out " + dir.file("run") + " --arch-options '[1, 2]'");
+  EXPECT_NE(o.rc, 0) << o.err;
+  EXPECT_NE(o.err.find("--arch-options"), std::string::npos) << o.err;
+  EXPECT_NE(o.err.find("must be a JSON object"), std::string::npos) << o.err;
+  o = Ecml(dir, "train --out " + dir.file("run") + " --arch-options '{\"embed_dimm\": 32}'");
+  EXPECT_EQ(o.rc, 1) << o.err;
+  EXPECT_NE(o.err.find("arch_options of 'ecml-ct': unknown option 'embed_dimm'"), std::string::npos) << o.err;
   // A folder that passes for `ecml simulate` output until it is read: the method list is checked first.
   const std::string sim = dir.file("sim");
   fs::create_directories(sim + "/drive_0000");

@@ -59,6 +59,37 @@ TEST(ModelSpec, JsonRoundTripAndValidation) {
   EXPECT_CONTAINS(ErrorOf([&] { ModelSpecFromJson(j, "x.json"); }), "tile_px");
 }
 
+TEST(ModelSpec, EveryArchNameHasOneKind) {
+  EXPECT_EQ(KindOfArch("ecml-ct"), ModelKind::kCct);
+  EXPECT_EQ(KindOfArch("cct-7/3x1"), ModelKind::kCct);
+  EXPECT_EQ(KindOfArch("ecml-cnn"), ModelKind::kCnn);
+  EXPECT_EQ(KindOfArch("classifier"), ModelKind::kClassifier);
+  EXPECT_EQ(KindOfArch("siamese"), ModelKind::kSiamese);
+  EXPECT_EQ(KindOfArch("rsl"), ModelKind::kRsl);
+  EXPECT_TRUE(IsDense(ModelKind::kSiamese) && IsDense(ModelKind::kRsl));
+  EXPECT_FALSE(IsDense(ModelKind::kCct) || IsDense(ModelKind::kCnn) || IsDense(ModelKind::kClassifier));
+  EXPECT_CONTAINS(ErrorOf([] { KindOfArch("ecml-tc", "m.ecml"); }), "m.ecml: unknown model architecture 'ecml-tc'");
+  // A model file of no known kind is refused when its spec is read, naming the file.
+  auto j = ToJson(TestSpec("ecml-ct"));
+  j["arch"] = "transformer";
+  EXPECT_CONTAINS(ErrorOf([&] { ModelSpecFromJson(j, "x.json"); }), "x.json: unknown model architecture 'transformer'");
+  // The kind decides which networks take a BEV larger than the tile.
+  ModelSpec wide = TestSpec("siamese");
+  wide.bev_px = 96;
+  EXPECT_NO_THROW(ValidateModelSpec(wide));
+  wide.arch = "ecml-cnn";
+  EXPECT_CONTAINS(ErrorOf([&] { ValidateModelSpec(wide, "w"); }), "only the siamese takes");
+}
+
+TEST(ModelSpec, NetworkDifferenceIgnoresWhatTrainingFits) {
+  ModelSpec a = TestSpec("ecml-ct"), b = a;
+  b.temperature = 3.0;
+  b.info = {{"steps", 7}};
+  EXPECT_EQ(NetworkDifference(a, b), "");
+  b.arch_options = {{"num_layers", 3}};
+  EXPECT_EQ(NetworkDifference(a, b), "arch_options: {} vs {\"num_layers\":3}");
+}
+
 TEST(ModelSpec, BevOptionsFollowTheSpec) {
   const auto o = BevOptionsFor(TestSpec("ecml-ct"));
   EXPECT_EQ(o.size_px, 64);

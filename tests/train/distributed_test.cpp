@@ -78,8 +78,8 @@ TEST_F(DistributedTraining, TwoRanksHoldTheWeightsOfOneProcessThatSeesTheirUnion
   // the ranks as processes, with it.
   auto config = [&](const std::string& out) {
     TrainConfig c = Config(out, steps);
-    c.model.arch_options =
-        R"({"embed_dim": 32, "conv_channels": 16, "num_layers": 1, "num_heads": 2, "attention_dropout": 0, "stochastic_depth": 0})";
+    c.model.arch_options = nlohmann::json::parse(
+        R"({"embed_dim": 32, "conv_channels": 16, "num_layers": 1, "num_heads": 2, "attention_dropout": 0, "stochastic_depth": 0})");
     return c;
   };
   TrainRunOptions single;

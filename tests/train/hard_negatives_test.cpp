@@ -128,7 +128,7 @@ class HardNegativeTraining : public testing::SimulatedDrivesTest {
   static TrainConfig Config(const std::string& out, std::int64_t steps) {
     TrainConfig c = testing::ResumableTinyCctConfig(dir_->path().string(), out, steps);
     c.model.arch = "siamese";
-    c.model.arch_options = R"({"hidden": 16, "embed": 8, "layers": 3})";
+    c.model.arch_options = nlohmann::json::parse(R"({"hidden": 16, "embed": 8, "layers": 3})");
     c.optim.loss = Loss::kCe;
     c.candidates.dense_radius_px = 8;
     c.candidates.random = 2;

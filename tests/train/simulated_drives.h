@@ -54,7 +54,7 @@ inline train::TrainConfig TinyCctConfig(const std::string& dir, const std::vecto
   c.data.val_fraction = 0.2;
   c.data.max_val_frames = 12;
   c.model.tile_px = 32;
-  c.model.arch_options = R"({"embed_dim": 32, "conv_channels": 16, "num_layers": 1, "num_heads": 2})";
+  c.model.arch_options = nlohmann::json::parse(R"({"embed_dim": 32, "conv_channels": 16, "num_layers": 1, "num_heads": 2})");
   c.model.norm_frames = 16;
   c.candidates.dense_radius_px = 6;
   c.candidates.random = 24;

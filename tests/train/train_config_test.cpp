@@ -15,7 +15,7 @@ TEST(TrainConfig, YamlRoundTripKeepsEveryField) {
   c.data.sources = {{"/d/drive_0000", "/d/map.tif"}, {"/e/drive_0001", "/e/map.tif"}};
   c.data.heading_noise_deg = 3.5;
   c.model.arch = "ecml-cnn";
-  c.model.arch_options = R"({"base_channels": 8})";
+  c.model.arch_options = {{"base_channels", 8}};
   c.model.bev_channels = {"occupancy", "max_height"};
   c.candidates.dense_radius_px = 7;
   c.candidates.random = 11;
@@ -87,6 +87,62 @@ TEST(TrainConfig, UnknownKeyAndBadValueAreNamed) {
     } catch (const Error& e) {
       EXPECT_NE(std::string(e.what()).find("c.yaml"), std::string::npos) << e.what();
     }
+  }
+}
+
+TEST(TrainConfig, ArchOptionsAreAMappingOrAJsonObjectString) {
+  // A YAML mapping, with YAML's own scalar types.
+  const TrainConfig m =
+      ParseTrainConfig("model:\n  arch: ecml-cnn\n  arch_options:\n    final_relu: false\n    base_channels: 8\n"
+                       "    name: 'x'\n",
+                       "c.yaml");
+  EXPECT_EQ(m.model.arch_options, nlohmann::json({{"final_relu", false}, {"base_channels", 8}, {"name", "x"}}));
+  // The form configs used first: a JSON object written as a string. Both give the same spec.
+  const TrainConfig s =
+      ParseTrainConfig("model:\n  arch: ecml-cnn\n  arch_options: '{\"final_relu\": false, \"base_channels\": 8, "
+                       "\"name\": \"x\"}'\n",
+                       "c.yaml");
+  EXPECT_EQ(s.model.arch_options, m.model.arch_options);
+  EXPECT_EQ(ToJson(SpecFromConfig(s)), ToJson(SpecFromConfig(m)));
+  // Written back as a mapping, read back equal.
+  EXPECT_NE(TrainConfigToYaml(m).find("final_relu: false"), std::string::npos) << TrainConfigToYaml(m);
+  EXPECT_EQ(ParseTrainConfig(TrainConfigToYaml(m), "back").model.arch_options, m.model.arch_options);
+  EXPECT_EQ(TrainConfigToJson(m)["model"]["arch_options"]["base_channels"], 8);
+  // Anything else is refused, naming the file and the field.
+  for (const char* bad : {"model:\n  arch_options: '[1, 2]'\n", "model:\n  arch_options: 'embed_dim=32'\n",
+                          "model:\n  arch_options: [1, 2]\n"}) {
+    try {
+      ParseTrainConfig(bad, "c.yaml");
+      ADD_FAILURE() << "no error for " << bad;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("c.yaml: model.arch_options"), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST(TrainConfig, TheSpecIsTheModelSectionsNetwork) {
+  TrainConfig c;
+  c.model.arch = "siamese";
+  c.model.arch_options = {{"hidden", 8}};
+  c.model.tile_px = 32;
+  c.model.bev_px = 48;
+  c.model.bev_channels = {"occupancy", "intensity"};
+  c.model.height_reference = "ground";
+  c.model.min_height_m = 0.25;
+  const model::ModelSpec spec = SpecFromConfig(c);
+  EXPECT_EQ(model::NetworkDifference(spec, c.model), "");
+  EXPECT_TRUE(spec.mean.empty());
+  EXPECT_EQ(spec.temperature, 1.0);
+  c.model.bev_px = 32;  // the tile's size: no context
+  EXPECT_EQ(SpecFromConfig(c).bev_px, 0);
+  // An architecture of no kind is refused by validation, naming the field.
+  c.model.arch = "transformer";
+  try {
+    ValidateTrainConfig(c);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("`model.arch`: unknown model architecture 'transformer'"), std::string::npos)
+        << e.what();
   }
 }
 

@@ -46,7 +46,7 @@ class TrainerTest : public testing::SimulatedDrivesTest {
                                          Loss loss) {
     TrainConfig c = TinyConfig(dir_->file(arch));
     c.model.arch = arch;
-    c.model.arch_options = arch_options;
+    c.model.arch_options = nlohmann::json::parse(arch_options);
     c.optim.loss = loss;
     c.schedule.time_limit_min = 6;
     c.schedule.val_every = 1000000;
@@ -477,7 +477,7 @@ TEST_F(TrainerTest, WeightAverageIsTheShippedModelAndResumesExactlyWithTheCosine
 TEST_F(TrainerTest, ALargerBevGrowsTheWindowAndTheRandomTilesByItsContextAroundTheSameCentre) {
   TrainConfig c = TinyConfig(dir_->file("unused"));
   c.model.arch = "siamese";
-  c.model.arch_options = "{}";
+  c.model.arch_options = nlohmann::json::object();
   c.model.bev_px = 40;
   c.augment.brightness = c.augment.contrast = c.augment.saturation = 0;  // the crop's pixels (to rounding)
   const int r = c.candidates.dense_radius_px, d = c.model.tile_px, p = 4;

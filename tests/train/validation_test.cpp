@@ -98,7 +98,7 @@ class ValidationTest : public ::testing::Test {
     c.data.sources.push_back({(dir_->path() / "drive_0000").string(), (dir_->path() / "map.tif").string()});
     c.data.val_fraction = 0;
     c.model.tile_px = 32;
-    c.model.arch_options = R"({"embed_dim": 16, "conv_channels": 8, "num_layers": 1, "num_heads": 2})";
+    c.model.arch_options = nlohmann::json::parse(R"({"embed_dim": 16, "conv_channels": 8, "num_layers": 1, "num_heads": 2})");
     c.optim.score_chunk = 256;
     c.schedule.threads = 2;
     c.validation.map_px = 64;

@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "ecml/model/pair_network.h"
+
 namespace ecml::model {
 
 struct CctOptions {
@@ -75,16 +77,16 @@ TORCH_MODULE(CctEncoderLayer);
 torch::Tensor DropPath(const torch::Tensor& x, double drop_prob, bool training);
 
 /// The CCT. forward: [B, in_channels, d, d] -> [B] scores.
-class CctImpl : public torch::nn::Cloneable<CctImpl> {
+class CctImpl : public torch::nn::Cloneable<CctImpl>, public PairNetwork {
  public:
   explicit CctImpl(CctOptions options = {});
   void reset() override;
 
-  torch::Tensor forward(const torch::Tensor& x);  // [B, C, d, d] -> [B]
+  torch::Tensor forward(const torch::Tensor& x) override;  // [B, C, d, d] -> [B]
   /// The network after the first conv: `conv1_out` is first_conv()(x) (before its ReLU),
   /// [B, conv_widths()[0], d, d] -> [B]. Lets the first conv be split by input channel.
-  torch::Tensor forward_from_first_conv(const torch::Tensor& conv1_out);
-  torch::nn::Conv2d& first_conv() { return convs[0]; }
+  torch::Tensor forward_from_first_conv(const torch::Tensor& conv1_out) override;
+  torch::nn::Conv2d& first_conv() override { return convs[0]; }
 
   CctOptions options;
   std::vector<torch::nn::Conv2d> convs;  ///< tokenizer convs (no bias)

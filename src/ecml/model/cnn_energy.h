@@ -5,6 +5,8 @@
 
 #include <vector>
 
+#include "ecml/model/pair_network.h"
+
 namespace ecml::model {
 
 struct CnnEnergyOptions {
@@ -36,15 +38,15 @@ class CnnResBlockImpl : public torch::nn::Cloneable<CnnResBlockImpl> {
 };
 TORCH_MODULE(CnnResBlock);
 
-class CnnEnergyImpl : public torch::nn::Cloneable<CnnEnergyImpl> {
+class CnnEnergyImpl : public torch::nn::Cloneable<CnnEnergyImpl>, public PairNetwork {
  public:
   explicit CnnEnergyImpl(CnnEnergyOptions options = {});
   void reset() override;
 
-  torch::Tensor forward(const torch::Tensor& x);  // [B, C, d, d] -> [B]
+  torch::Tensor forward(const torch::Tensor& x) override;  // [B, C, d, d] -> [B]
   /// The network after the first conv (conv1_out = first_conv()(x), before its ReLU) -> [B].
-  torch::Tensor forward_from_first_conv(const torch::Tensor& conv1_out);
-  torch::nn::Conv2d& first_conv() { return down[0]; }
+  torch::Tensor forward_from_first_conv(const torch::Tensor& conv1_out) override;
+  torch::nn::Conv2d& first_conv() override { return down[0]; }
 
   CnnEnergyOptions options;
   std::vector<torch::nn::Conv2d> down;

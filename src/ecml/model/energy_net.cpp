@@ -8,7 +8,7 @@
 
 #include "ecml/core/defaults.h"
 #include "ecml/core/error.h"
-#include "ecml/model/window_tiles.h"
+#include "ecml/model/split_first_conv.h"
 
 namespace ecml::model {
 
@@ -38,18 +38,15 @@ T OptionValue(const nlohmann::json& j, const std::string& key, const std::string
   return value;
 }
 
-bool IsCctName(const std::string& arch) { return arch == "ecml-ct" || arch.rfind("cct-", 0) == 0; }
-
 }  // namespace
 
-bool IsKnownArch(const std::string& arch) {
-  if (arch == "ecml-cnn" || arch == "classifier" || arch == "siamese" || arch == "rsl") return true;
-  if (!IsCctName(arch)) return false;
-  try {
-    CctOptionsFor(arch);
-    return true;
-  } catch (const Error&) {
-    return false;
+void CheckArchOptions(const ModelSpec& spec) {
+  switch (spec.kind()) {
+    case ModelKind::kCct: (void)CctOptionsForSpec(spec); return;
+    case ModelKind::kCnn:
+    case ModelKind::kClassifier: (void)CnnOptionsForSpec(spec); return;
+    case ModelKind::kSiamese: (void)SiameseOptionsForSpec(spec); return;
+    case ModelKind::kRsl: (void)RslOptionsForSpec(spec); return;
   }
 }
 
@@ -179,22 +176,28 @@ int DefaultChunk(const torch::Device& device) {
 
 EnergyNet::EnergyNet(ModelSpec spec, torch::Device device) : spec_(std::move(spec)), device_(device) {
   ValidateModelSpec(spec_);
-  if (spec_.arch == "ecml-cnn" || spec_.arch == "classifier") {
-    // The paper's classifier baseline is a ResNet over the lidar + satellite pair whose logit is
-    // the score: ECML-CNN's network, trained with binary cross-entropy (optim.loss bce).
-    cnn_ = CnnEnergy(CnnOptionsForSpec(spec_));
-    module_ = cnn_.ptr();
-  } else if (IsCctName(spec_.arch)) {
-    cct_ = Cct(CctOptionsForSpec(spec_));
-    module_ = cct_.ptr();
-  } else if (spec_.arch == "siamese") {
-    siamese_ = Siamese(SiameseOptionsForSpec(spec_));
-    module_ = siamese_.ptr();
-  } else if (spec_.arch == "rsl") {
-    rsl_ = Rsl(RslOptionsForSpec(spec_));
-    module_ = rsl_.ptr();
-  } else {
-    Fail("unknown model architecture '", spec_.arch, "' (ecml-ct, cct-4, cct-7, ecml-cnn, classifier, siamese, rsl)");
+  switch (spec_.kind()) {
+    case ModelKind::kCnn:
+    case ModelKind::kClassifier:
+      // The paper's classifier baseline is a ResNet over the lidar + satellite pair whose logit is
+      // the score: ECML-CNN's network, trained with binary cross-entropy (optim.loss bce).
+      cnn_ = CnnEnergy(CnnOptionsForSpec(spec_));
+      module_ = cnn_.ptr();
+      pair_ = cnn_.get();
+      break;
+    case ModelKind::kCct:
+      cct_ = Cct(CctOptionsForSpec(spec_));
+      module_ = cct_.ptr();
+      pair_ = cct_.get();
+      break;
+    case ModelKind::kSiamese:
+      siamese_ = Siamese(SiameseOptionsForSpec(spec_));
+      module_ = siamese_.ptr();
+      break;
+    case ModelKind::kRsl:
+      rsl_ = Rsl(RslOptionsForSpec(spec_));
+      module_ = rsl_.ptr();
+      break;
   }
   module_->to(device_);
   max_chunk_ = DefaultChunk(device_);
@@ -242,21 +245,9 @@ void EnergyNet::to(torch::Device device) {
   max_chunk_ = DefaultChunk(device_);
 }
 
-torch::nn::Conv2d& EnergyNet::FirstConv() {
-  ECML_CHECK(cct_ || cnn_, "the split first conv needs a CCT or ECML-CNN, not ", spec_.arch);
-  return cct_ ? cct_->first_conv() : cnn_->first_conv();
-}
-
-torch::Tensor EnergyNet::ForwardFromFirstConv(const torch::Tensor& conv1_out) {
-  return cct_ ? cct_->forward_from_first_conv(conv1_out) : cnn_->forward_from_first_conv(conv1_out);
-}
-
 torch::Tensor EnergyNet::Forward(const torch::Tensor& input) {
   Bf16Autocast autocast(precision_ == Precision::kBFloat16, device_);
-  auto out = cct_ ? cct_->forward(input)
-             : cnn_ ? cnn_->forward(input)
-             : siamese_ ? siamese_->forward(input)
-                        : rsl_->forward(input);
+  auto out = pair_ ? pair_->forward(input) : siamese_ ? siamese_->forward(input) : rsl_->forward(input);
   return out.to(torch::kFloat);
 }
 
@@ -443,97 +434,16 @@ torch::Tensor EnergyNet::ScoreWindow(const torch::Tensor& lidar, const torch::Te
   return ScoreWindowSplit(lidar, window, top_left, std::min(batch, max_chunk_)).to(torch::kFloat);
 }
 
-// ---------------------------------------------------------------------------------------------
-// The split first conv. For a conv of kernel k, stride s, zero padding p on a d x d tile with
-// Ho = (d + 2p - k) / s + 1 outputs per side, output (i, j) of the tile at (x0, y0) reads tile
-// pixels s*i - p ... s*i - p + k - 1. Where they all lie inside the tile ("interior") it equals
-// output (y0 + s*i, x0 + s*j) of the stride-1 conv over the whole window; the first `lo` and last
-// `hi` rows/cols touch the tile's zero padding and are recomputed from the padded tile itself.
-namespace {
-
-struct Border {
-  int64_t out, lo, hi;  // outputs per side; border outputs at the start and at the end
-};
-
-Border BorderOf(int64_t d, int64_t k, int64_t s, int64_t p) {
-  Border b;
-  b.out = (d + 2 * p - k) / s + 1;
-  b.lo = (p + s - 1) / s;                  // s*i - p < 0
-  const int64_t last_interior = (d + p - k) / s;  // s*i - p + k - 1 <= d - 1
-  b.hi = std::max<int64_t>(0, b.out - 1 - last_interior);
-  if (b.lo + b.hi > b.out) b.lo = b.out, b.hi = 0;
-  return b;
-}
-
-/// The sat half of the first conv for each tile: [N, Co, Ho, Ho].
-torch::Tensor SatHalfPerTile(const torch::Tensor& window_conv, const torch::Tensor& window,
-                             const torch::Tensor& top_left, const torch::Tensor& weight, int64_t d,
-                             int64_t s, int64_t p) {
-  const int64_t k = weight.size(2);
-  const Border b = BorderOf(d, k, s, p);
-  const int64_t inner = b.out - b.lo - b.hi;
-  // Interior: gathered from the window-wide conv.
-  torch::Tensor interior;
-  if (inner > 0) {
-    auto tl = top_left + s * b.lo;  // first interior output sits at window pixel y0 + s*lo
-    interior = CropTiles(window_conv, tl, inner, s);  // [N, Co, inner, inner]
-  }
-  if (b.lo == 0 && b.hi == 0) return interior;
-  // Border: the zero-padded tiles, convolved only where needed.
-  auto tiles = F::pad(CropTiles(window, top_left, d), F::PadFuncOptions({p, p, p, p}));
-  auto conv = [&](const torch::Tensor& x) { return F::conv2d(x, weight, F::Conv2dFuncOptions().stride(s)); };
-  auto rows = [&](int64_t first, int64_t count) {  // output rows [first, first+count), all cols
-    return conv(tiles.narrow(2, s * first, s * (count - 1) + k));
-  };
-  auto cols = [&](int64_t first, int64_t count, int64_t row0, int64_t nrows) {
-    return conv(tiles.narrow(3, s * first, s * (count - 1) + k).narrow(2, s * row0, s * (nrows - 1) + k));
-  };
-  std::vector<torch::Tensor> bands;
-  if (b.lo > 0) bands.push_back(rows(0, b.lo));
-  if (inner > 0) {
-    std::vector<torch::Tensor> middle;
-    if (b.lo > 0) middle.push_back(cols(0, b.lo, b.lo, inner));
-    middle.push_back(interior);
-    if (b.hi > 0) middle.push_back(cols(b.out - b.hi, b.hi, b.lo, inner));
-    bands.push_back(torch::cat(middle, 3));
-  }
-  if (b.hi > 0) bands.push_back(rows(b.out - b.hi, b.hi));
-  return torch::cat(bands, 2);
-}
-
-}  // namespace
-
 torch::Tensor EnergyNet::ScoreWindowSplit(const torch::Tensor& lidar, const torch::Tensor& window,
                                           const torch::Tensor& top_left, int batch) {
-  const int64_t n = top_left.size(0), d = tile_px(), cl = lidar_channels();
-  auto& conv = FirstConv();
-  const auto& copts = conv->options;
-  const int64_t s = (*copts.stride())[0];
-  const auto* pad = c10::get_if<torch::ExpandingArray<2>>(&copts.padding());
-  TORCH_CHECK(pad && (*copts.stride())[1] == s && (**pad)[0] == (**pad)[1] &&
-                  (*copts.dilation())[0] == 1 && copts.groups() == 1,
-              "ScoreWindow: the split first conv needs symmetric stride and padding");
-  const int64_t p = (**pad)[0];
+  ECML_CHECK(pair_, "the split first conv needs a CCT or ECML-CNN, not ", spec_.arch);
+  const int64_t d = tile_px(), cl = lidar_channels();
   auto lidar_n = Normalize(lidar.unsqueeze(0), torch::zeros({1, 3, d, d}, lidar.options()))
                      .narrow(1, 0, cl);                       // [1, Cl, d, d]
   auto window_n = Normalize(torch::zeros({1, cl, window.size(1), window.size(2)}, window.options()),
                             window.unsqueeze(0))
                       .narrow(1, cl, 3)[0];                   // [3, H, W]
-  auto w_lidar = conv->weight.narrow(1, 0, cl), w_sat = conv->weight.narrow(1, cl, 3);
-  auto bias = conv->options.bias() ? conv->bias : torch::Tensor();
-  // Lidar half: once, on the tile with the tile's own padding (bias added here, once).
-  auto lidar_half = F::conv2d(lidar_n, w_lidar, F::Conv2dFuncOptions().bias(bias).stride(s).padding(p));
-  // Sat half: once over the whole window at stride 1; each tile samples it at stride s.
-  auto window_conv = F::conv2d(window_n.unsqueeze(0), w_sat, F::Conv2dFuncOptions().padding(p))[0];
-  std::vector<torch::Tensor> scores;
-  for (int64_t begin = 0; begin < n; begin += batch) {
-    const int64_t count = std::min<int64_t>(batch, n - begin);
-    auto tl = TopLeftChunk(top_left, begin, count, device_);
-    auto sat_half = SatHalfPerTile(window_conv, window_n, tl, w_sat, d, s, p);
-    scores.push_back(ForwardFromFirstConv(lidar_half + sat_half));
-  }
-  if (scores.empty()) return torch::empty({0}, window_n.options());
-  return torch::cat(scores);
+  return SplitFirstConvScores(*pair_, lidar_n, window_n, top_left, batch);
 }
 
 }  // namespace ecml::model

@@ -13,6 +13,7 @@
 #include "ecml/model/cnn_energy.h"
 #include "ecml/model/energy_model.h"
 #include "ecml/model/model_spec.h"
+#include "ecml/model/pair_network.h"
 #include "ecml/model/rsl.h"
 #include "ecml/model/siamese.h"
 
@@ -142,8 +143,6 @@ class EnergyNet : public EnergyModel {
   Rsl rsl() const { return rsl_; }              ///< null unless RSL
 
  private:
-  torch::nn::Conv2d& FirstConv();
-  torch::Tensor ForwardFromFirstConv(const torch::Tensor& conv1_out);
   torch::Tensor NormalizeChannels(const torch::Tensor& x, int64_t first_channel) const;
   torch::Tensor ScoreWindowDense(const torch::Tensor& lidar, const torch::Tensor& window,
                                  const torch::Tensor& top_left);
@@ -161,6 +160,7 @@ class EnergyNet : public EnergyModel {
   int max_chunk_ = kCpuChunk;
   Cct cct_{nullptr};
   CnnEnergy cnn_{nullptr};
+  PairNetwork* pair_ = nullptr;  ///< cct_ or cnn_: the pair networks, reached through one interface
   Siamese siamese_{nullptr};
   Rsl rsl_{nullptr};
   std::shared_ptr<torch::nn::Module> module_;
@@ -186,12 +186,14 @@ class EnergyNet : public EnergyModel {
 
 std::shared_ptr<EnergyNet> CreateEnergyNet(const ModelSpec& spec, torch::Device device);
 
+/// Checks spec.arch_options against the typed options of spec's kind (CctOptions, CnnEnergyOptions,
+/// SiameseOptions, RslOptions): unknown names, wrong types, values out of range; throws
+/// ecml::Error naming the option. Builds no network.
+void CheckArchOptions(const ModelSpec& spec);
 /// The options of spec.arch with spec.arch_options applied (ecml::Error for unknown keys).
 CctOptions CctOptionsForSpec(const ModelSpec& spec);
 CnnEnergyOptions CnnOptionsForSpec(const ModelSpec& spec);
 SiameseOptions SiameseOptionsForSpec(const ModelSpec& spec);
 RslOptions RslOptionsForSpec(const ModelSpec& spec);
-/// True for the architecture names EnergyNet knows.
-bool IsKnownArch(const std::string& arch);
 
 }  // namespace ecml::model

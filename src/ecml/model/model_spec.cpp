@@ -1,10 +1,32 @@
 #include "ecml/model/model_spec.h"
 
+#include "ecml/core/enum_names.h"
 #include "ecml/core/error.h"
+
+namespace ecml {
+template <>
+struct EnumNames<model::ModelKind> {
+  static const auto& Table() {
+    using model::ModelKind;
+    // The canonical architecture name of each kind (the CCTs also go by "cct-N" names).
+    static const std::vector<std::pair<ModelKind, std::string>> table{
+        {ModelKind::kCct, "ecml-ct"},        {ModelKind::kCnn, "ecml-cnn"}, {ModelKind::kClassifier, "classifier"},
+        {ModelKind::kSiamese, "siamese"},    {ModelKind::kRsl, "rsl"}};
+    return table;
+  }
+};
+}  // namespace ecml
 
 namespace ecml::model {
 
 using nlohmann::json;
+
+ModelKind KindOfArch(const std::string& arch, const std::string& source) {
+  if (arch.rfind("cct-", 0) == 0) return ModelKind::kCct;
+  for (const auto& [kind, name] : EnumNames<ModelKind>::Table())
+    if (name == arch) return kind;
+  Fail(source, ": unknown model architecture '", arch, "' (ecml-ct, cct-4, cct-7, ecml-cnn, classifier, siamese, rsl)");
+}
 
 json ToJson(const ModelSpec& s) {
   json j{{"arch", s.arch},
@@ -58,13 +80,14 @@ ModelSpec ModelSpecFromJson(const json& j, const std::string& source) {
 }
 
 void ValidateModelSpec(const ModelSpec& s, const std::string& source) {
+  const ModelKind kind = KindOfArch(s.arch, source);
   if (s.tile_px < 8) Fail(source, ": tile_px ", s.tile_px, " is too small (>= 8)");
   if (s.tile_px > kMaxTilePx) Fail(source, ": tile_px ", s.tile_px, " is larger than the limit of ", kMaxTilePx);
   if (s.bev_px != 0) {
     if (s.bev_px < s.tile_px || (s.bev_px - s.tile_px) % 2 != 0 || s.bev_px > kMaxTilePx)
       Fail(source, ": bev_px ", s.bev_px, " must be 0 or at least tile_px (", s.tile_px,
            "), by an even number of pixels, and at most ", kMaxTilePx);
-    if (s.bev_px > s.tile_px && s.arch != "siamese")
+    if (s.bev_px > s.tile_px && kind != ModelKind::kSiamese)
       Fail(source, ": bev_px ", s.bev_px, " is larger than tile_px ", s.tile_px,
            ", which only the siamese takes (a larger lidar template); ", s.arch, " scores tiles of one size");
   }
@@ -104,7 +127,7 @@ bev::BevOptions BevOptionsFor(const ModelSpec& s) {
   return o;
 }
 
-std::string NetworkDifference(const ModelSpec& a, const ModelSpec& b) {
+std::string NetworkDifference(const NetworkSpec& a, const NetworkSpec& b) {
   const std::pair<const char*, std::pair<std::string, std::string>> fields[] = {
       {"arch", {a.arch, b.arch}},
       {"arch_options", {a.arch_options.dump(), b.arch_options.dump()}},

@@ -19,9 +19,23 @@ namespace ecml::model {
 inline constexpr std::int64_t kMaxWidth = 4096;
 inline constexpr std::int64_t kMaxDepth = 64;
 
-struct ModelSpec {
-  std::string arch = "ecml-ct";  ///< "ecml-ct" (= cct-2/3x2), "cct-4", "cct-7", ..., "ecml-cnn", "classifier", "siamese"
-  nlohmann::json arch_options = nlohmann::json::object();  ///< overrides of the arch's options
+/// The families of energy networks. An architecture name (ModelSpec::arch) belongs to one:
+/// "ecml-ct" and the "cct-N" variants are CCTs; "classifier" is ECML-CNN's network trained as the
+/// paper's match / no-match classifier. One name table (model_spec.cpp), converted where names
+/// come in (model files, configs, flags).
+enum class ModelKind { kCct, kCnn, kClassifier, kSiamese, kRsl };
+
+/// The kind of an architecture name; throws ecml::Error naming `source` for a name of no kind.
+/// (Whether a "cct-N" name is a CCT variant that exists is checked where the network is built.)
+ModelKind KindOfArch(const std::string& arch, const std::string& source = "model spec");
+/// The dense kinds score every position of a map at once (MapFeatures, ScoreAllPositions).
+constexpr bool IsDense(ModelKind kind) { return kind == ModelKind::kSiamese || kind == ModelKind::kRsl; }
+
+/// The network and its input: what a training config chooses (train::TrainConfig::Model is one),
+/// and all that must agree for weights to fit (NetworkDifference).
+struct NetworkSpec {
+  std::string arch = "ecml-ct";  ///< "ecml-ct" (= cct-2/3x2), "cct-4", "cct-7", ..., "ecml-cnn", "classifier", "siamese", "rsl"
+  nlohmann::json arch_options = nlohmann::json::object();  ///< overrides of the arch's options (a JSON object)
   int tile_px = kDefaultTilePx;  ///< d: BEV and satellite tiles are d x d
   /// The BEV's side when it is larger than the tile (the siamese only): the lidar template then
   /// sees (bev_px - tile_px) / 2 px of context beyond the tile on each side, scored against the
@@ -31,15 +45,21 @@ struct ModelSpec {
   std::vector<std::string> bev_channels{"occupancy"};  ///< occupancy, max_height, intensity, density
   std::string height_reference = "sensor";             ///< "sensor" (paper: z > 0) or "ground"
   double min_height_m = 0.0;     ///< BEV keeps points strictly above this height
-  /// Per input channel (lidar channels, then R, G, B): x' = (x - mean) / stdev. Empty = identity.
-  std::vector<float> mean, stdev;
-  double temperature = 1.0;      ///< Boltzmann temperature: beta = softmax(score / temperature)
-  nlohmann::json info = nlohmann::json::object();  ///< provenance: data, command, metrics
 
+  /// The architecture's kind (ecml::Error for an unknown name).
+  ModelKind kind() const { return KindOfArch(arch); }
   int lidar_channels() const { return static_cast<int>(bev_channels.size()); }
   int input_channels() const { return lidar_channels() + 3; }
   /// The BEV's side: bev_px when set, else tile_px.
   int lidar_px() const { return bev_px > 0 ? bev_px : tile_px; }
+};
+
+/// A trained model's spec: its network and input, and what training fitted to them.
+struct ModelSpec : NetworkSpec {
+  /// Per input channel (lidar channels, then R, G, B): x' = (x - mean) / stdev. Empty = identity.
+  std::vector<float> mean, stdev;
+  double temperature = 1.0;      ///< Boltzmann temperature: beta = softmax(score / temperature)
+  nlohmann::json info = nlohmann::json::object();  ///< provenance: data, command, metrics
 };
 
 nlohmann::json ToJson(const ModelSpec& spec);
@@ -50,7 +70,7 @@ void ValidateModelSpec(const ModelSpec& spec, const std::string& source = "model
 
 /// "" when `a` and `b` describe the same network and input (architecture and its options, tile,
 /// resolution, BEV channels and heights), else the first difference, as "tile_px: 32 vs 40".
-std::string NetworkDifference(const ModelSpec& a, const ModelSpec& b);
+std::string NetworkDifference(const NetworkSpec& a, const NetworkSpec& b);
 
 /// The BEV the model was trained on: size (lidar_px()), resolution, channels, height threshold.
 bev::BevOptions BevOptionsFor(const ModelSpec& spec);

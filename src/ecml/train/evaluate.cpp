@@ -18,11 +18,7 @@ nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions
   config.optim.bf16 = model::Bf16WhereNative(config.optim.bf16, device, "--bf16");
   net->set_precision(config.optim.bf16 ? model::Precision::kBFloat16 : model::Precision::kFloat32);
   // The data must be read as the model sees it.
-  config.model.tile_px = net->spec().tile_px;
-  config.model.mpp = net->spec().mpp;
-  config.model.bev_channels = net->spec().bev_channels;
-  config.model.height_reference = net->spec().height_reference;
-  config.model.min_height_m = net->spec().min_height_m;
+  static_cast<model::NetworkSpec&>(config.model) = net->spec();
   config.data.val_fraction = 0;
   // Frames must fit a whole validation map around them.
   const int margin = std::max(config.candidates.dense_radius_px, (config.validation.map_px - config.model.tile_px) / 2);

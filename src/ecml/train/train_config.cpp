@@ -79,6 +79,73 @@ void VisitFields(Config& c, Visitor&& v) {
   v("validation", "template_turn_deg", c.validation.template_turn_deg);
 }
 
+/// A YAML node as JSON: mappings, sequences and scalars (numbers, booleans and null as YAML
+/// resolves them, the rest strings).
+nlohmann::json JsonFromYaml(const YAML::Node& n) {
+  if (n.IsMap()) {
+    nlohmann::json j = nlohmann::json::object();
+    for (const auto& kv : n) j[kv.first.as<std::string>()] = JsonFromYaml(kv.second);
+    return j;
+  }
+  if (n.IsSequence()) {
+    nlohmann::json j = nlohmann::json::array();
+    for (const auto& v : n) j.push_back(JsonFromYaml(v));
+    return j;
+  }
+  if (!n.IsScalar()) return nullptr;
+  const std::string text = n.Scalar();
+  if (n.Tag() != "!") {  // unquoted: YAML's own types
+    bool b;
+    std::int64_t i;
+    double d;
+    if (YAML::convert<std::int64_t>::decode(n, i)) return i;
+    if (YAML::convert<double>::decode(n, d)) return d;
+    if (YAML::convert<bool>::decode(n, b)) return b;
+    if (text == "~" || text == "null") return nullptr;
+  }
+  return text;
+}
+
+/// An object-valued setting: a YAML mapping, or a JSON object written as a string (the form
+/// configs used first, e.g. arch_options: '{"final_relu": false}').
+nlohmann::json JsonObjectFromYaml(const YAML::Node& n, const std::string& what) {
+  nlohmann::json j;
+  if (n.IsNull()) {
+    j = nlohmann::json::object();
+  } else if (n.IsScalar()) {
+    try {
+      j = nlohmann::json::parse(n.Scalar());
+    } catch (const nlohmann::json::exception& e) {
+      Fail(what, ": neither a mapping nor a JSON object (", e.what(), ")");
+    }
+  } else {
+    j = JsonFromYaml(n);
+  }
+  if (!j.is_object()) Fail(what, ": must be a mapping of names to values, got ", j.dump());
+  return j;
+}
+
+/// JSON as a YAML node (the inverse of JsonFromYaml).
+YAML::Node YamlFromJson(const nlohmann::json& j) {
+  YAML::Node n;
+  if (j.is_object()) {
+    n = YAML::Node(YAML::NodeType::Map);
+    for (const auto& [k, v] : j.items()) n[k] = YamlFromJson(v);
+  } else if (j.is_array()) {
+    n = YAML::Node(YAML::NodeType::Sequence);
+    for (const auto& v : j) n.push_back(YamlFromJson(v));
+  } else if (j.is_boolean()) {
+    n = j.get<bool>();
+  } else if (j.is_number_integer()) {
+    n = j.get<std::int64_t>();
+  } else if (j.is_number()) {
+    n = j.get<double>();
+  } else if (j.is_string()) {
+    n = j.get<std::string>();
+  }
+  return n;
+}
+
 struct Reader {
   const YAML::Node& root;
   const std::string& source;
@@ -93,6 +160,8 @@ struct Reader {
     try {
       if constexpr (std::is_enum_v<T>)
         field = ParseName<T>(n.as<std::string>(), "config " + source + ": " + group + "." + key);
+      else if constexpr (std::is_same_v<T, nlohmann::json>)
+        field = JsonObjectFromYaml(n, "config " + source + ": " + group + "." + key);
       else
         field = n.as<T>();
     } catch (const YAML::Exception& e) {
@@ -114,7 +183,10 @@ struct Writer {
   YAML::Node& root;
   template <typename T>
   void operator()(const char* group, const char* key, const T& field) {
-    root[group][key] = AsWritten(field);
+    if constexpr (std::is_same_v<T, nlohmann::json>)
+      root[group][key] = YamlFromJson(field);
+    else
+      root[group][key] = AsWritten(field);
   }
 };
 
@@ -217,6 +289,13 @@ void ValidateTrainConfig(const TrainConfig& c) {
   need(c.data.frame_stride >= 1, "data.frame_stride", "must be >= 1");
   need(c.data.val_fraction >= 0 && c.data.val_fraction < 1, "data.val_fraction", "must be in [0, 1)");
   need(c.data.heading_noise_deg >= 0, "data.heading_noise_deg", "must be >= 0");
+  model::ModelKind kind = model::ModelKind::kCct;
+  try {
+    kind = model::KindOfArch(c.model.arch, "`model.arch`");
+  } catch (const Error& e) {
+    Fail("train config: ", e.what());
+  }
+  need(c.model.arch_options.is_object(), "model.arch_options", "must be a mapping of option names to values");
   need(c.model.tile_px >= 8 && c.model.tile_px % 4 == 0 && c.model.tile_px <= kMaxTilePx, "model.tile_px",
        "must be a multiple of 4, >= 8 and <= " + std::to_string(kMaxTilePx));
   need(c.model.bev_px == 0 || (c.model.bev_px >= c.model.tile_px && (c.model.bev_px - c.model.tile_px) % 2 == 0 &&
@@ -224,7 +303,7 @@ void ValidateTrainConfig(const TrainConfig& c) {
        "model.bev_px",
        "must be 0 (the tile's size) or model.tile_px plus an even number of pixels, at most " +
            std::to_string(kMaxTilePx));
-  need(c.model.bev_px <= c.model.tile_px || c.model.arch == "siamese", "model.bev_px",
+  need(c.model.bev_px <= c.model.tile_px || kind == model::ModelKind::kSiamese, "model.bev_px",
        "larger than model.tile_px needs model.arch siamese (a lidar template larger than the tile)");
   need(c.model.mpp > 0, "model.mpp", "must be > 0 metres per pixel");
   need(!c.model.bev_channels.empty(), "model.bev_channels", "must name at least one channel");
@@ -240,12 +319,12 @@ void ValidateTrainConfig(const TrainConfig& c) {
   need(c.candidates.mine_every >= 1, "candidates.mine_every", "must be >= 1 step");
   need(c.candidates.mine_pool >= 1, "candidates.mine_pool", "must be >= 1 peak per frame");
   need(c.candidates.mine_separation_px >= 0, "candidates.mine_separation_px", "must be >= 0");
-  need(c.candidates.mined == 0 || c.model.arch == "siamese", "candidates.mined",
+  need(c.candidates.mined == 0 || kind == model::ModelKind::kSiamese, "candidates.mined",
        "mines the model's own energy over whole maps, which needs a dense model: model.arch siamese");
   need(c.candidates.dense_radius_px > 0 || c.candidates.random + c.candidates.on_route + c.candidates.mined > 0,
        "candidates", "need at least two candidates");
   need(c.optim.lr > 0, "optim.lr", "must be > 0");
-  need(c.optim.loss != Loss::kGeneratorL1 || c.model.arch == "rsl", "optim.loss",
+  need(c.optim.loss != Loss::kGeneratorL1 || kind == model::ModelKind::kRsl, "optim.loss",
        "'generator-l1' trains RSL's generator: it needs model.arch rsl");
   need(c.optim.lr_min >= 0 && c.optim.lr_min <= c.optim.lr, "optim.lr_min", "must be within 0..optim.lr");
   need(c.optim.ema_decay >= 0 && c.optim.ema_decay < 1, "optim.ema_decay", "must be in [0, 1) (0 = no average)");
@@ -272,18 +351,8 @@ void ValidateTrainConfig(const TrainConfig& c) {
 
 model::ModelSpec SpecFromConfig(const TrainConfig& config) {
   model::ModelSpec spec;
-  spec.arch = config.model.arch;
-  try {
-    spec.arch_options = nlohmann::json::parse(config.model.arch_options);
-  } catch (const nlohmann::json::exception& e) {
-    Fail("train config: model.arch_options is not a JSON object (", e.what(), ")");
-  }
-  spec.tile_px = config.model.tile_px;
-  spec.bev_px = config.model.bev_px == config.model.tile_px ? 0 : config.model.bev_px;
-  spec.mpp = config.model.mpp;
-  spec.bev_channels = config.model.bev_channels;
-  spec.height_reference = config.model.height_reference;
-  spec.min_height_m = config.model.min_height_m;
+  static_cast<model::NetworkSpec&>(spec) = config.model;  // the network and input; nothing fitted yet
+  if (spec.bev_px == spec.tile_px) spec.bev_px = 0;
   model::ValidateModelSpec(spec, "train config");
   return spec;
 }

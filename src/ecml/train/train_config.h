@@ -42,18 +42,11 @@ struct TrainConfig {
     double heading_noise_deg = 0.0;  ///< uniform ±noise added to the OXTS yaw when rendering training BEVs
   } data;
 
-  /// Model: architecture and input layout (written into the model spec).
-  struct Model {
-    std::string arch = "ecml-ct";    ///< ecml-ct | ecml-cnn | any arch CreateEnergyNet knows
-    std::string arch_options = "{}"; ///< JSON object of architecture options (e.g. {"embed_dim": 32})
-    int tile_px = kDefaultTilePx;    ///< d: BEV and tile side, pixels
-    /// BEV side when larger than the tile (siamese only: its lidar template then sees
-    /// (bev_px - tile_px) / 2 px of context around the tile); 0 = tile_px.
-    int bev_px = 0;
-    double mpp = kDefaultMpp;        ///< metres per pixel of BEV and map
-    std::vector<std::string> bev_channels{"occupancy"};  ///< occupancy | max_height | intensity | density
-    std::string height_reference = "sensor";  ///< sensor | ground
-    double min_height_m = 0.0;       ///< points above this height are rendered
+  /// Model: the network and its input (model::NetworkSpec, the model file's own terms: they go
+  /// into the model spec as they are; bev_px equal to tile_px means 0), and how training fits
+  /// the input's normalisation. In the YAML file arch_options is a mapping, or a JSON object
+  /// written as a string.
+  struct Model : model::NetworkSpec {
     int norm_frames = 64;            ///< training frames used for the normalisation statistics
   } model;
 
@@ -158,8 +151,8 @@ std::string TrainConfigToYaml(const TrainConfig& config);
 nlohmann::json TrainConfigToJson(const TrainConfig& config);
 /// Checks ranges and choices; throws ecml::Error naming the bad field.
 void ValidateTrainConfig(const TrainConfig& config);
-/// The spec of a new model for `config` (no normalisation yet): what the model section says, in
-/// the model file's terms. Throws ecml::Error for arch_options that are not a JSON object.
+/// The spec of a new model for `config` (no normalisation yet): the model section's network and
+/// input. Throws ecml::Error naming the field for one that no model file may hold.
 model::ModelSpec SpecFromConfig(const TrainConfig& config);
 
 }  // namespace ecml::train

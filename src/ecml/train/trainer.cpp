@@ -168,7 +168,7 @@ std::shared_ptr<model::EnergyNet> LoadInitModel(const std::string& path, const m
   model::ModelSpec same_threshold = want;
   same_threshold.height_reference = net->spec().height_reference;
   same_threshold.min_height_m = net->spec().min_height_m;
-  if (want.arch == "siamese") same_threshold.bev_px = net->spec().bev_px;
+  if (want.kind() == model::ModelKind::kSiamese) same_threshold.bev_px = net->spec().bev_px;
   const std::string difference = model::NetworkDifference(net->spec(), same_threshold);
   if (!difference.empty())
     Fail("train: `init_from` ", path, ": the model file and the config differ in ", difference,
@@ -211,6 +211,8 @@ class TrainRun {
  private:
   void CheckOptionsAndJoinGroup() {
     ValidateTrainConfig(config_);
+    // The architecture's options too (typed and ranged), before minutes of data loading.
+    model::CheckArchOptions(SpecFromConfig(config_));
     if (config_.out_dir.empty()) Fail("train: no output folder (`out_dir`)");
     if (config_.validation.search == ValidationSearch::kCascade)
       Fail("train: `validation.search` cascade needs a proposal model: it is for evaluating a model "
