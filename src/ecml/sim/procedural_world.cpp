@@ -198,27 +198,12 @@ std::vector<std::uint8_t> CastShadows(const Image& dsm, double mpp, double sun_a
   return shadow;
 }
 
-}  // namespace
+/// A value drawn from U[0, 1) (the draws of every stage, in the order the stages run, make a
+/// seed's world).
+double Uniform(std::mt19937_64& rng) { return std::uniform_real_distribution<double>(0.0, 1.0)(rng); }
 
-WorldKind ParseWorldKind(const std::string& name) {
-  const std::vector<std::string> names = WorldKindNames();
-  for (std::size_t i = 0; i < names.size(); ++i)
-    if (names[i] == name) return static_cast<WorldKind>(i);
-  Fail("unknown procedural world kind '", name, "': expected one of suburb, town, industrial, forest, desert");
-}
-
-std::vector<std::string> WorldKindNames() { return {"suburb", "town", "industrial", "forest", "desert"}; }
-std::string WorldKindName(WorldKind kind) { return WorldKindNames()[static_cast<std::size_t>(kind)]; }
-
-World GenerateProceduralWorld(const ProceduralOptions& options) {
-  if (!(options.mpp >= 0.1 && options.mpp <= 5)) Fail("procedural world: mpp must be in [0.1, 5] m, got ", options.mpp);
-  if (!(options.size_m >= 100 && options.size_m <= 5000))
-    Fail("procedural world: size_m must be in [100, 5000] m, got ", options.size_m);
-  std::mt19937_64 rng(options.seed);
-  std::uniform_real_distribution<double> uni(0.0, 1.0);
-  const Scene s = scene::GenerateScene(options, rng);
-  const NuisanceOptions& nz = options.nuisance;
-
+/// The canvas of the world's side, empty: nothing drawn, nothing raised, nothing drivable.
+Canvas EmptyCanvas(const ProceduralOptions& options, const Scene& s) {
   Canvas cv;
   cv.mpp = options.mpp;
   cv.w = cv.h = static_cast<int>(std::lround(options.size_m / options.mpp));
@@ -229,43 +214,54 @@ World GenerateProceduralWorld(const ProceduralOptions& options) {
   cv.water.assign(n, 0);
   cv.drive.assign(n, 0);
   cv.road.assign(n, 0.0f);
-  const double dry = nz.season ? uni(rng) : 0.0;
+  return cv;
+}
 
-  // Ground: relief and two materials mixed by noise, with fine texture.
+/// The bare ground: relief (the returned terrain model) and two materials mixed by noise, with
+/// the fine texture that later stages reuse.
+struct Ground {
+  Image dtm, texture;
+};
+
+Ground DrawGround(const Scene& s, Canvas& cv, double dry, std::mt19937_64& rng) {
   const double base_height = s.kind == WorldKind::kDesert ? 700.0 : 120.0;
   const Image relief = ValueNoise(cv.w, cv.h, s.terrain_wavelength_m / cv.mpp, 4, rng);
   const Image mix = ValueNoise(cv.w, cv.h, 60 / cv.mpp, 4, rng);
-  const Image texture = ValueNoise(cv.w, cv.h, 3 / cv.mpp, 2, rng);
-  Image dtm(1, cv.h, cv.w);
+  Ground g{Image(1, cv.h, cv.w), ValueNoise(cv.w, cv.h, 3 / cv.mpp, 2, rng)};
   const Rgb ga = Season(s.ground_a, dry), gb = Season(s.ground_b, dry);
   for (int y = 0; y < cv.h; ++y)
     for (int x = 0; x < cv.w; ++x) {
-      dtm.at(0, y, x) = static_cast<float>(base_height + s.terrain_amplitude_m * 2 * (relief.at(0, y, x) - 0.5));
+      g.dtm.at(0, y, x) = static_cast<float>(base_height + s.terrain_amplitude_m * 2 * (relief.at(0, y, x) - 0.5));
       const float m = static_cast<float>(Smoothstep(0.4, 0.6, mix.at(0, y, x)));
-      const float tex = 0.08f * (texture.at(0, y, x) - 0.5f);
+      const float tex = 0.08f * (g.texture.at(0, y, x) - 0.5f);
       cv.Set(x, y, {ga[0] * (1 - m) + gb[0] * m + tex, ga[1] * (1 - m) + gb[1] * m + tex, ga[2] * (1 - m) + gb[2] * m + tex});
       cv.intensity.at(0, y, x) = s.ground_intensity + 0.1f * (m - 0.5f) + tex;
       if (s.off_road) cv.drive[cv.I(x, y)] = 1, cv.road[cv.I(x, y)] = 0.25f;
     }
+  return g;
+}
 
-  // Flat things: water, roads, parking lots.
+/// Ponds: dark water, not drivable, a little below the ground.
+void DrawWater(const Scene& s, Canvas& cv, Ground& g) {
   for (const scene::Pond& p : s.ponds) {
     cv.ForDisc(p.centre, std::max(p.rx, p.ry), [&](int x, int y, double) {
       const double px = (x + 0.5) * cv.mpp - p.centre.x, py = (y + 0.5) * cv.mpp - p.centre.y;
       const double c = std::cos(p.angle_rad), sn = std::sin(p.angle_rad);
       const double u = (px * c + py * sn) / p.rx, v = (-px * sn + py * c) / p.ry;
       if (u * u + v * v > 1) return;
-      const float tex = texture.at(0, y, x) - 0.5f;
+      const float tex = g.texture.at(0, y, x) - 0.5f;
       cv.Set(x, y, {0.1f + 0.02f * tex, 0.17f + 0.02f * tex, 0.2f + 0.02f * tex});
       cv.water[cv.I(x, y)] = 1;
       cv.drive[cv.I(x, y)] = 0;
-      dtm.at(0, y, x) -= 0.8f;
+      g.dtm.at(0, y, x) -= 0.8f;
     });
   }
-  RenderRoads(s, cv, texture, rng);
-  RenderLots(s, cv, texture);
+}
 
-  // Surface model: everything above the ground, registered with the DTM.
+/// Rocks, buildings, trees and parked cars raised into the height above ground (and their lidar
+/// intensity); returns the surface model, registered with the terrain model.
+Image RaiseSurface(const Scene& s, Canvas& cv, const Ground& g) {
+  const Image& texture = g.texture;
   for (const scene::Rock& r : s.rocks)
     cv.ForDisc(r.centre, r.radius_m, [&](int x, int y, double d) {
       const float hgt = static_cast<float>(r.height_m * (1 - (d / r.radius_m) * (d / r.radius_m)));
@@ -300,16 +296,34 @@ World GenerateProceduralWorld(const ProceduralOptions& options) {
         cv.intensity.at(0, y, x) = 0.5f;
       });
   Image dsm(1, cv.h, cv.w);
-  for (std::size_t i = 0; i < n; ++i) dsm.data[i] = dtm.data[i] + cv.above.data[i];
+  for (std::size_t i = 0; i < dsm.data.size(); ++i) dsm.data[i] = g.dtm.data[i] + cv.above.data[i];
+  return dsm;
+}
 
-  // Cast shadows on the flat layer, then the raised things drawn with the off-nadir lean.
-  const double sun_az = DegToRad(110 + 140 * uni(rng)), sun_el = DegToRad(35 + 30 * uni(rng));
+/// The sun's direction, drawn per world.
+struct Sun {
+  double azimuth_rad, elevation_rad;
+};
+
+/// Cast shadows on the flat layer, for a sun drawn here.
+Sun DrawShadows(const Image& dsm, Canvas& cv, const NuisanceOptions& nz, std::mt19937_64& rng) {
+  const double sun_az = DegToRad(110 + 140 * Uniform(rng));
+  const double sun_el = DegToRad(35 + 30 * Uniform(rng));
   const std::vector<std::uint8_t> shadow = CastShadows(dsm, cv.mpp, sun_az, sun_el);
   for (int y = 0; y < cv.h; ++y)
     for (int x = 0; x < cv.w; ++x)
       if (shadow[cv.I(x, y)])
         for (int k = 0; k < 3; ++k) cv.rgb.at(k, y, x) *= static_cast<float>(1 - nz.shadow);
-  const double lean_dir = uni(rng) * 2 * kPi;
+  return {sun_az, sun_el};
+}
+
+/// The raised things as the image sees them: drawn with the off-nadir lean (a direction drawn
+/// here), lit by the sun, the lower buildings first.
+void DrawRaisedThings(const Scene& s, Canvas& cv, const Ground& g, const NuisanceOptions& nz, double dry, const Sun& sun,
+                      std::mt19937_64& rng) {
+  const Image& texture = g.texture;
+  const double sun_az = sun.azimuth_rad;
+  const double lean_dir = Uniform(rng) * 2 * kPi;
   auto lean = [&](double height) {
     return Vec2{nz.building_lean_m_per_m * height * std::cos(lean_dir), nz.building_lean_m_per_m * height * std::sin(lean_dir)};
   };
@@ -352,18 +366,20 @@ World GenerateProceduralWorld(const ProceduralOptions& options) {
       cv.Set(x, y, {b->roof[0] * f, b->roof[1] * f, b->roof[2] * f});
     });
   }
+}
 
-  // Image-only nuisances: clouds, colour shift, misregistration, sensor noise.
+/// Image-only nuisances: clouds, colour shift, misregistration, sensor noise -> the final image.
+Image ApplyImageNuisances(const Canvas& cv, const NuisanceOptions& nz, std::mt19937_64& rng) {
   Image rgb(3, cv.h, cv.w);
   {
     const Image clouds = ValueNoise(cv.w, cv.h, 250 / cv.mpp, 3, rng);
-    const double cover = 0.55 + 0.15 * uni(rng);
+    const double cover = 0.55 + 0.15 * Uniform(rng);
     float gain[3], offset[3];
     for (int k = 0; k < 3; ++k) {
-      gain[k] = static_cast<float>(1 + nz.colour_shift * (2 * uni(rng) - 1));
-      offset[k] = static_cast<float>(nz.colour_shift * 0.5 * (2 * uni(rng) - 1));
+      gain[k] = static_cast<float>(1 + nz.colour_shift * (2 * Uniform(rng) - 1));
+      offset[k] = static_cast<float>(nz.colour_shift * 0.5 * (2 * Uniform(rng) - 1));
     }
-    const double shift = nz.misregistration_m * uni(rng), shift_dir = uni(rng) * 2 * kPi;
+    const double shift = nz.misregistration_m * Uniform(rng), shift_dir = Uniform(rng) * 2 * kPi;
     const double sx = shift * std::cos(shift_dir) / cv.mpp, sy = shift * std::sin(shift_dir) / cv.mpp;
     std::normal_distribution<float> grain(0.0f, 0.012f);
     for (int y = 0; y < cv.h; ++y)
@@ -380,11 +396,17 @@ World GenerateProceduralWorld(const ProceduralOptions& options) {
       }
   }
 
+  return rgb;
+}
+
+/// The world of the drawn layers: its georeference (a UTM zone, a few km around a fixed origin
+/// per kind: Eugene, Oregon; the Mojave desert), rasters, and where a vehicle may drive.
+World AssembleWorld(const ProceduralOptions& options, const Scene& s, Canvas& cv, Image rgb, Image dsm, Image dtm) {
+  const std::size_t n = static_cast<std::size_t>(cv.w) * cv.h;
   World world;
   world.name = "procedural:" + WorldKindName(options.kind);
   world.mpp = options.mpp;
   world.off_road = s.off_road;
-  // A UTM zone, a few km around a fixed origin per kind: Eugene, Oregon; Mojave desert.
   const bool desert = options.kind == WorldKind::kDesert;
   world.crs_wkt = desert ? "EPSG:32611" : "EPSG:32610";
   const double east0 = (desert ? 560000.0 : 480000.0) + 1000.0 * static_cast<double>(options.seed % 40);
@@ -404,6 +426,39 @@ World GenerateProceduralWorld(const ProceduralOptions& options) {
   }
   world.Validate(world.name);
   return world;
+}
+
+}  // namespace
+
+WorldKind ParseWorldKind(const std::string& name) {
+  const std::vector<std::string> names = WorldKindNames();
+  for (std::size_t i = 0; i < names.size(); ++i)
+    if (names[i] == name) return static_cast<WorldKind>(i);
+  Fail("unknown procedural world kind '", name, "': expected one of suburb, town, industrial, forest, desert");
+}
+
+std::vector<std::string> WorldKindNames() { return {"suburb", "town", "industrial", "forest", "desert"}; }
+std::string WorldKindName(WorldKind kind) { return WorldKindNames()[static_cast<std::size_t>(kind)]; }
+
+World GenerateProceduralWorld(const ProceduralOptions& options) {
+  if (!(options.mpp >= 0.1 && options.mpp <= 5)) Fail("procedural world: mpp must be in [0.1, 5] m, got ", options.mpp);
+  if (!(options.size_m >= 100 && options.size_m <= 5000))
+    Fail("procedural world: size_m must be in [100, 5000] m, got ", options.size_m);
+  // One generator for every stage, in this order: the same seed gives the same world.
+  std::mt19937_64 rng(options.seed);
+  const Scene s = scene::GenerateScene(options, rng);
+  const NuisanceOptions& nz = options.nuisance;
+  Canvas cv = EmptyCanvas(options, s);
+  const double dry = nz.season ? Uniform(rng) : 0.0;
+  Ground ground = DrawGround(s, cv, dry, rng);
+  DrawWater(s, cv, ground);
+  RenderRoads(s, cv, ground.texture, rng);
+  RenderLots(s, cv, ground.texture);
+  Image dsm = RaiseSurface(s, cv, ground);
+  const Sun sun = DrawShadows(dsm, cv, nz, rng);
+  DrawRaisedThings(s, cv, ground, nz, dry, sun, rng);
+  Image rgb = ApplyImageNuisances(cv, nz, rng);
+  return AssembleWorld(options, s, cv, std::move(rgb), std::move(dsm), std::move(ground.dtm));
 }
 
 }  // namespace ecml::sim

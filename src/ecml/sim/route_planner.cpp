@@ -173,42 +173,21 @@ std::vector<EastNorth> Resample(const std::vector<EastNorth>& path, double step)
   return out;
 }
 
-}  // namespace
-
-RoutePlanner::RoutePlanner(RouteOptions options) : options_(options) {
-  if (!(options_.spacing_m > 0)) Fail("route: spacing_m must be > 0, got ", options_.spacing_m);
-  if (!(options_.speed_mps > 0)) Fail("route: speed_mps must be > 0, got ", options_.speed_mps);
-  if (!(options_.grid_m > 0)) Fail("route: planning grid must be > 0 m, got ", options_.grid_m);
+/// The centre of cell i of the cost grid, in the world's CRS.
+EastNorth CellCentre(const World& world, const CostGrid& g, int i) {
+  return world.ToCrs({(i % g.w + 0.5) * g.k, (i / g.w + 0.5) * g.k});
 }
 
-DrivablePieces RoutePlanner::Pieces(const World& world) const {
-  const CostGrid g = BuildCostGrid(world, options_);
-  std::vector<int> label;
-  const std::vector<int> sizes = LabelPieces(g, &label);
-  const double cell_m2 = (g.k * world.mpp) * (g.k * world.mpp);
-  const int min_size = MinRoutePieceCells(sizes, g.k * world.mpp);
-  DrivablePieces p;
-  p.pieces = static_cast<int>(sizes.size());
-  long free = 0;
-  for (int n : sizes) {
-    free += n;
-    p.largest_m2 = std::max(p.largest_m2, n * cell_m2);
-    p.route_pieces += n >= min_size;
-  }
-  p.drivable_share = g.cost.empty() ? 0.0 : static_cast<double>(free) / static_cast<double>(g.cost.size());
-  return p;
-}
+/// Where a route may go: the free cells of one connected piece of drivable ground (drawn among
+/// the pieces big enough for a route), each weighted as a start or goal (road-like ones preferred).
+struct RouteCells {
+  std::vector<int> cells;
+  std::vector<double> weights;
+};
 
-std::vector<RoutePose> RoutePlanner::Plan(const World& world, int frames, std::uint64_t seed) const {
-  if (frames < 1) Fail("route: frames must be at least 1, got ", frames);
-  const CostGrid g = BuildCostGrid(world, options_);
-  std::mt19937_64 rng(seed);
+RouteCells RoutePiece(const World& world, const CostGrid& g, std::mt19937_64& rng) {
   const double cell_m = g.k * world.mpp;
-  auto centre = [&](int i) {
-    return world.ToCrs({(i % g.w + 0.5) * g.k, (i / g.w + 0.5) * g.k});
-  };
-
-  // Start: a free cell, road-like ones preferred.
+  // Free cells, road-like ones weighted up.
   std::vector<int> free_cells;
   std::vector<double> weights;
   for (int i = 0; i < static_cast<int>(g.cost.size()); ++i)
@@ -242,12 +221,20 @@ std::vector<RoutePose> RoutePlanner::Plan(const World& world, int frames, std::u
     free_cells.swap(kept);
     weights.swap(kept_weights);
   }
+  return {std::move(free_cells), std::move(weights)};
+}
 
-  const double needed_m = frames * options_.spacing_m + 2 * options_.smoothing_m;
+/// Legs from a random start to random far-apart goals ahead (shortest paths over the cost grid)
+/// until the path is `needed_m` long: the cell centres passed, in order.
+std::vector<EastNorth> DriveLegs(const World& world, const CostGrid& g, const RouteCells& piece,
+                                 const RouteOptions& options, double needed_m, std::mt19937_64& rng) {
+  const double cell_m = g.k * world.mpp;
+  const std::vector<int>& free_cells = piece.cells;
+  auto centre = [&](int i) { return CellCentre(world, g, i); };
   std::vector<EastNorth> path;
   std::vector<float> cost;
   std::vector<int> prev;
-  int current = PickWeighted(free_cells, weights, rng);
+  int current = PickWeighted(free_cells, piece.weights, rng);
   double length_m = 0, heading = 0;
   bool have_heading = false;
   for (int leg = 0; length_m < needed_m; ++leg) {
@@ -264,7 +251,7 @@ std::vector<RoutePose> RoutePlanner::Plan(const World& world, int frames, std::u
       const EastNorth there = centre(i);
       const double straight = std::hypot(there.easting - here.easting, there.northing - here.northing);
       if (straight > far_len) far_len = straight, farthest = i;
-      if (straight < options_.min_leg_m) continue;
+      if (straight < options.min_leg_m) continue;
       double ahead = 1.0;
       if (have_heading) {
         const double cosang = ((there.easting - here.easting) * std::cos(heading) +
@@ -296,10 +283,14 @@ std::vector<RoutePose> RoutePlanner::Plan(const World& world, int frames, std::u
     current = goal;
   }
 
-  // Smooth: resample finely, moving average, then resample at the frame spacing.
-  const double fine = std::min(0.5, options_.spacing_m / 2);
+  return path;
+}
+
+/// The path resampled finely and smoothed by a moving average over options.smoothing_m.
+std::vector<EastNorth> SmoothPath(const std::vector<EastNorth>& path, const RouteOptions& options) {
+  const double fine = std::min(0.5, options.spacing_m / 2);
   std::vector<EastNorth> dense = Resample(path, fine);
-  const int half = std::max(1, static_cast<int>(options_.smoothing_m / fine / 2));
+  const int half = std::max(1, static_cast<int>(options.smoothing_m / fine / 2));
   std::vector<EastNorth> smooth(dense.size());
   for (int i = 0; i < static_cast<int>(dense.size()); ++i) {
     const int lo = std::max(0, i - half), hi = std::min(static_cast<int>(dense.size()) - 1, i + half);
@@ -307,14 +298,15 @@ std::vector<RoutePose> RoutePlanner::Plan(const World& world, int frames, std::u
     for (int j = lo; j <= hi; ++j) e += dense[static_cast<std::size_t>(j)].easting, n += dense[static_cast<std::size_t>(j)].northing;
     smooth[static_cast<std::size_t>(i)] = {e / (hi - lo + 1), n / (hi - lo + 1)};
   }
-  const std::vector<EastNorth> frames_pos = Resample(smooth, options_.spacing_m);
-  if (static_cast<int>(frames_pos.size()) < frames + 1)
-    Fail("world ", world.name, ": route too short after smoothing (", frames_pos.size(), " of ", frames + 1, " poses)");
+  return smooth;
+}
 
-  // Skip the first poses (the smoothing window's ramp-in) and face the direction of travel.
+/// The frames' poses along positions at the frame spacing: the first ones (the smoothing window's
+/// ramp-in) skipped, each facing the direction of travel, timed at the options' speed.
+std::vector<RoutePose> PosesAlong(const std::vector<EastNorth>& frames_pos, int frames, const RouteOptions& options) {
   std::vector<RoutePose> poses;
   const int skip = std::min(static_cast<int>(frames_pos.size()) - frames - 1,
-                            static_cast<int>(options_.smoothing_m / options_.spacing_m));
+                            static_cast<int>(options.smoothing_m / options.spacing_m));
   for (int f = 0; f < frames; ++f) {
     const int i = skip + f;
     const EastNorth& p = frames_pos[static_cast<std::size_t>(i)];
@@ -323,10 +315,50 @@ std::vector<RoutePose> RoutePlanner::Plan(const World& world, int frames, std::u
     RoutePose pose;
     pose.position = p;
     pose.heading_rad = std::atan2(after.northing - before.northing, after.easting - before.easting);
-    pose.time_s = f * options_.spacing_m / options_.speed_mps;
+    pose.time_s = f * options.spacing_m / options.speed_mps;
     poses.push_back(pose);
   }
   return poses;
+}
+
+}  // namespace
+
+RoutePlanner::RoutePlanner(RouteOptions options) : options_(options) {
+  if (!(options_.spacing_m > 0)) Fail("route: spacing_m must be > 0, got ", options_.spacing_m);
+  if (!(options_.speed_mps > 0)) Fail("route: speed_mps must be > 0, got ", options_.speed_mps);
+  if (!(options_.grid_m > 0)) Fail("route: planning grid must be > 0 m, got ", options_.grid_m);
+}
+
+DrivablePieces RoutePlanner::Pieces(const World& world) const {
+  const CostGrid g = BuildCostGrid(world, options_);
+  std::vector<int> label;
+  const std::vector<int> sizes = LabelPieces(g, &label);
+  const double cell_m2 = (g.k * world.mpp) * (g.k * world.mpp);
+  const int min_size = MinRoutePieceCells(sizes, g.k * world.mpp);
+  DrivablePieces p;
+  p.pieces = static_cast<int>(sizes.size());
+  long free = 0;
+  for (int n : sizes) {
+    free += n;
+    p.largest_m2 = std::max(p.largest_m2, n * cell_m2);
+    p.route_pieces += n >= min_size;
+  }
+  p.drivable_share = g.cost.empty() ? 0.0 : static_cast<double>(free) / static_cast<double>(g.cost.size());
+  return p;
+}
+
+std::vector<RoutePose> RoutePlanner::Plan(const World& world, int frames, std::uint64_t seed) const {
+  if (frames < 1) Fail("route: frames must be at least 1, got ", frames);
+  const CostGrid g = BuildCostGrid(world, options_);
+  // One generator for the stages, in this order: the same seed gives the same route.
+  std::mt19937_64 rng(seed);
+  const RouteCells piece = RoutePiece(world, g, rng);
+  const double needed_m = frames * options_.spacing_m + 2 * options_.smoothing_m;
+  const std::vector<EastNorth> path = DriveLegs(world, g, piece, options_, needed_m, rng);
+  const std::vector<EastNorth> frames_pos = Resample(SmoothPath(path, options_), options_.spacing_m);
+  if (static_cast<int>(frames_pos.size()) < frames + 1)
+    Fail("world ", world.name, ": route too short after smoothing (", frames_pos.size(), " of ", frames + 1, " poses)");
+  return PosesAlong(frames_pos, frames, options_);
 }
 
 }  // namespace ecml::sim
