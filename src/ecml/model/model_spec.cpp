@@ -23,9 +23,12 @@ using nlohmann::json;
 
 ModelKind KindOfArch(const std::string& arch, const std::string& source) {
   if (arch.rfind("cct-", 0) == 0) return ModelKind::kCct;
-  for (const auto& [kind, name] : EnumNames<ModelKind>::Table())
+  std::string names;
+  for (const auto& [kind, name] : EnumNames<ModelKind>::Table()) {
     if (name == arch) return kind;
-  Fail(source, ": unknown model architecture '", arch, "' (ecml-ct, cct-4, cct-7, ecml-cnn, classifier, siamese, rsl)");
+    names += (names.empty() ? "" : ", ") + name + (kind == ModelKind::kCct ? ", cct-4, cct-7" : "");
+  }
+  Fail(source, ": unknown model architecture '", arch, "' (", names, ")");
 }
 
 json ToJson(const ModelSpec& s) {
