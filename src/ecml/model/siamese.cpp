@@ -28,6 +28,13 @@ torch::nn::Sequential Tower(int64_t in, const SiameseOptions& o) {
   return tower;
 }
 
+/// `x` [B, C, H, W] scaled to unit length along C at every pixel, as F::normalize(x, dim 1) (a
+/// length below 1e-12 counts as 1e-12), at a twentieth of its cost on the CPU: LibTorch 1.13's norm
+/// reduces across the strided channel axis slowly (3.1 against 0.12 ms for 4 x 16 x 64 x 64).
+torch::Tensor UnitAlongChannels(const torch::Tensor& x) {
+  return x * x.square().sum(1, /*keepdim=*/true).clamp_min(1e-24).rsqrt();
+}
+
 }  // namespace
 
 SiameseImpl::SiameseImpl(SiameseOptions options_) : options(options_) { reset(); }
@@ -41,7 +48,7 @@ void SiameseImpl::reset() {
 torch::Tensor SiameseImpl::SatFeatures(const torch::Tensor& sat, int64_t tile_px) {
   const int64_t h = sat.size(2), w = sat.size(3);
   if (tile_px <= 0 || (h <= tile_px && w <= tile_px))
-    return F::normalize(sat_tower->forward(sat).to(torch::kFloat), F::NormalizeFuncOptions().dim(1));
+    return UnitAlongChannels(sat_tower->forward(sat).to(torch::kFloat));
   // Each output tile [y0, y1) x [x0, x1) from its input grown by the receptive radius (clipped
   // at the map's edge, where the whole-map pass pads with zeros just the same).
   const int64_t r = ReceptiveRadius();
@@ -57,12 +64,12 @@ torch::Tensor SiameseImpl::SatFeatures(const torch::Tensor& sat, int64_t tile_px
                      part.index({Slice(), Slice(), Slice(y0 - iy0, y1 - iy0), Slice(x0 - ix0, x1 - ix0)}));
     }
   }
-  return F::normalize(out, F::NormalizeFuncOptions().dim(1));
+  return UnitAlongChannels(out);
 }
 
 torch::Tensor SiameseImpl::LidarTemplates(const torch::Tensor& lidar) {
   const double area = static_cast<double>(lidar.size(2) * lidar.size(3));
-  auto unit = F::normalize(lidar_tower->forward(lidar).to(torch::kFloat), F::NormalizeFuncOptions().dim(1));
+  auto unit = UnitAlongChannels(lidar_tower->forward(lidar).to(torch::kFloat));
   return unit * (log_scale.exp() / area);
 }
 
@@ -70,7 +77,7 @@ torch::Tensor SiameseImpl::TurnTemplates(const torch::Tensor& templates, const s
   TORCH_CHECK(templates.dim() == 4 && templates.size(0) == 1, "TurnTemplates: templates [1, C, D, D] expected, got ",
               templates.sizes());
   const double area = static_cast<double>(templates.size(2) * templates.size(3));
-  auto turned = F::normalize(TurnImages(templates.to(torch::kFloat), turns_deg), F::NormalizeFuncOptions().dim(1)) *
+  auto turned = UnitAlongChannels(TurnImages(templates.to(torch::kFloat), turns_deg)) *
                 (log_scale.exp() / area);
   for (std::size_t t = 0; t < turns_deg.size(); ++t)  // a turn of 0 is no turn at all: the template itself
     if (turns_deg[t] == 0.0) turned[static_cast<int64_t>(t)] = templates[0].to(torch::kFloat);
@@ -211,20 +218,25 @@ torch::Tensor CorrelateValid(const FeatureSpectrum& features, const torch::Tenso
       // rfft2 zero-padded to fh x fw, its row transforms over the template's th rows alone (the
       // padding rows transform to zeros): the same spectrum for th / fh of the row work.
       auto k_spectrum = torch::fft::fft(torch::fft::rfft(k.narrow(1, c0, n), fw, -1), fh, -2);  // [T', n, fh, F]
-      // The sum over channels of spectrum x conj(template spectrum), one small matrix product
-      // per frequency bin: conj(sum_c K_tc conj(S_c)), 3-4x faster than the elementwise
-      // product and sum over its [T', n, fh, F] temporary.
-      const int64_t bins = fh * (fw / 2 + 1), t_count = k_spectrum.size(0);
-      auto k_by_bin = k_spectrum.reshape({t_count, n, bins}).permute({2, 0, 1});                 // [bins, T', n]
-      auto s_by_bin = spectrum.narrow(0, c0, n).reshape({n, bins}).t().conj().unsqueeze(2);       // [bins, n, 1]
-      auto part = torch::bmm(k_by_bin, s_by_bin).reshape({bins, t_count}).t().conj().reshape({t_count, fh, fw / 2 + 1});
-      if (!product.defined())
-        product = part;
-      else if (in_place)
-        product.add_(part);
-      else
-        product = product + part;
+      // The sum over channels of conj(spectrum) x template spectrum. Without gradients, channel by
+      // channel into one [T', fh, F] sum: on the CPU that is several times faster than one small
+      // complex matrix product per frequency bin (bmm), which LibTorch 1.13 runs slowly for the
+      // 1-4 templates a heading group has (BM_DenseParts/part:2).
+      auto s_conj = spectrum.narrow(0, c0, n).conj();  // [n, fh, F]
+      if (in_place) {
+        for (int64_t j = 0; j < n; ++j) {
+          auto part = k_spectrum.select(1, j) * s_conj[j];  // [T', fh, F]
+          if (product.defined())
+            product.add_(part);
+          else
+            product = part;
+        }
+      } else {
+        auto part = (k_spectrum * s_conj.unsqueeze(0)).sum(1);
+        product = product.defined() ? product + part : part;
+      }
     }
+    product = product.conj();  // spectrum x conj(template spectrum): the correlation's spectrum
     // irfft2 to [T', fh, fw], its row transforms over the h - th + 1 valid rows alone.
     auto rows = torch::fft::ifft(product, fh, -2).narrow(-2, 0, h - th + 1);
     auto corr = torch::fft::irfft(rows, fw, -1);  // [T', h - th + 1, fw]
