@@ -22,7 +22,7 @@
 #include <torch/torch.h>
 
 #include "command.h"
-#include "shipped_model.h"
+#include "ecml/localize/shipped_models.h"
 #include "ecml/core/cpu.h"
 #include "ecml/core/defaults.h"
 #include "ecml/core/error.h"
@@ -51,7 +51,7 @@ struct BenchArgs {
   std::optional<double> heading_deg;
   int queries = 3, exhaustive_queries = 0, map_px = 192, threads = 0, rate_side = 32;
   double heading_tolerance_deg = 10.0;
-  double template_turn_deg = kDefaultTemplateTurnDeg;  // as ecml localize --template-turn-deg, for every dense model
+  double template_turn_deg = localize::kDefaultTemplateTurnDeg;  // as ecml localize --template-turn-deg, for every dense model
   std::uint64_t seed = 1;
   bool json = false, no_progress = false;
   std::vector<std::string> searches{"default", "cascade", "dense", "two-stage"};
@@ -198,7 +198,8 @@ void Run(const BenchArgs& a) {
   // with the shipped partner (or --ensemble-with), each at the default's views (or
   // --test-time-turns), over every pose, in the fast precision. With --ensemble-with or
   // --test-time-turns it is reported as "ensemble" too.
-  const Pool pool = ResolvePool(a.ensemble_with.empty(), a.ensemble_with, a.test_time_turns, /*dense=*/true);
+  const localize::Pool pool = localize::ResolvePool(a.ensemble_with.empty(), a.ensemble_with, a.test_time_turns,
+                                                   /*dense=*/true, "--ensemble-with");
   const std::vector<std::string>& ensemble_files = pool.files;
   const int turns = pool.test_time_turns;
   const bool custom_pool = !a.ensemble_with.empty() || a.test_time_turns > 0 || a.test_time_mirror;
@@ -353,12 +354,12 @@ void Setup(CLI::App& root) {
   cmd->add_option("--ensemble-with", a->ensemble_with,
                   "the default search pools --proposal-model with these dense models (files or folders, e.g. "
                   "models/siamese-ensemble; also reported as \"ensemble\") instead of the shipped partner "
-                  "(models/" + std::string(kDefaultPartner) + ")")
+                  "(models/" + std::string(localize::kDefaultPartner) + ")")
       ->check(CLI::ExistingPath);
   cmd->add_option("--test-time-turns", a->test_time_turns,
                   "views per model of the default search: 1, 2 or 4 quarter turns (0: ecml localize's default, " +
-                      std::to_string(kDefaultPairTestTimeTurns) + " with the shipped partner, " +
-                      std::to_string(kDenseTestTimeTurns) + " for a dense model alone)")
+                      std::to_string(localize::kDefaultPairTestTimeTurns) + " with the shipped partner, " +
+                      std::to_string(localize::kDenseTestTimeTurns) + " for a dense model alone)")
       ->capture_default_str()
       ->check(CLI::IsMember({0, 1, 2, 4}));
   cmd->add_flag("--test-time-mirror", a->test_time_mirror, "... and mirrored (twice the views)");

@@ -6,7 +6,7 @@
 #include <sstream>
 
 #include "command.h"
-#include "shipped_model.h"
+#include "ecml/localize/shipped_models.h"
 #include "ecml/core/defaults.h"
 #include "ecml/core/error.h"
 #include "ecml/eval/evaluation.h"
@@ -47,8 +47,9 @@ void Run(EvalArgs& a) {
   // `ecml localize` with its defaults: the shipped dense model pooled with its partner.
   for (const auto& m : o.methods)
     if (eval::IsLearned(m) && !o.models.count(m))
-      if (auto shipped = FindShippedModel(m == "default" ? kDefaultModel : m + ".ecml")) o.models[m] = *shipped;
-  const DefaultPartners partners = FindDefaultPartners();
+      if (auto shipped = localize::FindShippedModel(m == "default" ? localize::kDefaultModel : m + ".ecml"))
+        o.models[m] = *shipped;
+  const localize::DefaultPartners partners = localize::FindDefaultPartners();
   o.default_ensemble_with = partners.files;
   o.default_test_time_turns = partners.test_time_turns;
   for (const auto& s : a.sweeps)
@@ -56,14 +57,15 @@ void Run(EvalArgs& a) {
   const bool cascade_swept = std::find(o.sweeps.begin(), o.sweeps.end(), "cascade") != o.sweeps.end();
   // The cascade's default proposals are `ecml localize`'s: the shipped pair at its views.
   if ((o.method.search == "cascade" || cascade_swept) && o.method.proposal_model.empty()) {
-    o.method.proposal_model = ShippedModelPath(kDefaultModel, "--search cascade needs --proposal-model");
+    o.method.proposal_model =
+        localize::ShippedModelPath(localize::kDefaultModel, "--search cascade needs --proposal-model");
     if (o.method.proposal_ensemble_with.empty()) {
       o.method.proposal_ensemble_with = partners.files;
       if (a.proposal_turns == 0) o.method.proposal_test_time_turns = partners.test_time_turns;
     }
   }
   if (a.proposal_turns > 0) o.method.proposal_test_time_turns = a.proposal_turns;
-  o.method.proposal_ensemble_with = ModelFilesIn(o.method.proposal_ensemble_with, "--proposal-ensemble-with");
+  o.method.proposal_ensemble_with = localize::ModelFilesIn(o.method.proposal_ensemble_with, "--proposal-ensemble-with");
   const eval::EvalResult r = eval::RunEvaluation(o);
   std::printf("%s", eval::TableMarkdown(r).c_str());
   std::printf("\nreport: %s/report.html (%.1f s)\n", o.report_dir.c_str(), r.seconds);
@@ -124,7 +126,7 @@ void Setup(CLI::App& root) {
       ->capture_default_str();
   cmd->add_flag("--test-time-mirror", o.method.test_time_mirror, "... and the mirrored views (twice the cost)");
   cmd->add_option("--bf16", o.method.bf16, "bf16 inference of the learned methods (true/false)")->capture_default_str();
-  o.method.template_turn_deg = kDefaultTemplateTurnDeg;
+  o.method.template_turn_deg = localize::kDefaultTemplateTurnDeg;
   cmd->add_option("--template-turn-deg", o.method.template_turn_deg,
                   "dense models: as ecml localize --template-turn-deg (0: every heading's BEV through the lidar tower)")
       ->capture_default_str()

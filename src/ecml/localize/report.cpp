@@ -1,9 +1,9 @@
-#include "localize_report.h"
+#include "ecml/localize/report.h"
 
 #include <cmath>
 #include <sstream>
 
-namespace ecml::app {
+namespace ecml::localize {
 namespace {
 using nlohmann::json;
 
@@ -112,4 +112,4 @@ std::string Summary(const std::string& scan, const std::string& map, const Local
   return s.str();
 }
 
-}  // namespace ecml::app
+}  // namespace ecml::localize

@@ -1,6 +1,6 @@
 #pragma once
-/// What `ecml localize` answers for one frame, as one typed struct: the JSON contract (README,
-/// "ecml localize --json") and the readable summary are both written from it.
+/// What `ecml localize` answers for one frame (Localizer::Run), as one typed struct: the JSON
+/// contract (README, "ecml localize --json") and the readable summary are both written from it.
 #include <cstddef>
 #include <optional>
 #include <string>
@@ -13,7 +13,7 @@
 #include "ecml/search/posterior.h"
 #include "ecml/search/reliability.h"
 
-namespace ecml::app {
+namespace ecml::localize {
 
 struct PlacedHypothesis {
   search::PlacedPose pose;
@@ -43,9 +43,9 @@ struct LocalizeReport {
   std::string search;  ///< cascade | two-stage | exhaustive
   std::vector<search::SearchStage> stages;
   std::string precision;  ///< bf16 | fp32
-  double template_turn_deg = 0.0;  ///< --template-turn-deg (0: each heading through the lidar tower)
+  double template_turn_deg = 0.0;  ///< dense models' template turn (0: each heading through the lidar tower)
   std::optional<CascadeReport> cascade;
-  std::vector<std::string> ensemble_with;  ///< models pooled with --model's; empty: one model
+  std::vector<std::string> ensemble_with;  ///< models pooled with the scorer's; empty: one model
   int test_time_turns = 1;
   bool test_time_mirror = false;
   search::Reliability reliability;
@@ -59,4 +59,4 @@ nlohmann::json ToJson(const LocalizeReport& report);
 /// The readable summary of `scan` on `map`.
 std::string Summary(const std::string& scan, const std::string& map, const LocalizeReport& report);
 
-}  // namespace ecml::app
+}  // namespace ecml::localize

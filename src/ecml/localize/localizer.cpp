@@ -1,0 +1,241 @@
+#include "ecml/localize/localizer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
+#include <torch/torch.h>
+
+#include "ecml/bev/bev_renderer.h"
+#include "ecml/core/cpu.h"
+#include "ecml/core/error.h"
+#include "ecml/io/point_cloud_reader.h"
+#include "ecml/localize/ensemble.h"
+#include "ecml/localize/localize.h"
+#include "ecml/model/compute.h"
+#include "ecml/model/energy_net.h"
+#include "ecml/model/model_file.h"
+#include "ecml/search/figures.h"
+#include "ecml/search/placed_pose.h"
+#include "ecml/search/posterior.h"
+
+namespace ecml::localize {
+
+namespace {
+
+/// A model file loaded for inference at the scorer's precision and template turn.
+std::shared_ptr<model::EnergyNet> LoadForInference(const std::string& path, model::Precision precision,
+                                                   double template_turn_deg) {
+  std::shared_ptr<model::EnergyNet> net = model::LoadModelFile(path, torch::kCPU);
+  net->train(false);
+  net->set_precision(precision);
+  net->set_template_turn_deg(template_turn_deg);
+  return net;
+}
+
+}  // namespace
+
+void ValidateLocalizerOptions(const LocalizerOptions& o) {
+  search::ValidateSearchOptions(o.options);
+  search::ValidateCascadeOptions(o.cascade);
+}
+
+/// The loaded models: the scorer, the models pooled with it and their views, and the cascade's
+/// dense proposers and their views (each Ensemble owns its views' renderers).
+struct Localizer::Models {
+  std::shared_ptr<model::EnergyNet> net;
+  std::string path;
+  std::unique_ptr<bev::BevRenderer> renderer;       // the scorer's input (ModelSpec::lidar_px)
+  std::unique_ptr<bev::BevRenderer> tile_renderer;  // the tile's BEV (tile_px)
+  std::vector<std::string> ensemble_files;          // `ensemble_with`, folders expanded
+  std::vector<std::shared_ptr<model::EnergyNet>> member_nets;
+  Ensemble ensemble;
+  std::vector<EnsembleMember> members;  // the scorer first, then the files; empty: no ensemble
+  int turns = 1;                        // test-time quarter turns in effect
+  double temperature = 1.0;
+  std::vector<std::shared_ptr<model::EnergyNet>> proposal_nets;
+  std::vector<std::string> proposal_files;
+  int proposal_turns = 1;
+  Ensemble proposal_ensemble;
+  std::vector<EnsembleMember> proposal_views;  // empty: no cascade
+};
+
+Localizer::Localizer(LocalizerOptions options) : options_(std::move(options)), models_(std::make_unique<Models>()) {
+  const LocalizerOptions& a = options_;
+  ValidateLocalizerOptions(a);
+  Models& m = *models_;
+  if (a.threads > 0) model::SetComputeThreads(a.threads);
+  m.path = a.model.empty() ? ShippedModelPath(kDefaultModel, "pass `model` or train one with ecml train") : a.model;
+  // auto: bf16 where the CPU has bf16 matrix instructions (AVX512-BF16, AMX), else fp32.
+  const bool bf16 = a.precision == "bf16" || (a.precision == "auto" && ThisCpu().bf16);
+  m.net = LoadForInference(m.path, bf16 ? model::Precision::kBFloat16 : model::Precision::kFloat32, a.template_turn_deg);
+  model::EnergyNet& net = *m.net;
+  m.renderer = std::make_unique<bev::BevRenderer>(model::BevOptionsFor(net.spec()));
+  // The evidence and the overlay read the BEV of the tile itself, whatever context the model sees.
+  bev::BevOptions tile_bev = m.renderer->options();
+  tile_bev.size_px = net.tile_px();
+  m.tile_renderer = std::make_unique<bev::BevRenderer>(tile_bev);
+  // An ensemble: the other models' energies pooled with this one's (ensemble.h). The default (no
+  // `model`, no `ensemble_with`): the shipped pair and its views per model.
+  const bool shipped_default = a.model.empty() && a.ensemble_with.empty();
+  const Pool pool = ResolvePool(shipped_default, a.ensemble_with, a.test_time_turns, net.dense());
+  m.ensemble_files = pool.files;
+  m.turns = pool.test_time_turns;
+  if (!m.ensemble_files.empty() || m.turns > 1 || a.test_time_mirror) {
+    if (a.search == "cascade" && !net.dense())
+      Fail(m.ensemble_files.empty() ? "`test_time_turns` and `test_time_mirror`" : "`ensemble_with`",
+           " pools energies searched exhaustively or in two stages, not the cascade's scorer: "
+           "pass `search` two-stage or exhaustive, or a dense `model` (", m.path, " is a ", net.spec().arch, ")");
+    m.ensemble.Add(net, m.path);
+    for (const std::string& file : m.ensemble_files) {
+      std::shared_ptr<model::EnergyNet> other = LoadForInference(file, net.precision(), a.template_turn_deg);
+      // A dense scorer's pooled energy is searched exhaustively: a CCT member would score every pose.
+      if (net.dense() && !other->dense() && a.search == "cascade")
+        Fail("`ensemble_with` ", file, ": a ", other->spec().arch, " model pooled with the dense ", m.path,
+             " would be searched over every pose; pass `search` two-stage, or dense members only");
+      m.ensemble.Add(*other, file);
+      m.member_nets.push_back(std::move(other));
+    }
+    m.members = m.ensemble.Views(m.turns, a.test_time_mirror);  // names a file whose tiles differ
+  }
+  // The pooled energies are already over each member's temperature: the ensemble's posterior is at 1.
+  m.temperature = a.temperature.value_or(m.members.empty() ? net.spec().temperature : 1.0);
+  // The cascade: dense models propose, the scorer refines. A dense scorer alone needs no proposals.
+  // The proposals are pooled as the dense search alone pools them: by default the shipped pair
+  // at its views, else `proposal_model` with `proposal_ensemble_with` (ResolvePool).
+  if (a.search == "cascade" && !net.dense()) {
+    const bool shipped_proposals = a.proposal_model.empty() && a.proposal_ensemble_with.empty();
+    const std::string proposal_path =
+        a.proposal_model.empty()
+            ? ShippedModelPath(kDefaultProposalModel,
+                               "the cascade search needs a dense proposal model: pass `proposal_model` (a model "
+                               "trained with ecml train --model siamese) or use `search` two-stage")
+            : a.proposal_model;
+    const Pool proposal_pool = ResolvePool(shipped_proposals, a.proposal_ensemble_with, a.proposal_test_time_turns,
+                                           /*dense=*/true, "`proposal_ensemble_with`");
+    m.proposal_files = {proposal_path};
+    m.proposal_files.insert(m.proposal_files.end(), proposal_pool.files.begin(), proposal_pool.files.end());
+    m.proposal_turns = proposal_pool.test_time_turns;
+    for (const std::string& file : m.proposal_files) {
+      std::shared_ptr<model::EnergyNet> p = LoadForInference(file, net.precision(), a.template_turn_deg);
+      if (!p->dense())
+        Fail(file == proposal_path ? "`proposal_model` " : "`proposal_ensemble_with` ", file, ": a ", p->spec().arch,
+             " model; the cascade's proposals need a dense one (ecml train --model siamese)");
+      m.proposal_ensemble.Add(*p, file);
+      m.proposal_nets.push_back(std::move(p));
+    }
+    m.proposal_views = m.proposal_ensemble.Views(m.proposal_turns, false);
+  }
+}
+
+Localizer::~Localizer() = default;
+
+Localization Localizer::Run(const LocalizeQuery& q) {
+  Models& m = *models_;
+  model::EnergyNet& net = *m.net;
+  const geo::SatelliteMap& map = Map(q.map);
+  const PointCloud cloud = io::ReadPointCloud(q.scan, options_.read_limits);
+  search::SearchOptions options = options_.options;
+  // A dense scorer alone is searched exhaustively: one pass per heading scores every pose.
+  const bool cascade = options_.search == "cascade" && !m.proposal_views.empty();
+  options.method =
+      options_.search == "cascade" ? search::SearchMethod::kExhaustive : search::ParseSearchMethod(options_.search);
+  options.headings = search::HeadingRange{q.heading_deg, options_.heading_tolerance_deg};
+  options.progress = q.progress;
+  if (!options_.roi.empty()) options.roi = Roi(map);
+  options.posterior_temperature = m.temperature;  // a large map's search sums its posterior as it goes
+  search::SearchResult r, proposal_surface;      // the cascade's heatmap shows the proposal energy
+  Localization out;
+  LocalizeReport& report = out.report;
+  double cascade_confidence = 0.0;
+  double posterior_temperature = m.temperature;
+  if (cascade) {
+    const search::CascadeOptions c = search::WithPooledProposals(options_.cascade, m.temperature);
+    posterior_temperature = search::RefinedPosteriorTemperature(c);
+    search::CascadeResult cr = LocalizeCascade(m.proposal_views, net, *m.renderer, cloud, map, options, c);
+    cascade_confidence = search::CascadeConfidence(cr, map.mpp(), c.proposal_temperature);
+    r = std::move(cr.result);
+    proposal_surface.scored = std::move(cr.proposed);
+    report.stages = cr.stages;
+    report.cascade = CascadeReport{c.proposals, c.radius_px,      c.radius_deg,      c.nms_px,           cr.coverage,
+                                   0.0,         m.proposal_files, m.proposal_turns,  c.proposal_weight};
+  } else {
+    bool all_dense = net.dense();
+    if (m.members.empty()) {
+      r = Localize(net, *m.renderer, cloud, map, options);
+    } else {
+      r = LocalizeEnsemble(m.members, cloud, map, options);
+      for (const EnsembleMember& member : m.members) all_dense = all_dense && member.model->dense();
+    }
+    report.stages.push_back({all_dense ? "dense" : search::SearchMethodName(options.method), r.pairs_scored, r.seconds});
+  }
+  const search::Posterior post = search::ComputePosterior(r, map.mpp(), posterior_temperature);
+
+  std::optional<PixelXY> truth_px;
+  if (q.truth_crs) {
+    truth_px = map.CrsToPixel(*q.truth_crs);
+    report.error_m = search::PositionErrorM(map, PixelXY{r.best.x_px, r.best.y_px}, *q.truth_crs);
+  } else if (q.truth_lat_lon && map.georeferenced()) {
+    truth_px = map.LatLonToPixel(*q.truth_lat_lon);
+    report.error_m = search::PositionErrorM(map, PixelXY{r.best.x_px, r.best.y_px}, map.PixelToCrs(*truth_px));
+  }
+  report.best = search::PlacePose(map, r.best.x_px, r.best.y_px, RadToDeg(r.best.heading_rad));
+  if (map.georeferenced()) report.crs = map.crs_name();
+  report.energy = r.energy;
+  // The cascade's confidence: the proposal posterior's mass near the best pose (the scorer's own
+  // posterior covers only the refined poses; its mass there times the coverage is reported too).
+  report.confidence = cascade ? cascade_confidence : post.confidence;
+  if (report.cascade) report.cascade->refine_confidence = post.confidence * report.cascade->coverage;
+  report.posterior = post;
+  for (const search::Hypothesis& h : post.hypotheses)
+    report.hypotheses.push_back({search::PlacePose(map, h.x_px, h.y_px, h.heading_deg), h.energy, h.probability});
+  report.pairs_scored = r.pairs_scored;
+  report.seconds = r.seconds;
+  report.search = cascade                                         ? "cascade"
+                  : net.dense() && options_.search == "cascade" ? "exhaustive"
+                                                                  : search::SearchMethodName(options.method);
+  report.precision = net.precision() == model::Precision::kBFloat16 ? "bf16" : "fp32";
+  report.template_turn_deg = options_.template_turn_deg;
+  report.ensemble_with = m.ensemble_files;
+  report.test_time_turns = m.turns;
+  report.test_time_mirror = options_.test_time_mirror;
+  // Is it lost? The BEV at the best heading, the map's texture, the posterior's shape.
+  const search::HeadingRange& range = options.headings;
+  const double best_deg = RadToDeg(r.best.heading_rad);
+  const Image tile_bev = m.tile_renderer->Render(cloud, r.best.heading_rad);
+  report.evidence = search::GatherReliabilityEvidence(post, report.confidence, tile_bev, map_texture_, best_deg,
+                                                      range.prior_deg.value_or(best_deg),
+                                                      range.prior_deg ? range.tolerance_deg : 180.0);
+  report.reliability = search::AssessReliability(report.evidence, options_.reliability);
+  if (q.heatmap)
+    out.heatmap = cascade ? search::EnergyHeatmap(proposal_surface, map.rgb(), 0)
+                          : search::EnergyHeatmap(r, map.rgb(),
+                                                  options.method == search::SearchMethod::kTwoStage ? options.stride_px - 1 : 0);
+  if (q.overlay) out.overlay = search::PoseOverlay(map.rgb(), tile_bev, r.best, truth_px);
+  return out;
+}
+
+const geo::SatelliteMap& Localizer::Map(const std::string& path) {
+  if (path != map_path_) {
+    geo::MapLoadOptions o;
+    o.mpp = models_->net->spec().mpp;
+    o.source_mpp = options_.map_mpp;
+    o.max_pixels = options_.max_map_pixels;
+    o.progress = options_.progress;
+    map_ = geo::SatelliteMap::Load(path, o);
+    map_path_ = path;
+    map_texture_ = search::MapTexture(map_.rgb());
+  }
+  return map_;
+}
+
+search::RegionPx Localizer::Roi(const geo::SatelliteMap& map) const {
+  const std::vector<int>& roi = options_.roi;
+  const PixelXY a = map.SourceToPixel(PixelXY{static_cast<double>(roi[0]), static_cast<double>(roi[1])});
+  const PixelXY b = map.SourceToPixel(PixelXY{static_cast<double>(roi[2]), static_cast<double>(roi[3])});
+  return search::RegionPx{static_cast<int>(std::ceil(std::min(a.x, b.x))), static_cast<int>(std::ceil(std::min(a.y, b.y))),
+                          static_cast<int>(std::floor(std::max(a.x, b.x))),
+                          static_cast<int>(std::floor(std::max(a.y, b.y)))};
+}
+
+}  // namespace ecml::localize

@@ -1,0 +1,107 @@
+#pragma once
+/// The localizer behind `ecml localize`: its models loaded once (the scorer, the models pooled
+/// with it, the cascade's dense proposers), then one scan after another searched on a map (paper
+/// Sec. III-D), each answered as a LocalizeReport with its posterior and reliability.
+///   Localizer localizer(options);            load and check the models
+///   Localization fix = localizer.Run(query); search one scan, report, draw the images asked for
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "ecml/core/pose.h"
+#include "ecml/core/image.h"
+#include "ecml/geo/satellite_map.h"
+#include "ecml/io/point_cloud_reader.h"
+#include "ecml/localize/report.h"
+#include "ecml/localize/shipped_models.h"
+#include "ecml/search/cascade.h"
+#include "ecml/search/reliability.h"
+#include "ecml/search/search.h"
+
+namespace ecml::model {
+class EnergyNet;
+}
+namespace ecml::bev {
+class BevRenderer;
+}
+
+namespace ecml::localize {
+
+/// How a Localizer searches. Messages name these fields in backticks (`ensemble_with`); the app
+/// that binds flags to them says which flag each is (app/command.h, NameFields).
+struct LocalizerOptions {
+  // Models.
+  std::string model;  ///< the scorer (.ecml); empty: the shipped kDefaultModel pooled with kDefaultPartner
+  std::vector<std::string> ensemble_with;  ///< models (files or folders) pooled with `model`; empty: none (or the default's)
+  int test_time_turns = 0;                 ///< views per model: 1, 2 or 4 quarter turns; 0: ResolvePool's default
+  bool test_time_mirror = false;           ///< each view also mirrored
+  std::string proposal_model;              ///< cascade: the dense proposer; empty: the shipped pair
+  std::vector<std::string> proposal_ensemble_with;  ///< cascade: dense models pooled with `proposal_model`
+  int proposal_test_time_turns = 0;                  ///< cascade: views of each proposer; 0: ResolvePool's default
+  std::string precision = "auto";  ///< auto (bf16 where the CPU has AVX512-BF16 or AMX), fp32 or bf16
+  double template_turn_deg = kDefaultTemplateTurnDeg;  ///< dense models: turn a heading's lidar template up to this far
+  int threads = 0;                                     ///< CPU threads of the models (0: LibTorch's default)
+  // Search.
+  std::string search = "cascade";  ///< cascade | two-stage | exhaustive (a dense model alone: exhaustive)
+  search::SearchOptions options;   ///< strides, batch size, memory; headings and roi come from the query
+  search::CascadeOptions cascade;
+  double heading_tolerance_deg = 10.0;  ///< a query's heading prior +- this many degrees, at 1 degree
+  std::vector<int> roi;                 ///< tile centres inside X0,Y0,X1,Y1 in the map's own pixels; empty: all
+  std::optional<double> temperature;    ///< of the posterior; none: the model file's (1 for an ensemble)
+  search::ReliabilityThresholds reliability;
+  // Inputs.
+  std::optional<double> map_mpp;  ///< metres per pixel of a map without georeference
+  double max_map_pixels = geo::MapLoadOptions{}.max_pixels;
+  io::ReadLimits read_limits;     ///< ceilings of the scan readers
+  bool progress = true;           ///< map loading bars on stderr
+};
+
+/// Throws ecml::Error when the options cannot make a search (the search library's own checks).
+void ValidateLocalizerOptions(const LocalizerOptions& options);
+
+/// One scan to localize on one map.
+struct LocalizeQuery {
+  std::string map, scan;
+  std::optional<double> heading_deg;     ///< the compass prior; none: the full circle
+  std::optional<EastNorth> truth_crs;    ///< a known position in the map's CRS: adds error_m
+  std::optional<LatLon> truth_lat_lon;   ///< the same as latitude and longitude (never used to search)
+  search::SearchProgressFn progress;     ///< the search's stages, as they go
+  bool heatmap = false, overlay = false; ///< draw these images too
+};
+
+/// A fix, and the images the query asked for.
+struct Localization {
+  LocalizeReport report;
+  /// The energy surface over the map (minimum over heading; bright = low energy; the cascade:
+  /// the proposal model's surface), on the map's working grid, north up.
+  std::optional<Image> heatmap;
+  /// The map with the scan's BEV at the estimate (red) and at the truth (green, when known).
+  std::optional<Image> overlay;
+};
+
+class Localizer {
+ public:
+  /// Loads and checks the models; throws ecml::Error naming the file or the field at fault.
+  explicit Localizer(LocalizerOptions options);
+  ~Localizer();
+  Localizer(const Localizer&) = delete;
+  Localizer& operator=(const Localizer&) = delete;
+
+  /// Localizes one scan; the map stays loaded for the next query on it. Throws ecml::Error for a
+  /// bad scan or map (naming the file and the problem).
+  Localization Run(const LocalizeQuery& query);
+
+ private:
+  struct Models;
+  const geo::SatelliteMap& Map(const std::string& path);
+  search::RegionPx Roi(const geo::SatelliteMap& map) const;
+
+  LocalizerOptions options_;
+  std::unique_ptr<Models> models_;
+  std::string map_path_;
+  double map_texture_ = 0;
+  geo::SatelliteMap map_;
+};
+
+}  // namespace ecml::localize
