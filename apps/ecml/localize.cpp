@@ -14,7 +14,6 @@
 
 #include "command.h"
 #include "search_bars.h"
-#include "ecml/core/atomic_file.h"
 #include "ecml/core/error.h"
 #include "ecml/core/progress.h"
 #include "ecml/io/image_io.h"
@@ -61,11 +60,6 @@ struct Frame {
 
 void CheckHeading(double deg, const std::string& what) {
   if (!std::isfinite(deg) || std::abs(deg) > 360.0) Fail(what, " must be within ±360 degrees, got ", deg);
-}
-
-/// Writes an image atomically (core/atomic_file.h): never half-written.
-void WriteImageAtomically(const std::string& path, const Image& image) {
-  WriteAtomically(path, [&](const std::string& tmp) { io::WriteImage(tmp, image); });
 }
 
 /// The frames of a --batch manifest (io/manifest.h).
@@ -147,9 +141,9 @@ bool RunOne(localize::Localizer& localizer, const LocalizeArgs& a, localize::Loc
   query.heatmap = !a.heatmap.empty();
   query.overlay = !a.overlay.empty();
   const localize::Localization fix = localizer.Run(query);
-  // Each image atomically (core/atomic_file.h): nothing is written unless the whole fix succeeded.
-  if (fix.heatmap) WriteImageAtomically(a.heatmap, *fix.heatmap);
-  if (fix.overlay) WriteImageAtomically(a.overlay, *fix.overlay);
+  // Nothing is written unless the whole fix succeeded; io::WriteImage writes each image atomically.
+  if (fix.heatmap) io::WriteImage(a.heatmap, *fix.heatmap);
+  if (fix.overlay) io::WriteImage(a.overlay, *fix.overlay);
   if (a.json)
     std::printf("%s\n", localize::ToJson(fix.report).dump().c_str());
   else

@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
+#include <vector>
 
+#include "ecml/core/error.h"
 #include "ecml/core/pose.h"
 
 namespace ecml::sim::scene {
@@ -186,10 +189,34 @@ void AddLot(Scene& s, Occupancy& occ, std::mt19937_64& rng, double one_modality)
   }
 }
 
-void AddBuildings(Scene& s, Occupancy& occ, std::mt19937_64& rng, int count, double len_lo, double len_hi,
-                  double h_lo, double h_hi, double setback_lo, double setback_hi, double gable_p,
-                  const std::vector<Rgb>& roofs) {
+/// A uniform range [lo, hi].
+struct Range {
+  double lo = 0, hi = 0;
+  double At(double u) const { return lo + (hi - lo) * u; }  ///< the value at u in [0, 1]
+};
+
+/// How a kind of world builds its houses, halls or sheds.
+struct BuildingRecipe {
+  double per_km2 = 0;
+  Range length_m, height_m;  ///< footprint length; height (skewed low)
+  Range setback_m;           ///< from the road's edge
+  double gable_share = 0;    ///< share with a gable roof
+  const std::vector<Rgb>* roofs = nullptr;
+};
+
+/// How a kind of world plants trees (or shrubs).
+struct TreeRecipe {
+  double per_km2 = 0;
+  Range radius_m, height_m;
+  bool street = false;  ///< along the roads, else anywhere
+};
+
+void AddBuildings(Scene& s, Occupancy& occ, std::mt19937_64& rng, int count, const BuildingRecipe& recipe) {
   std::uniform_real_distribution<double> uni(0.0, 1.0);
+  const double len_lo = recipe.length_m.lo, len_hi = recipe.length_m.hi, h_lo = recipe.height_m.lo,
+               h_hi = recipe.height_m.hi, setback_lo = recipe.setback_m.lo, setback_hi = recipe.setback_m.hi,
+               gable_p = recipe.gable_share;
+  const std::vector<Rgb>& roofs = *recipe.roofs;
   for (int tries = 0, placed = 0; placed < count && tries < count * 8; ++tries) {
     Building b;
     b.footprint.half_length = 0.5 * (len_lo + (len_hi - len_lo) * uni(rng));
@@ -210,9 +237,11 @@ void AddBuildings(Scene& s, Occupancy& occ, std::mt19937_64& rng, int count, dou
   }
 }
 
-void AddTrees(Scene& s, Occupancy& occ, std::mt19937_64& rng, int count, double r_lo, double r_hi, double h_lo,
-              double h_hi, bool street) {
+void AddTrees(Scene& s, Occupancy& occ, std::mt19937_64& rng, int count, const TreeRecipe& recipe) {
   std::uniform_real_distribution<double> uni(0.0, 1.0);
+  const double r_lo = recipe.radius_m.lo, r_hi = recipe.radius_m.hi, h_lo = recipe.height_m.lo,
+               h_hi = recipe.height_m.hi;
+  const bool street = recipe.street;
   static const std::vector<Rgb> greens{{0.16f, 0.3f, 0.12f}, {0.2f, 0.34f, 0.16f}, {0.12f, 0.24f, 0.1f}, {0.25f, 0.33f, 0.15f}};
   for (int tries = 0, placed = 0; placed < count && tries < count * 4; ++tries) {
     Tree t;
@@ -245,6 +274,101 @@ void AddPonds(Scene& s, Occupancy& occ, std::mt19937_64& rng, int count) {
   }
 }
 
+const std::vector<Rgb> kHouseRoofs{{0.55f, 0.25f, 0.18f}, {0.35f, 0.33f, 0.32f}, {0.25f, 0.24f, 0.26f},
+                                  {0.6f, 0.5f, 0.4f},    {0.45f, 0.2f, 0.15f}};
+const std::vector<Rgb> kFlatRoofs{{0.62f, 0.62f, 0.6f}, {0.45f, 0.45f, 0.45f}, {0.75f, 0.75f, 0.73f},
+                                 {0.3f, 0.3f, 0.32f}, {0.5f, 0.42f, 0.36f}};
+const std::vector<Rgb> kIndustrialRoofs{{0.8f, 0.8f, 0.8f}, {0.6f, 0.62f, 0.65f}, {0.4f, 0.45f, 0.5f},
+                                       {0.7f, 0.68f, 0.6f}, {0.3f, 0.4f, 0.55f}};
+
+/// What one kind of world is made of, in the order it is built: roads (a grid, or winding
+/// roads), ground and terrain, car parks, buildings, ponds, trees, rocks. Counts per km² scale
+/// with the world's area; the others are fixed.
+struct KindRecipe {
+  WorldKind kind;
+  struct Grid {
+    double spacing_m = 0, half_width_m = 0, wave_m = 0;
+  };
+  std::optional<Grid> grid;  ///< a road grid at a random angle, else winding roads
+  int winding_roads = 0;
+  double winding_half_width_m = 0;
+  bool winding_paved = false;
+  Rgb ground_a, ground_b;
+  float ground_intensity = 0;
+  double terrain_amplitude_m = 0, terrain_wavelength_m = 0;
+  bool off_road = false;
+  double road_margin_m = 0;  ///< kept free beside each road
+  int lots = 0;              ///< car parks, fixed ...
+  double lots_per_km2 = 0;   ///< ... and per km²
+  BuildingRecipe buildings;
+  int ponds = 0;
+  std::vector<TreeRecipe> trees;
+  double rocks_per_km2 = 0;
+};
+
+const std::vector<KindRecipe>& KindRecipes() {
+  static const std::vector<KindRecipe> recipes = [] {
+    std::vector<KindRecipe> r(5);
+    KindRecipe& suburb = r[0];
+    suburb.kind = WorldKind::kSuburb;
+    suburb.grid = KindRecipe::Grid{110, 4.0, 12};
+    suburb.ground_a = {0.3f, 0.45f, 0.2f}, suburb.ground_b = {0.42f, 0.4f, 0.3f}, suburb.ground_intensity = 0.35f;
+    suburb.terrain_amplitude_m = 3, suburb.terrain_wavelength_m = 500;
+    suburb.road_margin_m = 1.0;
+    suburb.lots = 2;
+    suburb.buildings = {700, {10, 18}, {4, 9}, {5, 10}, 0.8, &kHouseRoofs};
+    suburb.ponds = 1;
+    suburb.trees = {{900, {2.5, 5}, {6, 14}, true}, {900, {2, 4.5}, {5, 12}, false}};
+    KindRecipe& town = r[1];
+    town.kind = WorldKind::kTown;
+    town.grid = KindRecipe::Grid{80, 6.0, 0};
+    town.ground_a = {0.55f, 0.54f, 0.52f}, town.ground_b = {0.35f, 0.42f, 0.25f}, town.ground_intensity = 0.25f;
+    town.terrain_amplitude_m = 1, town.terrain_wavelength_m = 600;
+    town.road_margin_m = 1.5;
+    town.lots_per_km2 = 40;
+    town.buildings = {1500, {14, 35}, {8, 35}, {3.5, 6}, 0.1, &kFlatRoofs};
+    town.trees = {{400, {2, 4}, {6, 12}, true}};
+    KindRecipe& industrial = r[2];
+    industrial.kind = WorldKind::kIndustrial;
+    industrial.grid = KindRecipe::Grid{200, 7.0, 0};
+    industrial.ground_a = {0.5f, 0.47f, 0.4f}, industrial.ground_b = {0.38f, 0.36f, 0.3f};
+    industrial.ground_intensity = 0.3f;
+    industrial.terrain_amplitude_m = 0.5, industrial.terrain_wavelength_m = 800;
+    industrial.road_margin_m = 1.5;
+    industrial.lots_per_km2 = 60;
+    industrial.buildings = {150, {40, 120}, {7, 16}, {6, 20}, 0.0, &kIndustrialRoofs};
+    industrial.ponds = 1;
+    industrial.trees = {{200, {2, 4}, {5, 10}, false}};
+    KindRecipe& forest = r[3];
+    forest.kind = WorldKind::kForest;
+    forest.winding_roads = 3, forest.winding_half_width_m = 3.5, forest.winding_paved = true;
+    forest.ground_a = {0.22f, 0.32f, 0.15f}, forest.ground_b = {0.35f, 0.32f, 0.22f}, forest.ground_intensity = 0.3f;
+    forest.terrain_amplitude_m = 10, forest.terrain_wavelength_m = 600;
+    forest.road_margin_m = 1.5;
+    forest.buildings = {20, {10, 16}, {4, 7}, {6, 15}, 0.9, &kHouseRoofs};
+    forest.ponds = 2;
+    forest.trees = {{9000, {2.5, 6}, {10, 25}, false}};
+    KindRecipe& desert = r[4];
+    desert.kind = WorldKind::kDesert;
+    desert.winding_roads = 4, desert.winding_half_width_m = 1.8, desert.winding_paved = false;
+    desert.ground_a = {0.78f, 0.68f, 0.52f}, desert.ground_b = {0.6f, 0.5f, 0.4f}, desert.ground_intensity = 0.4f;
+    desert.terrain_amplitude_m = 6, desert.terrain_wavelength_m = 300;
+    desert.off_road = true;
+    desert.road_margin_m = 0.5;
+    desert.buildings = {5, {8, 14}, {3, 5}, {5, 20}, 0.0, &kFlatRoofs};
+    desert.trees = {{500, {0.6, 1.6}, {0.6, 2.0}, false}};  // shrubs
+    desert.rocks_per_km2 = 250;
+    return r;
+  }();
+  return recipes;
+}
+
+const KindRecipe& RecipeOf(WorldKind kind) {
+  for (const KindRecipe& r : KindRecipes())
+    if (r.kind == kind) return r;
+  Fail("procedural world: no recipe for this kind");
+}
+
 }  // namespace
 
 Scene GenerateScene(const ProceduralOptions& options, std::mt19937_64& rng) {
@@ -256,68 +380,23 @@ Scene GenerateScene(const ProceduralOptions& options, std::mt19937_64& rng) {
   auto n = [&](double per_km2) { return static_cast<int>(std::lround(per_km2 * area_km2)); };
   const double one = options.nuisance.one_modality_cars;
   Occupancy occ(options.size_m);
-  static const std::vector<Rgb> house_roofs{{0.55f, 0.25f, 0.18f}, {0.35f, 0.33f, 0.32f}, {0.25f, 0.24f, 0.26f},
-                                            {0.6f, 0.5f, 0.4f},    {0.45f, 0.2f, 0.15f}};
-  static const std::vector<Rgb> flat_roofs{{0.62f, 0.62f, 0.6f}, {0.45f, 0.45f, 0.45f}, {0.75f, 0.75f, 0.73f},
-                                           {0.3f, 0.3f, 0.32f}, {0.5f, 0.42f, 0.36f}};
-  static const std::vector<Rgb> industrial_roofs{{0.8f, 0.8f, 0.8f}, {0.6f, 0.62f, 0.65f}, {0.4f, 0.45f, 0.5f},
-                                                 {0.7f, 0.68f, 0.6f}, {0.3f, 0.4f, 0.55f}};
-  switch (options.kind) {
-    case WorldKind::kSuburb:
-      GridRoads(s, rng, 110, 4.0, 12, uni(rng) * kPi / 2);
-      s.ground_a = {0.3f, 0.45f, 0.2f}, s.ground_b = {0.42f, 0.4f, 0.3f}, s.ground_intensity = 0.35f;
-      s.terrain_amplitude_m = 3, s.terrain_wavelength_m = 500;
-      for (const Road& r : s.roads) StampRoad(occ, r, 1.0);
-      AddLot(s, occ, rng, one), AddLot(s, occ, rng, one);
-      AddBuildings(s, occ, rng, n(700), 10, 18, 4, 9, 5, 10, 0.8, house_roofs);
-      AddPonds(s, occ, rng, 1);
-      AddTrees(s, occ, rng, n(900), 2.5, 5, 6, 14, true);
-      AddTrees(s, occ, rng, n(900), 2, 4.5, 5, 12, false);
-      break;
-    case WorldKind::kTown:
-      GridRoads(s, rng, 80, 6.0, 0, uni(rng) * kPi / 2);
-      s.ground_a = {0.55f, 0.54f, 0.52f}, s.ground_b = {0.35f, 0.42f, 0.25f}, s.ground_intensity = 0.25f;
-      s.terrain_amplitude_m = 1, s.terrain_wavelength_m = 600;
-      for (const Road& r : s.roads) StampRoad(occ, r, 1.5);
-      for (int i = 0; i < n(40); ++i) AddLot(s, occ, rng, one);
-      AddBuildings(s, occ, rng, n(1500), 14, 35, 8, 35, 3.5, 6, 0.1, flat_roofs);
-      AddTrees(s, occ, rng, n(400), 2, 4, 6, 12, true);
-      break;
-    case WorldKind::kIndustrial:
-      GridRoads(s, rng, 200, 7.0, 0, uni(rng) * kPi / 2);
-      s.ground_a = {0.5f, 0.47f, 0.4f}, s.ground_b = {0.38f, 0.36f, 0.3f}, s.ground_intensity = 0.3f;
-      s.terrain_amplitude_m = 0.5, s.terrain_wavelength_m = 800;
-      for (const Road& r : s.roads) StampRoad(occ, r, 1.5);
-      for (int i = 0; i < n(60); ++i) AddLot(s, occ, rng, one);
-      AddBuildings(s, occ, rng, n(150), 40, 120, 7, 16, 6, 20, 0.0, industrial_roofs);
-      AddPonds(s, occ, rng, 1);
-      AddTrees(s, occ, rng, n(200), 2, 4, 5, 10, false);
-      break;
-    case WorldKind::kForest:
-      for (int i = 0; i < 3; ++i) WindingRoad(s, rng, 3.5, true);
-      s.ground_a = {0.22f, 0.32f, 0.15f}, s.ground_b = {0.35f, 0.32f, 0.22f}, s.ground_intensity = 0.3f;
-      s.terrain_amplitude_m = 10, s.terrain_wavelength_m = 600;
-      for (const Road& r : s.roads) StampRoad(occ, r, 1.5);
-      AddBuildings(s, occ, rng, n(20), 10, 16, 4, 7, 6, 15, 0.9, house_roofs);
-      AddPonds(s, occ, rng, 2);
-      AddTrees(s, occ, rng, n(9000), 2.5, 6, 10, 25, false);
-      break;
-    case WorldKind::kDesert:
-      for (int i = 0; i < 4; ++i) WindingRoad(s, rng, 1.8, false);
-      s.ground_a = {0.78f, 0.68f, 0.52f}, s.ground_b = {0.6f, 0.5f, 0.4f}, s.ground_intensity = 0.4f;
-      s.terrain_amplitude_m = 6, s.terrain_wavelength_m = 300;
-      s.off_road = true;
-      for (const Road& r : s.roads) StampRoad(occ, r, 0.5);
-      AddBuildings(s, occ, rng, n(5), 8, 14, 3, 5, 5, 20, 0.0, flat_roofs);
-      AddTrees(s, occ, rng, n(500), 0.6, 1.6, 0.6, 2.0, false);  // shrubs
-      for (int i = 0; i < n(250); ++i) {
-        Rock r;
-        r.centre = {uni(rng) * s.size_m, uni(rng) * s.size_m};
-        r.radius_m = 1 + 3 * uni(rng);
-        r.height_m = 0.5 + 2 * uni(rng);
-        if (occ.TryDisc(r.centre, r.radius_m + 1, true)) s.rocks.push_back(r);
-      }
-      break;
+  const KindRecipe& k = RecipeOf(options.kind);
+  if (k.grid) GridRoads(s, rng, k.grid->spacing_m, k.grid->half_width_m, k.grid->wave_m, uni(rng) * kPi / 2);
+  for (int i = 0; i < k.winding_roads; ++i) WindingRoad(s, rng, k.winding_half_width_m, k.winding_paved);
+  s.ground_a = k.ground_a, s.ground_b = k.ground_b, s.ground_intensity = k.ground_intensity;
+  s.terrain_amplitude_m = k.terrain_amplitude_m, s.terrain_wavelength_m = k.terrain_wavelength_m;
+  s.off_road = k.off_road;
+  for (const Road& r : s.roads) StampRoad(occ, r, k.road_margin_m);
+  for (int i = 0; i < k.lots + n(k.lots_per_km2); ++i) AddLot(s, occ, rng, one);
+  AddBuildings(s, occ, rng, n(k.buildings.per_km2), k.buildings);
+  AddPonds(s, occ, rng, k.ponds);
+  for (const TreeRecipe& t : k.trees) AddTrees(s, occ, rng, n(t.per_km2), t);
+  for (int i = 0; i < n(k.rocks_per_km2); ++i) {
+    Rock r;
+    r.centre = {uni(rng) * s.size_m, uni(rng) * s.size_m};
+    r.radius_m = 1 + 3 * uni(rng);
+    r.height_m = 0.5 + 2 * uni(rng);
+    if (occ.TryDisc(r.centre, r.radius_m + 1, true)) s.rocks.push_back(r);
   }
   // Cars parked at the kerb and driving in the lanes of paved roads.
   for (const Road& road : s.roads) {

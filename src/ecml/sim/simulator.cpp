@@ -4,9 +4,10 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
+#include <sstream>
 #include <random>
 
+#include "ecml/core/atomic_file.h"
 #include "ecml/core/error.h"
 #include "ecml/core/pose.h"
 #include "ecml/core/progress.h"
@@ -174,11 +175,10 @@ std::vector<DriveSummary> Simulator::Run(const World& world, const std::string& 
     DriveSummary summary;
     summary.dir = (std::filesystem::path(out_dir) / name).string();
     io::KittiDriveWriter writer(summary.dir);
-    std::ofstream sensor_log;
-    if (options_.randomize.enabled) {
-      sensor_log.open((std::filesystem::path(summary.dir) / "sensors.csv").string());
+    // Each frame's sensor when they are drawn at random, written with the drive (atomically).
+    std::ostringstream sensor_log;
+    if (options_.randomize.enabled)
       sensor_log << "frame,beams,top_deg,bottom_deg,azimuth_step_deg,height_m,range_noise_m,dropout,occluders\n";
-    }
     for (std::size_t f = 0; f < route.size(); ++f) {
       const auto t0 = std::chrono::steady_clock::now();
       const FrameSensor& fs = frame_sensors[f];
@@ -186,7 +186,7 @@ std::vector<DriveSummary> Simulator::Run(const World& world, const std::string& 
           options_.randomize.enabled
               ? Occlude(LidarRaycaster(fs.lidar).Scan(world, sensors[f], SubSeed(drive_seed, 1000003ULL + f)), fs.occluders)
               : lidar.Scan(world, sensors[f], SubSeed(drive_seed, 1000003ULL + f));
-      if (sensor_log.is_open())
+      if (options_.randomize.enabled)
         sensor_log << f << "," << fs.lidar.beams << "," << fs.lidar.max_elevation_deg << "," << fs.lidar.min_elevation_deg
                    << "," << fs.lidar.azimuth_step_deg << "," << fs.height_m << "," << fs.lidar.range_noise_m << ","
                    << fs.lidar.dropout << "," << fs.occluders.size() << "\n";
@@ -197,6 +197,8 @@ std::vector<DriveSummary> Simulator::Run(const World& world, const std::string& 
       bar.Advance(1, std::string(name) + " " + std::to_string(cloud.size()) + " pts");
     }
     writer.Finish();
+    if (options_.randomize.enabled)
+      WriteFileAtomic((std::filesystem::path(summary.dir) / "sensors.csv").string(), sensor_log.str());
     summaries.push_back(summary);
   }
   bar.Finish();
