@@ -203,17 +203,7 @@ std::unique_ptr<Method> MakeMethod(const std::string& name, const EvalOptions& o
   if (name == "random") return MakeRandomMethod();
   const auto it = o.models.find(name);
   if (it == o.models.end() || it->second.empty()) {
-    if (name == "default")
-      *why_not = "no model: `ecml localize`'s default needs the shipped models/siamese.ecml (or give `models` "
-                 "default=FILE)";
-    else if (name == "rsl")
-      *why_not = "no model: give `models` rsl=FILE (train one with `ecml train --model rsl --loss generator-l1 "
-                 "--config configs/rsl-cpu-budget.yaml`)";
-    else if (name == "classifier")
-      *why_not = "no model: give `models` classifier=FILE (train one with `ecml train --model classifier --loss bce "
-                 "--config configs/classifier-cpu-budget.yaml`)";
-    else
-      *why_not = "no model: give `models` " + name + "=FILE (train one with `ecml train --model " + name + "`)";
+    *why_not = NoModelReason(name);
     return nullptr;
   }
   if (name == "default") {

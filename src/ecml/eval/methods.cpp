@@ -209,13 +209,58 @@ class RandomMethod final : public Method {
 
 }  // namespace
 
+namespace {
+
+/// Each method of the table, in the paper's order: whether it learns, and how its model is
+/// trained (empty: `ecml train --model NAME`).
+struct MethodEntry {
+  const char* name;
+  bool learned;
+  const char* train_command;
+};
+
+const std::vector<MethodEntry>& MethodTable() {
+  static const std::vector<MethodEntry> table{
+      {"default", true, ""},
+      {"ecml-ct", true, ""},
+      {"ecml-cnn", true, ""},
+      {"siamese", true, ""},
+      {"rsl", true, "ecml train --model rsl --loss generator-l1 --config configs/rsl-cpu-budget.yaml"},
+      {"canny", false, ""},
+      {"classifier", true, "ecml train --model classifier --loss bce --config configs/classifier-cpu-budget.yaml"},
+      {"random", false, ""}};
+  return table;
+}
+
+const MethodEntry* FindMethod(const std::string& name) {
+  for (const MethodEntry& e : MethodTable())
+    if (name == e.name) return &e;
+  return nullptr;
+}
+
+}  // namespace
+
 const std::vector<std::string>& KnownMethods() {
-  static const std::vector<std::string> names{"default", "ecml-ct", "ecml-cnn", "siamese", "rsl",
-                                              "canny",   "classifier", "random"};
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> n;
+    for (const MethodEntry& e : MethodTable()) n.push_back(e.name);
+    return n;
+  }();
   return names;
 }
 
-bool IsLearned(const std::string& name) { return name != "canny" && name != "random"; }
+bool IsLearned(const std::string& name) {
+  const MethodEntry* e = FindMethod(name);
+  return !e || e->learned;
+}
+
+std::string NoModelReason(const std::string& name) {
+  if (name == "default")
+    return "no model: `ecml localize`'s default needs the shipped models/siamese.ecml (or give `models` default=FILE)";
+  const MethodEntry* e = FindMethod(name);
+  const std::string train = e && *e->train_command ? e->train_command : "ecml train --model " + name;
+  return "no model: give `models` " + name + "=FILE (train one with `" + train + "`)";
+}
 
 std::unique_ptr<Method> MakeModelMethod(const std::string& name, const std::string& model_path,
                                         const MethodOptions& options) {

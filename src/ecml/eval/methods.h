@@ -44,6 +44,9 @@ class Method {
 const std::vector<std::string>& KnownMethods();
 /// Whether `name` needs a model file (learned methods).
 bool IsLearned(const std::string& name);
+/// Why a learned method `name` has no row without a model file, and how to get one: the reason
+/// `ecml eval` lists it as skipped.
+std::string NoModelReason(const std::string& name);
 
 struct MethodOptions {
   std::string search = "default";  ///< default (dense: exhaustive; others: two-stage) | exhaustive | two-stage | cascade
