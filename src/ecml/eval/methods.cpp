@@ -40,7 +40,7 @@ std::shared_ptr<model::EnergyNet> LoadChecked(const std::string& what, const std
     Fail(what, " model ", path, ": its tiles (", net->tile_px(), " px at ", net->spec().mpp,
          " m/px) are not the protocol's (", o.tile_px, " px at ", o.mpp, " m/px)");
   net->train(false);
-  const bool bf16 = model::Bf16WhereNative(o.bf16, torch::kCPU, what + " model, --bf16");
+  const bool bf16 = model::Bf16WhereNative(o.bf16, torch::kCPU, what + " model, method.bf16");
   net->set_precision(bf16 ? model::Precision::kBFloat16 : model::Precision::kFloat32);
   net->set_template_turn_deg(o.template_turn_deg);
   return net;

@@ -13,9 +13,9 @@ nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions
   const torch::Device device(config_in.schedule.device);
   auto net = model::LoadModelFile(options.model_path, device);
   TrainConfig config = config_in;
-  // --bf16 true: the search runs under bf16 autocast, as training's candidate passes do (fp32
+  // optim.bf16: the search runs under bf16 autocast, as training's candidate passes do (fp32
   // where bf16 would be emulated; the report's "bf16" says which ran).
-  config.optim.bf16 = model::Bf16WhereNative(config.optim.bf16, device, "--bf16");
+  config.optim.bf16 = model::Bf16WhereNative(config.optim.bf16, device, "optim.bf16");
   net->set_precision(config.optim.bf16 ? model::Precision::kBFloat16 : model::Precision::kFloat32);
   // The data must be read as the model sees it.
   static_cast<model::NetworkSpec&>(config.model) = net->spec();
