@@ -313,7 +313,10 @@ EvalResult RunEvaluation(const EvalOptions& o) {
       const std::string examples = w.index < o.examples ? (fs::path(o.report_dir) / "examples").string() : "";
       WaypointResult r = EvaluateWaypoint(*method, data, w, o.protocol, examples, o.reliability);
       if (r.skipped) log::Warn(name, ": ", r.scan, ": skipped: ", r.skip_reason);
+      // The journal of waypoints done (`--resume` reads it back): appended line by line, so an
+      // interrupted run keeps every waypoint whose line reached the disk.
       out << ResultToJsonLine(r) << "\n" << std::flush;
+      if (!out) Fail(runs.string(), ": cannot be written (disk full?) after ", done.size(), " waypoints");
       if (!r.skipped) sum_error += r.error_px, ++localized;
       char status[96];
       std::snprintf(status, sizeof status, "mean error %.1f px", localized ? sum_error / localized : 0.0);
