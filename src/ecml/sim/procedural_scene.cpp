@@ -213,23 +213,19 @@ struct TreeRecipe {
 
 void AddBuildings(Scene& s, Occupancy& occ, std::mt19937_64& rng, int count, const BuildingRecipe& recipe) {
   std::uniform_real_distribution<double> uni(0.0, 1.0);
-  const double len_lo = recipe.length_m.lo, len_hi = recipe.length_m.hi, h_lo = recipe.height_m.lo,
-               h_hi = recipe.height_m.hi, setback_lo = recipe.setback_m.lo, setback_hi = recipe.setback_m.hi,
-               gable_p = recipe.gable_share;
-  const std::vector<Rgb>& roofs = *recipe.roofs;
   for (int tries = 0, placed = 0; placed < count && tries < count * 8; ++tries) {
     Building b;
-    b.footprint.half_length = 0.5 * (len_lo + (len_hi - len_lo) * uni(rng));
+    b.footprint.half_length = 0.5 * recipe.length_m.At(uni(rng));
     b.footprint.half_width = b.footprint.half_length * (0.5 + 0.45 * uni(rng));
     Vec2 at;
     double angle;
-    if (!Frontage(s, rng, setback_lo + (setback_hi - setback_lo) * uni(rng) + b.footprint.half_width, at, angle)) continue;
+    if (!Frontage(s, rng, recipe.setback_m.At(uni(rng)) + b.footprint.half_width, at, angle)) continue;
     b.footprint.centre = at;
     b.footprint.angle_rad = angle + (uni(rng) < 0.5 ? 0 : kPi / 2) * (uni(rng) < 0.3);
     if (!occ.TryBox(b.footprint, 1.5)) continue;
-    b.height_m = h_lo + (h_hi - h_lo) * std::pow(uni(rng), 1.5);
-    b.gable = uni(rng) < gable_p;
-    b.roof = Pick(roofs, rng);
+    b.height_m = recipe.height_m.At(std::pow(uni(rng), 1.5));
+    b.gable = uni(rng) < recipe.gable_share;
+    b.roof = Pick(*recipe.roofs, rng);
     for (float& v : b.roof) v = std::clamp(v * static_cast<float>(0.85 + 0.3 * uni(rng)), 0.0f, 1.0f);
     b.intensity = static_cast<float>(0.1 + 0.35 * uni(rng));
     s.buildings.push_back(b);
@@ -239,21 +235,18 @@ void AddBuildings(Scene& s, Occupancy& occ, std::mt19937_64& rng, int count, con
 
 void AddTrees(Scene& s, Occupancy& occ, std::mt19937_64& rng, int count, const TreeRecipe& recipe) {
   std::uniform_real_distribution<double> uni(0.0, 1.0);
-  const double r_lo = recipe.radius_m.lo, r_hi = recipe.radius_m.hi, h_lo = recipe.height_m.lo,
-               h_hi = recipe.height_m.hi;
-  const bool street = recipe.street;
   static const std::vector<Rgb> greens{{0.16f, 0.3f, 0.12f}, {0.2f, 0.34f, 0.16f}, {0.12f, 0.24f, 0.1f}, {0.25f, 0.33f, 0.15f}};
   for (int tries = 0, placed = 0; placed < count && tries < count * 4; ++tries) {
     Tree t;
-    t.radius_m = r_lo + (r_hi - r_lo) * uni(rng);
+    t.radius_m = recipe.radius_m.At(uni(rng));
     double angle;
-    if (street) {
+    if (recipe.street) {
       if (!Frontage(s, rng, 1.0 + 0.6 * t.radius_m, t.centre, angle)) continue;
     } else {
       t.centre = {uni(rng) * s.size_m, uni(rng) * s.size_m};
     }
     if (!occ.TryDisc(t.centre, 0.6 * t.radius_m, false)) continue;
-    t.height_m = std::max(h_lo + (h_hi - h_lo) * uni(rng), t.radius_m * 0.8);
+    t.height_m = std::max(recipe.height_m.At(uni(rng)), t.radius_m * 0.8);
     t.colour = Pick(greens, rng);
     s.trees.push_back(t);
     ++placed;
