@@ -29,8 +29,8 @@ torch::nn::Sequential Tower(int64_t in, const SiameseOptions& o) {
 }
 
 /// `x` [B, C, H, W] scaled to unit length along C at every pixel, as F::normalize(x, dim 1) (a
-/// length below 1e-12 counts as 1e-12), at a twentieth of its cost on the CPU: LibTorch 1.13's norm
-/// reduces across the strided channel axis slowly (3.1 against 0.12 ms for 4 x 16 x 64 x 64).
+/// length below 1e-12 counts as 1e-12), much cheaper on the CPU: LibTorch 1.13's norm reduces
+/// across the strided channel axis slowly (BM_TurnTemplates: 1.06 -> 0.39 ms a turned template).
 torch::Tensor UnitAlongChannels(const torch::Tensor& x) {
   return x * x.square().sum(1, /*keepdim=*/true).clamp_min(1e-24).rsqrt();
 }
@@ -219,7 +219,7 @@ torch::Tensor CorrelateValid(const FeatureSpectrum& features, const torch::Tenso
       // padding rows transform to zeros): the same spectrum for th / fh of the row work.
       auto k_spectrum = torch::fft::fft(torch::fft::rfft(k.narrow(1, c0, n), fw, -1), fh, -2);  // [T', n, fh, F]
       // The sum over channels of conj(spectrum) x template spectrum. Without gradients, channel by
-      // channel into one [T', fh, F] sum: on the CPU that is several times faster than one small
+      // channel into one [T', fh, F] sum: on the CPU that is faster than one small
       // complex matrix product per frequency bin (bmm), which LibTorch 1.13 runs slowly for the
       // 1-4 templates a heading group has (BM_DenseParts/part:2).
       auto s_conj = spectrum.narrow(0, c0, n).conj();  // [n, fh, F]
