@@ -93,7 +93,7 @@ torch::Tensor CctAttentionImpl::forward(const torch::Tensor& x) {
   const double scale = 1.0 / std::sqrt(static_cast<double>(C / heads));
   // q, k and v contiguous: the batched products then skip LibTorch's strided path; the scale goes
   // on q ([B, h, N, C/h]) rather than on the N x N scores (exact for the power of two of 64-wide
-  // heads). 6% of the attention's time in bf16 on this CPU (scores equal to the bit).
+  // heads, so the scores are equal to the bit).
   auto qkv_ = qkv(x).reshape({B, N, 3, heads, C / heads}).permute({2, 0, 3, 1, 4}).contiguous();
   auto q = qkv_[0] * scale, k = qkv_[1], v = qkv_[2];  // [B, h, N, C/h]
   auto attn = torch::matmul(q, k.transpose(-2, -1));   // [B, h, N, N]
@@ -192,7 +192,7 @@ void CctImpl::reset() {
 
 torch::Tensor CctImpl::Tokenize(torch::Tensor x) {
   // NHWC lets oneDNN take its fast convolution kernels (measured 1.5-2x in fp32, 3-5x in bf16
-  // on this CPU), and LibTorch's max pool runs 12x faster on it; the values are the same.
+  // on this CPU), and LibTorch's max pool is much faster on it; the values are the same.
   x = x.contiguous(at::MemoryFormat::ChannelsLast);
   for (size_t i = 0; i < convs.size(); ++i) {
     if (i > 0) x = convs[i](x);
