@@ -8,6 +8,7 @@
 #include "ecml/model/energy_net.h"
 #include "ecml/model/siamese.h"
 #include "ecml/model/compute.h"
+#include "ecml/model/fast_softmax.h"
 #include "ecml/localize/localize.h"
 
 #include <map>
@@ -268,6 +269,23 @@ void BM_TurnTemplates(benchmark::State& state) {
 }
 
 BENCHMARK(BM_TurnTemplates)->Arg(64)->Arg(96)->ArgName("bev")->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The CCT attention's softmax, LibTorch's against ecml's (model/fast_softmax.h), on the scores of
+// 32 pairs (2 heads x 256 x 256 each), one thread. Args: ecml's (0/1), bf16 (0/1).
+void BM_Softmax(benchmark::State& state) {
+  const bool ours = state.range(0) != 0, bf16 = state.range(1) != 0;
+  ecml::model::SetComputeThreads(1);
+  torch::NoGradGuard no_grad;
+  torch::manual_seed(4);
+  const torch::Tensor scores = (torch::randn({32, 2, 256, 256}) * 4).to(bf16 ? torch::kBFloat16 : torch::kFloat);
+  for (auto _ : state)
+    benchmark::DoNotOptimize(ours ? ecml::model::SoftmaxLastDim(scores) : scores.softmax(-1));
+  state.counters["pairs/s"] = benchmark::Counter(32.0 * static_cast<double>(state.iterations()),
+                                                 benchmark::Counter::kIsRate);
+  state.SetLabel(std::string(ours ? "ecml" : "LibTorch") + (bf16 ? " bf16" : " fp32") + ", 32 pairs, one thread");
+}
+
+BENCHMARK(BM_Softmax)->ArgsProduct({{0, 1}, {0, 1}})->ArgNames({"ecml", "bf16"})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 
