@@ -12,7 +12,8 @@
 # shipped siamese proposing; two-stage is the paper's, about 190 s per ECML-CT query here),
 # PROPOSAL_MODEL (the dense model proposing for the cascade; default the shipped siamese),
 # MODELS (extra "--model NAME=FILE" arguments), SWEEPS (e.g. "map-size,heading-noise", on the
-# first place), TURNS (test-time quarter turns of the learned methods outside the cascade: 1, 2 or
+# first place; SWEEP_PLACES=all: on every place), SWEEP_WAYPOINTS (waypoints per sweep setting,
+# default ecml eval's 10), BF16 (true/false: bf16 inference of the learned methods), TURNS (test-time quarter turns of the learned methods outside the cascade: 1, 2 or
 # 4, default 1; ecml localize's default for a dense model is 4), THREADS (default 2), RESUME (1:
 # continue an interrupted run).
 # The shipped ECML-CT and ECML-CNN were trained on autzen-west outside its old development region,
@@ -42,7 +43,9 @@ for place in $PLACES; do
         --search "$SEARCH" --test-time-turns "${TURNS:-1}" --threads "$THREADS" --no-progress "${MODEL_ARGS[@]}")
   [ "${RESUME:-0}" = 1 ] && args+=(--resume)
   [ -n "${PROPOSAL_MODEL:-}" ] && args+=(--proposal-model "$PROPOSAL_MODEL")
-  [ -n "$SWEEPS" ] && [ "$first" = 1 ] && args+=(--sweep "$SWEEPS")
+  [ -n "$SWEEPS" ] && { [ "$first" = 1 ] || [ "${SWEEP_PLACES:-first}" = all ]; } && args+=(--sweep "$SWEEPS")
+  [ -n "$SWEEPS" ] && [ -n "${SWEEP_WAYPOINTS:-}" ] && args+=(--sweep-waypoints "$SWEEP_WAYPOINTS")
+  [ -n "${BF16:-}" ] && args+=(--bf16 "$BF16")
   first=0
   printf '%q ' "$ECML" "${args[@]}" >> "$OUT/commands.txt"; echo >> "$OUT/commands.txt"
   echo "== [$(date +%T), ${SECONDS}s] $place"
@@ -65,6 +68,12 @@ for place in places:
         else:
             lines.append("| " + " | ".join(r[c] for c in cols) + " |")
     lines.append("")
+    import glob, os
+    for sweep in sorted(glob.glob(f"{out}/{place}/sweeps/*.csv")):
+        rows = list(csv.reader(open(sweep)))
+        lines += [f"Sweep `{os.path.basename(sweep)[:-4]}` on {place} (`{place}/sweeps/`, figure in `{place}/figures/`):", "",
+                  "| " + " | ".join(rows[0]) + " |", "|" + " --- |" * len(rows[0])]
+        lines += ["| " + " | ".join(r) + " |" for r in rows[1:]] + [""]
 lines += [f"Wall time: {seconds} s.", "", "## Commands", "", "```sh", open(f"{out}/commands.txt").read().rstrip(), "```", ""]
 open(f"{out}/table.md", "w").write("\n".join(lines))
 print("\n".join(lines))

@@ -139,6 +139,10 @@ void Setup(CLI::App& root) {
                   "cascade (N 1..24); figures and sweeps/*.csv in the report");
   cmd->add_option("--sweep-method", o.sweep_method, "the method swept (default: the first learned method that ran)");
   cmd->add_option("--sweep-waypoints", o.sweep_waypoints, "waypoints per sweep setting")->capture_default_str();
+  cmd->add_flag("--sweep-two-stage-live", o.sweep_two_stage_live,
+                "two-stage sweep: run each of its 32 settings (default: score every pose of a waypoint once, "
+                "exhaustively, and replay each setting from those energies, its time = its pairs x the exhaustive "
+                "search's seconds per pair)");
   cmd->add_flag("--resume", o.resume, "continue an interrupted run in the same --report folder (same protocol)");
   cmd->add_flag("--no-progress", a->no_progress, "no progress bar");
   // The fields that library messages name, as this command's flags.

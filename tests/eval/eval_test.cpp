@@ -216,6 +216,40 @@ TEST_F(EvalTest, SweepsVaryOneSettingAndDrawTheirFigures) {
   EXPECT_THROW(RunEvaluation(o), Error);
 }
 
+// The two-stage sweep's replay from one exhaustive search per waypoint gives every setting the
+// answers a live run of it gives, and times that grow with the pairs it scores.
+TEST_F(EvalTest, TwoStageSweepReplayEqualsLiveRuns) {
+  EvalOptions o = Options(dir_->file("sweep-replay"));
+  o.methods = {"canny"};
+  o.protocol.waypoints = 2;
+  o.sweeps = {"two-stage"};
+  o.sweep_waypoints = 2;
+  const EvalResult replayed = RunEvaluation(o);
+  o.report_dir = dir_->file("sweep-live");
+  o.sweep_two_stage_live = true;
+  const EvalResult live = RunEvaluation(o);
+  ASSERT_EQ(replayed.sweeps.size(), 1u);
+  ASSERT_EQ(live.sweeps.size(), 1u);
+  const auto& r = replayed.sweeps[0].points;
+  const auto& l = live.sweeps[0].points;
+  ASSERT_EQ(r.size(), 32u);
+  ASSERT_EQ(l.size(), 32u);
+  EXPECT_FALSE(replayed.sweeps[0].note.empty());
+  EXPECT_TRUE(live.sweeps[0].note.empty());
+  for (std::size_t i = 0; i < r.size(); ++i) {
+    EXPECT_EQ(r[i].label, l[i].label);
+    EXPECT_EQ(r[i].summary.waypoints, l[i].summary.waypoints) << r[i].label;
+    EXPECT_DOUBLE_EQ(r[i].summary.mean_pairs, l[i].summary.mean_pairs) << r[i].label;
+    EXPECT_DOUBLE_EQ(r[i].summary.error_px.mean, l[i].summary.error_px.mean) << r[i].label;
+    EXPECT_DOUBLE_EQ(r[i].summary.error_deg.mean, l[i].summary.error_deg.mean) << r[i].label;
+    EXPECT_NEAR(r[i].summary.mean_confidence, l[i].summary.mean_confidence, 1e-9) << r[i].label;
+    EXPECT_GT(r[i].summary.median_seconds, 0) << r[i].label;
+  }
+  // m = 1 scores every pose, m = 8 a sixty-fourth of them (n = 1 both): slower.
+  EXPECT_GT(r[0].summary.median_seconds, r[7].summary.median_seconds);
+  EXPECT_NE(Slurp(fs::path(dir_->file("sweep-replay")) / "report.html").find("replayed"), std::string::npos);
+}
+
 TEST_F(EvalTest, BadInputIsAnErrorNamingIt) {
   EvalOptions o = Options(dir_->file("bad"));
   o.methods = {"canny", "sift"};

@@ -160,6 +160,7 @@ WaypointResult EvaluateWaypoint(Method& method, const train::TrainingData& data,
     const auto start = std::chrono::steady_clock::now();
     a = method.Localize(q);
     r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (a.seconds_estimate > 0) r.seconds = a.seconds_estimate;
   } catch (const Error& e) {
     // A scan without a point above the BEV threshold cannot be localized by any method.
     r.skipped = true;

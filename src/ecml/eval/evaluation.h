@@ -38,6 +38,9 @@ struct EvalOptions {
   std::vector<std::string> sweeps;  ///< map-size, heading-noise, two-stage, cascade
   std::string sweep_method;         ///< default: the first learned method that ran, else canny
   int sweep_waypoints = 10;         ///< the first waypoints of the plan, per sweep point
+  /// The two-stage sweep runs every setting live; by default it scores each waypoint's poses once
+  /// (an exhaustive search) and replays every setting from those energies (eval/sweeps.h).
+  bool sweep_two_stage_live = false;
 };
 
 /// One row of Table I.
@@ -59,6 +62,7 @@ struct SweepPoint {
 
 struct Sweep {
   std::string name, method, x_label, group_label;
+  std::string note;  ///< how its times were taken, when not by the clock of each run
   std::vector<SweepPoint> points;
 };
 

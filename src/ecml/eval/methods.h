@@ -29,6 +29,9 @@ struct Answer {
   double confidence = 0;        ///< posterior mass near the best pose
   double temperature = 0;       ///< of the posterior over `result.scored`; 0: none (random)
   std::string search;           ///< the search that ran (exhaustive, two-stage, cascade, none)
+  /// > 0: the seconds a live run would have taken, for an answer replayed from stored energies
+  /// (the two-stage sweep, eval/sweeps.h); the evaluation reports it instead of its own clock.
+  double seconds_estimate = 0;
 };
 
 class Method {

@@ -253,7 +253,8 @@ std::vector<std::pair<std::string, std::string>> WriteSweeps(const fs::path& dir
     out.emplace_back(file, c.title + ": " + sweep.method + " on the first " +
                                std::to_string(sweep.points.empty() ? 0 : sweep.points[0].summary.waypoints +
                                                                           sweep.points[0].summary.skipped) +
-                               " waypoints (sweeps/" + sweep.name + ".csv).");
+                               " waypoints (sweeps/" + sweep.name + ".csv)." +
+                               (sweep.note.empty() ? "" : " Times: " + sweep.note + "."));
   }
   return out;
 }

@@ -1,11 +1,17 @@
 #include "ecml/eval/sweeps.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <map>
+#include <memory>
 #include <string>
+#include <unordered_map>
 
 #include "ecml/core/error.h"
 #include "ecml/core/progress.h"
+#include "ecml/search/posterior.h"
 
 namespace ecml::eval {
 namespace {
@@ -30,6 +36,81 @@ std::string DefaultMethod(const EvalResult& result) {
 }
 
 std::string Int(double v) { return std::to_string(static_cast<long long>(std::lround(v))); }
+
+/// A pose as a key: its pixel corner and its heading in thousandths of a degree.
+std::uint64_t PoseKey(int x_px, int y_px, double heading_deg) {
+  const auto field = [](long long v, int bits) { return static_cast<std::uint64_t>(v) & ((std::uint64_t{1} << bits) - 1); };
+  return field(x_px, 20) << 44 | field(y_px, 20) << 24 | field(std::llround(heading_deg * 1000.0) + 8'000'000, 24);
+}
+
+/// The energy of every pose of one waypoint, from one exhaustive search of the swept method.
+struct EnergyVolume {
+  std::unordered_map<std::uint64_t, float> energy;
+  double seconds_per_pair = 0;  ///< the exhaustive search's wall time over its pairs
+  double temperature = 0;       ///< of its posterior
+};
+
+/// The two-stage search at one (m, n) replayed from each waypoint's EnergyVolume instead of
+/// scoring its poses again: the same search code over the same energies, so the same poses, best
+/// pose and confidence as a live run, in a fraction of the time. Its time is its pairs times the
+/// exhaustive search's seconds per pair (Answer::seconds_estimate). Volumes are shared by every
+/// setting and made on the first query of each waypoint (keyed by the query's seed).
+class TwoStageReplay final : public Method {
+ public:
+  TwoStageReplay(Method& exhaustive, std::map<std::uint64_t, EnergyVolume>& volumes, const MethodOptions& options)
+      : exhaustive_(exhaustive), volumes_(volumes), options_(options) {}
+  const std::string& name() const override { return exhaustive_.name(); }
+  std::string description() const override { return exhaustive_.description() + ", two-stage replayed"; }
+
+  Answer Localize(const Query& q) override {
+    auto it = volumes_.find(q.seed);
+    if (it == volumes_.end()) it = volumes_.emplace(q.seed, Score(q)).first;
+    const EnergyVolume& v = it->second;
+    search::SearchOptions s;
+    s.method = search::SearchMethod::kTwoStage;
+    s.headings = q.headings;
+    s.stride_px = options_.stride_px, s.stride_deg = options_.stride_deg, s.top_k = options_.top_k;
+    s.batch_size = options_.batch;
+    const auto energy = [&v](const std::vector<search::GridPose>& poses) {
+      std::vector<float> e;
+      e.reserve(poses.size());
+      for (const search::GridPose& p : poses) {
+        const auto found = v.energy.find(PoseKey(p.x_px, p.y_px, p.heading_deg));
+        ECML_CHECK(found != v.energy.end(), "two-stage replay: pose (", p.x_px, ", ", p.y_px, ", ", p.heading_deg,
+                   " deg) not in the exhaustive search");
+        e.push_back(found->second);
+      }
+      return e;
+    };
+    Answer a;
+    a.search = "two-stage";
+    a.result = search::SearchEnergies(energy, q.grid, s);
+    a.temperature = v.temperature;
+    if (a.temperature > 0) a.confidence = search::ComputePosterior(a.result, options_.mpp, a.temperature).confidence;
+    a.seconds_estimate = std::max(1e-9, v.seconds_per_pair * static_cast<double>(a.result.pairs_scored));
+    return a;
+  }
+
+ private:
+  EnergyVolume Score(const Query& q) {
+    const auto start = std::chrono::steady_clock::now();
+    Answer a = exhaustive_.Localize(q);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (a.result.sums || a.result.scored.size() != q.grid.size())
+      Fail("`sweeps` two-stage: ", exhaustive_.name(), "'s exhaustive search kept ", a.result.scored.size(), " of the ",
+           q.grid.size(), " poses, so its settings cannot be replayed: use `sweep_two_stage_live`");
+    EnergyVolume v;
+    v.energy.reserve(a.result.scored.size());
+    for (const search::ScoredPose& p : a.result.scored) v.energy[PoseKey(p.x_px, p.y_px, p.heading_deg)] = p.energy;
+    v.seconds_per_pair = seconds / static_cast<double>(std::max<std::size_t>(1, a.result.pairs_scored));
+    v.temperature = a.temperature;
+    return v;
+  }
+
+  Method& exhaustive_;
+  std::map<std::uint64_t, EnergyVolume>& volumes_;
+  MethodOptions options_;
+};
 
 }  // namespace
 
@@ -109,12 +190,28 @@ std::vector<Sweep> RunSweeps(const EvalOptions& o, const EvalResult& result) {
     }
     ProgressBar bar("sweep " + sweep_name, settings.size() * static_cast<std::size_t>(o.sweep_waypoints), "queries",
                     o.progress);
-    for (std::size_t i = 0; i < settings.size(); ++i) {
+    const auto make = [&](const MethodOptions& m) {
       EvalOptions eo = o;
-      eo.method = settings[i].second;
+      eo.method = m;
       std::string why_not;
       std::unique_ptr<Method> method = MakeMethod(name, eo, &why_not);
       if (!method) Fail("`sweeps` ", sweep_name, ": method ", name, ": ", why_not);
+      return method;
+    };
+    // The two-stage settings replayed from one exhaustive search per waypoint (TwoStageReplay).
+    const bool replay = sweep_name == "two-stage" && !o.sweep_two_stage_live;
+    std::unique_ptr<Method> exhaustive;
+    std::map<std::uint64_t, EnergyVolume> volumes;
+    if (replay) {
+      MethodOptions m = o.method;
+      m.search = "exhaustive";
+      exhaustive = make(m);
+      sweep.note = "each waypoint's poses scored once by an exhaustive search and every setting replayed from those "
+                   "energies; a setting's time is its pairs times the exhaustive search's seconds per pair";
+    }
+    for (std::size_t i = 0; i < settings.size(); ++i) {
+      std::unique_ptr<Method> method =
+          replay ? std::make_unique<TwoStageReplay>(*exhaustive, volumes, settings[i].second) : make(settings[i].second);
       points[i].summary = RunPoint(*method, data, settings[i].first, o.sweep_waypoints, bar);
       sweep.points.push_back(points[i]);
     }

@@ -3,7 +3,11 @@
 /// varied, for the paper's speed/accuracy and robustness figures:
 ///   map-size       error against the side of the search map (96 ... 384 px where the data allows)
 ///   heading-noise  error against the compass error (0 ... 30 deg)
-///   two-stage      error against time of the two-stage search over m in 1..8, n in 1..4 (Fig. 3)
+///   two-stage      error against time of the two-stage search over m in 1..8, n in 1..4 (Fig. 3);
+///                  each waypoint's poses scored once, exhaustively, and the 32 settings replayed
+///                  from those energies (the same search code: the same answers), their times
+///                  their pairs x the exhaustive search's seconds per pair; or each setting run
+///                  live (EvalOptions::sweep_two_stage_live)
 ///   cascade        error against time of the cascade over N proposals (1 ... 24)
 #include <vector>
 
