@@ -176,7 +176,13 @@ TEST_F(EvalTest, EveryMethodHasARowAndTheTrainedModelBeatsRandom) {
   cascade.method.proposal_model = first;
   cascade.method.proposal_ensemble_with = {second};
   cascade.method.proposal_test_time_turns = 2;
+  // The two-stage sweep of a cascade run searches without the cascade's proposals.
+  cascade.sweeps = {"two-stage"};
+  cascade.sweep_waypoints = 1;
   const EvalResult c = RunEvaluation(cascade);
+  ASSERT_EQ(c.sweeps.size(), 1u);
+  EXPECT_EQ(c.sweeps[0].method, "ecml-ct");
+  EXPECT_EQ(c.sweeps[0].points.size(), 32u);
   const MethodRow& ct3 = Row(c, "ecml-ct");
   ASSERT_TRUE(ct3.ran) << ct3.description;
   EXPECT_NE(ct3.description.find("cascade search, proposals from " + first + " + " + second + " at 2 views each"),

@@ -35,6 +35,12 @@ std::string DefaultMethod(const EvalResult& result) {
   return "canny";
 }
 
+/// `m` for a search other than the cascade: without the cascade's proposals (which only it takes).
+MethodOptions WithoutCascade(MethodOptions m) {
+  m.proposal_ensemble_with.clear();
+  return m;
+}
+
 std::string Int(double v) { return std::to_string(static_cast<long long>(std::lround(v))); }
 
 /// A pose as a key: its pixel corner and its heading in thousandths of a degree.
@@ -174,7 +180,7 @@ std::vector<Sweep> RunSweeps(const EvalOptions& o, const EvalResult& result) {
       sweep.group_label = "n";
       for (int n = 1; n <= 4; ++n)
         for (int m = 1; m <= 8; ++m) {
-          MethodOptions mo = o.method;
+          MethodOptions mo = WithoutCascade(o.method);
           mo.search = "two-stage";
           mo.stride_px = m, mo.stride_deg = n;
           add(o.protocol, mo, "m=" + Int(m) + " n=" + Int(n), m, n);
@@ -203,7 +209,7 @@ std::vector<Sweep> RunSweeps(const EvalOptions& o, const EvalResult& result) {
     std::unique_ptr<Method> exhaustive;
     std::map<std::uint64_t, EnergyVolume> volumes;
     if (replay) {
-      MethodOptions m = o.method;
+      MethodOptions m = WithoutCascade(o.method);
       m.search = "exhaustive";
       exhaustive = make(m);
       sweep.note = "each waypoint's poses scored once by an exhaustive search and every setting replayed from those "
