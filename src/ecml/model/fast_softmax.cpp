@@ -15,27 +15,28 @@ namespace {
 
 // Sixteen lanes in GCC's vector extensions: one AVX-512 register, two AVX2 ones, four SSE ones.
 typedef float VF __attribute__((vector_size(64)));
-typedef std::int32_t VI __attribute__((vector_size(64)));
 typedef std::uint32_t VU __attribute__((vector_size(64)));
 typedef std::uint16_t VH __attribute__((vector_size(32)));
 constexpr std::int64_t kLanes = 16;
 
-inline std::int32_t Bits(float f) {
-  std::int32_t i;
+// Bits as unsigned integers: the exponent arithmetic below wraps instead of overflowing, which
+// only a NaN's bits can make it do (the NaN then stays a NaN through the product).
+inline std::uint32_t Bits(float f) {
+  std::uint32_t i;
   std::memcpy(&i, &f, sizeof i);
   return i;
 }
-inline float Float(std::int32_t i) {
+inline float Float(std::uint32_t i) {
   float f;
   std::memcpy(&f, &i, sizeof f);
   return f;
 }
-inline VI Bits(VF f) {
-  VI i;
+inline VU Bits(VF f) {
+  VU i;
   std::memcpy(&i, &f, sizeof i);
   return i;
 }
-inline VF Float(VI i) {
+inline VF Float(VU i) {
   VF f;
   std::memcpy(&f, &i, sizeof f);
   return f;
@@ -44,7 +45,7 @@ inline VF Float(VI i) {
 /// exp(x) for x <= 0 (a score minus its row's maximum), Cephes' single-precision polynomial:
 /// x = n ln2 + r with |r| <= ln2 / 2, exp(r) by degree 6, 2^n into the exponent bits. Below
 /// -87 (where exp leaves the normal floats) it gives exp(-87) ~ 1.6e-38; NaN stays NaN.
-template <class F, class I>
+template <class F, class U>
 inline __attribute__((always_inline)) F ExpNonPositive(F x) {
   const F lo = F{} - 87.0f;
   x = x < lo ? lo : x;
@@ -60,7 +61,7 @@ inline __attribute__((always_inline)) F ExpNonPositive(F x) {
   p = p * r + 1.6666665459e-1f;
   p = p * r + 5.0000001201e-1f;
   const F e = p * r * r + r + 1.0f;
-  const I two_n = (Bits(t) - Bits(magic) + 127) << 23;  // 2^n, n in [-126, 0]
+  const U two_n = (Bits(t) - Bits(magic) + 127u) << 23;  // 2^n, n in [-126, 0]
   return e * Float(two_n);
 }
 
@@ -72,7 +73,7 @@ inline VF LoadBf16(const std::uint16_t* p) {
   std::memcpy(&f, &u, sizeof f);
   return f;
 }
-inline float LoadBf16(std::uint16_t h) { return Float(static_cast<std::int32_t>(std::uint32_t{h} << 16)); }
+inline float LoadBf16(std::uint16_t h) { return Float(std::uint32_t{h} << 16); }
 
 /// Round to nearest even, as c10::BFloat16 does.
 inline void StoreBf16(VF f, std::uint16_t* p) {
@@ -125,13 +126,13 @@ inline __attribute__((always_inline)) void SoftmaxRowsImpl(const T* in, T* out, 
     VF vsum = VF{};
     float sum = 0.0f;
     for (std::int64_t i = 0; i < full; i += kLanes) {
-      const VF e = ExpNonPositive<VF, VI>(Load(in + i) - max);
+      const VF e = ExpNonPositive<VF, VU>(Load(in + i) - max);
       Store(e, scratch + i);
       vsum += e;
     }
     for (std::int64_t l = 0; l < kLanes; ++l) sum += vsum[l];
     for (std::int64_t i = full; i < n; ++i) {
-      const float e = ExpNonPositive<float, std::int32_t>(LoadOne(in + i) - max);
+      const float e = ExpNonPositive<float, std::uint32_t>(LoadOne(in + i) - max);
       scratch[i] = e;
       sum += e;
     }
