@@ -16,11 +16,6 @@
 #include "ecml/search/posterior.h"
 
 namespace ecml::eval {
-namespace {
-
-/// The Canny baseline's scores are cosines in [0, 1]; nothing is fitted, this temperature only
-/// turns them into a posterior for the confidence column (documented in the report).
-constexpr double kCannyTemperature = 0.02;
 
 search::SearchOptions BaseSearch(const MethodOptions& o, const Query& q, search::SearchMethod method) {
   search::SearchOptions s;
@@ -32,6 +27,12 @@ search::SearchOptions BaseSearch(const MethodOptions& o, const Query& q, search:
   s.batch_size = o.batch;
   return s;
 }
+
+namespace {
+
+/// The Canny baseline's scores are cosines in [0, 1]; nothing is fitted, this temperature only
+/// turns them into a posterior for the confidence column (documented in the report).
+constexpr double kCannyTemperature = 0.02;
 
 std::shared_ptr<model::EnergyNet> LoadChecked(const std::string& what, const std::string& path,
                                               const MethodOptions& o) {

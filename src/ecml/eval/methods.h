@@ -84,4 +84,7 @@ std::unique_ptr<Method> MakeCannyMethod(const MethodOptions& options);
 /// A uniformly random pose of the grid (seeded by the query).
 std::unique_ptr<Method> MakeRandomMethod();
 
+/// The search options of `method` over `q` with `o`'s two-stage settings and batch.
+search::SearchOptions BaseSearch(const MethodOptions& o, const Query& q, search::SearchMethod method);
+
 }  // namespace ecml::eval

@@ -72,11 +72,7 @@ class TwoStageReplay final : public Method {
     auto it = volumes_.find(q.seed);
     if (it == volumes_.end()) it = volumes_.emplace(q.seed, Score(q)).first;
     const EnergyVolume& v = it->second;
-    search::SearchOptions s;
-    s.method = search::SearchMethod::kTwoStage;
-    s.headings = q.headings;
-    s.stride_px = options_.stride_px, s.stride_deg = options_.stride_deg, s.top_k = options_.top_k;
-    s.batch_size = options_.batch;
+    const search::SearchOptions s = BaseSearch(options_, q, search::SearchMethod::kTwoStage);
     const auto energy = [&v](const std::vector<search::GridPose>& poses) {
       std::vector<float> e;
       e.reserve(poses.size());
