@@ -14,6 +14,21 @@
 
 namespace ecml::testing {
 
+/// How many times slower this test binary runs than a plain build: 6 under AddressSanitizer
+/// (`make test-sanitize`), else 1. The time limits that tests set only as guards against a hang
+/// (a short training run's) scale by it, so that a sanitizer build on a busy machine is not cut.
+#if defined(__SANITIZE_ADDRESS__)
+inline constexpr double kSanitizerSlowdown = 6.0;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+inline constexpr double kSanitizerSlowdown = 6.0;
+#else
+inline constexpr double kSanitizerSlowdown = 1.0;
+#endif
+#else
+inline constexpr double kSanitizerSlowdown = 1.0;
+#endif
+
 /// A fresh folder under the system temp dir, removed with its contents on destruction.
 class TempDir {
  public:

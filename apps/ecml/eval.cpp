@@ -5,6 +5,7 @@
 #include <memory>
 #include <sstream>
 
+#include "cascade_flags.h"
 #include "command.h"
 #include "ecml/localize/shipped_models.h"
 #include "ecml/core/defaults.h"
@@ -117,6 +118,7 @@ void Setup(CLI::App& root) {
                   "pooled proposal energy (0: the method's alone)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  AddCascadePoseFlag(cmd, &o.method.cascade.pose, "--search cascade: ");
   cmd->add_option("--proposals", o.method.cascade.proposals, "--search cascade: distinct proposals refined")->capture_default_str();
   cmd->add_option("--batch", o.method.batch, "poses per model batch")->capture_default_str();
   cmd->add_option("--test-time-turns", o.method.test_time_turns,

@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cascade_flags.h"
 #include "command.h"
 #include "search_bars.h"
 #include "ecml/core/error.h"
@@ -238,6 +239,7 @@ void Setup(CLI::App& root) {
                   "pooled proposal energy (log-linear pooling; 0: --model's energy alone)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  AddCascadePoseFlag(cmd, &l.cascade.pose, "cascade: ");
   cmd->add_option("--proposals", l.cascade.proposals, "cascade: N distinct proposal poses refined by --model")
       ->capture_default_str();
   cmd->add_option("--proposal-radius-px", l.cascade.radius_px,

@@ -9,6 +9,7 @@
 #include <thread>
 #include <type_traits>
 
+#include "cascade_flags.h"
 #include "command.h"
 #include "ecml/core/checked_file.h"
 #include "ecml/core/error.h"
@@ -368,6 +369,7 @@ void Setup(CLI::App& root) {
                   "pooled proposal energy (0: the model's alone)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  AddCascadePoseFlag(cmd, &a->cascade.pose, "--val-search cascade: ");
   cmd->add_option("--proposals", a->cascade.proposals, "--val-search cascade: N distinct proposals refined")
       ->capture_default_str();
   cmd->add_option("--proposal-radius-px", a->cascade.radius_px, "--val-search cascade: refinement radius, pixels")

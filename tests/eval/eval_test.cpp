@@ -50,7 +50,7 @@ class EvalTest : public testing::SimulatedDrivesTest {
     c.schedule.epochs = 5;
     c.optim.lr_schedule = train::LrSchedule::kCosine;
     c.optim.lr_min = 1e-4;
-    c.schedule.time_limit_min = 8;  // only a guard against a hang
+    c.schedule.time_limit_min = 8 * testing::kSanitizerSlowdown;  // only a guard against a hang
     c.schedule.val_every = 1000000;
     train::TrainRunOptions options;
     options.progress = false;

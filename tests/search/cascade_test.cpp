@@ -166,6 +166,51 @@ TEST(CascadeSearch, PoolingWeighsTheProposalEnergyIntoTheRefinedPoses) {
   }
 }
 
+// CascadePose::kProposal: the scorer picks the hypothesis by its posterior mass, the proposal
+// energy places it. Near the first proposal the scorer's well is 2 px and 1 px off the proposal's
+// own minimum: `refined` answers at the scorer's well, `proposal` at the proposal's pose. When the
+// scorer prefers the second proposal, the answer is that proposal's pose (heading included).
+TEST(CascadeSearch, ProposalPoseTakesTheChosenHypothesisAtTheProposalsOwnPose) {
+  const PoseGrid grid(60, 40, 8, HeadingRange{0.0, 2.0});
+  SyntheticEnergy proposal, scorer;
+  proposal.wells = {Well{15, 20, 0, 3.0, 2.0, 2.0}, Well{45, 20, 1, 2.0, 2.0, 2.0}};
+  scorer.wells = {Well{17, 19, 0, 2.0, 2.0, 2.0}, Well{45, 21, 1, 1.0, 2.0, 2.0}};
+  CascadeOptions c;
+  c.proposals = 2;
+  const CascadeResult refined = CascadeSearch(proposal.Fn(), scorer.Fn(), grid, SearchOptions{}, c);
+  EXPECT_EQ(refined.result.best.x_px, 17);
+  EXPECT_EQ(refined.result.best.y_px, 19);
+  ASSERT_EQ(refined.proposals.size(), 2u);
+  ASSERT_EQ(refined.proposal_mass.size(), 2u);
+  EXPECT_NEAR(refined.proposal_mass[0] + refined.proposal_mass[1], 1.0, 1e-12);
+  EXPECT_GT(refined.proposal_mass[0], 0.5);
+  EXPECT_EQ(refined.chosen_proposal, 0u);
+
+  c.pose = CascadePose::kProposal;
+  const CascadeResult chosen = CascadeSearch(proposal.Fn(), scorer.Fn(), grid, SearchOptions{}, c);
+  EXPECT_EQ(chosen.result.best.x_px, 15);
+  EXPECT_EQ(chosen.result.best.y_px, 20);
+  EXPECT_NEAR(chosen.result.best.heading_rad, 0.0, 1e-12);
+  const ScoredPose& b = chosen.result.scored.at(chosen.result.best_index);
+  EXPECT_EQ(b.x_px, 15);
+  EXPECT_EQ(b.y_px, 20);
+  EXPECT_EQ(chosen.result.energy, b.energy);
+  EXPECT_EQ(chosen.result.scored.size(), refined.result.scored.size());  // the same poses refined
+  EXPECT_EQ(chosen.proposal_mass, refined.proposal_mass);
+
+  scorer.wells[1].depth = 4.0;  // the scorer now prefers the second proposal by far
+  const CascadeResult second = CascadeSearch(proposal.Fn(), scorer.Fn(), grid, SearchOptions{}, c);
+  EXPECT_EQ(second.chosen_proposal, 1u);
+  EXPECT_GT(second.proposal_mass[1], 0.5);
+  EXPECT_EQ(second.result.best.x_px, 45);
+  EXPECT_EQ(second.result.best.y_px, 20);
+  EXPECT_NEAR(second.result.best.heading_rad, DegToRad(1.0), 1e-12);
+
+  EXPECT_EQ(ParseCascadePose("proposal"), CascadePose::kProposal);
+  EXPECT_EQ(ParseCascadePose(CascadePoseName(CascadePose::kRefined)), CascadePose::kRefined);
+  EXPECT_THROW(ParseCascadePose("best"), Error);
+}
+
 TEST(CascadeOptions, PooledProposalsAreAtOneAndTheRefinedPosteriorFollowsTheWeight) {
   CascadeOptions c;
   c.proposals = 4;

@@ -127,7 +127,7 @@ TEST_F(TrainerTest, TinyModelBeatsRandomLocalizationOnHeldOutFrames) {
   c.schedule.epochs = 4;
   c.optim.lr_schedule = LrSchedule::kCosine;
   c.optim.lr_min = 1e-4;
-  c.schedule.time_limit_min = 8;  // only a guard against a hang; the epochs end first
+  c.schedule.time_limit_min = 8 * testing::kSanitizerSlowdown;  // only a guard against a hang; the epochs end first
   c.schedule.val_every = 1000000;   // validate once, after training
   c.data.max_val_frames = 8;
   TrainRunOptions options;

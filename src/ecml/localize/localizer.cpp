@@ -158,7 +158,8 @@ Localization Localizer::Run(const LocalizeQuery& q) {
     proposal_surface.scored = std::move(cr.proposed);
     report.stages = cr.stages;
     report.cascade = CascadeReport{c.proposals, c.radius_px,      c.radius_deg,      c.nms_px,           cr.coverage,
-                                   0.0,         m.proposal_files, m.proposal_turns,  c.proposal_weight};
+                                   0.0,         m.proposal_files, m.proposal_turns,  c.proposal_weight,
+                                   search::CascadePoseName(c.pose), cr.proposal_mass, cr.chosen_proposal};
   } else {
     bool all_dense = net.dense();
     if (m.members.empty()) {

@@ -58,7 +58,10 @@ json ToJson(const LocalizeReport& r) {
                     {"coverage", r.cascade->coverage},   {"refine_confidence", r.cascade->refine_confidence},
                     {"proposal_models", r.cascade->proposal_models},
                     {"proposal_test_time_turns", r.cascade->proposal_test_time_turns},
-                    {"proposal_pool_weight", r.cascade->proposal_pool_weight}};
+                    {"proposal_pool_weight", r.cascade->proposal_pool_weight},
+                    {"pose", r.cascade->pose},
+                    {"proposal_mass", r.cascade->proposal_mass},
+                    {"chosen_proposal", r.cascade->chosen_proposal}};
   j["ensemble_with"] = r.ensemble_with;
   j["test_time_turns"] = r.test_time_turns;
   j["test_time_mirror"] = r.test_time_mirror;

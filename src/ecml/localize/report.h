@@ -29,6 +29,9 @@ struct CascadeReport {
   std::vector<std::string> proposal_models;  ///< the dense models whose pooled energy proposed
   int proposal_test_time_turns = 1;          ///< views of each proposal model
   double proposal_pool_weight = 0;           ///< the proposal energy's weight in the refined energies
+  std::string pose = "refined";              ///< search::CascadePoseName of the answer's rule
+  std::vector<double> proposal_mass;         ///< the refined posterior's mass on each proposal, best first
+  std::size_t chosen_proposal = 0;           ///< the proposal with the most of it
 };
 
 struct LocalizeReport {

@@ -44,7 +44,55 @@ void PoolWithProposals(const PoseGrid& grid, const std::vector<ScoredPose>& prop
   }
 }
 
+/// CascadeResult::proposal_mass and chosen_proposal from the refined poses' posterior (at
+/// RefinedPosteriorTemperature), each pose counted for its nearest proposal in position (the
+/// first on ties); with CascadePose::kProposal the answer becomes the chosen proposal's own pose,
+/// which is among the refined poses (the centre of its neighbourhood).
+void WeighProposals(const PoseGrid& grid, const CascadeOptions& cascade, CascadeResult* out) {
+  SearchResult& r = out->result;
+  const std::vector<GridPose>& proposals = out->proposals;
+  ECML_CHECK(!proposals.empty() && !r.scored.empty(), "the cascade has no proposals");
+  const double t = RefinedPosteriorTemperature(cascade);
+  const double e_min = static_cast<double>(r.energy);  // the lowest refined energy (SetBest)
+  std::vector<double> mass(proposals.size(), 0.0);
+  double z = 0.0;
+  for (const ScoredPose& s : r.scored) {
+    std::size_t nearest = 0;
+    double d_nearest = std::numeric_limits<double>::infinity();
+    for (std::size_t k = 0; k < proposals.size(); ++k) {
+      const double dx = s.x_px - proposals[k].x_px, dy = s.y_px - proposals[k].y_px;
+      if (dx * dx + dy * dy < d_nearest) d_nearest = dx * dx + dy * dy, nearest = k;
+    }
+    const double w = static_cast<double>(s.weight) * std::exp(-(static_cast<double>(s.energy) - e_min) / t);
+    mass[nearest] += w;
+    z += w;
+  }
+  for (double& m : mass) m /= z;
+  out->chosen_proposal = static_cast<std::size_t>(std::max_element(mass.begin(), mass.end()) - mass.begin());
+  out->proposal_mass = std::move(mass);
+  if (cascade.pose != CascadePose::kProposal) return;
+  const GridPose& p = proposals[out->chosen_proposal];
+  for (std::size_t i = 0; i < r.scored.size(); ++i) {
+    const ScoredPose& s = r.scored[i];
+    if (s.x_px == p.x_px && s.y_px == p.y_px && HeadingIndex(grid, s) == p.heading_index) {
+      r.best_index = i;
+      r.best = MapPose{static_cast<double>(s.x_px), static_cast<double>(s.y_px), DegToRad(s.heading_deg)};
+      r.energy = s.energy;
+      return;
+    }
+  }
+  Fail("the cascade did not refine its proposal at (", p.x_px, ", ", p.y_px, ") heading ", p.heading_deg, " deg");
+}
+
 }  // namespace
+
+CascadePose ParseCascadePose(const std::string& name) {
+  if (name == "refined") return CascadePose::kRefined;
+  if (name == "proposal") return CascadePose::kProposal;
+  Fail("cascade pose '", name, "': expected refined or proposal");
+}
+
+const char* CascadePoseName(CascadePose pose) { return pose == CascadePose::kProposal ? "proposal" : "refined"; }
 
 double CascadeConfidence(const CascadeResult& cascade, double mpp, double proposal_temperature) {
   const std::vector<ScoredPose>& proposed = cascade.proposed;
@@ -229,6 +277,7 @@ CascadeResult CascadeSearch(const ProposalStageFn& proposal, const PoseEnergyFn&
   if (cascade.proposal_weight > 0) PoolWithProposals(grid, out.proposed, cascade, &r.scored);
   out.stages.push_back({"refine", neighbourhood.size(), SecondsSince(refine_start)});
   SetBest(&r);
+  WeighProposals(grid, cascade, &out);
   r.pairs_scored = out.stages.front().pairs + r.scored.size();
   r.grid_size = grid.size();
   r.seconds = SecondsSince(start);

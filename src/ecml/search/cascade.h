@@ -16,6 +16,14 @@
 
 namespace ecml::search {
 
+/// Which pose the cascade answers with (CascadeOptions::pose).
+enum class CascadePose {
+  kRefined,   ///< the refined pose of the lowest (pooled) energy
+  /// The proposal whose neighbourhood holds the most refined posterior mass, at the proposal's own
+  /// pose: the scorer picks the hypothesis, the proposal energy places it.
+  kProposal,
+};
+
 struct CascadeOptions {
   int proposals = 6;          ///< N: distinct proposal poses whose neighbourhoods the scorer scores
   int radius_px = 3;          ///< r: neighbourhood radius, pixels (at 1 px)
@@ -27,7 +35,12 @@ struct CascadeOptions {
   /// temperature 1; 0: the scorer's energy alone (its posterior at its own temperature).
   double proposal_weight = 0.0;
   double scorer_temperature = 1.0;  ///< the scorer's temperature, for proposal_weight > 0
+  CascadePose pose = CascadePose::kRefined;
 };
+
+/// "refined" | "proposal"; throws ecml::Error naming the value otherwise.
+CascadePose ParseCascadePose(const std::string& name);
+const char* CascadePoseName(CascadePose pose);
 
 /// Pairs and seconds of one stage.
 struct SearchStage {
@@ -37,9 +50,15 @@ struct SearchStage {
 };
 
 struct CascadeResult {
-  SearchResult result;               ///< the scorer's poses; best = the scorer's lowest energy
+  /// The scorer's poses; best = the lowest refined energy, or the chosen proposal's pose
+  /// (CascadePose::kProposal).
+  SearchResult result;
   std::vector<SearchStage> stages;   ///< proposal, refine
   std::vector<GridPose> proposals;   ///< the N distinct proposal poses, best first
+  /// The refined posterior's mass on each proposal's neighbourhood (each refined pose counted for
+  /// its nearest proposal), in the order of `proposals`; they sum to 1.
+  std::vector<double> proposal_mass;
+  std::size_t chosen_proposal = 0;   ///< the proposal with the most mass
   /// The poses of the grid with their proposal energy: every pose, in grid order (Key), or the
   /// lowest options.max_kept_poses of them on a larger grid.
   std::vector<ScoredPose> proposed;
