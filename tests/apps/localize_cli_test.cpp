@@ -307,14 +307,26 @@ TEST_F(LocalizeCli, ADenseModelWithALargerBevSearchesTheTilesPositionsAsACascade
   EXPECT_EQ(q["cascade"]["proposal_models"], json::array({context, proposal_}));
   EXPECT_EQ(q["cascade"]["proposal_test_time_turns"], 2);
   EXPECT_EQ(q["stages"][0]["pairs"].get<int>(), 17 * 17 * 3);
-  EXPECT_EQ(q["cascade"]["proposal_pool_weight"].get<double>(), 0.0);
-  // The refined energies pooled with the proposals': the same poses refined, the posterior at 1.
-  const Outcome weighed = cascade_with(pair + " --proposal-pool-weight 1");
-  ASSERT_EQ(weighed.rc, 0) << weighed.err;
-  const json pw = json::parse(weighed.out);
-  EXPECT_EQ(pw["cascade"]["proposal_pool_weight"].get<double>(), 1.0);
+  // The default: the refined energies pooled with the proposals' (the posterior at 1), the answer
+  // at the chosen proposal's pose.
+  EXPECT_EQ(q["cascade"]["proposal_pool_weight"].get<double>(), 1.0);
+  EXPECT_DOUBLE_EQ(q["temperature"].get<double>(), 1.0);
+  EXPECT_EQ(q["cascade"]["pose"], "proposal");
+  const std::vector<double> mass = q["cascade"]["proposal_mass"];
+  ASSERT_FALSE(mass.empty());
+  double total = 0;
+  for (double m : mass) total += m;
+  EXPECT_NEAR(total, 1.0, 1e-9);
+  EXPECT_LT(q["cascade"]["chosen_proposal"].get<std::size_t>(), mass.size());
+  // --model's energy alone, at the lowest refined energy: the same poses refined, the posterior at
+  // the model's temperature, another energy.
+  const Outcome alone = cascade_with(pair + " --proposal-pool-weight 0 --cascade-pose refined");
+  ASSERT_EQ(alone.rc, 0) << alone.err;
+  const json pw = json::parse(alone.out);
+  EXPECT_EQ(pw["cascade"]["proposal_pool_weight"].get<double>(), 0.0);
+  EXPECT_EQ(pw["cascade"]["pose"], "refined");
   EXPECT_EQ(pw["stages"][1]["pairs"], q["stages"][1]["pairs"]);
-  EXPECT_DOUBLE_EQ(pw["temperature"].get<double>(), 1.0);
+  EXPECT_NE(pw["temperature"].get<double>(), 1.0);
   EXPECT_NE(pw["energy"].get<double>(), q["energy"].get<double>());
   // A CCT among the proposals is refused, naming the file.
   const Outcome bad = cascade_with(" --proposal-ensemble-with " + model_);

@@ -44,6 +44,8 @@ TEST(CascadeSearch, FindsTheScorersExhaustiveOptimumFromBlurredProposals) {
     exhaustive.method = SearchMethod::kExhaustive;
     const SearchResult ex = SearchEnergies(scorer.Fn(), grid, exhaustive);
     CascadeOptions c;
+    c.proposal_weight = 0;  // the scorer alone answers
+    c.pose = CascadePose::kRefined;
     c.proposals = 4;
     c.radius_px = 4;
     c.radius_deg = 2;
@@ -146,6 +148,8 @@ TEST(CascadeSearch, PoolingWeighsTheProposalEnergyIntoTheRefinedPoses) {
   proposal.wells = {Well{15, 20, 0, 3.0, 2.0, 2.0}, Well{45, 20, 0, 2.0, 2.0, 2.0}};
   scorer.wells = {Well{15, 20, 0, 1.0, 2.0, 2.0}, Well{45, 20, 0, 1.5, 2.0, 2.0}};
   CascadeOptions c;
+  c.proposal_weight = 0;
+  c.pose = CascadePose::kRefined;
   c.proposals = 2;
   c.proposal_temperature = 0.5;
   c.scorer_temperature = 2.0;
@@ -176,6 +180,8 @@ TEST(CascadeSearch, ProposalPoseTakesTheChosenHypothesisAtTheProposalsOwnPose) {
   proposal.wells = {Well{15, 20, 0, 3.0, 2.0, 2.0}, Well{45, 20, 1, 2.0, 2.0, 2.0}};
   scorer.wells = {Well{17, 19, 0, 2.0, 2.0, 2.0}, Well{45, 21, 1, 1.0, 2.0, 2.0}};
   CascadeOptions c;
+  c.proposal_weight = 0;  // the scorer's energy alone picks
+  c.pose = CascadePose::kRefined;
   c.proposals = 2;
   const CascadeResult refined = CascadeSearch(proposal.Fn(), scorer.Fn(), grid, SearchOptions{}, c);
   EXPECT_EQ(refined.result.best.x_px, 17);
@@ -213,6 +219,9 @@ TEST(CascadeSearch, ProposalPoseTakesTheChosenHypothesisAtTheProposalsOwnPose) {
 
 TEST(CascadeOptions, PooledProposalsAreAtOneAndTheRefinedPosteriorFollowsTheWeight) {
   CascadeOptions c;
+  EXPECT_EQ(c.proposal_weight, 1.0);  // the defaults: pooled, the proposal's pose
+  EXPECT_EQ(c.pose, CascadePose::kProposal);
+  c.proposal_weight = 0;
   c.proposals = 4;
   c.proposal_temperature = 0.3;
   const CascadeOptions pooled = WithPooledProposals(c, 1.7);
