@@ -35,7 +35,8 @@
 # dense .ecml that proposes for MODEL_FILE, pooled with PROPOSAL_WITH's dense models, space-separated, each at
 # PROPOSAL_TURNS views, default 1; the default pair: PROPOSAL_MODEL=models/siamese.ecml
 # PROPOSAL_WITH=models/siamese-context96-v2.ecml PROPOSAL_TURNS=2; POOL_WEIGHT: the refined energies pooled with
-# the proposals', `--proposal-pool-weight`, default 0), RESUME_CKPT (TRAIN=1: continue from this checkpoint when RUN has
+# the proposals', `--proposal-pool-weight`, default 0; CASCADE_POSE: refined | proposal, `--cascade-pose`, default refined; POOL_WEIGHT 0 and refined are the
+# learning curve's settings, ecml's own defaults are 1 and proposal), RESUME_CKPT (TRAIN=1: continue from this checkpoint when RUN has
 # none, e.g. models/siamese.ckpt), INIT_FROM (TRAIN=1: else start from this model file's weights with a fresh
 # optimiser, e.g. models/siamese.ecml when its checkpoint is of an earlier step), DATA_ONLY (1: only write the data), TRAIN_SENSOR (fixed | random | both, default fixed), WAYPOINTS (default 30), BF16 (bf16 search, default true), THREADS
 # (default 2), OUT (default out/heldout-MODEL), PLACES (default "autzen-test industrial-test
@@ -83,7 +84,7 @@ PROPOSAL_ARGS=()
 if [ "$VAL_SEARCH" = cascade ]; then
   [ -f "$PROPOSAL_MODEL" ] || { echo "error: VAL_SEARCH=cascade needs PROPOSAL_MODEL (a dense .ecml), got '$PROPOSAL_MODEL'"; exit 1; }
   PROPOSAL_ARGS=(--proposal-model "$PROPOSAL_MODEL" --proposal-test-time-turns "${PROPOSAL_TURNS:-1}"
-                 --proposal-pool-weight "${POOL_WEIGHT:-0}")
+                 --proposal-pool-weight "${POOL_WEIGHT:-0}" --cascade-pose "${CASCADE_POSE:-refined}")
   for f in ${PROPOSAL_WITH:-}; do
     [ -f "$f" ] || { echo "error: PROPOSAL_WITH: $f not found"; exit 1; }
     PROPOSAL_ARGS+=(--proposal-ensemble-with "$f")
