@@ -23,7 +23,13 @@ function(ecml_test name)
   target_compile_definitions(${name} PRIVATE
     ECML_SOURCE_DIR="${PROJECT_SOURCE_DIR}" ECML_BINARY_DIR="${PROJECT_BINARY_DIR}")
   ecml_strict_warnings(${name})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+  # A sanitizer build runs several times slower (tests/testing.h, kSanitizerSlowdown): a longer ceiling.
+  if(ECML_SANITIZE)
+    set(timeout 5400)
+  else()
+    set(timeout 900)
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${timeout})
 endfunction()
 
 # ecml_module(<name> DEPS ...): the library of one folder under src/ecml (all its .cpp files).

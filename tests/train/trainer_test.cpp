@@ -48,7 +48,7 @@ class TrainerTest : public testing::SimulatedDrivesTest {
     c.model.arch = arch;
     c.model.arch_options = nlohmann::json::parse(arch_options);
     c.optim.loss = loss;
-    c.schedule.time_limit_min = 6;
+    c.schedule.time_limit_min = 6 * testing::kSanitizerSlowdown;  // a guard against a hang
     c.schedule.val_every = 1000000;
     c.data.max_val_frames = 8;
     return c;
