@@ -9,7 +9,19 @@
 #include <unordered_set>
 #include <utility>
 
+#include "ecml/core/enum_names.h"
 #include "ecml/core/error.h"
+
+namespace ecml {
+template <>
+struct EnumNames<search::CascadePose> {
+  static const std::vector<std::pair<search::CascadePose, std::string>>& Table() {
+    static const std::vector<std::pair<search::CascadePose, std::string>> table{
+        {search::CascadePose::kRefined, "refined"}, {search::CascadePose::kProposal, "proposal"}};
+    return table;
+  }
+};
+}  // namespace ecml
 
 namespace ecml::search {
 namespace {
@@ -75,9 +87,7 @@ void WeighProposals(const PoseGrid& grid, const CascadeOptions& cascade, Cascade
   for (std::size_t i = 0; i < r.scored.size(); ++i) {
     const ScoredPose& s = r.scored[i];
     if (s.x_px == p.x_px && s.y_px == p.y_px && HeadingIndex(grid, s) == p.heading_index) {
-      r.best_index = i;
-      r.best = MapPose{static_cast<double>(s.x_px), static_cast<double>(s.y_px), DegToRad(s.heading_deg)};
-      r.energy = s.energy;
+      SetBestAt(&r, i);
       return;
     }
   }
@@ -86,13 +96,9 @@ void WeighProposals(const PoseGrid& grid, const CascadeOptions& cascade, Cascade
 
 }  // namespace
 
-CascadePose ParseCascadePose(const std::string& name) {
-  if (name == "refined") return CascadePose::kRefined;
-  if (name == "proposal") return CascadePose::kProposal;
-  Fail("cascade pose '", name, "': expected refined or proposal");
-}
+CascadePose ParseCascadePose(const std::string& name) { return ParseName<CascadePose>(name, "cascade pose"); }
 
-const char* CascadePoseName(CascadePose pose) { return pose == CascadePose::kProposal ? "proposal" : "refined"; }
+std::string CascadePoseName(CascadePose pose) { return NameOf(pose); }
 
 double CascadeConfidence(const CascadeResult& cascade, double mpp, double proposal_temperature) {
   const std::vector<ScoredPose>& proposed = cascade.proposed;

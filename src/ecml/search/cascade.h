@@ -42,7 +42,7 @@ struct CascadeOptions {
 
 /// "refined" | "proposal"; throws ecml::Error naming the value otherwise.
 CascadePose ParseCascadePose(const std::string& name);
-const char* CascadePoseName(CascadePose pose);
+std::string CascadePoseName(CascadePose pose);
 
 /// Pairs and seconds of one stage.
 struct SearchStage {

@@ -204,10 +204,14 @@ void SetBest(SearchResult* result) {
   std::size_t best = 0;
   for (std::size_t i = 1; i < result->scored.size(); ++i)
     if (result->scored[i].energy < result->scored[best].energy) best = i;
-  const ScoredPose& b = result->scored[best];
+  SetBestAt(result, best);
+}
+
+void SetBestAt(SearchResult* result, std::size_t index) {
+  const ScoredPose& b = result->scored.at(index);
   result->best = MapPose{static_cast<double>(b.x_px), static_cast<double>(b.y_px), DegToRad(b.heading_deg)};
   result->energy = b.energy;
-  result->best_index = best;
+  result->best_index = index;
 }
 
 SearchMethod ParseSearchMethod(const std::string& name) {

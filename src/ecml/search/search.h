@@ -119,6 +119,9 @@ void ScorePoses(const PoseEnergyFn& energy, const std::vector<GridPose>& poses, 
 /// first); result->scored must not be empty.
 void SetBest(SearchResult* result);
 
+/// Sets result->best, energy and best_index to result->scored[index].
+void SetBestAt(SearchResult* result, std::size_t index);
+
 /// Throws ecml::Error naming the option when `options` is invalid.
 void ValidateSearchOptions(const SearchOptions& options);
 
