@@ -59,10 +59,11 @@
 # two threads of an AVX2-only EPYC (`ecml bench`, session 16: BF16=true runs fp32 with a warning
 # where bf16 is not native). 30 waypoints on three places: 75 min to 6 hours; use a smaller
 # WAYPOINTS for a quick check, not for a result.
-# A shipped model (models/MODEL.ecml) was trained by scripts/train_shipped_model.sh on all of
-# autzen-west outside its development region (which overlaps the test part here, but not all of
-# it) and on industrial and suburb worlds of other seeds: its numbers here are not held out in the
-# strict sense. Only TRAIN=1 gives the strict protocol.
+# models/ecml-cnn.ecml and models/ecml-ct-session3.ecml were trained by scripts/train_shipped_model.sh
+# on all of autzen-west outside its development region (which overlaps the test part here, but not
+# all of it) and on industrial and suburb worlds of other seeds: their numbers here are not held out
+# in the strict sense. Only a model trained with TRAIN=1 gives the strict protocol: the shipped
+# models/siamese.ecml and, since session 26, models/ecml-ct.ecml (= models/ecml-ct-heldout.ecml).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 

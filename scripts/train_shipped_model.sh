@@ -1,5 +1,9 @@
 #!/usr/bin/env bash
-# Trains the shipped models (models/ecml-cnn.ecml, models/ecml-ct.ecml) with one command, in three stages:
+# Trains the session-3 recipe of ECML-CNN and ECML-CT (models/ecml-cnn.ecml, models/ecml-ct-session3.ecml)
+# with one command, in three stages. Since session 26 the shipped models/ecml-ct.ecml is the held-out
+# protocol's run instead (models/ecml-ct-heldout.ecml; continue it with RESUME_CKPT=models/ecml-ct-heldout.ckpt
+# TRAIN=1 MODEL=ecml-ct scripts/heldout_protocol.sh, models/README.md), which generalizes to places no
+# training data touched; this recipe reads all of autzen-west outside its old development region.
 #   1. simulate KITTI raw drives with `ecml simulate`: five procedural worlds (two suburbs, town,
 #      industrial, forest) and the real autzen-west rasters ($ECML_SHARED/data/autzen-west) with the
 #      development test region kept out (routes never enter it);
@@ -16,7 +20,7 @@
 # Usage: scripts/train_shipped_model.sh            (from the repository root, after `make build`)
 # Environment: ECML (binary, default build/ecml), ECML_SHARED (default ../shared), DATA (simulated
 # drives, default /tmp/ecml-shipped-data-v2: large, kept out of the repository), MODELS (default
-# "ecml-cnn ecml-ct"), RUN_ROOT (training outputs RUN_ROOT/run-MODEL, default models),
+# "ecml-cnn ecml-ct"; ecml-ct is installed as models/ecml-ct-session3.*), RUN_ROOT (training outputs RUN_ROOT/run-MODEL, default models),
 # TIME_LIMIT_MIN (default 50; TIME_LIMIT_MIN_ecml_cnn / TIME_LIMIT_MIN_ecml_ct per model), THREADS (default 2), EVAL_WAYPOINTS
 # (default 100; EVAL_WAYPOINTS_ecml_cnn / _ecml_ct per model) and EVAL_MAP_PX (default 192): the paper protocol; smaller values give a quicker,
 # weaker check (a 192-px map is ~21,000 pose evaluations per waypoint: hours for 100 on 2 cores).
@@ -77,15 +81,17 @@ for model in $MODELS; do
   # validation frames, too noisy to pick by, and keeps the default temperature).
   MODEL="$run/model.ecml"
   [ -f "$MODEL" ] || MODEL="$run/best.ecml"
-  cp "$MODEL" "models/$model.ecml"
-  cp "$run/train_log.jsonl" "models/$model.train_log.jsonl"
+  name=$model
+  [ "$model" = ecml-ct ] && name=ecml-ct-session3
+  cp "$MODEL" "models/$name.ecml"
+  cp "$run/train_log.jsonl" "models/$name.train_log.jsonl"
 
   # 3. Development-region evaluation, paper protocol.
-  echo "== evaluate models/$model.ecml on the development region"
+  echo "== evaluate models/$name.ecml on the development region"
   waypoints_var="EVAL_WAYPOINTS_${model//-/_}"
   waypoints=${!waypoints_var:-$EVAL_WAYPOINTS}
-  "$ECML" train --evaluate-only "models/$model.ecml" --data "$DATA/autzen-dev" --waypoints "$waypoints" \
+  "$ECML" train --evaluate-only "models/$name.ecml" --data "$DATA/autzen-dev" --waypoints "$waypoints" \
     --val-map-px "$EVAL_MAP_PX" --val-heading-noise-deg 10 --val-search two-stage --threads "$THREADS" --bf16 true --no-progress \
-    --evaluate-json "models/$model.dev-eval.json"
+    --evaluate-json "models/$name.dev-eval.json"
 done
-echo "== done: models/{$MODELS}.ecml and their .dev-eval.json"
+echo "== done: $MODELS in models/ (ecml-ct as ecml-ct-session3), with their .dev-eval.json"
