@@ -30,3 +30,8 @@ ecml_test(ecml_torch_free_tests
                   ${PROJECT_SOURCE_DIR}/src/ecml/model/model_spec.cpp
                   ${PROJECT_SOURCE_DIR}/src/ecml/train/train_config.cpp
           DEPS ecml_core ecml_io ecml_geo ecml_bev yaml-cpp nlohmann_json::nlohmann_json)
+
+# The repository's own tools (scripts/): run on scratch repositories and files, no build needed.
+add_test(NAME Scripts.KeepCheckpoint
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/keep_checkpoint_test.sh
+                 ${PROJECT_SOURCE_DIR}/scripts/keep_checkpoint.sh)
