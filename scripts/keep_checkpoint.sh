@@ -2,7 +2,7 @@
 # Keeps a training run's latest checkpoint in the repository, as the generalization issue asks:
 # models/NAME.ckpt (weights, Adam and sampler state), models/NAME.ecml (the model with its fitted
 # temperature) and the run's log lines after the kept log's last step appended to
-# models/NAME.train_log.jsonl (every KEEP_EVERY-th step line, every other line). It stages the
+# models/NAME.train_log.jsonl (every KEEP_EVERY-th step line and all lines of other types). It stages the
 # files and prints the commit command; it never commits.
 #
 # The repository takes at most one checkpoint a working day, so that its history stays small: the
