@@ -63,7 +63,8 @@
 # on all of autzen-west outside its development region (which overlaps the test part here, but not
 # all of it) and on industrial and suburb worlds of other seeds: their numbers here are not held out
 # in the strict sense. Only a model trained with TRAIN=1 gives the strict protocol: the shipped
-# models/siamese.ecml and, since session 26, models/ecml-ct.ecml (= models/ecml-ct-heldout.ecml).
+# models/siamese.ecml and, since session 26, models/ecml-ct.ecml (step 6,000 of the run whose latest
+# checkpoint is models/ecml-ct-heldout.{ckpt,ecml}).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
