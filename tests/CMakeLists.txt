@@ -13,6 +13,7 @@ ecml_module_tests(localize)
 ecml_module_tests(train DEPS ecml_sim)
 ecml_module_tests(report)
 ecml_module_tests(eval DEPS ecml_sim)
+ecml_module_tests(protocol DEPS ecml_sim ecml_geo)
 
 # The command-line tests run the built `ecml` binary on real files (tests/apps/), so they (and
 # the library tests that start it as a process: train's group and fault tests, eval's CLI test)

@@ -51,6 +51,16 @@ class TempDir {
   std::filesystem::path path_;
 };
 
+/// The message of the ecml::Error that `f` throws, or "" when it throws none.
+inline std::string ErrorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
 /// The shared data folder ($ECML_SHARED or ../shared beside the checkout), or "" if absent.
 inline std::string SharedDir() {
   if (const char* env = std::getenv("ECML_SHARED"); env && std::filesystem::is_directory(env)) return env;

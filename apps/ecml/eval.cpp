@@ -7,17 +7,22 @@
 
 #include "cascade_flags.h"
 #include "command.h"
+#include "protocol_flags.h"
 #include "ecml/localize/shipped_models.h"
 #include "ecml/core/defaults.h"
 #include "ecml/core/error.h"
 #include "ecml/eval/evaluation.h"
 #include "ecml/eval/report.h"
+#include "ecml/protocol/cross_validation.h"
 
 namespace ecml::app {
 namespace {
 
 struct EvalArgs {
-  std::vector<std::string> drives, data_dirs, models, sweeps;
+  std::vector<std::string> drives, data_dirs, routes, models, sweeps, fold_models;
+  ProtocolArgs protocol;
+  std::string folds;
+  bool waypoints_given = false;
   std::string map, methods = "default,ecml-ct,ecml-cnn,siamese,rsl,canny,classifier,random";
   eval::EvalOptions options;
   bool no_progress = false;
@@ -32,10 +37,34 @@ std::vector<std::string> SplitCommas(const std::string& s) {
   return out;
 }
 
+/// --protocol: every fold of the protocol (or --folds) through the same options.
+void RunProtocol(EvalArgs& a) {
+  if (!a.drives.empty() || !a.data_dirs.empty() || !a.routes.empty())
+    Fail("--protocol brings its own places: give no --drive, --data or --route with it");
+  protocol::ProtocolSpec spec = LoadProtocolArgs(a.protocol);
+  if (a.waypoints_given) spec.evaluation.waypoints = a.options.protocol.waypoints;
+  protocol::ProtocolRunOptions p;
+  p.eval = a.options;
+  p.report_dir = a.options.report_dir;
+  p.folds = SplitCommas(a.folds);
+  for (const auto& m : a.fold_models) {
+    const auto colon = m.find(':'), eq = m.find('=');
+    if (colon == std::string::npos || eq == std::string::npos || colon == 0 || eq < colon + 2 || eq + 1 == m.size())
+      Fail("--fold-model ", m, ": expected FOLD:METHOD=FILE (e.g. --fold-model fields:siamese=out/fields/model.ecml)");
+    p.fold_models[m.substr(0, colon)][m.substr(colon + 1, eq - colon - 1)] = m.substr(eq + 1);
+  }
+  const protocol::ProtocolResult r = protocol::RunProtocol(spec, p);
+  std::printf("%s", protocol::ProtocolTableMarkdown(spec, r).c_str());
+  std::printf("\nreport: %s/report.html (%.1f s)\n", p.report_dir.c_str(), r.seconds);
+}
+
 void Run(EvalArgs& a) {
   eval::EvalOptions& o = a.options;
-  o.sources = train::ResolveSources(a.drives, a.map, a.data_dirs);
-  if (o.sources.empty()) Fail("no test data: give --drive DRIVE --map MAP, --drive DRIVE@MAP or --data SIMOUT");
+  if (a.protocol.file.empty()) {
+    o.sources = train::ResolveSources(a.drives, a.map, a.data_dirs, a.routes);
+    if (o.sources.empty())
+      Fail("no test data: give --drive DRIVE --map MAP, --drive DRIVE@MAP, --data SIMOUT, --route DIR or --protocol FILE");
+  }
   o.methods = SplitCommas(a.methods);
   o.progress = !a.no_progress;
   for (const auto& m : a.models) {
@@ -67,6 +96,7 @@ void Run(EvalArgs& a) {
   }
   if (a.proposal_turns > 0) o.method.proposal_test_time_turns = a.proposal_turns;
   o.method.proposal_ensemble_with = localize::ModelFilesIn(o.method.proposal_ensemble_with, "--proposal-ensemble-with");
+  if (!a.protocol.file.empty()) return RunProtocol(a);
   const eval::EvalResult r = eval::RunEvaluation(o);
   std::printf("%s", eval::TableMarkdown(r).c_str());
   std::printf("\nreport: %s/report.html (%.1f s)\n", o.report_dir.c_str(), r.seconds);
@@ -87,6 +117,17 @@ void Setup(CLI::App& root) {
   cmd->add_option("--drive", a->drives, "KITTI raw drive folder, or DRIVE@MAP (repeatable)");
   cmd->add_option("--map", a->map, "georeferenced satellite map for --drive values without @MAP");
   cmd->add_option("--data", a->data_dirs, "`ecml simulate` output folder: its drive_* on its map.tif (repeatable)");
+  cmd->add_option("--route", a->routes,
+                  "a route in the ECML authors' layout (lidar_data/*.npy, *_odom_synced.txt, sat_images/): real lidar "
+                  "on the map it carries (repeatable)");
+  AddProtocolFlags(cmd, &a->protocol,
+                   "an evaluation protocol (configs/protocols/*.yaml): its places are prepared, every fold evaluated "
+                   "into --report/FOLD/, and --report/table.md, table.csv, report.html hold a row per fold and the "
+                   "worst fold; --waypoints, when given, overrides the protocol's");
+  cmd->add_option("--folds", a->folds, "--protocol: comma-separated folds to run (default: all)");
+  cmd->add_option("--fold-model", a->fold_models,
+                  "--protocol: FOLD:METHOD=FILE, a model trained without that fold's test place (repeatable; a fold's "
+                  "own default model is the whole default, no partners)");
   cmd->add_option("--report", o.report_dir, "report folder (created)")->required();
   cmd->add_option("--methods", a->methods, "comma-separated methods, in table order")->capture_default_str();
   cmd->add_option("--model", a->models, "NAME=FILE: the model file of a learned method (repeatable)");
@@ -155,6 +196,7 @@ void Setup(CLI::App& root) {
            {"resume", "--resume"}, {"report_dir", "--report"},
            {"methods", "--methods"}, {"sweeps", "--sweep"}, {"models", "--model"}});
   cmd->callback([a, cmd] {
+    a->waypoints_given = cmd->count("--waypoints") > 0;
     std::ostringstream line;
     line << "ecml eval";
     for (const auto* opt : cmd->get_options())

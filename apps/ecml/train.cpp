@@ -11,9 +11,11 @@
 
 #include "cascade_flags.h"
 #include "command.h"
+#include "protocol_flags.h"
 #include "ecml/core/checked_file.h"
 #include "ecml/core/error.h"
 #include "ecml/core/subprocess.h"
+#include "ecml/protocol/places.h"
 #include "ecml/train/distributed.h"
 #include "ecml/train/evaluate.h"
 #include "ecml/train/trainer.h"
@@ -22,7 +24,9 @@ namespace ecml::app {
 namespace {
 
 struct TrainArgs {
-  std::vector<std::string> drives, data_dirs;
+  std::vector<std::string> drives, data_dirs, routes;
+  ProtocolArgs protocol;
+  std::string fold;
   std::string map, out, config_file, evaluate_model, evaluate_json, proposal_model, init_from;
   std::vector<std::string> ensemble_with, proposal_ensemble_with;
   int proposal_test_time_turns = 1;
@@ -109,7 +113,23 @@ void LaunchLocalRanks(const TrainArgs& a) {
   if (failed != 0) throw ExitStatus{failed};
 }
 
+/// --protocol FILE --fold NAME: the fold's training places, prepared (before any rank starts).
+std::vector<train::DriveSource> FoldSources(const TrainArgs& a) {
+  if (a.protocol.file.empty() != a.fold.empty()) Fail("--protocol and --fold go together");
+  if (a.protocol.file.empty()) return {};
+  const protocol::ProtocolSpec spec = LoadProtocolArgs(a.protocol);
+  const protocol::Fold& fold = spec.fold(a.fold);
+  if (fold.train.empty()) Fail("--fold ", a.fold, ": the protocol gives it no training places");
+  std::vector<train::DriveSource> sources;
+  for (const std::string& place : fold.train) {
+    const auto more = protocol::PreparePlace(spec, place, !a.no_progress);
+    sources.insert(sources.end(), more.begin(), more.end());
+  }
+  return sources;
+}
+
 void Run(TrainArgs& a) {
+  const std::vector<train::DriveSource> fold_sources = FoldSources(a);
   if (a.nproc > 1 && a.evaluate_model.empty()) {
     LaunchLocalRanks(a);
     return;
@@ -118,7 +138,8 @@ void Run(TrainArgs& a) {
   if (!a.config_file.empty()) config = train::LoadTrainConfig(a.config_file, config);
   for (auto& [option, apply] : a.overrides)
     if (option->count() > 0) apply(config);
-  const auto sources = train::ResolveSources(a.drives, a.map, a.data_dirs);
+  auto sources = train::ResolveSources(a.drives, a.map, a.data_dirs, a.routes);
+  sources.insert(sources.end(), fold_sources.begin(), fold_sources.end());
   if (!sources.empty()) config.data.sources = sources;
   if (!a.out.empty()) config.out_dir = a.out;
   train::ValidateTrainConfig(config);
@@ -231,6 +252,10 @@ void Setup(CLI::App& root) {
   cmd->add_option("--drive", a->drives, "KITTI raw drive folder, or DRIVE@MAP (repeatable)");
   cmd->add_option("--map", a->map, "georeferenced satellite map for --drive values without @MAP");
   cmd->add_option("--data", a->data_dirs, "`ecml simulate` output folder: its drive_* with its map.tif (repeatable)");
+  cmd->add_option("--route", a->routes, "a route in the ECML authors' layout, on the map it carries (repeatable)");
+  AddProtocolFlags(cmd, &a->protocol, "with --fold: train on that fold's training places of this protocol "
+                                      "(configs/protocols/*.yaml), prepared when missing");
+  cmd->add_option("--fold", a->fold, "--protocol: the fold whose training places are the data");
   cmd->add_option("--out", a->out, "output folder (model, checkpoints, log)");
   cmd->add_option("--config", a->config_file, "YAML config with any hyper-parameters (flags override it)")
       ->check(CLI::ExistingFile);

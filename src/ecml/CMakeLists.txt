@@ -1,6 +1,7 @@
 # Data flows one way: io -> bev / geo -> model; search (pose grids, searches, posteriors) needs no
 # LibTorch; localize is where models meet the search (energies of poses, ensembles, the cascade);
-# sim and train sit beside; eval (the paper's experiment and its report, drawn by report) sits on top.
+# sim and train sit beside; eval (the paper's experiment and its report, drawn by report) sits on top;
+# protocol (places prepared by sim, folds evaluated by eval) above it.
 find_library(LZF_LIBRARY lzf REQUIRED)
 
 add_subdirectory(core)
@@ -14,3 +15,4 @@ add_subdirectory(localize)
 add_subdirectory(train)
 add_subdirectory(report)
 add_subdirectory(eval)
+add_subdirectory(protocol)

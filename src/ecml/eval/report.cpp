@@ -9,6 +9,7 @@
 
 #include "ecml/core/checked_file.h"
 #include "ecml/core/error.h"
+#include "ecml/eval/table_format.h"
 #include "ecml/io/image_io.h"
 #include "ecml/report/plot.h"
 
@@ -16,25 +17,7 @@ namespace ecml::eval {
 namespace fs = std::filesystem;
 namespace {
 
-std::string Num(double v, int precision = 2) {
-  char b[64];
-  std::snprintf(b, sizeof b, "%.*f", precision, v);
-  return b;
-}
-std::string Pct(double share) { return share < 0 ? "-" : Num(100.0 * share, 0) + "%"; }
 std::string Triple(const Stats& s) { return Num(s.mean) + " / " + Num(s.median) + " / " + Num(s.std); }
-
-std::string HtmlEscape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    if (c == '&') out += "&amp;";
-    else if (c == '<') out += "&lt;";
-    else if (c == '>') out += "&gt;";
-    else if (c == '"') out += "&quot;";
-    else out += c;
-  }
-  return out;
-}
 
 const std::vector<std::string>& TableColumns() {
   static const std::vector<std::string> c{
@@ -43,13 +26,6 @@ const std::vector<std::string>& TableColumns() {
       "within 10 px", "random px", "mean confidence", "fixes conf >= 0.5", "of them within 10 px", "SSIM",
       "PSNR dB", "wrong (> 10 px) flagged", "good fixes flagged"};
   return c;
-}
-
-/// "67% of 3": the share of `n` fixes flagged unreliable; "-" when none was assessed.
-std::string FlaggedCell(double share, int n, int assessed) {
-  if (assessed == 0) return "-";
-  if (n == 0) return "none of 0";
-  return Pct(share) + " of " + std::to_string(n);
 }
 
 /// One table row as cells (skipped methods: the reason in place of numbers).
@@ -69,12 +45,6 @@ std::vector<std::string> RowCells(const MethodRow& r) {
           FlaggedCell(s.wrong_flagged, s.wrong, s.assessed), FlaggedCell(s.good_flagged, s.good, s.assessed)};
 }
 
-std::string CsvCell(const std::string& s) {
-  if (s.find_first_of(",\"\n") == std::string::npos) return s;
-  std::string q = "\"";
-  for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return q + "\"";
-}
 
 std::string ProtocolSentence(const EvalResult& r) {
   const EvalProtocol& p = r.protocol;
@@ -259,17 +229,6 @@ std::vector<std::pair<std::string, std::string>> WriteSweeps(const fs::path& dir
   return out;
 }
 
-std::string HtmlTable(const std::vector<std::string>& header, const std::vector<std::vector<std::string>>& rows) {
-  std::string s = "<table>\n<tr>";
-  for (const auto& h : header) s += "<th>" + HtmlEscape(h) + "</th>";
-  s += "</tr>\n";
-  for (const auto& row : rows) {
-    s += "<tr>";
-    for (const auto& c : row) s += "<td>" + HtmlEscape(c) + "</td>";
-    s += "</tr>\n";
-  }
-  return s + "</table>\n";
-}
 
 }  // namespace
 

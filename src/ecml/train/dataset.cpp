@@ -7,13 +7,67 @@
 
 #include "ecml/core/error.h"
 #include "ecml/core/log.h"
+#include "ecml/core/pose.h"
+#include "ecml/geo/web_mercator.h"
+#include "ecml/io/ecml_route.h"
 #include "ecml/io/kitti_drive.h"
 #include "ecml/io/point_cloud_reader.h"
 
 namespace ecml::train {
+namespace {
+
+/// Every frame of `source` with its truth on `map` (before the border check).
+std::vector<TrainFrame> SourceFrames(const DriveSource& source, const geo::SatelliteMap& map, int map_index,
+                                     int stride) {
+  std::vector<TrainFrame> frames;
+  auto add = [&](const std::string& scan, PixelXY truth, double yaw_rad) {
+    TrainFrame frame;
+    frame.map_index = map_index;
+    frame.scan_path = scan;
+    frame.truth_px = truth;
+    frame.cx = static_cast<int>(std::lround(truth.x));
+    frame.cy = static_cast<int>(std::lround(truth.y));
+    frame.yaw_rad = yaw_rad;
+    frames.push_back(std::move(frame));
+  };
+  const auto step = static_cast<std::size_t>(stride);
+  if (io::IsEcmlRoute(source.drive)) {
+    const io::EcmlRoute route = io::ReadEcmlRoute(source.drive);
+    const RouteTruth truth = EcmlRouteTruth(source.drive);
+    for (std::size_t i = 0; i < route.frames.size(); i += step)
+      add(route.frames[i].scan_path, map.SourceToPixel(truth.source_px[i]), truth.yaw_rad[i]);
+    return frames;
+  }
+  const io::KittiDrive drive = io::ReadKittiDrive(source.drive);
+  for (std::size_t i = 0; i < drive.frames.size(); i += step) {
+    const auto& f = drive.frames[i];
+    add(f.scan_path, map.LatLonToPixel({f.oxts.lat, f.oxts.lon}), f.oxts.yaw);
+  }
+  return frames;
+}
+
+}  // namespace
+
+RouteTruth EcmlRouteTruth(const std::string& route_dir) {
+  const io::EcmlRoute route = io::ReadEcmlRoute(route_dir);
+  RouteTruth truth;
+  const double shrink = route.map_shrink;
+  truth.source_mpp = shrink * geo::GroundMetresPerPixel(route.map_zoom, route.frames.front().lat);
+  for (const auto& f : route.frames) {
+    truth.source_px.push_back({f.label_x / shrink, f.label_y / shrink});
+    // UTM grid convergence: grid north lies gamma east of true north (gamma < 0 west of the
+    // zone's central meridian), so a grid heading is a true heading plus gamma.
+    const double zone = std::floor((f.lon + 180.0) / 6.0) + 1.0;
+    const double central_deg = 6.0 * zone - 183.0;
+    const double gamma = std::atan(std::tan(DegToRad(f.lon - central_deg)) * std::sin(DegToRad(f.lat)));
+    truth.yaw_rad.push_back(f.heading_grid_rad - gamma);
+  }
+  return truth;
+}
 
 std::vector<DriveSource> ResolveSources(const std::vector<std::string>& drives, const std::string& map,
-                                        const std::vector<std::string>& data_dirs) {
+                                        const std::vector<std::string>& data_dirs,
+                                        const std::vector<std::string>& routes) {
   namespace fs = std::filesystem;
   std::vector<DriveSource> out;
   for (const auto& d : drives) {
@@ -35,6 +89,10 @@ std::vector<DriveSource> ResolveSources(const std::vector<std::string>& drives, 
     std::sort(found.begin(), found.end());
     for (const auto& d : found) out.push_back({d, map_file.string()});
   }
+  for (const auto& r : routes) {
+    if (!io::IsEcmlRoute(r)) Fail("`route` ", r, ": not a route in the ECML authors' layout (lidar_data/, sat_images/pixel_gps.txt)");
+    out.push_back({r, io::ReadEcmlRoute(r).map_path});
+  }
   return out;
 }
 
@@ -47,34 +105,28 @@ TrainingData LoadTrainingData(const TrainConfig& config, int margin_px) {
   const int window = config.model.tile_px + 2 * margin_px;
   for (const auto& source : config.data.sources) {
     auto found = map_index.find(source.map);
+    const bool route = io::IsEcmlRoute(source.drive);
     if (found == map_index.end()) {
       geo::MapLoadOptions options;
       options.mpp = config.model.mpp;
+      if (route) options.source_mpp = EcmlRouteTruth(source.drive).source_mpp;
       auto map = std::make_shared<geo::SatelliteMap>(geo::SatelliteMap::Load(source.map, options));
-      if (!map->georeferenced())
+      if (!route && !map->georeferenced())
         Fail("map ", source.map, ": not georeferenced; training needs the OXTS lat/lon of each frame on it");
       found = map_index.emplace(source.map, static_cast<int>(data.maps.size())).first;
       data.maps.push_back(std::move(map));
     }
     const geo::SatelliteMap& map = *data.maps[static_cast<std::size_t>(found->second)];
-    const io::KittiDrive drive = io::ReadKittiDrive(source.drive);
+    const std::vector<TrainFrame> all = SourceFrames(source, map, found->second, config.data.frame_stride);
     std::vector<TrainFrame> frames;
     int inside_map = 0;  // frames on the map, margin or not
-    for (std::size_t i = 0; i < drive.frames.size(); i += static_cast<std::size_t>(config.data.frame_stride)) {
-      const auto& f = drive.frames[i];
-      TrainFrame frame;
-      frame.map_index = found->second;
-      frame.scan_path = f.scan_path;
-      frame.truth_px = map.LatLonToPixel({f.oxts.lat, f.oxts.lon});
-      frame.cx = static_cast<int>(std::lround(frame.truth_px.x));
-      frame.cy = static_cast<int>(std::lround(frame.truth_px.y));
-      frame.yaw_rad = f.oxts.yaw;
+    for (const TrainFrame& frame : all) {
       if (!map.TileFits(frame.cx, frame.cy, window)) {
         ++data.skipped_near_border;
         inside_map += map.TileFits(frame.cx, frame.cy, 2);
         continue;
       }
-      frames.push_back(std::move(frame));
+      frames.push_back(frame);
     }
     if (frames.empty()) {
       // No frame inside the map at all: the wrong map. Frames inside it but all too near its
@@ -82,7 +134,7 @@ TrainingData LoadTrainingData(const TrainConfig& config, int margin_px) {
       if (inside_map == 0)
         Fail("drive ", source.drive, ": no frame lies inside map ", source.map, " (is it the right map?)");
       ++data.skipped_drives;
-      log::Warn("drive ", source.drive, ": all ", drive.frames.size(), " frames are within ", margin_px,
+      log::Warn("drive ", source.drive, ": all ", all.size(), " frames are within ", margin_px,
                 " px of the border of map ", source.map, "; skipped");
       continue;
     }

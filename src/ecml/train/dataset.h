@@ -38,9 +38,22 @@ TrainingData LoadTrainingData(const TrainConfig& config, int margin_px);
 
 /// Command-line data -> sources: each of `drives` is DRIVE (on `map`, which must then be given)
 /// or DRIVE@MAP; each of `data_dirs` is an `ecml simulate` output folder (its drive_* folders,
-/// sorted, on its map.tif). Throws ecml::Error naming the flag and value that cannot be used.
+/// sorted, on its map.tif); each of `routes` a route in the ECML authors' layout, on its own map.
+/// Throws ecml::Error naming the flag and value that cannot be used.
 std::vector<DriveSource> ResolveSources(const std::vector<std::string>& drives, const std::string& map,
-                                        const std::vector<std::string>& data_dirs);
+                                        const std::vector<std::string>& data_dirs,
+                                        const std::vector<std::string>& routes = {});
+
+/// The truth of an ECML route's frames on its map (io/ecml_route.h): the authors' pixel label,
+/// and the odometry heading turned from the UTM grid to true north (the grid convergence at the
+/// GPS position), since the map (Web Mercator) is north-up. Its metres per pixel: the zoom-18
+/// tile grid's at the route's latitude times the map's shrink factor.
+struct RouteTruth {
+  double source_mpp = 0;
+  std::vector<PixelXY> source_px;   ///< per frame, on the map image as stored
+  std::vector<double> yaw_rad;      ///< per frame, counter-clockwise from true east
+};
+RouteTruth EcmlRouteTruth(const std::string& route_dir);
 
 /// The BEV options the config describes (channels, height reference, tile, resolution).
 bev::BevOptions BevOptionsFromConfig(const TrainConfig& config);

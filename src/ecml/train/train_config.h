@@ -26,10 +26,11 @@ enum class Loss { kL1, kSmoothL1, kCe, kBce, kGeneratorL1 };
 /// cascade (a dense proposal model's poses refined by the evaluated model; evaluation only).
 enum class ValidationSearch { kTwoStage, kExhaustive, kCascade };
 
-/// One source of training frames: a KITTI raw drive and the georeferenced map it drives on.
+/// One source of frames: a KITTI raw drive and the georeferenced map it drives on, or a route in
+/// the ECML authors' layout (io/ecml_route.h) and the map it carries.
 struct DriveSource {
-  std::string drive;  ///< KITTI raw drive folder (velodyne_points/, oxts/)
-  std::string map;    ///< satellite map (any raster GDAL opens, georeferenced)
+  std::string drive;  ///< KITTI raw drive folder (velodyne_points/, oxts/) or ECML route folder
+  std::string map;    ///< satellite map (any raster GDAL opens; georeferenced for a KITTI drive)
 };
 
 struct TrainConfig {

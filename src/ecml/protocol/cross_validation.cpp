@@ -1,0 +1,229 @@
+#include "ecml/protocol/cross_validation.h"
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <set>
+
+#include "ecml/core/atomic_file.h"
+#include "ecml/core/error.h"
+#include "ecml/core/log.h"
+#include "ecml/eval/table_format.h"
+#include "ecml/protocol/places.h"
+
+namespace ecml::protocol {
+namespace {
+
+namespace fs = std::filesystem;
+using eval::Num;
+using eval::Pct;
+
+/// How the fold's test place is kept from its training places, in words.
+std::string HeldOut(const ProtocolSpec& spec, const Fold& fold) {
+  const Place& test = spec.place(fold.test);
+  switch (test.kind) {
+    case PlaceKind::kRoute:
+      return "another place, real lidar";
+    case PlaceKind::kRasterCrop: {
+      const double gap = CheckWrittenGap(spec, fold);
+      return gap < 0 ? "another raster" : "gap " + Num(gap, 0) + " m";
+    }
+    case PlaceKind::kProcedural: {
+      for (const std::string& t : fold.train) {
+        const Place& p = spec.place(t);
+        if (p.kind == PlaceKind::kProcedural && p.world_kind == test.world_kind) return "seed (kind trained on)";
+      }
+      return "kind";
+    }
+  }
+  return "";
+}
+
+std::vector<const Fold*> SelectFolds(const ProtocolSpec& spec, const ProtocolRunOptions& o) {
+  std::vector<const Fold*> out;
+  const std::set<std::string> wanted(o.folds.begin(), o.folds.end());
+  for (const std::string& name : wanted) spec.fold(name);  // an unknown name fails here
+  for (const Fold& f : spec.folds)
+    if (wanted.empty() || wanted.count(f.name)) out.push_back(&f);
+  for (const auto& [fold, models] : o.fold_models) {
+    spec.fold(fold);
+    for (const auto& [method, file] : models)
+      if (std::find(o.eval.methods.begin(), o.eval.methods.end(), method) == o.eval.methods.end())
+        Fail("`fold_models` ", fold, ":", method, "=", file, ": '", method, "' is not among `methods`");
+  }
+  return out;
+}
+
+eval::EvalOptions FoldOptions(const ProtocolSpec& spec, const ProtocolRunOptions& o, const Fold& fold,
+                              std::vector<train::DriveSource> sources) {
+  eval::EvalOptions e = o.eval;
+  const eval::EvalProtocol base = e.protocol;
+  e.protocol = spec.evaluation;
+  e.protocol.tile_px = base.tile_px;
+  e.protocol.mpp = base.mpp;
+  e.sources = std::move(sources);
+  e.report_dir = (fs::path(o.report_dir) / fold.name).string();
+  const auto own = o.fold_models.find(fold.name);
+  if (own != o.fold_models.end())
+    for (const auto& [method, file] : own->second) {
+      e.models[method] = file;
+      if (method == "default") e.default_ensemble_with.clear();
+    }
+  return e;
+}
+
+const std::vector<std::string>& Columns() {
+  static const std::vector<std::string> c{
+      "fold", "role", "held out by", "method", "waypoints", "error px (mean / median)", "within 5 px", "within 10 px",
+      "e_theta deg (mean)", "random px", "wrong (> 10 px) flagged", "good fixes flagged"};
+  return c;
+}
+
+std::vector<std::string> Cells(const FoldResult& f, const eval::MethodRow& row) {
+  const std::string role = FoldRoleName(f.fold.role);
+  if (!row.ran) return {f.fold.name, role, f.held_out, row.name, "0", "skipped: " + row.description, "-", "-", "-", "-", "-", "-"};
+  const eval::MethodSummary& s = row.summary;
+  return {f.fold.name, role, f.held_out, row.name, std::to_string(s.waypoints),
+          Num(s.error_px.mean) + " / " + Num(s.error_px.median), Pct(s.within_5_px), Pct(s.within_10_px),
+          Num(s.error_deg.mean), Num(s.random_error_px),
+          eval::FlaggedCell(s.wrong_flagged, s.wrong, s.assessed), eval::FlaggedCell(s.good_flagged, s.good, s.assessed)};
+}
+
+const eval::MethodRow* RowOf(const FoldResult& f, const std::string& method) {
+  for (const auto& r : f.result.rows)
+    if (r.name == method && r.ran && r.summary.waypoints > 0) return &r;
+  return nullptr;
+}
+
+std::vector<std::string> MethodsOf(const ProtocolResult& r) {
+  std::vector<std::string> out;
+  for (const auto& f : r.folds)
+    for (const auto& row : f.result.rows)
+      if (std::find(out.begin(), out.end(), row.name) == out.end()) out.push_back(row.name);
+  return out;
+}
+
+/// One line per method: its worst fold over every role, its worst test fold, its real routes.
+std::vector<std::vector<std::string>> WorstRows(const ProtocolSpec& spec, const ProtocolResult& r) {
+  std::vector<std::vector<std::string>> rows;
+  auto describe = [](const FoldResult* f, const std::string& method) -> std::string {
+    if (!f) return "-";
+    const eval::MethodSummary& s = RowOf(*f, method)->summary;
+    return f->fold.name + ": " + Num(s.error_px.mean) + " px, " + Pct(s.within_5_px) + " within 5 px";
+  };
+  for (const std::string& m : MethodsOf(r)) {
+    std::string routes;
+    for (const auto& f : r.folds)
+      if (spec.place(f.fold.test).kind == PlaceKind::kRoute && RowOf(f, m))
+        routes += (routes.empty() ? "" : "; ") + describe(&f, m);
+    rows.push_back({m, describe(WorstFold(spec, r, m, {FoldRole::kValidation, FoldRole::kTest}), m),
+                    describe(WorstFold(spec, r, m, {FoldRole::kTest}), m), routes.empty() ? "-" : routes});
+  }
+  return rows;
+}
+
+void WriteProtocolReport(const ProtocolSpec& spec, const ProtocolResult& r, const std::string& dir) {
+  WriteFileAtomic((fs::path(dir) / "table.md").string(), ProtocolTableMarkdown(spec, r));
+  std::string csv;
+  std::vector<std::string> header = Columns();
+  header.push_back("land use");
+  header.push_back("model");
+  for (std::size_t i = 0; i < header.size(); ++i) csv += (i ? "," : "") + eval::CsvCell(header[i]);
+  csv += "\n";
+  std::vector<std::vector<std::string>> html_rows;
+  for (const auto& f : r.folds)
+    for (const auto& row : f.result.rows) {
+      std::vector<std::string> cells = Cells(f, row);
+      html_rows.push_back(cells);
+      cells.push_back(f.fold.land_use);
+      cells.push_back(row.description);
+      for (std::size_t i = 0; i < cells.size(); ++i) csv += (i ? "," : "") + eval::CsvCell(cells[i]);
+      csv += "\n";
+    }
+  WriteFileAtomic((fs::path(dir) / "table.csv").string(), csv);
+  std::string html =
+      "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>ecml eval: protocol " + eval::HtmlEscape(spec.name) +
+      "</title>\n<style>body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 1em}"
+      "table{border-collapse:collapse;font-size:13px}td,th{border:1px solid #bbb;padding:3px 6px;text-align:right}"
+      "th{background:#eee}td:first-child{text-align:left}</style></head>\n<body>\n<h1>Protocol " +
+      eval::HtmlEscape(spec.name) + "</h1>\n<p>" + eval::HtmlEscape(spec.file) + ": " + std::to_string(r.folds.size()) +
+      " folds, " + std::to_string(spec.evaluation.waypoints) + " waypoints each (at most), " +
+      std::to_string(spec.evaluation.map_px) + "-px maps, compass &plusmn;" + Num(spec.evaluation.heading_noise_deg, 0) +
+      "&deg;. Errors in pixels of the working resolution.</p>\n<h2>Worst fold</h2>\n" +
+      eval::HtmlTable({"method", "worst fold (validation and test)", "worst test fold", "real route"}, WorstRows(spec, r)) +
+      "<h2>Every fold</h2>\n" + eval::HtmlTable(Columns(), html_rows) + "<h2>Folds</h2>\n<ul>\n";
+  for (const auto& f : r.folds)
+    html += "<li><a href=\"" + eval::HtmlEscape(f.fold.name) + "/report.html\">" + eval::HtmlEscape(f.fold.name) +
+            "</a> (" + FoldRoleName(f.fold.role) + "): " + eval::HtmlEscape(f.fold.land_use) + "; test place " +
+            eval::HtmlEscape(f.fold.test) + ", held out by " + eval::HtmlEscape(f.held_out) + "</li>\n";
+  html += "</ul>\n</body></html>\n";
+  WriteFileAtomic((fs::path(dir) / "report.html").string(), html);
+}
+
+}  // namespace
+
+const FoldResult* WorstFold(const ProtocolSpec& spec, const ProtocolResult& result, const std::string& method,
+                            const std::vector<FoldRole>& roles) {
+  const FoldResult* worst = nullptr;
+  for (const auto& f : result.folds) {
+    if (spec.place(f.fold.test).kind == PlaceKind::kRoute) continue;
+    if (std::find(roles.begin(), roles.end(), f.fold.role) == roles.end()) continue;
+    const eval::MethodRow* row = RowOf(f, method);
+    if (row && (!worst || row->summary.error_px.mean > RowOf(*worst, method)->summary.error_px.mean)) worst = &f;
+  }
+  return worst;
+}
+
+std::string ProtocolTableMarkdown(const ProtocolSpec& spec, const ProtocolResult& r) {
+  std::string s = "# ecml eval --protocol " + spec.file + "\n\nProtocol `" + spec.name + "`: " +
+                  std::to_string(r.folds.size()) + " folds, at most " + std::to_string(spec.evaluation.waypoints) +
+                  " waypoints each, " + std::to_string(spec.evaluation.map_px) + "-px maps, compass ±" +
+                  Num(spec.evaluation.heading_noise_deg, 0) +
+                  " deg. Errors in pixels of the working resolution. The worst fold is over the folds of prepared "
+                  "worlds (validation and test); a real route is a row of its own.\n\n## Worst fold\n\n"
+                  "| method | worst fold (validation and test) | worst test fold | real route |\n| --- | --- | --- | --- |\n";
+  for (const auto& row : WorstRows(spec, r)) s += "| " + row[0] + " | " + row[1] + " | " + row[2] + " | " + row[3] + " |\n";
+  s += "\n## Every fold\n\n|";
+  for (const auto& c : Columns()) s += " " + c + " |";
+  s += "\n|";
+  for (std::size_t i = 0; i < Columns().size(); ++i) s += " --- |";
+  s += "\n";
+  for (const auto& f : r.folds)
+    for (const auto& row : f.result.rows) {
+      s += "|";
+      for (const auto& c : Cells(f, row)) s += " " + c + " |";
+      s += "\n";
+    }
+  s += "\n## Folds\n\n";
+  for (const auto& f : r.folds) {
+    s += "- `" + f.fold.name + "` (" + FoldRoleName(f.fold.role) + "): " + f.fold.land_use + ". Test place `" +
+         f.fold.test + "`, held out by " + f.held_out + "; trains on";
+    for (const auto& t : f.fold.train) s += " `" + t + "`";
+    s += ". Report: `" + f.fold.name + "/report.html`.\n";
+    for (const auto& row : f.result.rows) s += "  - `" + row.name + "`: " + row.description + "\n";
+  }
+  return s;
+}
+
+ProtocolResult RunProtocol(const ProtocolSpec& spec, const ProtocolRunOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  if (options.report_dir.empty()) Fail("`report_dir` is required");
+  const std::vector<const Fold*> folds = SelectFolds(spec, options);
+  fs::create_directories(options.report_dir);
+  ProtocolResult result;
+  result.protocol = spec.name;
+  for (const Fold* fold : folds) {
+    log::Info("protocol ", spec.name, ": fold ", fold->name, " (", FoldRoleName(fold->role), ", test place ", fold->test, ")");
+    FoldResult f;
+    f.fold = *fold;
+    std::vector<train::DriveSource> sources = PreparePlace(spec, fold->test, options.eval.progress);
+    f.held_out = HeldOut(spec, *fold);
+    f.result = eval::RunEvaluation(FoldOptions(spec, options, *fold, std::move(sources)));
+    result.folds.push_back(std::move(f));
+    WriteProtocolReport(spec, result, options.report_dir);  // a report after every fold
+  }
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+}  // namespace ecml::protocol
