@@ -27,7 +27,6 @@ struct SimulateArgs {
   std::string world, from_las, ortho, out, roi;
   std::vector<std::string> exclude_roi;
   double exclude_margin_m = 0;
-  std::uint64_t seed = 0;
   long long world_seed = -1;
   double map_size_m = 1000, mpp = 0.5, dtm_window_m = 40;
   bool no_nuisance = false, quiet = false;
@@ -89,7 +88,7 @@ sim::World MakeWorld(const SimulateArgs& a) {
     if (!a.roi.empty()) Fail("--roi applies to raster worlds; size procedural worlds with --map-size-m");
     sim::ProceduralOptions options;
     options.kind = sim::ParseWorldKind(a.world.substr(11));
-    options.seed = a.world_seed >= 0 ? static_cast<std::uint64_t>(a.world_seed) : a.seed;
+    options.seed = a.world_seed >= 0 ? static_cast<std::uint64_t>(a.world_seed) : a.sim.seed;
     options.size_m = a.map_size_m;
     options.mpp = a.mpp;
     options.nuisance = a.nuisance;
