@@ -298,6 +298,11 @@ void Setup(CLI::App& root) {
   cmd->add_option("--precision", l.precision,
                   "model arithmetic: auto (bf16 where the CPU has AMX or AVX512-BF16, else fp32), fp32 or bf16")
       ->capture_default_str();
+  cmd->add_option("--mount-height-m", l.mount_height_m,
+                  "every model's BEV keeps the points higher than this above the scan's fitted ground plane: what the "
+                  "paper's z > 0 keeps for a sensor mounted this high (the training sensor's height), from a sensor at "
+                  "any height; 0: z > 0 in the sensor frame; default: each model file's own (mount_height_m)")
+      ->check(CLI::Range(0.0, 10.0));
   cmd->add_option("--template-turn-deg", l.template_turn_deg,
                   "dense models: score each heading from the BEV at the nearest multiple of 2 x this angle, its "
                   "lidar template turned by the difference (one lidar-tower pass per anchor instead of per "

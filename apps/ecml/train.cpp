@@ -27,6 +27,7 @@ struct TrainArgs {
   std::vector<std::string> drives, data_dirs, routes;
   ProtocolArgs protocol;
   std::string fold;
+  bool adapt = false;
   std::string map, out, config_file, evaluate_model, evaluate_json, proposal_model, init_from;
   std::vector<std::string> ensemble_with, proposal_ensemble_with;
   int proposal_test_time_turns = 1;
@@ -116,12 +117,15 @@ void LaunchLocalRanks(const TrainArgs& a) {
 /// --protocol FILE --fold NAME: the fold's training places, prepared (before any rank starts).
 std::vector<train::DriveSource> FoldSources(const TrainArgs& a) {
   if (a.protocol.file.empty() != a.fold.empty()) Fail("--protocol and --fold go together");
+  if (a.adapt && a.fold.empty()) Fail("--adapt needs --protocol and --fold");
   if (a.protocol.file.empty()) return {};
   const protocol::ProtocolSpec spec = LoadProtocolArgs(a.protocol);
   const protocol::Fold& fold = spec.fold(a.fold);
-  if (fold.train.empty()) Fail("--fold ", a.fold, ": the protocol gives it no training places");
+  const std::vector<std::string>& places = a.adapt ? fold.adapt : fold.train;
+  if (places.empty())
+    Fail("--fold ", a.fold, ": the protocol gives it no ", a.adapt ? "adaptation" : "training", " places");
   std::vector<train::DriveSource> sources;
-  for (const std::string& place : fold.train) {
+  for (const std::string& place : places) {
     const auto more = protocol::PreparePlace(spec, place, !a.no_progress);
     sources.insert(sources.end(), more.begin(), more.end());
   }
@@ -256,6 +260,9 @@ void Setup(CLI::App& root) {
   AddProtocolFlags(cmd, &a->protocol, "with --fold: train on that fold's training places of this protocol "
                                       "(configs/protocols/*.yaml), prepared when missing");
   cmd->add_option("--fold", a->fold, "--protocol: the fold whose training places are the data");
+  cmd->add_flag("--adapt", a->adapt,
+                "--protocol --fold: train on the fold's adaptation places instead (other drives of its test "
+                "area, as a user adapting a model to their area has; use with --init-from)");
   cmd->add_option("--out", a->out, "output folder (model, checkpoints, log)");
   cmd->add_option("--config", a->config_file, "YAML config with any hyper-parameters (flags override it)")
       ->check(CLI::ExistingFile);

@@ -9,6 +9,9 @@
 # route of the ECML authors' vehicle is a row of its own. Test scans come from the 64-beam test
 # sensor, training scans from the 32-beam training sensor: no training run saw the test sensor.
 #
+# A fold's `adapt` places are other drives of its test band with the training sensor, for the
+# adaptation recipe (`ecml train --protocol FILE --fold NAME --adapt --init-from MODEL`).
+#
 # Roles: `validation` folds choose settings (ensembles, views, checkpoints, thresholds);
 # a `test` fold is evaluated once per shipped model. `stadium` has chosen settings many times
 # (it is the older protocol's test part, scripts/heldout_protocol.sh), so it is a validation fold.
@@ -39,6 +42,11 @@ places:
   fields-train: {raster: autzen-west, box_m: [0, 0, 630, 400], sensor: train, seed: 21, drives: 30, frames: 50}
   river-test: {raster: autzen-west, box_m: [0, 986, 630, 1366], sensor: test, seed: 31, drives: 40, frames: 30}
   river-train: {raster: autzen-west, box_m: [0, 0, 630, 786], sensor: train, seed: 21, drives: 30, frames: 50}
+  # Other drives of each test band with the training sensor: what a user adapting a model to their
+  # own area has (`ecml train --protocol ... --fold NAME --adapt --init-from MODEL`).
+  stadium-adapt: {raster: autzen-west, box_m: [0, 0, 630, 420], sensor: train, seed: 41, drives: 16, frames: 30}
+  fields-adapt: {raster: autzen-west, box_m: [0, 600, 630, 980], sensor: train, seed: 41, drives: 16, frames: 30}
+  river-adapt: {raster: autzen-west, box_m: [0, 986, 630, 1366], sensor: train, seed: 41, drives: 16, frames: 30}
   industrial-test: {procedural: industrial, sensor: test, seed: 101, drives: 4, frames: 60}
   suburb-test: {procedural: suburb, sensor: test, seed: 102, drives: 4, frames: 60}
   suburb-train: {procedural: suburb, sensor: train, seed: 22, drives: 2, frames: 90}
@@ -53,16 +61,19 @@ folds:
     land_use: stadium, arena, campus buildings, parking lots, sports fields
     test: stadium-test
     train: [stadium-train, suburb-train, town-train, forest-train, desert-train]
+    adapt: [stadium-adapt]
   - name: fields
     role: test
     land_use: open fields, dirt paths, scattered trees and tree belts (the most open ground)
     test: fields-test
     train: [fields-train, suburb-train, town-train, forest-train, desert-train]
+    adapt: [fields-adapt]
   - name: river
     role: test
     land_use: river, riverside tree belt, bridge, fields and a few houses
     test: river-test
     train: [river-train, suburb-train, town-train, forest-train, desert-train]
+    adapt: [river-adapt]
   - name: industrial
     role: test
     land_use: procedural industrial estate (a kind no training place has)

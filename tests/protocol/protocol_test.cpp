@@ -74,6 +74,15 @@ TEST(ProtocolSpec, TheLandUseProtocolHoldsEveryTestPlaceBehindItsGap) {
   EXPECT_GE(tests, 1);
   EXPECT_EQ(s.fold("fields").role, FoldRole::kTest);
   EXPECT_EQ(s.fold("stadium").role, FoldRole::kValidation);
+  // Adaptation drives cover the test band with the training sensor and other routes.
+  for (const char* name : {"stadium", "fields", "river"}) {
+    const Fold& f = s.fold(name);
+    ASSERT_EQ(f.adapt.size(), 1u) << name;
+    const Place& adapt = s.place(f.adapt[0]), &test = s.place(f.test);
+    EXPECT_EQ(adapt.box_m, test.box_m) << name;
+    EXPECT_EQ(s.sensors.at(adapt.sensor).beams, 32) << name;
+    EXPECT_NE(adapt.seed, test.seed) << name;
+  }
 }
 
 class ProtocolFileTest : public ::testing::Test {
@@ -94,6 +103,22 @@ TEST_F(ProtocolFileTest, RefusesATrainingCropNearerThanTheGap) {
       "  - {name: f, role: test, test: a, train: [b]}\n");
   EXPECT_EQ(ErrorOf([&] { LoadProtocol(path, ""); }),
             path + ": fold f: training place b lies 150 m from test place a (min_gap_m is 200)");
+}
+
+TEST_F(ProtocolFileTest, AdaptationPlacesMayCoverTheTestAreaButNeverWithItsDrives) {
+  const std::string places =
+      "  a: {raster: r, box_m: [0, 0, 100, 100], sensor: s, seed: 1, drives: 1, frames: 2}\n"
+      "  b: {raster: r, box_m: [0, 0, 100, 100], sensor: s, seed: 2, drives: 1, frames: 2}\n";
+  std::string path = Write(places, "  - {name: f, role: test, test: a, adapt: [b]}\n");
+  EXPECT_EQ(LoadProtocol(path, "").fold("f").adapt, std::vector<std::string>{"b"});
+  path = Write(places, "  - {name: f, role: test, test: a, adapt: [a]}\n");
+  EXPECT_EQ(ErrorOf([&] { LoadProtocol(path, ""); }), path + ": fold f: adapts on its own test place a");
+  path = Write(places + "  c: {raster: r, box_m: [0, 0, 50, 50], sensor: s, seed: 1, drives: 1, frames: 2}\n",
+               "  - {name: f, role: test, test: a, adapt: [c]}\n");
+  EXPECT_EQ(ErrorOf([&] { LoadProtocol(path, ""); }),
+            path + ": fold f: adaptation place c has the test place's seed and sensor: the same drives as the test");
+  path = Write(places, "  - {name: f, role: test, test: a, adapt: [z]}\n");
+  EXPECT_EQ(ErrorOf([&] { LoadProtocol(path, ""); }), path + ": fold f: adaptation place 'z' is not in 'places'");
 }
 
 TEST_F(ProtocolFileTest, RefusesUnknownKeysRolesPlacesAndItsOwnTestPlace) {
@@ -185,6 +210,10 @@ TEST_F(PreparedPlacesTest, RunsEveryFoldIntoOneTableWithTheWorstFold) {
   EXPECT_NE(table.find("## Worst fold"), std::string::npos);
   EXPECT_NE(table.find("| n | validation | gap 200 m | canny |"), std::string::npos) << table;
   EXPECT_NE(table.find("| s | test | gap 200 m | random |"), std::string::npos) << table;
+  // The lost detection of the method with a posterior, calibrated on the validation fold.
+  EXPECT_NE(table.find("## Lost detection"), std::string::npos) << table;
+  EXPECT_NE(table.find("### canny\n\nCalibrated: confidence < "), std::string::npos) << table;
+  EXPECT_EQ(table.find("### random"), std::string::npos) << table;
   const std::string csv = Slurp(dir_.file("report/table.csv"));
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 5);  // header + 2 folds x 2 methods
   EXPECT_NE(Slurp(dir_.file("report/report.html")).find("href=\"s/report.html\""), std::string::npos);

@@ -9,6 +9,7 @@
 #include "ecml/sim/lidar_raycaster.h"
 #include "ecml/sim/raster_io.h"
 #include "ecml/sim/route_planner.h"
+#include "ecml/sim/simulator.h"
 #include "sim_worlds.h"
 #include "testing.h"
 
@@ -188,6 +189,28 @@ TEST(RasterWorld, AutzenWestGivesPlausibleScans) {
     EXPECT_LT(cloud.size(), static_cast<std::size_t>(lidar.RaysPerScan()));
     const PixelXY c = w.ToCell(pose.position);
     EXPECT_LT(w.dsm.at(0, static_cast<int>(c.y), static_cast<int>(c.x)) - w.dtm.at(0, static_cast<int>(c.y), static_cast<int>(c.x)), 0.5);
+  }
+}
+
+TEST(RasterWorld, WindingRoutesAreLongEnoughAfterSmoothing) {
+  ECML_REQUIRE_SHARED(shared);
+  const std::string dir = shared + "/data/autzen-west";
+  if (!fs::exists(dir + "/dsm.tif")) GTEST_SKIP() << dir << " not found";
+  // The land-use protocol's river band (986-1,366 m from the north edge), where the paths between
+  // the river and the tree belts wind: smoothing shortened drive 3 of seed 31 to 30 of 31 poses.
+  RasterWorldOptions o;
+  o.roi = std::array<double, 4>{0, 1972, 1260, 2732};
+  o.roi_in_pixels = true;
+  const World w = LoadRasterWorld(dir, o);
+  RouteOptions ro;
+  ro.spacing_m = 5;
+  for (int drive : {3, 0, 1}) {
+    const auto route = RoutePlanner(ro).Plan(w, 30, SubSeed(31, static_cast<std::uint64_t>(drive)));
+    ASSERT_EQ(route.size(), 30u) << "drive " << drive;
+    for (std::size_t i = 1; i < route.size(); ++i)  // frames 5 m apart along the path: chords no longer
+      EXPECT_LE(std::hypot(route[i].position.easting - route[i - 1].position.easting,
+                           route[i].position.northing - route[i - 1].position.northing),
+                5.0 + 1e-6);
   }
 }
 

@@ -260,6 +260,42 @@ TEST_F(TrainerTest, TinyDenseSiameseBeatsRandomLocalizationOnHeldOutFrames) {
   }
 }
 
+TEST_F(TrainerTest, TinyDenseSiameseWithAGeometryHeadLearnsWhatStandsAboveTheGroundFromColourAlone) {
+  // The geometry loss: the map tower's occupancy head against the occupancy.tif that every
+  // simulated world writes beside its map. Trained, the head tells built and tree pixels from
+  // ground over the whole map (most of it never in a training window) far better than chance,
+  // and the energy still localizes.
+  TrainConfig c = TinySiameseConfig("siamese-geometry", 0);
+  c.model.arch_options["geometry_head"] = 1;
+  c.optim.geometry_weight = 1.0;
+  const ValidationReport v = TrainTinyAndReport(c);
+  EXPECT_LT(v.mean_error_px, 0.5 * v.mean_random_error_px);
+  const auto net = model::LoadModelFile((fs::path(c.out_dir) / "model.ecml").string(), torch::kCPU);
+  ASSERT_TRUE(net->has_geometry_head());
+  const auto map = geo::SatelliteMap::Load(dir_->file("map.tif"));
+  const auto truth = geo::SatelliteMap::Load(dir_->file(kOccupancyFile));
+  torch::NoGradGuard no_grad;
+  const torch::Tensor logits = net->GeometryLogits(model::ImageToTensor(map.rgb()));
+  const torch::Tensor occupied = model::ImageToTensor(truth.rgb())[0] > 0.5;
+  const double tall = occupied.sum().item<double>(), ground = occupied.logical_not().sum().item<double>();
+  ASSERT_GT(tall, 100);
+  ASSERT_GT(ground, 100);
+  // The area under the ROC curve (Mann-Whitney): how often a tall pixel's logit exceeds a ground
+  // pixel's. Chance is 0.5; the same run with geometry_weight 0 leaves the head at 0.63 (its
+  // random features of colour), with the loss it reaches 0.76.
+  const torch::Tensor flat = logits.flatten(), truth_flat = occupied.flatten();
+  const torch::Tensor ranks = flat.argsort().argsort().to(torch::kDouble) + 1;
+  const double auc = (ranks.masked_select(truth_flat).sum().item<double>() - tall * (tall + 1) / 2) / (tall * ground);
+  std::printf("geometry head: %.0f tall and %.0f ground pixels, AUC %.3f, mean logit %.2f tall / %.2f ground\n", tall,
+              ground, auc, flat.masked_select(truth_flat).mean().item<double>(),
+              flat.masked_select(truth_flat.logical_not()).mean().item<double>());
+  EXPECT_GT(auc, 0.7);
+  // Without the head the weight is refused, naming the field.
+  TrainConfig headless = TinySiameseConfig("siamese-headless", 0);
+  headless.optim.geometry_weight = 1.0;
+  EXPECT_NE(testing::ErrorOf([&] { ValidateTrainConfig(headless); }).find("optim.geometry_weight"), std::string::npos);
+}
+
 TEST_F(TrainerTest, TinyDenseSiameseWithALargerBevBeatsRandomAndInitialisesAModelOfAnotherBevSide) {
   // model.bev_px: the lidar template is 40 px around 32-px tiles; the window's positions, the
   // random tiles (cropped with their context) and validation's search are the tiles' as before.

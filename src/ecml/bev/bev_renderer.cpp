@@ -39,10 +39,12 @@ void CheckOptions(const BevOptions& o) {
 BevRenderer::BevRenderer(BevOptions options) : options_(std::move(options)) { CheckOptions(options_); }
 
 Image BevRenderer::Render(const PointCloud& cloud, double heading_rad) const {
+  return Render(cloud, heading_rad, uses_ground_plane() ? EstimateGroundPlane(cloud) : GroundPlane{});
+}
+
+Image BevRenderer::Render(const PointCloud& cloud, double heading_rad, const GroundPlane& ground) const {
   const int d = options_.size_px;
-  const HeightFn height{options_.height_reference,
-                        options_.height_reference == HeightReference::kGroundPlane ? EstimateGroundPlane(cloud)
-                                                                                   : GroundPlane{}};
+  const HeightFn height{options_.height_reference, ground};
   // Vehicle frame (x forward, y left) -> map frame (east, north) for the heading, then to
   // pixels: column = d/2 + east / mpp, row = d/2 - north / mpp (image +y is south).
   const double c = std::cos(heading_rad), s = std::sin(heading_rad);

@@ -59,6 +59,10 @@ class BevRenderer {
   /// [C, d, d]. heading_rad: direction of the vehicle's +x, counter-clockwise from east.
   /// Throws ecml::Error when no point passes the height threshold.
   Image Render(const PointCloud& cloud, double heading_rad) const;
+  /// The same with the scan's ground plane given (EstimateGroundPlane(cloud)): a query that draws
+  /// one scan at many headings fits its plane once. Unused with the sensor reference.
+  Image Render(const PointCloud& cloud, double heading_rad, const GroundPlane& plane) const;
+  bool uses_ground_plane() const { return options_.height_reference == HeightReference::kGroundPlane; }
 
  private:
   const BevOptions options_;

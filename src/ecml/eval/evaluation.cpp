@@ -182,9 +182,11 @@ WaypointResult EvaluateWaypoint(Method& method, const train::TrainingData& data,
   }
   // Would ecml localize call this fix reliable? The same evidence and thresholds.
   if (a.temperature > 0) {
-    bev::BevOptions b;
+    bev::BevOptions b;  // the tile's BEV as a model of the default mount draws it (model::ModelSpec)
     b.size_px = protocol.tile_px;
     b.mpp = protocol.mpp;
+    b.height_reference = bev::HeightReference::kGroundPlane;
+    b.min_height_m = kDefaultMountHeightM;
     const search::Posterior post = search::ComputePosterior(a.result, protocol.mpp, a.temperature);
     const search::ReliabilityEvidence e = search::GatherReliabilityEvidence(
         post, a.confidence, bev::BevRenderer(b).Render(cloud, a.result.best.heading_rad), search::MapTexture(map_rgb),

@@ -44,6 +44,7 @@ std::shared_ptr<model::EnergyNet> LoadChecked(const std::string& what, const std
   const bool bf16 = model::Bf16WhereNative(o.bf16, torch::kCPU, what + " model, method.bf16");
   net->set_precision(bf16 ? model::Precision::kBFloat16 : model::Precision::kFloat32);
   net->set_template_turn_deg(o.template_turn_deg);
+  if (o.mount_height_m >= 0) model::SetMountHeight(*net, o.mount_height_m, path);
   return net;
 }
 

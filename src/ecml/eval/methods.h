@@ -58,6 +58,9 @@ struct MethodOptions {
   bool bf16 = false;               ///< bf16 inference of model methods
   /// Dense models turn a heading's lidar template up to this angle (EnergyNet::set_template_turn_deg; 0: exact).
   double template_turn_deg = 0.0;
+  /// Every model's BEV for a sensor at any mount (ModelSpec::mount_height_m); negative: each
+  /// model's own.
+  double mount_height_m = -1;
   int tile_px = kDefaultTilePx;    ///< the protocol's tile (models must match it)
   double mpp = kDefaultMpp;
   std::string proposal_model;      ///< cascade: the dense model that proposes

@@ -119,8 +119,11 @@ torch::Tensor SharedBevs::ViewBev(const EnsembleMember& member, double heading_d
   {
     std::lock_guard<std::mutex> lock(mutex_);  // renders are cheap next to a tower pass
     auto it = renders_.find(key);
-    if (it == renders_.end())
-      it = renders_.emplace(key, model::ImageToTensor(member.renderer->Render(cloud_, DegToRad(heading)))).first;
+    if (it == renders_.end()) {
+      if (member.renderer->uses_ground_plane() && !plane_) plane_ = bev::EstimateGroundPlane(cloud_);
+      const bev::GroundPlane plane = plane_.value_or(bev::GroundPlane{});
+      it = renders_.emplace(key, model::ImageToTensor(member.renderer->Render(cloud_, DegToRad(heading), plane))).first;
+    }
     render = it->second;
   }
   return InView(render, member);

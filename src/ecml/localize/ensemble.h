@@ -17,6 +17,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <string>
 #include <utility>
@@ -99,7 +100,8 @@ class SharedBevs {
 
  private:
   const PointCloud& cloud_;
-  std::mutex mutex_;  // guards renders_
+  std::optional<bev::GroundPlane> plane_;  // fitted once, when a renderer with the ground reference needs it
+  std::mutex mutex_;  // guards renders_ and plane_
   std::map<std::pair<const bev::BevRenderer*, long long>, torch::Tensor> renders_;  // by heading in µdeg
 };
 

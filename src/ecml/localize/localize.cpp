@@ -121,8 +121,10 @@ torch::Tensor ModelPoseEnergy::DenseScores(double heading_deg) {
 const torch::Tensor& ModelPoseEnergy::Bev(double heading_deg) {
   auto it = bevs_.find(heading_deg);
   if (it == bevs_.end()) {
+    if (!source_ && renderer_.uses_ground_plane() && !plane_) plane_ = bev::EstimateGroundPlane(cloud_);
     torch::Tensor bev = source_ ? source_(heading_deg)
-                                : model::ImageToTensor(renderer_.Render(cloud_, DegToRad(heading_deg)));
+                                : model::ImageToTensor(renderer_.Render(cloud_, DegToRad(heading_deg),
+                                                                        plane_.value_or(bev::GroundPlane{})));
     it = bevs_.emplace(heading_deg, bev.to(model_.device())).first;
   }
   return it->second;

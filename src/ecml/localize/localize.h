@@ -10,6 +10,7 @@
 #include <deque>
 #include <functional>
 #include <map>
+#include <optional>
 #include <set>
 #include <vector>
 
@@ -82,6 +83,7 @@ class ModelPoseEnergy {
   model::EnergyModel& model_;
   const bev::BevRenderer& renderer_;
   const PointCloud& cloud_;
+  std::optional<bev::GroundPlane> plane_;  // fitted at the first render that needs it
   const int batch_size_;
   BevSource source_;
   torch::Tensor map_;  // [3, H, W] on the model's device

@@ -25,11 +25,12 @@ namespace {
 
 /// A model file loaded for inference at the scorer's precision and template turn.
 std::shared_ptr<model::EnergyNet> LoadForInference(const std::string& path, model::Precision precision,
-                                                   double template_turn_deg) {
+                                                   const LocalizerOptions& o) {
   std::shared_ptr<model::EnergyNet> net = model::LoadModelFile(path, torch::kCPU);
   net->train(false);
   net->set_precision(precision);
-  net->set_template_turn_deg(template_turn_deg);
+  net->set_template_turn_deg(o.template_turn_deg);
+  if (o.mount_height_m >= 0) model::SetMountHeight(*net, o.mount_height_m, path);
   return net;
 }
 
@@ -68,7 +69,7 @@ Localizer::Localizer(LocalizerOptions options) : options_(std::move(options)), m
   m.path = a.model.empty() ? ShippedModelPath(kDefaultModel, "pass `model` or train one with ecml train") : a.model;
   // auto: bf16 where the CPU has bf16 matrix instructions (AVX512-BF16, AMX), else fp32.
   const bool bf16 = a.precision == "bf16" || (a.precision == "auto" && ThisCpu().bf16);
-  m.net = LoadForInference(m.path, bf16 ? model::Precision::kBFloat16 : model::Precision::kFloat32, a.template_turn_deg);
+  m.net = LoadForInference(m.path, bf16 ? model::Precision::kBFloat16 : model::Precision::kFloat32, a);
   model::EnergyNet& net = *m.net;
   m.renderer = std::make_unique<bev::BevRenderer>(model::BevOptionsFor(net.spec()));
   // The evidence and the overlay read the BEV of the tile itself, whatever context the model sees.
@@ -88,7 +89,7 @@ Localizer::Localizer(LocalizerOptions options) : options_(std::move(options)), m
            "pass `search` two-stage or exhaustive, or a dense `model` (", m.path, " is a ", net.spec().arch, ")");
     m.ensemble.Add(net, m.path);
     for (const std::string& file : m.ensemble_files) {
-      std::shared_ptr<model::EnergyNet> other = LoadForInference(file, net.precision(), a.template_turn_deg);
+      std::shared_ptr<model::EnergyNet> other = LoadForInference(file, net.precision(), a);
       // A dense scorer's pooled energy is searched exhaustively: a CCT member would score every pose.
       if (net.dense() && !other->dense() && a.search == "cascade")
         Fail("`ensemble_with` ", file, ": a ", other->spec().arch, " model pooled with the dense ", m.path,
@@ -117,7 +118,7 @@ Localizer::Localizer(LocalizerOptions options) : options_(std::move(options)), m
     m.proposal_files.insert(m.proposal_files.end(), proposal_pool.files.begin(), proposal_pool.files.end());
     m.proposal_turns = proposal_pool.test_time_turns;
     for (const std::string& file : m.proposal_files) {
-      std::shared_ptr<model::EnergyNet> p = LoadForInference(file, net.precision(), a.template_turn_deg);
+      std::shared_ptr<model::EnergyNet> p = LoadForInference(file, net.precision(), a);
       if (!p->dense())
         Fail(file == proposal_path ? "`proposal_model` " : "`proposal_ensemble_with` ", file, ": a ", p->spec().arch,
              " model; the cascade's proposals need a dense one (ecml train --model siamese)");

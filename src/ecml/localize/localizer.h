@@ -42,6 +42,9 @@ struct LocalizerOptions {
   std::string precision = "auto";  ///< auto (bf16 where the CPU has AVX512-BF16 or AMX), fp32 or bf16
   double template_turn_deg = kDefaultTemplateTurnDeg;  ///< dense models: turn a heading's lidar template up to this far
   int threads = 0;                                     ///< CPU threads of the models (0: LibTorch's default)
+  /// Every model's BEV for a sensor at any mount (model::ModelSpec::mount_height_m); negative:
+  /// each model's own.
+  double mount_height_m = -1;
   // Search.
   std::string search = "cascade";  ///< cascade | two-stage | exhaustive (a dense model alone: exhaustive)
   search::SearchOptions options;   ///< strides, batch size, memory; headings and roi come from the query

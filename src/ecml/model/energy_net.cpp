@@ -105,10 +105,13 @@ SiameseOptions SiameseOptionsForSpec(const ModelSpec& spec) {
     else if (key == "embed") o.embed(i64());
     else if (key == "layers") o.layers(i64());
     else if (key == "init_scale") o.init_scale(OptionValue<double>(value, key, spec.arch));
+    else if (key == "geometry_head") o.geometry_head(i64());
     else Fail("arch_options of '", spec.arch, "': unknown option '", key, "'");
   }
-  if (o.hidden() < 1 || o.embed() < 1 || o.layers() < 1 || o.layers() > 8 || !(o.init_scale() > 0))
-    Fail("arch_options of '", spec.arch, "': need hidden, embed >= 1, 1 <= layers <= 8, init_scale > 0");
+  if (o.hidden() < 1 || o.embed() < 1 || o.layers() < 1 || o.layers() > 8 || !(o.init_scale() > 0) ||
+      o.geometry_head() < 0 || o.geometry_head() > 1)
+    Fail("arch_options of '", spec.arch,
+         "': need hidden, embed >= 1, 1 <= layers <= 8, init_scale > 0, geometry_head 0 or 1");
   return o;
 }
 
@@ -215,6 +218,12 @@ void EnergyNet::set_max_chunk(int pairs) {
   max_chunk_ = pairs;
 }
 
+void SetMountHeight(EnergyNet& net, double mount_height_m, const std::string& source) {
+  ModelSpec spec = net.spec();
+  spec.mount_height_m = mount_height_m;
+  net.set_spec(spec, source);
+}
+
 std::shared_ptr<EnergyNet> CreateEnergyNet(const ModelSpec& spec, torch::Device device) {
   return std::make_shared<EnergyNet>(spec, device);
 }
@@ -270,6 +279,12 @@ torch::Tensor EnergyNet::NormalizeLidar(const torch::Tensor& lidar) const {
 torch::Tensor EnergyNet::NormalizeSat(const torch::Tensor& sat) const {
   TORCH_CHECK(sat.dim() == 4 && sat.size(1) == 3, "NormalizeSat: [B, 3, h, w] expected, got ", sat.sizes());
   return NormalizeChannels(sat, lidar_channels());
+}
+
+torch::Tensor EnergyNet::GeometryLogits(const torch::Tensor& map) {
+  if (!has_geometry_head()) Fail("model '", spec_.arch, "': no geometry head (arch_options.geometry_head)");
+  TORCH_CHECK(map.dim() == 3 && map.size(0) == 3, "GeometryLogits: map [3, H, W] expected, got ", map.sizes());
+  return siamese_->GeometryLogits(NormalizeSat(map.unsqueeze(0)))[0][0];
 }
 
 torch::Tensor EnergyNet::MapFeatures(const torch::Tensor& map) {

@@ -65,6 +65,10 @@ class EnergyNet : public EnergyModel {
   bool generative() const { return static_cast<bool>(rsl_); }
   /// map [3, H, W] -> features [C, H, W] (dense models only; differentiable).
   torch::Tensor MapFeatures(const torch::Tensor& map) override;
+  /// A Siamese with arch_options.geometry_head predicts above-ground occupancy from the map.
+  bool has_geometry_head() const { return siamese_ && siamese_->options.geometry_head() > 0; }
+  /// map [3, H, W] -> [H, W] occupancy logits (has_geometry_head() only; differentiable).
+  torch::Tensor GeometryLogits(const torch::Tensor& map);
   /// lidar [T, Cl, d, d], features [C, H, W] -> [T, H - d + 1, W - d + 1] (dense models only).
   /// Without gradients the Siamese keeps the spectra of the last kSpectraKept features it
   /// correlated (and holds those features, so that the same tensor at the same version is the
@@ -185,6 +189,10 @@ class EnergyNet : public EnergyModel {
 };
 
 std::shared_ptr<EnergyNet> CreateEnergyNet(const ModelSpec& spec, torch::Device device);
+
+/// `net`'s BEVs for a sensor mounted at any height (ModelSpec::mount_height_m; 0: the sensor
+/// frame). Throws ecml::Error naming `source` for a value out of range.
+void SetMountHeight(EnergyNet& net, double mount_height_m, const std::string& source);
 
 /// Checks spec.arch_options against the typed options of spec's kind (CctOptions, CnnEnergyOptions,
 /// SiameseOptions, RslOptions): unknown names, wrong types, values out of range; throws

@@ -44,6 +44,7 @@ json ToJson(const ModelSpec& s) {
               {"temperature", s.temperature},
               {"info", s.info}};
   if (s.bev_px > 0) j["bev_px"] = s.bev_px;  // absent in the files of tile-sized BEVs, as before
+  j["mount_height_m"] = s.mount_height_m;
   return j;
 }
 
@@ -73,6 +74,7 @@ ModelSpec ModelSpecFromJson(const json& j, const std::string& source) {
   Read(j, "bev_channels", s.bev_channels, source);
   Read(j, "height_reference", s.height_reference, source);
   Read(j, "min_height_m", s.min_height_m, source);
+  Read(j, "mount_height_m", s.mount_height_m, source);
   Read(j, "mean", s.mean, source);
   Read(j, "stdev", s.stdev, source);
   Read(j, "temperature", s.temperature, source);
@@ -108,6 +110,8 @@ void ValidateModelSpec(const ModelSpec& s, const std::string& source) {
   } catch (const Error& e) {
     Fail(source, ": height_reference: ", e.what());
   }
+  if (!(s.mount_height_m >= 0 && s.mount_height_m <= 10))
+    Fail(source, ": mount_height_m must be within 0..10 m (0: the sensor frame), got ", s.mount_height_m);
   const size_t c = static_cast<size_t>(s.input_channels());
   if (s.mean.size() != s.stdev.size() || (!s.mean.empty() && s.mean.size() != c))
     Fail(source, ": mean/stdev must be empty or hold ", c, " values (lidar channels, R, G, B), got ",
@@ -127,6 +131,10 @@ bev::BevOptions BevOptionsFor(const ModelSpec& s) {
   for (const auto& name : s.bev_channels) o.channels.push_back(bev::ParseBevChannel(name));
   o.height_reference = bev::ParseHeightReference(s.height_reference);
   o.min_height_m = s.min_height_m;
+  if (s.mount_height_m > 0 && o.height_reference == bev::HeightReference::kSensor) {
+    o.height_reference = bev::HeightReference::kGroundPlane;
+    o.min_height_m = s.mount_height_m + s.min_height_m;
+  }
   return o;
 }
 

@@ -45,6 +45,14 @@ struct NetworkSpec {
   std::vector<std::string> bev_channels{"occupancy"};  ///< occupancy, max_height, intensity, density
   std::string height_reference = "sensor";             ///< "sensor" (paper: z > 0) or "ground"
   double min_height_m = 0.0;     ///< BEV keeps points strictly above this height
+  /// With height_reference "sensor": the height above the ground of the sensor the model is meant
+  /// for (its training sensor's; KITTI's by default, which every shipped model was trained at, and
+  /// which model files written before this field was added mean). When > 0, BEVs keep the points
+  /// higher than mount_height_m + min_height_m above the scan's fitted ground plane: what
+  /// z > min_height_m keeps for that sensor on flat ground, from a sensor mounted at any height
+  /// (a 2 m roof mount, a 0.95 m bumper mount). 0: the paper's z > min_height_m in the sensor
+  /// frame. It changes which points a BEV holds, not the network (NetworkDifference).
+  double mount_height_m = kDefaultMountHeightM;
 
   /// The architecture's kind (ecml::Error for an unknown name).
   ModelKind kind() const { return KindOfArch(arch); }

@@ -43,6 +43,13 @@ void SiameseImpl::reset() {
   lidar_tower = register_module("lidar_tower", Tower(options.lidar_channels(), options));
   sat_tower = register_module("sat_tower", Tower(3, options));
   log_scale = register_parameter("log_scale", torch::full({1}, std::log(options.init_scale())));
+  if (options.geometry_head() > 0)
+    geometry = register_module("geometry", torch::nn::Conv2d(torch::nn::Conv2dOptions(options.embed(), 1, 1)));
+}
+
+torch::Tensor SiameseImpl::GeometryLogits(const torch::Tensor& sat) {
+  TORCH_CHECK(!geometry.is_empty(), "Siamese: GeometryLogits needs geometry_head 1");
+  return geometry->forward(sat_tower->forward(sat)).to(torch::kFloat);
 }
 
 torch::Tensor SiameseImpl::SatFeatures(const torch::Tensor& sat, int64_t tile_px) {

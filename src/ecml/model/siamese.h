@@ -22,6 +22,9 @@ struct SiameseOptions {
   /// 3x3 convs per tower, dilations 1, 2, 4, ...: receptive field 1 + 2 (2^layers - 1) px.
   TORCH_ARG(int64_t, layers) = 4;
   TORCH_ARG(double, init_scale) = 10.0;    ///< initial exp(log_scale)
+  /// 1: a 1x1 conv on the satellite tower's features predicts each map pixel's above-ground
+  /// occupancy (a training-only auxiliary task, GeometryLogits); 0: none. Scores never use it.
+  TORCH_ARG(int64_t, geometry_head) = 0;
 };
 
 class SiameseImpl : public torch::nn::Cloneable<SiameseImpl> {
@@ -39,6 +42,9 @@ class SiameseImpl : public torch::nn::Cloneable<SiameseImpl> {
   /// gives the same features (the towers are convolutions) in bounded memory (an im2col of one
   /// 32-channel 3x3 conv over a whole 768-px map is 680 MB).
   torch::Tensor SatFeatures(const torch::Tensor& sat, int64_t tile_px = 0);
+  /// Normalised RGB [B, 3, H, W] -> [B, 1, H, W] logits of above-ground occupancy, from the
+  /// satellite tower's features before they are made unit length. Needs geometry_head.
+  torch::Tensor GeometryLogits(const torch::Tensor& sat);
   /// Pixels on each side that one output pixel of a tower sees: sum of the dilations.
   int64_t ReceptiveRadius() const { return (int64_t{1} << options.layers()) - 1; }
   /// Normalised BEVs [T, Cl, d, d] -> templates [T, C, d, d], unit vectors times scale / d^2.
@@ -51,6 +57,7 @@ class SiameseImpl : public torch::nn::Cloneable<SiameseImpl> {
 
   SiameseOptions options;
   torch::nn::Sequential lidar_tower{nullptr}, sat_tower{nullptr};
+  torch::nn::Conv2d geometry{nullptr};  ///< the occupancy head (geometry_head), else null
   torch::Tensor log_scale;
 };
 TORCH_MODULE(Siamese);

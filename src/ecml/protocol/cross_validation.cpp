@@ -8,6 +8,7 @@
 #include "ecml/core/atomic_file.h"
 #include "ecml/core/error.h"
 #include "ecml/core/log.h"
+#include "ecml/eval/calibration.h"
 #include "ecml/eval/table_format.h"
 #include "ecml/protocol/places.h"
 
@@ -122,6 +123,46 @@ std::vector<std::vector<std::string>> WorstRows(const ProtocolSpec& spec, const 
   return rows;
 }
 
+std::string Thresholds(const search::ReliabilityThresholds& t) {
+  return "confidence < " + Num(t.min_confidence) + ", rival ratio >= " + Num(t.max_rival_ratio) + ", BEV pixels < " +
+         std::to_string(t.min_bev_pixels);
+}
+
+std::string Shares(const eval::FlagShares& s) {
+  return eval::FlaggedCell(s.wrong_flagged, s.wrong, s.wrong + s.good) + " / " +
+         eval::FlaggedCell(s.good_flagged, s.good, s.wrong + s.good);
+}
+
+/// Lost detection per learned method: the thresholds in use and those calibrated on the method's
+/// validation folds, each replayed on every fold (wrong fixes flagged / good fixes flagged).
+std::string LostDetectionMarkdown(const ProtocolSpec& spec, const ProtocolResult& r,
+                                  const search::ReliabilityThresholds& in_use) {
+  const double tolerance = spec.evaluation.heading_noise_deg;
+  std::string s = "## Lost detection\n\nWrong fixes (> " + Num(eval::kWrongFixPx, 0) +
+                  " px) flagged unreliable / good fixes flagged, replayed from each fix's recorded evidence: with the "
+                  "thresholds in use (" + Thresholds(in_use) + ") and with those calibrated on the method's validation "
+                  "folds (the most wrong fixes flagged with at most 30% of the good ones).\n\n";
+  bool any = false;
+  for (const std::string& m : MethodsOf(r)) {
+    std::vector<eval::WaypointResult> validation;
+    for (const auto& f : r.folds)
+      if (const eval::MethodRow* row = RowOf(f, m); row && f.fold.role == FoldRole::kValidation)
+        validation.insert(validation.end(), row->results.begin(), row->results.end());
+    const eval::FlagShares assessed = eval::ReplayReliability(validation, in_use, tolerance);
+    if (assessed.wrong + assessed.good == 0) continue;  // nothing assessed (a method without a posterior)
+    const search::ReliabilityThresholds calibrated = eval::CalibrateReliability(validation, tolerance, in_use);
+    s += "### " + m + "\n\nCalibrated: " + Thresholds(calibrated) + ".\n\n| fold | role | in use | calibrated |\n| --- | --- | --- | --- |\n";
+    for (const auto& f : r.folds)
+      if (const eval::MethodRow* row = RowOf(f, m))
+        s += "| " + f.fold.name + " | " + FoldRoleName(f.fold.role) + " | " +
+             Shares(eval::ReplayReliability(row->results, in_use, tolerance)) + " | " +
+             Shares(eval::ReplayReliability(row->results, calibrated, tolerance)) + " |\n";
+    s += "\n";
+    any = true;
+  }
+  return any ? s : "";
+}
+
 void WriteProtocolReport(const ProtocolSpec& spec, const ProtocolResult& r, const std::string& dir) {
   WriteFileAtomic((fs::path(dir) / "table.md").string(), ProtocolTableMarkdown(spec, r));
   std::string csv;
@@ -194,7 +235,7 @@ std::string ProtocolTableMarkdown(const ProtocolSpec& spec, const ProtocolResult
       for (const auto& c : Cells(f, row)) s += " " + c + " |";
       s += "\n";
     }
-  s += "\n## Folds\n\n";
+  s += "\n" + LostDetectionMarkdown(spec, r, r.reliability) + "## Folds\n\n";
   for (const auto& f : r.folds) {
     s += "- `" + f.fold.name + "` (" + FoldRoleName(f.fold.role) + "): " + f.fold.land_use + ". Test place `" +
          f.fold.test + "`, held out by " + f.held_out + "; trains on";
@@ -212,6 +253,7 @@ ProtocolResult RunProtocol(const ProtocolSpec& spec, const ProtocolRunOptions& o
   fs::create_directories(options.report_dir);
   ProtocolResult result;
   result.protocol = spec.name;
+  result.reliability = options.eval.reliability;
   for (const Fold* fold : folds) {
     log::Info("protocol ", spec.name, ": fold ", fold->name, " (", FoldRoleName(fold->role), ", test place ", fold->test, ")");
     FoldResult f;

@@ -3,7 +3,9 @@
 /// `ecml eval` (eval::RunEvaluation) into DIR/FOLD/, then one report over every fold:
 ///   table.md, table.csv   a row per fold and method, the worst fold of each method (over the
 ///                         validation and test folds of prepared worlds; a real route is a row of
-///                         its own), and how each fold is held out
+///                         its own), how each fold is held out, and (table.md) the lost detection
+///                         with the thresholds in use and with thresholds calibrated on the
+///                         validation folds (eval/calibration.h), replayed on every fold
 ///   report.html           the same, linking each fold's own report
 #include <map>
 #include <string>
@@ -33,6 +35,7 @@ struct FoldResult {
 
 struct ProtocolResult {
   std::string protocol;  ///< the spec's name
+  search::ReliabilityThresholds reliability;  ///< the lost detection's thresholds in use
   std::vector<FoldResult> folds;
   double seconds = 0;
 };

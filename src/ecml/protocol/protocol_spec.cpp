@@ -134,6 +134,15 @@ void Check(const ProtocolSpec& s) {
           train.world_kind == test.world_kind && train.seed == test.seed)
         Fail(where, ": training place ", t, " is the test place's world (", test.world_kind, ", seed ", test.seed, ")");
     }
+    for (const std::string& a : fold.adapt) {
+      if (!s.places.count(a)) Fail(where, ": adaptation place '", a, "' is not in 'places'");
+      const Place& adapt = s.places.at(a);
+      if (a == fold.test || (adapt.kind == PlaceKind::kRoute && adapt.route == test.route))
+        Fail(where, ": adapts on its own test place ", a);
+      if (adapt.kind != PlaceKind::kRoute && test.kind != PlaceKind::kRoute && adapt.seed == test.seed &&
+          adapt.sensor == test.sensor)
+        Fail(where, ": adaptation place ", a, " has the test place's seed and sensor: the same drives as the test");
+    }
   }
   if (s.folds.empty()) Fail(f, ": no folds");
 }
@@ -206,6 +215,7 @@ ProtocolSpec LoadProtocol(const std::string& path, const std::string& shared_dir
     fold.land_use = e.Get<std::string>("land_use", std::string());
     fold.test = e.Get<std::string>("test");
     fold.train = e.Get<std::vector<std::string>>("train", std::vector<std::string>{});
+    fold.adapt = e.Get<std::vector<std::string>>("adapt", std::vector<std::string>{});
     e.Done();
     s.folds.push_back(std::move(fold));
   }

@@ -5,6 +5,7 @@
 /// protocol honest before anything runs: every training crop of a test place's raster lies at
 /// least `min_gap_m` from it, no fold trains on its test place, a procedural test place held out
 /// by kind has no training place of that kind, and one held out by seed shares no seed with one.
+/// A fold's adaptation places may cover its test area, but never with the test's drives.
 #include <array>
 #include <cstdint>
 #include <map>
@@ -49,6 +50,10 @@ struct Fold {
   std::string land_use;            ///< what the test place holds, in words
   std::string test;                ///< a place name
   std::vector<std::string> train;  ///< place names
+  /// Places of the test place's own area that a user adapting a model would have: other drives
+  /// (another seed) with the training sensor. They may overlap the test area (that is the
+  /// point); `ecml train --protocol P --fold F --adapt` fine-tunes on them. Empty: none.
+  std::vector<std::string> adapt;
 };
 
 struct ProtocolSpec {

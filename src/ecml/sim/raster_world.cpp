@@ -108,6 +108,13 @@ World LoadRasterWorld(const std::string& dir, const RasterWorldOptions& options)
   return world;
 }
 
+Image AboveGroundOccupancy(const World& world, double min_height_m) {
+  Image out(1, world.height(), world.width());
+  for (std::size_t i = 0; i < out.data.size(); ++i)
+    out.data[i] = world.dsm.data[i] - world.dtm.data[i] > min_height_m ? 1.0f : 0.0f;
+  return out;
+}
+
 void WriteWorldRasters(const World& world, const std::string& dir, const std::string& image_name) {
   fs::create_directories(dir);
   const fs::path root(dir);
@@ -115,6 +122,8 @@ void WriteWorldRasters(const World& world, const std::string& dir, const std::st
   geo::WriteGeoTiff((root / image_name).string(), world.rgb, world.transform, world.crs_wkt, GeoTiffType::kByte);
   geo::WriteGeoTiff((root / "dsm.tif").string(), world.dsm, world.transform, world.crs_wkt, GeoTiffType::kFloat32);
   geo::WriteGeoTiff((root / "dtm.tif").string(), world.dtm, world.transform, world.crs_wkt, GeoTiffType::kFloat32);
+  geo::WriteGeoTiff((root / kOccupancyFile).string(), AboveGroundOccupancy(world), world.transform, world.crs_wkt,
+                    GeoTiffType::kByte);
   if (!world.intensity.empty()) {
     Image scaled = world.intensity;  // files hold the 0-255 scale of airborne lidar intensity
     for (float& v : scaled.data) v *= 255.0f;

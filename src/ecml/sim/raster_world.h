@@ -10,6 +10,7 @@
 #include <optional>
 #include <string>
 
+#include "ecml/core/defaults.h"
 #include "ecml/sim/world.h"
 
 namespace ecml::sim {
@@ -23,8 +24,12 @@ struct RasterWorldOptions {
 /// Loads the folder `dir`; throws ecml::Error naming the missing or mismatched file.
 World LoadRasterWorld(const std::string& dir, const RasterWorldOptions& options = {});
 
-/// Writes the world's rasters into `dir`: `image_name` (RGB), dsm.tif, dtm.tif, and
-/// intensity.tif / density.tif when the world has them: a folder LoadRasterWorld reads back.
+/// The world's above-ground occupancy (kOccupancyFile, core/defaults.h): 1 x H x W: 1 where dsm - dtm > min_height_m, else 0.
+Image AboveGroundOccupancy(const World& world, double min_height_m = kOccupancyHeightM);
+
+/// Writes the world's rasters into `dir`: `image_name` (RGB), dsm.tif, dtm.tif, occupancy.tif
+/// (AboveGroundOccupancy), and intensity.tif / density.tif when the world has them: a folder
+/// LoadRasterWorld reads back.
 void WriteWorldRasters(const World& world, const std::string& dir, const std::string& image_name = "map.tif");
 
 }  // namespace ecml::sim

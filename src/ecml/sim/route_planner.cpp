@@ -350,15 +350,20 @@ DrivablePieces RoutePlanner::Pieces(const World& world) const {
 std::vector<RoutePose> RoutePlanner::Plan(const World& world, int frames, std::uint64_t seed) const {
   if (frames < 1) Fail("route: frames must be at least 1, got ", frames);
   const CostGrid g = BuildCostGrid(world, options_);
-  // One generator for the stages, in this order: the same seed gives the same route.
-  std::mt19937_64 rng(seed);
-  const RouteCells piece = RoutePiece(world, g, rng);
+  // Smoothing shortens a winding path by more than its window: a route that came out short is
+  // planned again from the same start, longer (the first try is the plan of the same seed as ever).
   const double needed_m = frames * options_.spacing_m + 2 * options_.smoothing_m;
-  const std::vector<EastNorth> path = DriveLegs(world, g, piece, options_, needed_m, rng);
-  const std::vector<EastNorth> frames_pos = Resample(SmoothPath(path, options_), options_.spacing_m);
-  if (static_cast<int>(frames_pos.size()) < frames + 1)
-    Fail("world ", world.name, ": route too short after smoothing (", frames_pos.size(), " of ", frames + 1, " poses)");
-  return PosesAlong(frames_pos, frames, options_);
+  std::size_t poses = 0;
+  for (double longer = 1.0; longer < 4.0; longer *= 1.5) {
+    // One generator for the stages, in this order: the same seed gives the same route.
+    std::mt19937_64 rng(seed);
+    const RouteCells piece = RoutePiece(world, g, rng);
+    const std::vector<EastNorth> path = DriveLegs(world, g, piece, options_, longer * needed_m, rng);
+    const std::vector<EastNorth> frames_pos = Resample(SmoothPath(path, options_), options_.spacing_m);
+    if (static_cast<int>(frames_pos.size()) >= frames + 1) return PosesAlong(frames_pos, frames, options_);
+    poses = frames_pos.size();
+  }
+  Fail("world ", world.name, ": route too short after smoothing (", poses, " of ", frames + 1, " poses)");
 }
 
 }  // namespace ecml::sim

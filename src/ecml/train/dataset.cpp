@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <map>
 
+#include "ecml/core/defaults.h"
 #include "ecml/core/error.h"
 #include "ecml/core/log.h"
 #include "ecml/core/pose.h"
@@ -44,6 +45,18 @@ std::vector<TrainFrame> SourceFrames(const DriveSource& source, const geo::Satel
     add(f.scan_path, map.LatLonToPixel({f.oxts.lat, f.oxts.lon}), f.oxts.yaw);
   }
   return frames;
+}
+
+/// The occupancy raster beside `map_path` on the map's own working grid (the same file grid, the
+/// same warp), or null when there is none.
+std::shared_ptr<const geo::SatelliteMap> LoadOccupancy(const std::string& map_path, geo::MapLoadOptions options) {
+  const auto path = std::filesystem::path(map_path).parent_path() / kOccupancyFile;
+  if (!std::filesystem::exists(path)) {
+    log::Warn("map ", map_path, ": no ", kOccupancyFile, " beside it: its frames train without the geometry loss");
+    return nullptr;
+  }
+  options.progress = false;
+  return std::make_shared<geo::SatelliteMap>(geo::SatelliteMap::Load(path.string(), options));
 }
 
 }  // namespace
@@ -115,6 +128,7 @@ TrainingData LoadTrainingData(const TrainConfig& config, int margin_px) {
         Fail("map ", source.map, ": not georeferenced; training needs the OXTS lat/lon of each frame on it");
       found = map_index.emplace(source.map, static_cast<int>(data.maps.size())).first;
       data.maps.push_back(std::move(map));
+      data.occupancy.push_back(config.optim.geometry_weight > 0 ? LoadOccupancy(source.map, options) : nullptr);
     }
     const geo::SatelliteMap& map = *data.maps[static_cast<std::size_t>(found->second)];
     const std::vector<TrainFrame> all = SourceFrames(source, map, found->second, config.data.frame_stride);

@@ -24,6 +24,9 @@ struct TrainFrame {
 
 struct TrainingData {
   std::vector<std::shared_ptr<const geo::SatelliteMap>> maps;
+  /// Per map: its above-ground occupancy on the same grid (kOccupancyFile beside the map, read
+  /// when optim.geometry_weight > 0), or null.
+  std::vector<std::shared_ptr<const geo::SatelliteMap>> occupancy;
   std::vector<TrainFrame> train;
   std::vector<TrainFrame> val;
   int skipped_near_border = 0;  ///< frames dropped because their candidate window left the map

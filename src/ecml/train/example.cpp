@@ -134,6 +134,13 @@ Example ExampleFactory::MakeExample(const TrainFrame& frame, std::mt19937_64& rn
     ex.dense_valid = transform.Apply(valid.reshape({1, side, side})).reshape({side * side});
   }
   ex.random_tiles = transform.Apply(jitter.Apply(random, pivot));
+  const auto map_index = static_cast<std::size_t>(frame.map_index);
+  if (map_index < data_.occupancy.size() && data_.occupancy[map_index]) {
+    const geo::SatelliteMap& occupancy = *data_.occupancy[map_index];
+    const Image cut = set.dense_valid.empty() ? occupancy.Crop(set.truth_cx, set.truth_cy, set.window_px)
+                                              : occupancy.CropPadded(set.truth_cx, set.truth_cy, set.window_px);
+    ex.occupancy = transform.Apply(model::ImageToTensor(cut).narrow(0, 0, 1))[0];
+  }
   if (degrade) {
     ex.window = degradation.Apply(ex.window);
     if (ex.context_window.defined()) ex.context_window = degradation.Apply(ex.context_window);

@@ -32,6 +32,9 @@ struct Example {
   /// [(2r+1)^2] bool, row-major like the dense grid: the dense tiles that are candidates (on the
   /// map); undefined when all are. The window's pixels off the map are filler.
   torch::Tensor dense_valid;
+  /// [d + 2r, d + 2r] above-ground occupancy in [0, 1] of the window's pixels (the map's
+  /// occupancy.tif, turned and flipped with the window); undefined when the map has none.
+  torch::Tensor occupancy;
   std::string scan_path;       ///< the frame's scan (named when its loss goes wrong)
   int index = 0;               ///< place in its step's batch (all shards together)
 

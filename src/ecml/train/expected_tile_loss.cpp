@@ -163,6 +163,12 @@ ExampleLoss AccumulateExampleGradient(model::EnergyNet& net, const Example& exam
     // A dense net scores the whole window in one pass of two towers: plain autograd, one graph.
     auto scores = WithAutocast(options.bf16, [&] { return ScoreRange(net, example, top_left, 0, n); });
     auto loss = Objective(example, scores.to(torch::kFloat32).cpu(), options.loss, nullptr);
+    if (options.geometry_weight > 0 && example.occupancy.defined() && net.has_geometry_head()) {
+      // The map tower also says what stands above the ground, from the window's colours alone.
+      auto logits = net.GeometryLogits(example.window.to(net.device())).cpu();
+      loss = loss + options.geometry_weight *
+                        torch::binary_cross_entropy_with_logits(logits, example.occupancy.to(logits.scalar_type()));
+    }
     const double loss_value = loss.item<double>();
     if (!std::isfinite(loss_value)) Fail("train: the loss is not finite (", loss_value, "); lower `optim.lr`?");
     (loss * scale).backward();

@@ -28,6 +28,9 @@ struct LossOptions {
   int chunk = 128;          ///< candidates per forward/backward pass
   bool bf16 = false;        ///< bf16 autocast for the candidate passes
   int graph_pairs = 256;    ///< at most this many candidates: one graph, no second forward (0: never)
+  /// Weight of the geometry loss (TrainConfig::Optim::geometry_weight): dense nets with a
+  /// geometry head, on examples with an occupancy target.
+  double geometry_weight = 0.0;
 };
 
 /// Scores of all candidates of `example` [N]: dense grid (row-major, dy then dx) then random.

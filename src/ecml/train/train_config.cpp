@@ -28,6 +28,7 @@ void VisitFields(Config& c, Visitor&& v) {
   v("model", "bev_channels", c.model.bev_channels);
   v("model", "height_reference", c.model.height_reference);
   v("model", "min_height_m", c.model.min_height_m);
+  v("model", "mount_height_m", c.model.mount_height_m);
   v("model", "norm_frames", c.model.norm_frames);
   v("candidates", "dense_radius_px", c.candidates.dense_radius_px);
   v("candidates", "random", c.candidates.random);
@@ -57,6 +58,7 @@ void VisitFields(Config& c, Visitor&& v) {
   v("optim", "lr_schedule", c.optim.lr_schedule);
   v("optim", "lr_min", c.optim.lr_min);
   v("optim", "ema_decay", c.optim.ema_decay);
+  v("optim", "geometry_weight", c.optim.geometry_weight);
   v("schedule", "epochs", c.schedule.epochs);
   v("schedule", "steps", c.schedule.steps);
   v("schedule", "time_limit_min", c.schedule.time_limit_min);
@@ -329,6 +331,11 @@ void ValidateTrainConfig(const TrainConfig& c) {
   need(c.optim.lr_min >= 0 && c.optim.lr_min <= c.optim.lr, "optim.lr_min", "must be within 0..optim.lr");
   need(c.optim.ema_decay >= 0 && c.optim.ema_decay < 1, "optim.ema_decay", "must be in [0, 1) (0 = no average)");
   need(c.optim.batch_frames >= 1, "optim.batch_frames", "must be >= 1");
+  need(c.optim.geometry_weight >= 0, "optim.geometry_weight", "must be >= 0 (0: no geometry loss)");
+  need(c.optim.geometry_weight == 0 ||
+           (kind == model::ModelKind::kSiamese && c.model.arch_options.contains("geometry_head") &&
+            c.model.arch_options["geometry_head"] == 1),
+       "optim.geometry_weight", "> 0 needs model.arch siamese with model.arch_options.geometry_head: 1");
   need(c.optim.score_chunk >= 1, "optim.score_chunk", "must be >= 1");
   need(c.optim.graph_pairs >= 0, "optim.graph_pairs", "must be >= 0 (0: always two passes)");
   need(c.schedule.epochs >= 1 || c.schedule.steps > 0, "schedule.epochs", "must be >= 1 (or set steps)");

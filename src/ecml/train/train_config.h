@@ -103,6 +103,10 @@ struct TrainConfig {
     /// weights. Its warm-up decay min(ema_decay, (1 + n) / (10 + n)) after n updates lets it
     /// start anywhere.
     double ema_decay = 0.0;
+    /// Weight of the geometry loss: the map tower's occupancy head (model.arch_options
+    /// geometry_head: 1) against the above-ground occupancy beside each map (occupancy.tif, what
+    /// `ecml simulate` writes), binary cross-entropy over the candidate window. 0 = off.
+    double geometry_weight = 0.0;
   } optim;
 
   /// Schedule: how long, how often.

@@ -277,6 +277,7 @@ class TrainRun {
       if (init) {  // the configured BEV threshold and side, on the model file's weights and normalisation
         spec.height_reference = configured.height_reference;
         spec.min_height_m = configured.min_height_m;
+        spec.mount_height_m = configured.mount_height_m;
         spec.bev_px = configured.bev_px;
       }
       if (!loaded_ && !init) {
@@ -470,7 +471,7 @@ class TrainRun {
   /// The optimiser steps, until the run's last step or the time limit.
   void RunSteps() {
     const LossOptions loss_options{config_.optim.loss, config_.optim.score_chunk, config_.optim.bf16,
-                                   config_.optim.graph_pairs};
+                                   config_.optim.graph_pairs, config_.optim.geometry_weight};
     const bool candidate_softmax = IsCandidateSoftmax(config_.optim.loss);
     std::vector<torch::Tensor> shift_invariant = net_->ShiftInvariantParameters(candidate_softmax);
     const auto session_start = std::chrono::steady_clock::now();

@@ -1,0 +1,44 @@
+# configs/siamese-cpu-budget.yaml with geometry-aware map features: the satellite tower also
+# predicts, for every pixel of the candidate window, whether something stands more than 2 m above
+# the ground there (a 1x1 head on its features, binary cross-entropy against the occupancy.tif
+# that `ecml simulate` writes beside each map from the DSM and DTM). Inference needs imagery only;
+# the head is never used to score. Maps without occupancy.tif (KITTI drives) train without it.
+#
+# The dense two-tower energy (`--model siamese`, the paper's Siamese baseline done densely) on a
+# 2-core CPU budget. One pass of each tower scores every position of a 128-px window (a +-32 px
+# dense grid: 4,225 candidates per frame, all negatives but the truth) plus 16 random distant
+# tiles; the loss is the cross-entropy of the true position (softmax over the whole volume).
+# Validation searches exhaustively: the dense energy scores a 192-px map at 21 headings at once.
+data:
+  val_fraction: 0.08
+  max_val_frames: 12
+  heading_noise_deg: 2
+model:
+  arch: siamese
+  arch_options: {geometry_head: 1}
+  tile_px: 64
+  mpp: 1.83
+  bev_channels: [occupancy]
+  norm_frames: 48
+candidates:
+  dense_radius_px: 32
+  random: 16
+  random_min_distance_px: 32
+optim:
+  lr: 0.0005
+  loss: ce
+  geometry_weight: 1.0
+  batch_frames: 4
+  score_chunk: 32
+  bf16: false
+schedule:
+  epochs: 100
+  checkpoint_every: 50
+  val_every: 200
+  keep_checkpoints: 3
+  seed: 1
+  threads: 2
+validation:
+  map_px: 192
+  heading_noise_deg: 10
+  search: exhaustive

@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# The river fold of configs/protocols/landuse-folds.yaml (the worst land-use fold of the siamese
+# recipe): the recipe (configs/siamese-cpu-budget.yaml) against the same recipe with the geometry
+# loss (configs/siamese-geometry.yaml), both trained without the river band, zero-shot; then the
+# plain fold model adapted on the fold's adaptation drives (other drives of the river band with
+# the training sensor) for 10, 30 and 60 minutes of one CPU thread, each evaluated on the band.
+#
+# Run from a frozen copy, from the repository root:
+#   cp experiments/2026-12-22-river-geometry-adapt/run.sh /tmp/rga.sh && /tmp/rga.sh STEP
+# STEP: plain | geometry | adapt | eval NAME MODEL
+set -euo pipefail
+ECML=${ECML:-build/ecml}
+P=configs/protocols/landuse-folds.yaml
+OUT=${OUT:-out/river-geometry-adapt}
+mkdir -p "$OUT"
+case "$1" in
+  plain | geometry)
+    config=configs/siamese-cpu-budget.yaml
+    [ "$1" = geometry ] && config=configs/siamese-geometry.yaml
+    "$ECML" train --protocol "$P" --fold river --config "$config" --steps 4793 --threads 1 --no-progress \
+      --out "$OUT/river-$1" ;;
+  adapt)
+    # Cumulative CPU-minutes of fine-tuning: each leg resumes the last and stops at its limit.
+    prev=0
+    for total in 10 30 60; do
+      start=(--init-from "$OUT/river-plain/model.ecml")
+      [ "$prev" -gt 0 ] && start=(--resume)
+      "$ECML" train --protocol "$P" --fold river --adapt --config configs/siamese-finetune.yaml "${start[@]}" \
+        --threads 1 --time-limit-min $((total - prev)) --no-progress --out "$OUT/river-adapt"
+      cp "$OUT/river-adapt/model.ecml" "$OUT/river-adapt-${total}min.ecml"
+      prev=$total
+    done ;;
+  eval)
+    "$ECML" eval --protocol "$P" --folds river --methods default,random --fold-model "river:default=$3" \
+      --threads 1 --no-progress --report "$OUT/eval-$2" ;;
+  *) echo "usage: $0 plain | geometry | adapt | eval NAME MODEL" >&2; exit 2 ;;
+esac
