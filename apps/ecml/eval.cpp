@@ -177,6 +177,8 @@ void Setup(CLI::App& root) {
   cmd->add_option("--mount-height-m", o.method.mount_height_m,
                   "learned methods: as ecml localize --mount-height-m (default: each model file's own)")
       ->check(CLI::Range(0.0, 10.0));
+  cmd->add_flag("--map-standardize", o.method.map_standardize,
+                "dense models: as ecml localize --map-standardize (each search map's own colour statistics)");
   cmd->add_option("--threads", o.threads, "CPU threads")->capture_default_str();
   cmd->add_option("--examples", o.examples, "the first N waypoints are drawn per method (Fig. 4)")->capture_default_str();
   cmd->add_option("--sweep", a->sweeps,

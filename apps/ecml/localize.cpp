@@ -303,6 +303,10 @@ void Setup(CLI::App& root) {
                   "paper's z > 0 keeps for a sensor mounted this high (the training sensor's height), from a sensor at "
                   "any height; 0: z > 0 in the sensor frame; default: each model file's own (mount_height_m)")
       ->check(CLI::Range(0.0, 10.0));
+  cmd->add_flag("--map-standardize", l.map_standardize,
+                "dense models (the default, siamese, rsl): normalise the map's colours by its own per-channel mean and "
+                "spread instead of the training imagery's, for imagery unlike the training imagery (another sensor, "
+                "season, colour balance); models that score tiles are unchanged");
   cmd->add_option("--template-turn-deg", l.template_turn_deg,
                   "dense models: score each heading from the BEV at the nearest multiple of 2 x this angle, its "
                   "lidar template turned by the difference (one lidar-tower pass per anchor instead of per "

@@ -7,7 +7,8 @@
 #
 # Run from a frozen copy, from the repository root:
 #   cp experiments/2026-12-22-river-geometry-adapt/run.sh /tmp/rga.sh && /tmp/rga.sh STEP
-# STEP: plain | geometry | adapt | eval NAME MODEL
+# STEP: plain | geometry | adapt [CUMULATIVE MINUTES..., default 10 30 60] |
+#       eval NAME MODEL [more ecml eval flags, e.g. --map-standardize]
 set -euo pipefail
 ECML=${ECML:-build/ecml}
 P=configs/protocols/landuse-folds.yaml
@@ -21,17 +22,25 @@ case "$1" in
       --out "$OUT/river-$1" ;;
   adapt)
     # Cumulative CPU-minutes of fine-tuning: each leg resumes the last and stops at its limit.
+    shift
+    minutes=("$@")
+    [ ${#minutes[@]} -eq 0 ] && minutes=(10 30 60)
     prev=0
-    for total in 10 30 60; do
+    [ -f "$OUT/river-adapt/prev_minutes" ] && prev=$(cat "$OUT/river-adapt/prev_minutes")
+    for total in "${minutes[@]}"; do
+      [ "$total" -le "$prev" ] && continue
       start=(--init-from "$OUT/river-plain/model.ecml")
       [ "$prev" -gt 0 ] && start=(--resume)
       "$ECML" train --protocol "$P" --fold river --adapt --config configs/siamese-finetune.yaml "${start[@]}" \
         --threads 1 --time-limit-min $((total - prev)) --no-progress --out "$OUT/river-adapt"
       cp "$OUT/river-adapt/model.ecml" "$OUT/river-adapt-${total}min.ecml"
       prev=$total
+      echo "$prev" > "$OUT/river-adapt/prev_minutes"
     done ;;
   eval)
-    "$ECML" eval --protocol "$P" --folds river --methods default,random --fold-model "river:default=$3" \
-      --threads 1 --no-progress --report "$OUT/eval-$2" ;;
-  *) echo "usage: $0 plain | geometry | adapt | eval NAME MODEL" >&2; exit 2 ;;
+    name=$2 model=$3
+    shift 3
+    "$ECML" eval --protocol "$P" --folds river --methods default,random --fold-model "river:default=$model" \
+      --threads 1 --no-progress --report "$OUT/eval-$name" "$@" ;;
+  *) echo "usage: $0 plain | geometry | adapt | eval NAME MODEL [FLAGS]" >&2; exit 2 ;;
 esac

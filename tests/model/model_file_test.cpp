@@ -99,8 +99,15 @@ TEST(ModelSpec, BevOptionsFollowTheSpec) {
   EXPECT_EQ(o.channels[1], bev::BevChannel::kMaxHeight);
   EXPECT_EQ(o.height_reference, bev::HeightReference::kGroundPlane);
   EXPECT_DOUBLE_EQ(o.min_height_m, 0.3);
+  // A default spec is meant for the KITTI mount: z > 0 for that sensor, from a sensor at any
+  // height (above the fitted ground plane); mount 0 is the paper's z > 0 in the sensor frame.
+  ModelSpec kitti;
+  EXPECT_EQ(BevOptionsFor(kitti).height_reference, bev::HeightReference::kGroundPlane);
+  EXPECT_DOUBLE_EQ(BevOptionsFor(kitti).min_height_m, kDefaultMountHeightM);
   ModelSpec paper;
+  paper.mount_height_m = 0;
   EXPECT_EQ(BevOptionsFor(paper).height_reference, bev::HeightReference::kSensor);
+  EXPECT_DOUBLE_EQ(BevOptionsFor(paper).min_height_m, 0.0);
   for (const auto* name : {"occupancy", "max_height", "intensity", "density"})
     EXPECT_EQ(bev::BevChannelName(bev::ParseBevChannel(name)), name);
 }

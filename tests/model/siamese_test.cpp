@@ -60,6 +60,30 @@ TEST(Siamese, DenseScoresOfATileSizedMapAreThePairScore) {
   EXPECT_NEAR(net->ScoreTiles(lidar, tile.unsqueeze(0)).item<double>(), pair, 1e-4 * (1 + std::abs(pair)));
 }
 
+TEST(Siamese, AStandardizedMapIsBlindToEachChannelsGainAndOffsetAndToItsNoDataPixels) {
+  torch::manual_seed(3);
+  auto net = CreateEnergyNet(SiameseSpec(), torch::kCPU);
+  net->train(false);
+  torch::NoGradGuard no_grad;
+  auto map = torch::rand({3, 40, 48}) * 0.5 + 0.1;
+  // Another camera's colours: a gain and an offset per channel, and a no-data (black) border.
+  auto gain = torch::tensor({1.6f, 0.7f, 1.2f}).view({3, 1, 1}), offset = torch::tensor({-0.05f, 0.2f, 0.1f}).view({3, 1, 1});
+  auto other = map * gain + offset;
+  auto with_border = torch::zeros({3, 40, 56});
+  with_border.narrow(2, 0, 48).copy_(other);
+  EXPECT_FALSE(net->map_standardize());
+  const auto plain = net->MapFeatures(map), plain_other = net->MapFeatures(other);
+  EXPECT_GT((plain - plain_other).abs().max().item<double>(), 1e-2);  // the training statistics see the shift
+  net->set_map_standardize(true);
+  const auto a = net->MapFeatures(map), b = net->MapFeatures(other);
+  EXPECT_LT((a - b).abs().max().item<double>(), 1e-4);
+  // The black border takes no part in the statistics: away from it (the tower's reach) the
+  // features are the same.
+  const int64_t reach = net->map_feature_radius();
+  const auto c = net->MapFeatures(with_border).narrow(2, 0, 48 - reach);
+  EXPECT_LT((a.narrow(2, 0, 48 - reach) - c).abs().max().item<double>(), 1e-4);
+}
+
 TEST(Siamese, TheKeptMapSpectrumGivesFreshScoresAndFollowsItsFeatures) {
   torch::manual_seed(6);
   auto net = CreateEnergyNet(SiameseSpec(), torch::kCPU);

@@ -58,6 +58,26 @@ TEST(RasterWorld, LoadsAFolderAndFindsDrivableGround) {
   for (const Point& p : cloud.points) EXPECT_FALSE(p.x > 5.1 && p.x < 9.9 && std::abs(p.y) < 3) << p.x;
 }
 
+TEST(RasterWorld, WrittenBesideEveryWorldIsWhatStandsMoreThanTwoMetresAboveTheGround) {
+  ecml::testing::TempDir tmp;
+  World w = testing::FlatWorld(40, 30);
+  testing::AddBox(w, 490002, 4879990, 490008, 4879995, 6.0);   // a house
+  testing::AddBox(w, 490012, 4879990, 490016, 4879995, 1.0);   // a hedge: below the threshold
+  WriteWorldRasters(w, tmp.path().string());
+  const Raster occupancy = ReadRaster(tmp.file(kOccupancyFile));
+  ASSERT_EQ(occupancy.image.width, 40);
+  ASSERT_EQ(occupancy.image.height, 30);
+  EXPECT_EQ(occupancy.transform.gt, w.transform.gt);
+  int tall = 0;
+  for (int r = 0; r < 30; ++r)
+    for (int c = 0; c < 40; ++c) {
+      const bool house = w.dsm.at(0, r, c) - w.dtm.at(0, r, c) > 5;
+      EXPECT_EQ(occupancy.image.at(0, r, c), house ? 255.0f : 0.0f) << r << " " << c;
+      tall += house;
+    }
+  EXPECT_GT(tall, 50);
+}
+
 TEST(RasterWorld, RegionOfInterestInMetresAndPixels) {
   ecml::testing::TempDir tmp;
   const World src = WriteFolder(tmp.path().string());

@@ -45,6 +45,7 @@ std::shared_ptr<model::EnergyNet> LoadChecked(const std::string& what, const std
   net->set_precision(bf16 ? model::Precision::kBFloat16 : model::Precision::kFloat32);
   net->set_template_turn_deg(o.template_turn_deg);
   if (o.mount_height_m >= 0) model::SetMountHeight(*net, o.mount_height_m, path);
+  net->set_map_standardize(o.map_standardize);
   return net;
 }
 

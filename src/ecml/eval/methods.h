@@ -61,6 +61,8 @@ struct MethodOptions {
   /// Every model's BEV for a sensor at any mount (ModelSpec::mount_height_m); negative: each
   /// model's own.
   double mount_height_m = -1;
+  /// Dense models standardize each search map's colours (model::EnergyNet::set_map_standardize).
+  bool map_standardize = false;
   int tile_px = kDefaultTilePx;    ///< the protocol's tile (models must match it)
   double mpp = kDefaultMpp;
   std::string proposal_model;      ///< cascade: the dense model that proposes

@@ -31,6 +31,7 @@ std::shared_ptr<model::EnergyNet> LoadForInference(const std::string& path, mode
   net->set_precision(precision);
   net->set_template_turn_deg(o.template_turn_deg);
   if (o.mount_height_m >= 0) model::SetMountHeight(*net, o.mount_height_m, path);
+  net->set_map_standardize(o.map_standardize);
   return net;
 }
 

@@ -45,6 +45,9 @@ struct LocalizerOptions {
   /// Every model's BEV for a sensor at any mount (model::ModelSpec::mount_height_m); negative:
   /// each model's own.
   double mount_height_m = -1;
+  /// Dense models standardize the map's colours to their training distribution
+  /// (model::EnergyNet::set_map_standardize).
+  bool map_standardize = false;
   // Search.
   std::string search = "cascade";  ///< cascade | two-stage | exhaustive (a dense model alone: exhaustive)
   search::SearchOptions options;   ///< strides, batch size, memory; headings and roi come from the query

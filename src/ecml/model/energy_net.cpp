@@ -281,6 +281,19 @@ torch::Tensor EnergyNet::NormalizeSat(const torch::Tensor& sat) const {
   return NormalizeChannels(sat, lidar_channels());
 }
 
+torch::Tensor EnergyNet::NormalizeMap(const torch::Tensor& map) const {
+  if (!map_standardize_) return NormalizeSat(map);
+  TORCH_CHECK(map.dim() == 4 && map.size(0) == 1 && map.size(1) == 3, "NormalizeMap: [1, 3, h, w] expected, got ",
+              map.sizes());
+  const auto x = map.to(device_, torch::kFloat);
+  // The pixels with data: map loading leaves no-data black in every channel.
+  const auto has_data = (x.sum(1, /*keepdim=*/true) > 0).to(torch::kFloat);  // [1, 1, H, W]
+  const auto n = has_data.sum().clamp_min(1.0);
+  const auto mean = (x * has_data).sum({0, 2, 3}, /*keepdim=*/true) / n;
+  const auto var = ((x - mean).square() * has_data).sum({0, 2, 3}, /*keepdim=*/true) / n;
+  return (x - mean) / var.sqrt().clamp_min(1e-3);
+}
+
 torch::Tensor EnergyNet::GeometryLogits(const torch::Tensor& map) {
   if (!has_geometry_head()) Fail("model '", spec_.arch, "': no geometry head (arch_options.geometry_head)");
   TORCH_CHECK(map.dim() == 3 && map.size(0) == 3, "GeometryLogits: map [3, H, W] expected, got ", map.sizes());
@@ -291,9 +304,9 @@ torch::Tensor EnergyNet::MapFeatures(const torch::Tensor& map) {
   if (!dense()) return EnergyModel::MapFeatures(map);
   TORCH_CHECK(map.dim() == 3 && map.size(0) == 3, "MapFeatures: map [3, H, W] expected, got ", map.sizes());
   Bf16Autocast autocast(precision_ == Precision::kBFloat16, device_);
-  if (rsl_) return rsl_->Generate(NormalizeSat(map.unsqueeze(0)))[0];
+  if (rsl_) return rsl_->Generate(NormalizeMap(map.unsqueeze(0)))[0];
   // Tiles of 256 px keep a 768-px map's features under 1 GB of peak memory (ecml bench).
-  return siamese_->SatFeatures(NormalizeSat(map.unsqueeze(0)), kFeatureTilePx)[0];
+  return siamese_->SatFeatures(NormalizeMap(map.unsqueeze(0)), kFeatureTilePx)[0];
 }
 
 torch::Tensor EnergyNet::ScoreAllPositions(const torch::Tensor& lidar, const torch::Tensor& features) {

@@ -135,6 +135,15 @@ class EnergyNet : public EnergyModel {
   void set_precision(Precision precision) { precision_ = precision; }
   Precision precision() const { return precision_; }
 
+  /// Dense models: standardize each map's colours to the training distribution before its
+  /// features are computed, i.e. normalise its RGB by the map's own per-channel mean and
+  /// standard deviation (over the pixels with data) instead of the training set's (the input
+  /// normalisation re-estimated on the user's map). A remedy for imagery unlike the training
+  /// imagery; it makes the features blind to a per-channel gain and offset of the map. No effect
+  /// on models that score tiles (CCT, CNN, classifier).
+  void set_map_standardize(bool on) { map_standardize_ = on; }
+  bool map_standardize() const { return map_standardize_; }
+
   const ModelSpec& spec() const { return spec_; }
   /// Replaces the spec (normalisation, temperature, info) after ValidateModelSpec; throws
   /// ecml::Error naming `source` when it describes another network or input (NetworkDifference:
@@ -148,6 +157,8 @@ class EnergyNet : public EnergyModel {
 
  private:
   torch::Tensor NormalizeChannels(const torch::Tensor& x, int64_t first_channel) const;
+  /// A whole map [1, 3, H, W], normalised for a dense model's satellite tower (map_standardize).
+  torch::Tensor NormalizeMap(const torch::Tensor& map) const;
   torch::Tensor ScoreWindowDense(const torch::Tensor& lidar, const torch::Tensor& window,
                                  const torch::Tensor& top_left);
   torch::Tensor ScoreWindowSplit(const torch::Tensor& lidar, const torch::Tensor& window,
@@ -160,6 +171,7 @@ class EnergyNet : public EnergyModel {
   torch::Device device_;
   Precision precision_ = Precision::kFloat32;
   double template_turn_deg_ = 0.0;
+  bool map_standardize_ = false;
   FirstConvMode first_conv_mode_ = FirstConvMode::kAuto;
   int max_chunk_ = kCpuChunk;
   Cct cct_{nullptr};
