@@ -3,7 +3,8 @@
 # recipe): the recipe (configs/siamese-cpu-budget.yaml) against the same recipe with the geometry
 # loss (configs/siamese-geometry.yaml), both trained without the river band, zero-shot; then the
 # plain fold model adapted on the fold's adaptation drives (other drives of the river band with
-# the training sensor) for 10, 30 and 60 minutes of one CPU thread, each evaluated on the band.
+# the training sensor) for 10, 30 and 60 minutes of one CPU thread, each evaluated on the band
+# and on the real route.
 #
 # Run from a frozen copy, from the repository root:
 #   cp experiments/2026-12-22-river-geometry-adapt/run.sh /tmp/rga.sh && /tmp/rga.sh STEP
@@ -40,7 +41,9 @@ case "$1" in
   eval)
     name=$2 model=$3
     shift 3
-    "$ECML" eval --protocol "$P" --folds river --methods default,random --fold-model "river:default=$model" \
+    # The real route too: no model of this experiment saw it (nor anything of Massachusetts).
+    "$ECML" eval --protocol "$P" --folds river,real-route --methods default,random \
+      --fold-model "river:default=$model" --fold-model "real-route:default=$model" \
       --threads 1 --no-progress --report "$OUT/eval-$name" "$@" ;;
   *) echo "usage: $0 plain | geometry | adapt | eval NAME MODEL [FLAGS]" >&2; exit 2 ;;
 esac

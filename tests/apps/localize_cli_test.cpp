@@ -483,6 +483,33 @@ TEST_F(LocalizeCli, TurnedTemplatesFindTheBundledSceneAsTheExactDefaultDoes) {
   EXPECT_NE(bad.err.find("--template-turn-deg"), std::string::npos) << bad.err;
 }
 
+// --map-standardize: the dense models read the map through its own colour statistics, so a map
+// of the same place from a camera with another colour balance (a gain and an offset per
+// channel) gives the same fix.
+TEST_F(LocalizeCli, AStandardizedMapGivesTheSameFixThroughAnotherCamerasColours) {
+  const fs::path models = fs::path(ECML_SOURCE_DIR) / "models", demo = fs::path(ECML_SOURCE_DIR) / "data" / "demo";
+  if (!fs::exists(models / "siamese.ecml")) GTEST_SKIP() << "no shipped model in " << models;
+  const auto map = geo::SatelliteMap::Load((demo / "map.tif").string());
+  Image other = map.rgb();
+  const float gain[3] = {0.7f, 0.9f, 0.6f}, offset[3] = {0.1f, 0.02f, 0.15f};
+  for (int c = 0; c < 3; ++c)
+    for (int y = 0; y < other.height; ++y)
+      for (int x = 0; x < other.width; ++x) other.at(c, y, x) = other.at(c, y, x) * gain[c] + offset[c];
+  const std::string shifted = dir_.file("other-camera.tif");
+  geo::WriteGeoTiff(shifted, other, map.transform(), map.crs_wkt(), geo::GeoTiffType::kByte);
+  std::string args = DemoSceneArgs(demo) + " --map-standardize";
+  const Outcome a = Ecml(dir_, args);
+  ASSERT_EQ(a.rc, 0) << a.err;
+  args.replace(args.find((demo / "map.tif").string()), (demo / "map.tif").string().size(), shifted);
+  const Outcome b = Ecml(dir_, args);
+  ASSERT_EQ(b.rc, 0) << b.err;
+  const json ja = json::parse(a.out), jb = json::parse(b.out);
+  EXPECT_LT(ja["error_m"].get<double>(), 10.0) << a.out;
+  EXPECT_LE(std::hypot(ja["x_px"].get<double>() - jb["x_px"].get<double>(), ja["y_px"].get<double>() - jb["y_px"].get<double>()),
+            1.01) << a.out << "\n" << b.out;
+  EXPECT_NEAR(ja["confidence"].get<double>(), jb["confidence"].get<double>(), 0.05);
+}
+
 TEST_F(LocalizeCli, BatchWritesOneJsonLinePerFrame) {
   const std::string manifest = dir_.file("frames.csv");
   std::ofstream(manifest) << "map,scan,heading_deg\nmap.tif,scan.bin,20\nplain.tif,scan.bin,\n" << map_ << ",scan.bin,-90\n";
