@@ -16,6 +16,7 @@
 #include "command.h"
 #include "search_bars.h"
 #include "ecml/core/error.h"
+#include "ecml/core/log.h"
 #include "ecml/core/progress.h"
 #include "ecml/io/image_io.h"
 #include "ecml/io/kitti_drive.h"
@@ -164,6 +165,10 @@ void Run(const LocalizeArgs& a) {
     f.query.map = a.map;
     f.query.scan = a.scan;
     f.query.heading_deg = a.heading_deg;
+    if (a.heading_deg && *a.heading_deg != 0 && std::abs(*a.heading_deg) <= 2 * kPi &&
+        *a.heading_deg != std::round(*a.heading_deg))
+      log::Warn("--heading ", *a.heading_deg, " is read in degrees; if it is radians (an OXTS yaw), give --heading ",
+                RadToDeg(*a.heading_deg), ", or --oxts FILE");
     if (!a.oxts.empty()) {
       f.query.heading_deg = RadToDeg(io::ReadOxts(a.oxts).yaw);  // the position is ignored: no GPS
       CheckHeading(*f.query.heading_deg, "--oxts " + a.oxts + ": yaw");

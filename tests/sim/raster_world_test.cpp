@@ -118,7 +118,14 @@ TEST(RasterWorld, ExcludedRegionKeepsRoutesOut) {
   ro.smoothing_m = 2;
   ro.spacing_m = 1;
   const auto route = RoutePlanner(ro).Plan(w, 20, 3);
+  ASSERT_GE(route.size(), 20u) << "no route: the test proves nothing";
   for (const auto& p : route) EXPECT_GT(p.position.easting, mid.easting);
+  // The same world without the exclusion has routes west of it: the exclusion is what kept them out.
+  const World open = LoadRasterWorld(tmp.path().string());
+  bool west_of_mid = false;
+  for (std::uint64_t seed = 1; seed <= 8 && !west_of_mid; ++seed)
+    for (const auto& p : RoutePlanner(ro).Plan(open, 20, seed)) west_of_mid |= p.position.easting < mid.easting;
+  EXPECT_TRUE(west_of_mid);
 }
 
 TEST(RasterWorld, ScatteredCellsWithoutReturnsStayDrivableWaterDoesNot) {

@@ -27,8 +27,4 @@ HeightReference ParseHeightReference(const std::string& name) {
   Fail("unknown height reference '", name, "' (expected sensor or ground)");
 }
 
-std::string HeightReferenceName(HeightReference reference) {
-  return reference == HeightReference::kSensor ? "sensor" : "ground";
-}
-
 }  // namespace ecml::bev

@@ -28,7 +28,6 @@ BevChannel ParseBevChannel(const std::string& name);
 std::string BevChannelName(BevChannel channel);
 /// "sensor" | "ground"; throws ecml::Error for other names.
 HeightReference ParseHeightReference(const std::string& name);
-std::string HeightReferenceName(HeightReference reference);
 
 struct BevOptions {
   int size_px = kDefaultTilePx;     ///< d: output is d x d

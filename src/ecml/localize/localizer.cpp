@@ -9,6 +9,7 @@
 #include "ecml/bev/bev_renderer.h"
 #include "ecml/core/cpu.h"
 #include "ecml/core/error.h"
+#include "ecml/core/log.h"
 #include "ecml/io/point_cloud_reader.h"
 #include "ecml/localize/ensemble.h"
 #include "ecml/localize/localize.h"
@@ -226,6 +227,9 @@ const geo::SatelliteMap& Localizer::Map(const std::string& path) {
     o.max_pixels = options_.max_map_pixels;
     o.progress = options_.progress;
     map_ = geo::SatelliteMap::Load(path, o);
+    if (options_.map_mpp && map_.georeferenced())
+      log::Warn("map ", path, " is georeferenced: its own resolution is used, and the metres per pixel given for plain "
+                "images (", *options_.map_mpp, ") are ignored");
     map_path_ = path;
     map_texture_ = search::MapTexture(map_.rgb());
   }

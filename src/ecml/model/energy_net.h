@@ -43,7 +43,7 @@ class EnergyNet : public EnergyModel {
   torch::Tensor Score(const torch::Tensor& lidar, const torch::Tensor& sat) override;
   /// Split first conv: conv(L ⊕ S) = conv_L(L) + conv_S(S); conv_S runs once over the window,
   /// the 1-px tile borders are recomputed with the tile's own zero padding. Differentiable.
-  /// Falls back to the joint path as first_conv_mode() says.
+  /// Falls back to the joint path as set_first_conv_mode() says.
   torch::Tensor ScoreWindow(const torch::Tensor& lidar, const torch::Tensor& window,
                             const torch::Tensor& top_left, int batch = 256) override;
   /// One BEV [Cl, d, d] against tiles [M, 3, d, d] -> [M] (differentiable). The Siamese
@@ -99,7 +99,6 @@ class EnergyNet : public EnergyModel {
   torch::Device device() const override { return device_; }
 
   torch::nn::Module& module() { return *module_; }
-  std::shared_ptr<torch::nn::Module> module_ptr() { return module_; }
   std::vector<torch::Tensor> parameters() const { return module_->parameters(); }
   int64_t parameter_count() const;
   /// Parameters whose exact gradient is zero because a softmax is blind to a constant added to
@@ -116,7 +115,6 @@ class EnergyNet : public EnergyModel {
   void to(torch::Device device);
 
   void set_first_conv_mode(FirstConvMode mode) { first_conv_mode_ = mode; }
-  FirstConvMode first_conv_mode() const { return first_conv_mode_; }
   /// Whether the next ScoreWindow call takes the split path (mode, precision, grad mode).
   bool UsesSplitFirstConv() const;
 
