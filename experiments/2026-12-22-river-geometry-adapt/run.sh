@@ -8,7 +8,7 @@
 #
 # Run from a frozen copy, from the repository root:
 #   cp experiments/2026-12-22-river-geometry-adapt/run.sh /tmp/rga.sh && /tmp/rga.sh STEP
-# STEP: plain | geometry | adapt [CUMULATIVE MINUTES..., default 10 30 60] |
+# STEP: plain | geometry | fields-geometry | eval-fields NAME MODEL [FLAGS] | adapt [CUMULATIVE MINUTES..., default 10 30 60] |
 #       eval NAME MODEL [more ecml eval flags, e.g. --map-standardize]
 set -euo pipefail
 ECML=${ECML:-build/ecml}
@@ -21,6 +21,16 @@ case "$1" in
     [ "$1" = geometry ] && config=configs/siamese-geometry.yaml
     "$ECML" train --protocol "$P" --fold river --config "$config" --steps 4793 --threads 1 --no-progress \
       --out "$OUT/river-$1" ;;
+  fields-geometry)
+    # The other land-use test fold with the geometry recipe, cut at an hour of one thread (the
+    # fields fold's plain recipe: 35.29 px, experiments/INDEX.md, landuse-recipe-cv).
+    "$ECML" train --protocol "$P" --fold fields --config configs/siamese-geometry.yaml --steps 4793 --threads 1 \
+      --time-limit-min 60 --no-progress --out "$OUT/fields-geometry" ;;
+  eval-fields)
+    name=$2 model=$3
+    shift 3
+    "$ECML" eval --protocol "$P" --folds fields --methods default,random --fold-model "fields:default=$model" \
+      --threads 1 --no-progress --report "$OUT/eval-fields-$name" "$@" ;;
   adapt)
     # Cumulative CPU-minutes of fine-tuning: each leg resumes the last and stops at its limit.
     shift
