@@ -51,7 +51,7 @@ struct LocalizeArgs {
   // Outputs.
   bool json = false, no_progress = false, require_reliable = false;
   std::string heatmap, overlay;
-  std::vector<double> truth;
+  std::vector<double> truth, truth_latlon;
 };
 
 /// One scan to localize, and the fields echoed into its JSON line.
@@ -174,6 +174,7 @@ void Run(const LocalizeArgs& a) {
       CheckHeading(*f.query.heading_deg, "--oxts " + a.oxts + ": yaw");
     }
     if (!a.truth.empty()) f.query.truth_crs = EastNorth{a.truth[0], a.truth[1]};
+    if (!a.truth_latlon.empty()) f.query.truth_lat_lon = LatLon{a.truth_latlon[0], a.truth_latlon[1]};
     frames.push_back(f);
   }
   localize::LocalizerOptions options = a.localizer;
@@ -323,7 +324,14 @@ void Setup(CLI::App& root) {
                   "(the map's working grid, north up; with the cascade: the proposal model's surface)");
   cmd->add_option("--overlay", a->overlay,
                   "write the map with the scan's BEV at the estimate (red) and the --truth tile (green) as a PNG");
-  cmd->add_option("--truth", a->truth, "ground-truth position E,N in the map's CRS, metres: adds error_m")->delimiter(',');
+  cmd->add_option("--truth", a->truth,
+                  "ground-truth position X,Y in the CRS of the map's file, in its units (metres, feet or degrees as "
+                  "the file has them): adds error_m")
+      ->delimiter(',');
+  cmd->add_option("--truth-latlon", a->truth_latlon, "ground-truth position LAT,LON (WGS84 degrees): adds error_m")
+      ->delimiter(',')
+      ->expected(2)
+      ->excludes("--truth");
   cmd->add_flag("--no-progress", a->no_progress, "no progress bars on stderr");
   search::ReliabilityThresholds& t = l.reliability;
   cmd->add_flag("--require-reliable", a->require_reliable,
@@ -352,7 +360,7 @@ void Setup(CLI::App& root) {
   CLI::Option* drive = cmd->get_option("--drive");
   batch->excludes(drive);
   // --batch and --drive carry their own scans and headings; images and a truth are for one scan.
-  for (const char* single : {"--scan", "--heading", "--oxts", "--heatmap", "--overlay", "--truth"})
+  for (const char* single : {"--scan", "--heading", "--oxts", "--heatmap", "--overlay", "--truth", "--truth-latlon"})
     cmd->get_option(single)->excludes(batch)->excludes(drive);
   cmd->get_option("--heading")->excludes("--oxts");
   a->command = cmd;

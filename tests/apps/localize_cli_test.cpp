@@ -174,6 +174,35 @@ std::set<std::string> ReadmeContractFields() {
   return fields;
 }
 
+// The truth in the map file's CRS, or as latitude and longitude: the same error. A map in
+// degrees (EPSG:4326) takes --truth in degrees too, not in the working UTM zone's metres.
+TEST_F(LocalizeCli, TheTruthIsReadInTheMapFilesCrsOrAsLatitudeAndLongitude) {
+  const auto map = geo::SatelliteMap::Load(map_);
+  const EastNorth truth{kEast0 + 24.5 * kMpp, kNorth0 - 20.0 * kMpp};
+  const LatLon ll = map.PixelToLatLon(map.CrsToPixel(truth));
+  auto error_with = [&](const std::string& map_path, const std::string& flag) {
+    const Outcome o = Ecml(dir_, "--map " + map_path + " --scan " + scan_ + common_ + "--search exhaustive --json " + flag);
+    EXPECT_EQ(o.rc, 0) << o.err;
+    return o.rc == 0 ? json::parse(o.out)["error_m"].get<double>() : -1.0;
+  };
+  char buf[128];
+  std::snprintf(buf, sizeof buf, "--truth %.4f,%.4f", truth.easting, truth.northing);
+  const double by_crs = error_with(map_, buf);
+  std::snprintf(buf, sizeof buf, "--truth-latlon %.9f,%.9f", ll.lat, ll.lon);
+  const double by_latlon = error_with(map_, buf);
+  EXPECT_NEAR(by_crs, by_latlon, 0.01);
+  // The same image georeferenced in degrees: its working grid is UTM, its truth in degrees.
+  const std::string degrees = dir_.file("degrees.tif");
+  const double dlat = kMpp / 111200.0, dlon = kMpp / (111320.0 * std::cos(DegToRad(ll.lat)));
+  geo::WriteGeoTiff(degrees, map.rgb(), geo::GeoTransform{{ll.lon - 24.5 * dlon, dlon, 0, ll.lat + 20.0 * dlat, 0, -dlat}},
+                    "EPSG:4326", geo::GeoTiffType::kByte);
+  std::snprintf(buf, sizeof buf, "--truth %.9f,%.9f", ll.lon, ll.lat);
+  const double in_degrees = error_with(degrees, buf);
+  EXPECT_GE(in_degrees, 0.0);
+  EXPECT_LT(in_degrees, 100.0);  // metres: a truth taken as UTM metres would be thousands of km away
+  EXPECT_EQ(Ecml(dir_, "--map " + map_ + " --scan " + scan_ + common_ + "--truth 1,2 --truth-latlon 3,4").rc == 0, false);
+}
+
 TEST_F(LocalizeCli, JsonFieldsAreExactlyTheReadmesContract) {
   const std::set<std::string> documented = ReadmeContractFields();
   ASSERT_GE(documented.size(), 20u) << "the README's contract table was not found";

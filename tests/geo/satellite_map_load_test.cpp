@@ -90,6 +90,12 @@ TEST(SatelliteMapLoad, GeographicRasterGoesToTheUtmZoneOfItsCentre) {
   const PixelXY src = map.PixelToSource(map.CrsToPixel({e, n}));
   EXPECT_NEAR(src.x, 0.0, 1e-6);
   EXPECT_NEAR(src.y, 0.0, 1e-6);
+  // A position given in the file's own CRS (degrees here) lands on the same working position.
+  const EastNorth working = map.SourceCrsToCrs({lon0 + 100 * dlon, lat0 - 80 * dlat});
+  double e2 = lon0 + 100 * dlon, n2 = lat0 - 80 * dlat;
+  fixtures::Transform(Wgs84(), fixtures::Srs("EPSG:32633"), e2, n2);
+  EXPECT_NEAR(working.easting, e2, 1e-3);
+  EXPECT_NEAR(working.northing, n2, 1e-3);
 }
 
 TEST(SatelliteMapLoad, SouthernHemisphereUsesUtmSouth) {

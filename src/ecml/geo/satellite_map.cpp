@@ -216,6 +216,11 @@ PixelXY SatelliteMap::SourceToPixel(PixelXY p) const {
   return CrsToPixel(proj_->FromSource(source_transform_.PixelToCrs(p)));
 }
 
+EastNorth SatelliteMap::SourceCrsToCrs(EastNorth en) const {
+  if (source_is_identity_ || !georeferenced()) return en;
+  return proj_->FromSource(en);
+}
+
 bool SatelliteMap::TileFits(int cx, int cy, int d) const {
   const int x0 = cx - d / 2, y0 = cy - d / 2;
   return d > 0 && x0 >= 0 && y0 >= 0 && x0 + d <= width() && y0 + d <= height();

@@ -70,6 +70,9 @@ class SatelliteMap {
   /// Working pixel -> pixel of the source raster's own grid (identity for FromImage maps).
   PixelXY PixelToSource(PixelXY p) const;
   PixelXY SourceToPixel(PixelXY p) const;
+  /// A position in the CRS of the file the map was loaded from (feet, degrees, another zone)
+  /// -> the map's working CRS (identity for maps already in it, plain and FromImage maps).
+  EastNorth SourceCrsToCrs(EastNorth en) const;
 
   /// The d x d tile whose centre is the pixel corner (cx, cy): rows cy-d/2 .. cy-d/2+d-1.
   /// Throws ecml::Error when the tile does not lie inside the map.

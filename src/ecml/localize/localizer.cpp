@@ -177,8 +177,9 @@ Localization Localizer::Run(const LocalizeQuery& q) {
 
   std::optional<PixelXY> truth_px;
   if (q.truth_crs) {
-    truth_px = map.CrsToPixel(*q.truth_crs);
-    report.error_m = search::PositionErrorM(map, PixelXY{r.best.x_px, r.best.y_px}, *q.truth_crs);
+    const EastNorth truth = map.SourceCrsToCrs(*q.truth_crs);  // given in the map file's own CRS
+    truth_px = map.CrsToPixel(truth);
+    report.error_m = search::PositionErrorM(map, PixelXY{r.best.x_px, r.best.y_px}, truth);
   } else if (q.truth_lat_lon && map.georeferenced()) {
     truth_px = map.LatLonToPixel(*q.truth_lat_lon);
     report.error_m = search::PositionErrorM(map, PixelXY{r.best.x_px, r.best.y_px}, map.PixelToCrs(*truth_px));

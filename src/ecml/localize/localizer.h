@@ -70,7 +70,7 @@ void ValidateLocalizerOptions(const LocalizerOptions& options);
 struct LocalizeQuery {
   std::string map, scan;
   std::optional<double> heading_deg;     ///< the compass prior; none: the full circle
-  std::optional<EastNorth> truth_crs;    ///< a known position in the map's CRS: adds error_m
+  std::optional<EastNorth> truth_crs;    ///< a known position in the CRS of the map's file: adds error_m
   std::optional<LatLon> truth_lat_lon;   ///< the same as latitude and longitude (never used to search)
   search::SearchProgressFn progress;     ///< the search's stages, as they go
   bool heatmap = false, overlay = false; ///< draw these images too
