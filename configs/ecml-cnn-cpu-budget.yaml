@@ -23,7 +23,7 @@ candidates:
   random_min_distance_px: 24
 optim:
   # Not the paper's 5e-4: without the final ReLU, the held-out protocol's run at 5e-4 still
-  # collapsed to a constant score by step 700; at 1e-4 it kept learning (models/README.md, session 15).
+  # collapsed to a constant score by step 700; at 1e-4 it kept learning (models/README.md).
   lr: 0.0001
   loss: l1
   batch_frames: 2

@@ -1,4 +1,4 @@
-# Map randomization on top of siamese-cpu-budget.yaml (issue 9): gamma, colour cast, blur and
+# Map randomization on top of siamese-cpu-budget.yaml: gamma, colour cast, blur and
 # noise on every satellite tile of a frame.
 # The dense two-tower energy (`--model siamese`, the paper's Siamese baseline done densely) on a
 # 2-core CPU budget. One pass of each tower scores every position of a 128-px window (a +-32 px

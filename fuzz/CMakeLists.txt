@@ -1,4 +1,4 @@
-# libFuzzer targets for every reader of hostile input (issue 12). A separate project built with
+# libFuzzer targets for every reader of hostile input. A separate project built with
 # clang, AddressSanitizer and UndefinedBehaviorSanitizer over the torch-free libraries (core, io, bev,
 # geo, the model spec and the training-config parser); the torch payload of model and checkpoint files sits behind
 # the checked container fuzzed here (magic, length, CRC-32), and a test flips each of its bytes.

@@ -18,7 +18,7 @@
 # continue an interrupted run).
 # The shipped ECML-CNN (and models/ecml-ct-session3.ecml) were trained on autzen-west outside its old
 # development region, which overlaps autzen-test: their autzen-test rows are not held out in the
-# strict sense. The shipped ECML-CT (since session 26) and siamese were trained on the protocol's
+# strict sense. The shipped ECML-CT and siamese were trained on the protocol's
 # training places only.
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -56,14 +56,14 @@
 # Cost on the 2-core CPU: test data about 2 min, training data about 2 min (TRAIN=1 only);
 # ECML-CNN bf16 about 15 s per waypoint; ECML-CT's two-stage search about 50 s per waypoint in bf16
 # on one thread of an AMD EPYC Zen 5 (models/ecml-ct-heldout-s15.heldout), about 4 min in fp32 on
-# two threads of an AVX2-only EPYC (`ecml bench`, session 16: BF16=true runs fp32 with a warning
+# two threads of an AVX2-only EPYC (`ecml bench`: BF16=true runs fp32 with a warning
 # where bf16 is not native). 30 waypoints on three places: 75 min to 6 hours; use a smaller
 # WAYPOINTS for a quick check, not for a result.
 # models/ecml-cnn.ecml and models/ecml-ct-session3.ecml were trained by scripts/train_shipped_model.sh
 # on all of autzen-west outside its development region (which overlaps the test part here, but not
 # all of it) and on industrial and suburb worlds of other seeds: their numbers here are not held out
 # in the strict sense. Only a model trained with TRAIN=1 gives the strict protocol: the shipped
-# models/siamese.ecml and, since session 26, models/ecml-ct.ecml (step 6,000 of the run whose latest
+# models/siamese.ecml and models/ecml-ct.ecml (step 6,000 of the run whose latest
 # checkpoint is models/ecml-ct-heldout.{ckpt,ecml}).
 set -euo pipefail
 cd "$(dirname "$0")/.."

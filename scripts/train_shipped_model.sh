@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Trains the session-3 recipe of ECML-CNN and ECML-CT (models/ecml-cnn.ecml, models/ecml-ct-session3.ecml)
-# with one command, in three stages. Since session 26 the shipped models/ecml-ct.ecml is the held-out
+# with one command, in three stages. The shipped models/ecml-ct.ecml is the held-out
 # protocol's run instead (its step 6,000; the run's latest checkpoint is models/ecml-ct-heldout.{ckpt,ecml};
 # continue it with RESUME_CKPT=models/ecml-ct-heldout.ckpt
 # TRAIN=1 MODEL=ecml-ct scripts/heldout_protocol.sh, models/README.md), which generalizes to places no

@@ -1,4 +1,4 @@
-/// `ecml bench`: how fast ecml localizes on this machine (issue 10). Times the CCT's scoring rate
+/// `ecml bench`: how fast ecml localizes on this machine. Times the CCT's scoring rate
 /// (fp32 and the fast precision), whole queries with each search (`ecml localize`'s default: the
 /// shipped dense pair pooled over its views; the cascade; the dense model alone; the paper's
 /// two-stage; and optionally the exhaustive CCT), and the machine's

@@ -1,4 +1,4 @@
-/// `ecml localize`: where is the vehicle on the satellite map, and how sure is ecml (issue 5).
+/// `ecml localize`: where is the vehicle on the satellite map, and how sure is ecml.
 /// The command only: its flags bind to localize::LocalizerOptions, the frames come from --scan,
 /// a --batch manifest or a --drive, and localize::Localizer (localize/localizer.h) answers each;
 /// batch modes load the models once and write one JSON line per frame.
@@ -33,7 +33,7 @@ using nlohmann::json;
 // there (models/README.md). A CCT given with --model refines, in the cascade, the proposals of the
 // shipped pair at its views (localize::ResolvePool, as the dense search alone pools them); pooled
 // with their energy (--proposal-pool-weight 1) it is even with the pair alone on the held-out
-// protocol (models/README.md, "Session 20").
+// protocol (models/README.md).
 
 /// The exit status of --require-reliable when a fix is unreliable (an answer, not an error: 0 otherwise).
 constexpr int kUnreliableExit = 3;

@@ -1,4 +1,4 @@
-/// Data-parallel training over c10d/Gloo (issue 14): a group of ranks on 127.0.0.1 trains the
+/// Data-parallel training over c10d/Gloo: a group of ranks on 127.0.0.1 trains the
 /// weights of one process that sees the union of their batches, every rank holds the same
 /// weights, `ecml train --nproc 2` does it end to end, and a rank that dies, never comes or
 /// brings another config makes the others stop with an error instead of hanging.

@@ -1,4 +1,4 @@
-/// Training that survives faults (issue 12): `ecml train` killed with SIGKILL at random moments
+/// Training that survives faults: `ecml train` killed with SIGKILL at random moments
 /// and resumed ends with the weights of an uninterrupted run, bit for bit on one thread, and never
 /// leaves a half-written checkpoint; a non-finite loss stops with the step and the frames named,
 /// before the optimiser step, keeping the last good checkpoint; an unusable output folder is

@@ -153,7 +153,7 @@ TEST_F(TrainerTest, TinyModelBeatsRandomLocalizationOnHeldOutFrames) {
   EXPECT_GT(spec.stdev[0], 0.0f);
   EXPECT_DOUBLE_EQ(spec.temperature, s.temperature);
   // With the trained model, the two-stage search returns the exhaustive optimum on held-out
-  // frames up to near-ties (issue 5): the same pose, or one whose energy is within 0.1 T of the
+  // frames up to near-ties: the same pose, or one whose energy is within 0.1 T of the
   // optimum (a posterior weight ratio of at least e^-0.1 = 0.9, i.e. indistinguishable). A
   // trained energy need not have one clear peak, so a tie elsewhere is an honest answer; a
   // two-stage result that is clearly worse than the exhaustive one is a miss. One miss in six

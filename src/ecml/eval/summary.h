@@ -22,7 +22,7 @@ struct WaypointResult {
   double ssim = -1, psnr_db = -1;  ///< predicted tile vs true tile; -1 when the method has none
   bool skipped = false;        ///< the scan could not be localized (no BEV point)
   std::string skip_reason;
-  /// search::AssessReliability of the fix (issue 12); `assessed` false in runs written before it.
+  /// search::AssessReliability of the fix; `assessed` false in runs written before it.
   bool assessed = false, reliable = true;
   std::vector<std::string> reasons;
   double rival_ratio = 0, map_texture = 0;

@@ -1,5 +1,5 @@
 #pragma once
-/// The cascade search (issue 10): a cheap proposal energy scores every pose of the grid (a dense
+/// The cascade search: a cheap proposal energy scores every pose of the grid (a dense
 /// model does that in one pass per heading), its best N distinct poses (non-maximum suppression
 /// over position) are kept, and the scorer energy (the CCT) scores their +-radius_px,
 /// +-radius_deg neighbourhoods at 1 px and 1 deg. The result's `scored` holds the scorer's poses
@@ -33,8 +33,8 @@ struct CascadeOptions {
   /// Pooling (log-linear, as an ensemble's): with a weight w > 0 each refined pose's energy is
   /// E_scorer / scorer_temperature + w E_proposal / proposal_temperature, and its posterior is at
   /// temperature 1; 0: the scorer's energy alone (its posterior at its own temperature).
-  /// The defaults (w = 1, CascadePose::kProposal) are the held-out protocol's best (models/README.md,
-  /// session 25): no worse than the proposal energy alone on any held-out place.
+  /// The defaults (w = 1, CascadePose::kProposal) are the held-out protocol's best (models/README.md):
+  /// no worse than the proposal energy alone on any held-out place.
   double proposal_weight = 1.0;
   double scorer_temperature = 1.0;  ///< the scorer's temperature, for proposal_weight > 0
   CascadePose pose = CascadePose::kProposal;

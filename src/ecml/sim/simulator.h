@@ -12,7 +12,7 @@
 
 namespace ecml::sim {
 
-/// Sensor randomization (issue 9): every frame draws its own sensor, uniformly within these
+/// Sensor randomization: every frame draws its own sensor, uniformly within these
 /// ranges: beams, vertical field of view (top and bottom beam), azimuth step, mounting height,
 /// range noise and dropout; and 0..max_occluders sectors of the scan hidden behind a near object
 /// (another vehicle: every return of the sector beyond the object's range is lost).

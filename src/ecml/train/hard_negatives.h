@@ -1,5 +1,5 @@
 #pragma once
-/// Hard negatives mined from the model's own energy surface (issue 9): for every training
+/// Hard negatives mined from the model's own energy surface: for every training
 /// frame, the places of its map that the current dense model scores highest outside the frame's
 /// own neighbourhood: the look-alikes it confuses with the truth. Training draws some of its
 /// distant candidates from them (candidates.mined), and mines again every candidates.mine_every

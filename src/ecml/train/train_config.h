@@ -77,7 +77,7 @@ struct TrainConfig {
     double brightness = 0.1;         ///< colour jitter on tiles: ±brightness added
     double contrast = 0.1;           ///< ±contrast relative scale about the tile mean
     double saturation = 0.1;         ///< ±saturation relative scale about the grey value
-    // Map randomization (issue 9): the imagery of another season, camera or processing chain.
+    // Map randomization: the imagery of another season, camera or processing chain.
     double gamma = 0;                ///< image^g with log g uniform in ±log(1 + gamma)
     double channel_gain = 0;         ///< per-channel gain 1 ± channel_gain (colour cast)
     double blur_px = 0;              ///< Gaussian blur, sigma uniform in 0..blur_px pixels
