@@ -220,6 +220,44 @@ Localization Localizer::Run(const LocalizeQuery& q) {
   return out;
 }
 
+const std::vector<EnsembleMember>& Localizer::DenseViews() {
+  Models& m = *models_;
+  if (!m.net->dense())
+    Fail("`model` ", m.path, " is a ", m.net->spec().arch,
+         " model: fusing scans needs a dense one (siamese, rsl; the default pair is dense)");
+  if (m.members.empty()) {  // a dense model alone at one view
+    m.ensemble.Add(*m.net, m.path);
+    m.members = m.ensemble.Views(1, options_.test_time_mirror);
+  }
+  for (const EnsembleMember& member : m.members)
+    if (!member.model->dense())
+      Fail("`ensemble_with` ", member.name, ": fusing scans needs dense models only");
+  return m.members;
+}
+
+search::SearchResult Localizer::Search(const PointCloud& cloud, const geo::SatelliteMap& map,
+                                       const search::HeadingRange& headings) {
+  const std::vector<EnsembleMember>& views = DenseViews();
+  search::SearchOptions options = options_.options;
+  options.method = search::SearchMethod::kExhaustive;
+  options.headings = headings;
+  if (!options_.roi.empty()) options.roi = Roi(map);
+  options.posterior_temperature = models_->temperature;
+  return LocalizeEnsemble(views, cloud, map, options);
+}
+
+std::vector<float> Localizer::ScoreGrid(const PointCloud& cloud, const geo::SatelliteMap& map,
+                                        const search::PoseGrid& grid) {
+  EnsemblePoseEnergy energy(DenseViews(), cloud, map, options_.options.batch_size);
+  return energy.ScoreGrid(grid);
+}
+
+double Localizer::temperature() const { return models_->temperature; }
+
+int Localizer::tile_px() const { return models_->net->tile_px(); }
+
+const bev::BevRenderer& Localizer::tile_renderer() const { return *models_->tile_renderer; }
+
 const geo::SatelliteMap& Localizer::Map(const std::string& path) {
   if (path != map_path_) {
     geo::MapLoadOptions o;

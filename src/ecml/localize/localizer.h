@@ -28,6 +28,8 @@ class BevRenderer;
 
 namespace ecml::localize {
 
+struct EnsembleMember;
+
 /// How a Localizer searches. Messages name these fields in backticks (`ensemble_with`); the app
 /// that binds flags to them says which flag each is (app/command.h, NameFields).
 struct LocalizerOptions {
@@ -98,9 +100,26 @@ class Localizer {
   /// bad scan or map (naming the file and the problem).
   Localization Run(const LocalizeQuery& query);
 
+  // For filters that fuse the scans of a drive (ecml track): the same models' pooled energy,
+  // without a report. Dense models only (a dense `model`, or the default pair); throws
+  // ecml::Error otherwise.
+  /// The map at `path` on the models' working grid (kept for the next call).
+  const geo::SatelliteMap& Map(const std::string& path);
+  /// The one-shot search of `cloud` over the whole of `map` (the `roi` if one is set) at `headings`.
+  search::SearchResult Search(const PointCloud& cloud, const geo::SatelliteMap& map, const search::HeadingRange& headings);
+  /// The pooled energy of every pose of `grid` (indexed by grid.Key), scored over the crop of
+  /// the map its positions need (a small grid costs little, whatever the map's size).
+  std::vector<float> ScoreGrid(const PointCloud& cloud, const geo::SatelliteMap& map, const search::PoseGrid& grid);
+  /// The temperature of the pooled posterior (1 for an ensemble, else the model file's).
+  double temperature() const;
+  int tile_px() const;
+  /// The BEV of the model's tile, as the reliability evidence reads it.
+  const bev::BevRenderer& tile_renderer() const;
+
  private:
   struct Models;
-  const geo::SatelliteMap& Map(const std::string& path);
+  /// The dense views the pooled energy is made of; throws unless every model is dense.
+  const std::vector<EnsembleMember>& DenseViews();
   search::RegionPx Roi(const geo::SatelliteMap& map) const;
 
   LocalizerOptions options_;

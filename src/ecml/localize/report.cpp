@@ -4,7 +4,6 @@
 #include <sstream>
 
 namespace ecml::localize {
-namespace {
 using nlohmann::json;
 
 json PoseJson(const search::PlacedPose& p) {
@@ -22,8 +21,6 @@ json PoseJson(const search::PlacedPose& p) {
   j["heading_deg"] = p.heading_deg;
   return j;
 }
-
-}  // namespace
 
 json ToJson(const LocalizeReport& r) {
   json j = PoseJson(r.best);

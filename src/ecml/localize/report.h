@@ -56,6 +56,9 @@ struct LocalizeReport {
   std::optional<double> error_m;  ///< with a truth
 };
 
+/// A pose's fields of the JSON contract: x_px, y_px (source raster), easting, northing, lat, lon, heading_deg.
+nlohmann::json PoseJson(const search::PlacedPose& pose);
+
 /// The JSON object of the README's contract table.
 nlohmann::json ToJson(const LocalizeReport& report);
 
