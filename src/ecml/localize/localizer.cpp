@@ -223,8 +223,8 @@ Localization Localizer::Run(const LocalizeQuery& q) {
 const std::vector<EnsembleMember>& Localizer::DenseViews() {
   Models& m = *models_;
   if (!m.net->dense())
-    Fail("`model` ", m.path, " is a ", m.net->spec().arch,
-         " model: fusing scans needs a dense one (siamese, rsl; the default pair is dense)");
+    Fail("`model` ", m.path, " (arch ", m.net->spec().arch,
+         ") scores tiles: fusing scans needs a dense model (siamese, rsl; the default pair is dense)");
   if (m.members.empty()) {  // a dense model alone at one view
     m.ensemble.Add(*m.net, m.path);
     m.members = m.ensemble.Views(1, options_.test_time_mirror);

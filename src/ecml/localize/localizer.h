@@ -103,6 +103,8 @@ class Localizer {
   // For filters that fuse the scans of a drive (ecml track): the same models' pooled energy,
   // without a report. Dense models only (a dense `model`, or the default pair); throws
   // ecml::Error otherwise.
+  /// Throws ecml::Error naming the model unless every model is dense.
+  void CheckDense() { DenseViews(); }
   /// The map at `path` on the models' working grid (kept for the next call).
   const geo::SatelliteMap& Map(const std::string& path);
   /// The one-shot search of `cloud` over the whole of `map` (the `roi` if one is set) at `headings`.

@@ -29,6 +29,7 @@ DriveTracker::DriveTracker(localize::Localizer& localizer, const geo::SatelliteM
       map_(map),
       options_(options),
       filter_(options.filter, map.width(), map.height(), localizer.tile_px(), map.mpp()) {
+  localizer.CheckDense();
   dead_reckoned_heading_deg_ = options.filter.initial_headings.prior_deg.value_or(0.0);
 }
 
