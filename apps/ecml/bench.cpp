@@ -21,6 +21,7 @@
 #include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
+#include "bench_track.h"
 #include "command.h"
 #include "ecml/localize/shipped_models.h"
 #include "ecml/core/cpu.h"
@@ -392,7 +393,23 @@ void Setup(CLI::App& root) {
   cmd->add_option("--proposal-radius-deg", a->cascade.radius_deg, "cascade: refinement radius, degrees")->capture_default_str();
   cmd->add_option("--proposal-nms-px", a->cascade.nms_px, "cascade: suppression radius, pixels")->capture_default_str();
   cmd->add_flag("--no-progress", a->no_progress, "no progress bar");
-  cmd->callback([a] { Run(*a); });
+  // The tracker (ecml track): cold start per map size, then the converged seconds per frame.
+  auto t = std::make_shared<TrackBenchArgs>();
+  cmd->add_flag("--track", t->enabled,
+                "time ecml track instead: the cold start and the converged seconds per frame of --drive on --map cut or "
+                "mirror-tiled to each --track-map-px (the shipped models)");
+  cmd->add_option("--drive", t->drive, "--track: KITTI raw drive on --map")->check(CLI::ExistingDirectory);
+  cmd->add_option("--track-map-px", t->map_px, "--track: map sides timed")->delimiter(',')->capture_default_str();
+  cmd->add_option("--track-frames", t->frames, "--track: frames tracked per map")->capture_default_str();
+  cmd->add_flag("--track-heading-unknown", t->heading_unknown, "--track: also the cold start without a heading");
+  cmd->callback([a, t] {
+    if (!t->enabled) return Run(*a);
+    t->map = a->map;
+    t->threads = a->threads;
+    t->json = a->json;
+    t->progress = !a->no_progress;
+    RunTrackBench(*t);
+  });
 }
 
 }  // namespace

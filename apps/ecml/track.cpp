@@ -113,6 +113,14 @@ void Setup(CLI::App& root) {
   cmd->add_option("--noise-position-fraction", t.noise.position_fraction, "motion noise: share of the distance moved")->capture_default_str()->check(CLI::NonNegativeNumber);
   cmd->add_option("--noise-heading-deg", t.noise.heading_deg, "motion noise: degrees per frame")->capture_default_str()->check(CLI::NonNegativeNumber);
   cmd->add_option("--noise-heading-fraction", t.noise.heading_fraction, "motion noise: share of the turn")->capture_default_str()->check(CLI::NonNegativeNumber);
+  cmd->add_option("--global-views", a->tracker.global_views,
+                  "the global searches that seed the belief (cold start, relocalisation) use the first N of the models' "
+                  "pooled views (0: all; the frames after weigh every mode with all of them)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--max-modes", t.max_modes, "modes of the belief weighed apart at most (the heaviest; the others dropped)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 10000));
   cmd->add_option("--seed", t.seed, "seed of the filter's noise and resampling")->capture_default_str();
   cmd->add_flag("--one-shot", a->tracker.one_shot,
                 "also localize each frame on its own (at the dead-reckoned compass ± --heading-tolerance) and report "

@@ -236,8 +236,9 @@ const std::vector<EnsembleMember>& Localizer::DenseViews() {
 }
 
 search::SearchResult Localizer::Search(const PointCloud& cloud, const geo::SatelliteMap& map,
-                                       const search::HeadingRange& headings) {
-  const std::vector<EnsembleMember>& views = DenseViews();
+                                       const search::HeadingRange& headings, int first_views) {
+  std::vector<EnsembleMember> views = DenseViews();
+  if (first_views > 0 && first_views < static_cast<int>(views.size())) views.resize(first_views);
   search::SearchOptions options = options_.options;
   options.method = search::SearchMethod::kExhaustive;
   options.headings = headings;
@@ -251,6 +252,8 @@ std::vector<float> Localizer::ScoreGrid(const PointCloud& cloud, const geo::Sate
   EnsemblePoseEnergy energy(DenseViews(), cloud, map, options_.options.batch_size);
   return energy.ScoreGrid(grid);
 }
+
+int Localizer::views() { return static_cast<int>(DenseViews().size()); }
 
 double Localizer::temperature() const { return models_->temperature; }
 

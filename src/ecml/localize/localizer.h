@@ -107,8 +107,12 @@ class Localizer {
   void CheckDense() { DenseViews(); }
   /// The map at `path` on the models' working grid (kept for the next call).
   const geo::SatelliteMap& Map(const std::string& path);
-  /// The one-shot search of `cloud` over the whole of `map` (the `roi` if one is set) at `headings`.
-  search::SearchResult Search(const PointCloud& cloud, const geo::SatelliteMap& map, const search::HeadingRange& headings);
+  /// The one-shot search of `cloud` over the whole of `map` (the `roi` if one is set) at `headings`,
+  /// with the first `views` of the pooled views (0: all; a coarse search costs a share of it).
+  search::SearchResult Search(const PointCloud& cloud, const geo::SatelliteMap& map, const search::HeadingRange& headings,
+                              int views = 0);
+  /// How many views the pooled energy has (models times test-time views).
+  int views();
   /// The pooled energy of every pose of `grid` (indexed by grid.Key), scored over the crop of
   /// the map its positions need (a small grid costs little, whatever the map's size).
   std::vector<float> ScoreGrid(const PointCloud& cloud, const geo::SatelliteMap& map, const search::PoseGrid& grid);

@@ -56,7 +56,9 @@ TrackedFrame DriveTracker::Step(const io::KittiFrame& k) {
   ParticleFilter::GlobalSearchFn global;
   if (cloud) {
     score = [&](const search::PoseGrid& grid) { return localizer_.ScoreGrid(*cloud, map_, grid); };
-    global = [&](const search::HeadingRange& headings) { return localizer_.Search(*cloud, map_, headings); };
+    global = [&](const search::HeadingRange& headings) {
+      return localizer_.Search(*cloud, map_, headings, options_.global_views);
+    };
   }
   try {
     f.belief = filter_.Step(odometry, score, global);

@@ -24,6 +24,10 @@ struct DriveTrackerOptions {
   /// compass heading of the start, turned by the odometry), for its error beside the track's.
   bool one_shot = false;
   double heading_tolerance_deg = 10.0;  ///< the one-shot's headings: the dead-reckoned heading +- this
+  /// The global searches that seed the belief (the cold start, a reseed) use the first this many
+  /// of the models' pooled views (0: all): coarse, at a share of the cost, since the frames after
+  /// weigh the seeded modes with every view.
+  int global_views = 1;
 };
 
 /// One frame of the drive, as tracked.

@@ -191,22 +191,36 @@ search::PoseGrid ParticleFilter::SupportGrid(const std::vector<int>& members) co
   return search::PoseGrid(width_, height_, tile_px_, headings, roi);
 }
 
-double ParticleFilter::Weigh(const ScoreFn& score, std::size_t* poses_scored) {
-  std::vector<BeliefMode> modes;
-  std::vector<std::vector<int>> groups = ModeMembers(&modes);
+double ParticleFilter::Weigh(const ScoreFn& score, std::size_t* poses_scored, bool* pruned) {
+  std::vector<std::vector<int>> groups = ModeMembers(nullptr);
+  // The heaviest modes only, each over its own support: the belief after a cold start on a large
+  // map can hold a thousand modes, and one support over them all is a search of the whole map.
+  // The particles of the lighter modes are dropped (a lost belief is found again by reseeding).
+  const auto mass = [&](const std::vector<int>& g) {
+    double w = 0;
+    for (int i : g) w += particles_[i].weight;
+    return w;
+  };
+  std::stable_sort(groups.begin(), groups.end(),
+                   [&](const std::vector<int>& a, const std::vector<int>& b) { return mass(a) > mass(b); });
+  *pruned = groups.size() > static_cast<std::size_t>(options_.max_modes);
+  if (*pruned) {
+    for (std::size_t g = options_.max_modes; g < groups.size(); ++g)
+      for (int i : groups[g]) particles_[i].weight = 0;
+    groups.resize(options_.max_modes);
+  }
   std::vector<search::PoseGrid> grids;
   for (const std::vector<int>& g : groups) grids.push_back(SupportGrid(g));
   std::size_t positions = 0;
   for (const search::PoseGrid& g : grids) positions += static_cast<std::size_t>(g.num_x()) * g.num_y();
   const std::size_t whole = static_cast<std::size_t>(whole_.num_x()) * whole_.num_y();
-  if (groups.size() > static_cast<std::size_t>(options_.max_modes) ||
-      positions > options_.max_support_share * static_cast<double>(whole)) {
-    std::vector<int> all(particles_.size());
-    std::iota(all.begin(), all.end(), 0);
+  if (positions > options_.max_support_share * static_cast<double>(whole)) {
+    std::vector<int> all;
+    for (const std::vector<int>& g : groups) all.insert(all.end(), g.begin(), g.end());
     groups = {all};
     grids = {SupportGrid(all)};
   }
-  std::vector<double> log_w(particles_.size(), 0.0);
+  std::vector<double> log_w(particles_.size(), -std::numeric_limits<double>::infinity());
   double agreement = 0, weight = 0;
   *poses_scored = 0;
   for (std::size_t g = 0; g < groups.size(); ++g) {
@@ -229,7 +243,7 @@ double ParticleFilter::Weigh(const ScoreFn& score, std::size_t* poses_scored) {
       int h = static_cast<int>(std::lround(Wrap180(p.heading_deg - grid.HeadingDeg(0))));
       h = grid.circular() ? ((h % 360) + 360) % 360 : std::clamp(h, 0, grid.num_headings() - 1);
       const double energy = e[grid.Key(x, y, h)];
-      log_w[i] = std::log(std::max(p.weight, 1e-300)) - energy / options_.temperature;
+      log_w[i] = std::log(std::max(p.weight, 1e-300)) - energy / options_.temperature;  // dropped: stays -inf
       agreement += p.weight * (mean - energy) / sd;
       weight += p.weight;
     }
@@ -300,7 +314,8 @@ Belief ParticleFilter::Step(const std::optional<Odometry>& odometry, const Score
   ++frames_since_reseed_;
   if (!score) return Summarize();
   std::size_t scored = 0;
-  const double agreement = Weigh(score, &scored);
+  bool pruned = false;
+  const double agreement = Weigh(score, &scored, &pruned);
   if (agreements_++ == 0) {
     fast_ = slow_ = agreement;
   } else {
@@ -310,7 +325,7 @@ Belief ParticleFilter::Step(const std::optional<Odometry>& odometry, const Score
   double sum2 = 0;
   for (const Particle& p : particles_) sum2 += p.weight * p.weight;
   const double ess = 1.0 / sum2;
-  if (ess < 0.5 * options_.particles) Resample();
+  if (pruned || ess < 0.5 * options_.particles) Resample();
   low_frames_ = (slow_ > 0 && fast_ < options_.lost_ratio * slow_) ? low_frames_ + 1 : 0;
   bool reseeded = false;
   std::size_t global_poses = 0;
@@ -322,7 +337,7 @@ Belief ParticleFilter::Step(const std::optional<Odometry>& odometry, const Score
     if (headings.prior_deg) headings = search::HeadingRange{std::round(before.heading_deg), 45.0};
     const search::SearchResult r = global(headings);
     global_poses = r.pairs_scored;
-    if (ess >= 0.5 * options_.particles) Resample();
+    if (!pruned && ess >= 0.5 * options_.particles) Resample();
     Seed(r, static_cast<std::size_t>(std::lround(options_.reseed_share * options_.particles)));
     low_frames_ = 0;
     frames_since_reseed_ = 0;

@@ -56,7 +56,9 @@ struct TrackerOptions {
   /// whole map (no cheaper than one search).
   double max_support_share = 0.5;
   double mode_radius_m = 15.0;  ///< particles this close to a mode's seed belong to it
-  int max_modes = 4;            ///< modes scored apart at most; more: one support over them all
+  /// The heaviest modes are scored, each over its own support; the particles of the others are
+  /// dropped (a cold start on a town-sized map leaves hundreds of modes).
+  int max_modes = 16;
   double converged_std_m = 4.0; ///< converged: the main mode's position spread at most this ...
   double converged_mass = 0.9;  ///< ... and holds at least this share of the belief
   // Kidnapping.
@@ -131,9 +133,10 @@ class ParticleFilter {
 
  private:
   void Seed(const search::SearchResult& global, std::size_t count);
-  /// Weighs the particles by the frame's energies over their modes' supports; returns the
-  /// agreement and counts the poses scored.
-  double Weigh(const ScoreFn& score, std::size_t* poses_scored);
+  /// Weighs the particles by the frame's energies over the supports of their heaviest modes
+  /// (`max_modes`; the others' particles weigh 0, *pruned); returns the agreement and counts
+  /// the poses scored.
+  double Weigh(const ScoreFn& score, std::size_t* poses_scored, bool* pruned);
   void Resample();
   std::vector<BeliefMode> Modes() const;
   std::vector<std::vector<int>> ModeMembers(std::vector<BeliefMode>* modes) const;
