@@ -396,15 +396,17 @@ void Setup(CLI::App& root) {
   // The tracker (ecml track): cold start per map size, then the converged seconds per frame.
   auto t = std::make_shared<TrackBenchArgs>();
   cmd->add_flag("--track", t->enabled,
-                "time ecml track instead: the cold start and the converged seconds per frame of --drive on --map cut or "
-                "mirror-tiled to each --track-map-px (the shipped models)");
-  cmd->add_option("--drive", t->drive, "--track: KITTI raw drive on --map")->check(CLI::ExistingDirectory);
-  cmd->add_option("--track-map-px", t->map_px, "--track: map sides timed")->delimiter(',')->capture_default_str();
+                "time ecml track instead (the shipped models): the cold start and the converged seconds per frame on a "
+                "procedural suburb of each --track-map-px side, simulated with one drive, and on --drive with --map "
+                "when given");
+  cmd->add_option("--drive", t->drive, "--track: also a KITTI raw drive on --map")->check(CLI::ExistingDirectory);
+  cmd->add_option("--track-map-px", t->map_px, "--track: sides of the simulated maps")->delimiter(',')->capture_default_str();
   cmd->add_option("--track-frames", t->frames, "--track: frames tracked per map")->capture_default_str();
   cmd->add_flag("--track-heading-unknown", t->heading_unknown, "--track: also the cold start without a heading");
   cmd->callback([a, t] {
     if (!t->enabled) return Run(*a);
     t->map = a->map;
+    t->seed = a->seed;
     t->threads = a->threads;
     t->json = a->json;
     t->progress = !a->no_progress;

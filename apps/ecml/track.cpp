@@ -121,6 +121,15 @@ void Setup(CLI::App& root) {
   cmd->add_option("--max-modes", t.max_modes, "modes of the belief weighed apart at most (the heaviest; the others dropped)")
       ->capture_default_str()
       ->check(CLI::Range(1, 10000));
+  cmd->add_option("--min-support-px", t.min_support_px,
+                  "once converged, each frame scores the positions within this many pixels of the mode (at least; "
+                  "more when its particles spread wider)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
+  cmd->add_option("--min-support-deg", t.min_support_deg,
+                  "... and the headings within this many degrees of the mode's (at least)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 180));
   cmd->add_option("--seed", t.seed, "seed of the filter's noise and resampling")->capture_default_str();
   cmd->add_flag("--one-shot", a->tracker.one_shot,
                 "also localize each frame on its own (at the dead-reckoned compass ± --heading-tolerance) and report "

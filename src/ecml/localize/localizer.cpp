@@ -259,6 +259,8 @@ double Localizer::temperature() const { return models_->temperature; }
 
 int Localizer::tile_px() const { return models_->net->tile_px(); }
 
+double Localizer::mpp() const { return models_->net->spec().mpp; }
+
 const bev::BevRenderer& Localizer::tile_renderer() const { return *models_->tile_renderer; }
 
 const geo::SatelliteMap& Localizer::Map(const std::string& path) {

@@ -119,6 +119,8 @@ class Localizer {
   /// The temperature of the pooled posterior (1 for an ensemble, else the model file's).
   double temperature() const;
   int tile_px() const;
+  /// Metres per pixel of the models' working grid.
+  double mpp() const;
   /// The BEV of the model's tile, as the reliability evidence reads it.
   const bev::BevRenderer& tile_renderer() const;
 
