@@ -67,7 +67,18 @@ void Run(TrackArgs& a) {
     frames.push_back(std::move(f));
   }
   bar.Finish();
+  const nlohmann::json summary = track::TrackSummary(frames, map.mpp());
+  if (summary["tracked"].is_object()) {
+    const nlohmann::json& t = summary["tracked"];
+    std::fprintf(stderr, "track: frames 10+: %.2f px mean, %.0f%% within 5 px", t["mean_px"].get<double>(),
+                 100 * t["within_5px"].get<double>());
+    if (summary.contains("one_shot"))
+      std::fprintf(stderr, "; one-shot on the same frames %.2f px, %.0f%% within 5 px",
+                   summary["one_shot"]["mean_px"].get<double>(), 100 * summary["one_shot"]["within_5px"].get<double>());
+    std::fprintf(stderr, "\n");
+  }
   if (!a.out.empty()) {
+    WriteFileAtomic((std::filesystem::path(a.out) / "summary.json").string(), summary.dump(2) + "\n");
     const std::filesystem::path out(a.out);
     WriteFileAtomic((out / "track.jsonl").string(), *jsonl_text);
     if (map.georeferenced())
@@ -103,7 +114,8 @@ void Setup(CLI::App& root) {
   cmd->add_option("--max-frames", a->max_frames, "track at most this many frames (0: to the end)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--out", a->out, "also write DIR/track.jsonl, DIR/track.geojson (georeferenced maps) and DIR/track.png");
+  cmd->add_option("--out", a->out, "also write DIR/track.jsonl, DIR/track.geojson (georeferenced maps), DIR/track.png and DIR/summary.json "
+                  "(with a truth: the errors from frame 10 on, the one-shot's beside them with --one-shot)");
   cmd->add_option("--particles", t.particles, "particles of the filter")->capture_default_str()->check(CLI::Range(10, 1000000));
   cmd->add_option("--temperature", t.temperature,
                   "temperature T of the measurement likelihood exp(-E/T) (1: the pooled models' own calibration)")

@@ -74,6 +74,11 @@ struct World {
             if (e < 20.0f) r.scored.push_back({x, y, grid.HeadingDeg(h), e, 1.0f});
           }
       r.pairs_scored = grid.size();
+      for (std::size_t i = 0; i < r.scored.size(); ++i)
+        if (r.scored[i].energy < r.scored[r.best_index].energy) r.best_index = i;
+      const search::ScoredPose& best = r.scored[r.best_index];
+      r.best = {best.x_px, best.y_px, DegToRad(best.heading_deg)};
+      r.energy = best.energy;
       return r;
     };
   }

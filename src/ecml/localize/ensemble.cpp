@@ -148,12 +148,14 @@ std::vector<float> Scales(const std::vector<EnsembleMember>& members) {
 
 EnsemblePoseEnergy::EnsemblePoseEnergy(const std::vector<EnsembleMember>& members, const PointCloud& cloud,
                                        const torch::Tensor& rgb, int batch_size)
-    : EnsemblePoseEnergy(members, cloud, rgb, batch_size, std::make_shared<SharedBevs>(cloud)) {}
+    : EnsemblePoseEnergy(members, cloud, rgb, batch_size, std::make_shared<SharedBevs>(cloud),
+                         std::make_shared<ViewTemplates>(members.size())) {}
 
 EnsemblePoseEnergy::EnsemblePoseEnergy(const std::vector<EnsembleMember>& members, const PointCloud& cloud,
-                                       const torch::Tensor& rgb, int batch_size, std::shared_ptr<SharedBevs> bevs)
+                                       const torch::Tensor& rgb, int batch_size, std::shared_ptr<SharedBevs> bevs,
+                                       std::shared_ptr<ViewTemplates> templates)
     : members_(members), cloud_(cloud), rgb_(rgb), batch_size_(batch_size), bevs_(std::move(bevs)),
-      scale_(Scales(members)) {
+      templates_(std::move(templates)), scale_(Scales(members)) {
   ECML_CHECK(rgb.dim() == 3 && rgb.size(0) == 3, "map tensor ", rgb.sizes(), ": [3, H, W] expected");
   width_ = static_cast<int>(rgb.size(2));
   height_ = static_cast<int>(rgb.size(1));
@@ -203,6 +205,7 @@ ModelPoseEnergy& EnsemblePoseEnergy::View(std::size_t k) {
     SharedBevs* bevs = bevs_.get();
     energies_[k] = std::make_unique<ModelPoseEnergy>(*m.model, *m.renderer, cloud_, InView(rgb_, m), batch_size_,
                                                      [bevs, m](double heading_deg) { return bevs->ViewBev(m, heading_deg); });
+    energies_[k]->share_templates(&(*templates_)[k]);  // each view's own entry: views may run side by side
   }
   return *energies_[k];
 }
@@ -285,7 +288,7 @@ std::vector<float> EnsemblePoseEnergy::ScoreGrid(const PoseGrid& grid,
     const int y0 = std::max(0, grid.y_min() - half - margin), y1 = std::min(height_, grid.y_max() - half + d + margin);
     if (x0 > 0 || y0 > 0 || x1 < width_ || y1 < height_) {
       const torch::Tensor crop = rgb_.slice(1, y0, y1).slice(2, x0, x1).contiguous();
-      EnsemblePoseEnergy part(members_, cloud_, crop, batch_size_, bevs_);
+      EnsemblePoseEnergy part(members_, cloud_, crop, batch_size_, bevs_, templates_);
       const PoseGrid part_grid(x1 - x0, y1 - y0, d, grid.headings(),
                                RegionPx{grid.x_min() - x0, grid.y_min() - y0, grid.x_max() - x0, grid.y_max() - y0});
       ECML_CHECK(part_grid.num_x() == grid.num_x() && part_grid.num_y() == grid.num_y() &&

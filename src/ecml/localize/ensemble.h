@@ -157,8 +157,11 @@ class EnsemblePoseEnergy {
 
  private:
   /// The same, with renders shared with another energy (a window's, ScoreWindows).
+  /// The lidar templates of each view (ModelPoseEnergy::share_templates), shared with the
+  /// energies of its crops like the renders.
+  using ViewTemplates = std::vector<std::map<double, torch::Tensor>>;
   EnsemblePoseEnergy(const std::vector<EnsembleMember>& members, const PointCloud& cloud, const torch::Tensor& rgb,
-                     int batch_size, std::shared_ptr<SharedBevs> bevs);
+                     int batch_size, std::shared_ptr<SharedBevs> bevs, std::shared_ptr<ViewTemplates> templates);
   /// Pixels a window's crop reaches beyond its tiles; -1 when a view cannot be windowed.
   int WindowMargin() const;
   /// Whether `poses` hold a heading that no call has brought before (and remembers them).
@@ -174,6 +177,7 @@ class EnsemblePoseEnergy {
   int batch_size_ = 256;
 
   std::shared_ptr<SharedBevs> bevs_;
+  std::shared_ptr<ViewTemplates> templates_;
   std::set<long long> headings_seen_;  // in µdeg
   std::vector<std::size_t> order_;     // the views by falling cost (BEV area): the schedule's order
   std::vector<std::unique_ptr<ModelPoseEnergy>> energies_;  // per view; empty until made, and again after ScoreGrid

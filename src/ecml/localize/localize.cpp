@@ -79,8 +79,9 @@ void ModelPoseEnergy::ScoreHeadingsTurned(const std::vector<double>& headings) {
   for (const auto& [anchor, group] : by_anchor) {
     std::vector<double> turns;
     for (double h : group) turns.push_back(h - anchor);
-    auto kept = templates_.find(anchor);
-    if (kept == templates_.end()) kept = templates_.emplace(anchor, model_.TurnableTemplate(Bev(anchor).unsqueeze(0))).first;
+    std::map<double, torch::Tensor>& templates = shared_templates_ ? *shared_templates_ : templates_;
+    auto kept = templates.find(anchor);
+    if (kept == templates.end()) kept = templates.emplace(anchor, model_.TurnableTemplate(Bev(anchor).unsqueeze(0))).first;
     const torch::Tensor scores =
         model_.ScoreTurnedTemplate(kept->second, turns, features_).to(torch::kCPU, torch::kFloat32);
     for (std::size_t t = 0; t < group.size(); ++t) KeepDense(group[t], scores[static_cast<int64_t>(t)].contiguous());

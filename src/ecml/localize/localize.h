@@ -71,6 +71,10 @@ class ModelPoseEnergy {
   /// up to `turn_deg` (> 0): the nearest multiple of 2 turn_deg.
   static double TemplateAnchor(double heading_deg, double turn_deg);
 
+  /// The turned templates go into (and come from) `templates` instead of this energy's own map:
+  /// energies of one scan over several crops of a map then make each template once.
+  void share_templates(std::map<double, torch::Tensor>* templates) { shared_templates_ = templates; }
+
  private:
   void CheckModelInput() const;
   /// Dense scores of the `headings` not scored yet from their anchors' templates (one tower pass
@@ -95,6 +99,7 @@ class ModelPoseEnergy {
   std::int64_t dense_cache_bytes_ = kDenseCacheBytes;
   std::set<double> in_use_;                    // the headings of the call in progress
   std::map<double, torch::Tensor> templates_;  // dense models turning templates: anchor -> its template
+  std::map<double, torch::Tensor>* shared_templates_ = nullptr;  // share_templates: used instead of templates_
 };
 
 /// Throws ecml::Error naming the map when it is smaller than one tile_px x tile_px tile.

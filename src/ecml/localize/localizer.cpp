@@ -249,8 +249,11 @@ search::SearchResult Localizer::Search(const PointCloud& cloud, const geo::Satel
 
 std::vector<float> Localizer::ScoreGrid(const PointCloud& cloud, const geo::SatelliteMap& map,
                                         const search::PoseGrid& grid) {
-  EnsemblePoseEnergy energy(DenseViews(), cloud, map, options_.options.batch_size);
-  return energy.ScoreGrid(grid);
+  return Energy(cloud, map)->ScoreGrid(grid);
+}
+
+std::unique_ptr<EnsemblePoseEnergy> Localizer::Energy(const PointCloud& cloud, const geo::SatelliteMap& map) {
+  return std::make_unique<EnsemblePoseEnergy>(DenseViews(), cloud, map, options_.options.batch_size);
 }
 
 int Localizer::views() { return static_cast<int>(DenseViews().size()); }

@@ -29,6 +29,7 @@ class BevRenderer;
 namespace ecml::localize {
 
 struct EnsembleMember;
+class EnsemblePoseEnergy;
 
 /// How a Localizer searches. Messages name these fields in backticks (`ensemble_with`); the app
 /// that binds flags to them says which flag each is (app/command.h, NameFields).
@@ -116,6 +117,10 @@ class Localizer {
   /// The pooled energy of every pose of `grid` (indexed by grid.Key), scored over the crop of
   /// the map its positions need (a small grid costs little, whatever the map's size).
   std::vector<float> ScoreGrid(const PointCloud& cloud, const geo::SatelliteMap& map, const search::PoseGrid& grid);
+  /// The pooled energy of `cloud` on `map` for several grids (EnsemblePoseEnergy::ScoreGrid each):
+  /// the scan's BEVs and lidar templates are made once for them all. `cloud` and `map` must
+  /// outlive it.
+  std::unique_ptr<EnsemblePoseEnergy> Energy(const PointCloud& cloud, const geo::SatelliteMap& map);
   /// The temperature of the pooled posterior (1 for an ensemble, else the model file's).
   double temperature() const;
   int tile_px() const;

@@ -8,6 +8,7 @@
 #include "ecml/core/log.h"
 #include "ecml/core/pose.h"
 #include "ecml/io/point_cloud_reader.h"
+#include "ecml/localize/ensemble.h"
 #include "ecml/localize/report.h"
 
 namespace ecml::track {
@@ -54,8 +55,12 @@ TrackedFrame DriveTracker::Step(const io::KittiFrame& k) {
   }
   ParticleFilter::ScoreFn score;
   ParticleFilter::GlobalSearchFn global;
+  std::unique_ptr<localize::EnsemblePoseEnergy> energy;  // the frame's: its templates serve every support
   if (cloud) {
-    score = [&](const search::PoseGrid& grid) { return localizer_.ScoreGrid(*cloud, map_, grid); };
+    score = [&](const search::PoseGrid& grid) {
+      if (!energy) energy = localizer_.Energy(*cloud, map_);
+      return energy->ScoreGrid(grid);
+    };
     global = [&](const search::HeadingRange& headings) {
       return localizer_.Search(*cloud, map_, headings, options_.global_views);
     };
@@ -94,8 +99,7 @@ TrackedFrame DriveTracker::Step(const io::KittiFrame& k) {
   if (!b.initialized) f.reasons.push_back("no-belief");
   if (!b.measured) f.reasons.push_back("no-scan");
   if (b.initialized && !b.converged) f.reasons.push_back(b.modes.size() > 1 ? "multi-modal" : "not-converged");
-  if (b.reseeded || (b.agreement_slow > 0 && b.agreement_fast < options_.filter.lost_ratio * b.agreement_slow))
-    f.reasons.push_back("lost");
+  if (b.reseeded || b.lost) f.reasons.push_back("lost");
   f.reliable = f.reasons.empty();
   f.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return f;
@@ -134,6 +138,8 @@ json FrameJson(const TrackedFrame& f, const geo::SatelliteMap& map) {
                  {"measured", b.measured},
                  {"global_search", b.global_search},
                  {"reseeded", b.reseeded},
+                 {"lost", b.lost},
+                 {"global_confidence", b.global_confidence},
                  {"agreement", b.agreement},
                  {"agreement_fast", b.agreement_fast},
                  {"agreement_slow", b.agreement_slow},
@@ -144,6 +150,51 @@ json FrameJson(const TrackedFrame& f, const geo::SatelliteMap& map) {
     belief["main_mode_std_m"] = b.modes.front().std_m;
   }
   j["belief"] = belief;
+  return j;
+}
+
+namespace {
+
+json ErrorStats(std::vector<double> px) {
+  if (px.empty()) return nullptr;
+  std::sort(px.begin(), px.end());
+  double sum = 0;
+  std::size_t within5 = 0, within10 = 0;
+  for (double e : px) sum += e, within5 += e <= 5.0, within10 += e <= 10.0;
+  const double n = static_cast<double>(px.size());
+  return {{"frames", px.size()}, {"mean_px", sum / n}, {"median_px", px[px.size() / 2]},
+          {"within_5px", within5 / n}, {"within_10px", within10 / n}};
+}
+
+}  // namespace
+
+json TrackSummary(const std::vector<TrackedFrame>& frames, double mpp, std::size_t from_frame) {
+  std::vector<double> tracked, one_shot, tracked_paired;
+  std::size_t wrong = 0, wrong_flagged = 0, good = 0, good_flagged = 0, converged = 0, counted = 0;
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    const TrackedFrame& f = frames[k];
+    if (k < from_frame || !f.error_m) continue;
+    ++counted;
+    converged += f.belief.converged;
+    const double e = *f.error_m / mpp;
+    tracked.push_back(e);
+    if (e > 10.0) {
+      ++wrong, wrong_flagged += !f.reliable;
+    } else {
+      ++good, good_flagged += !f.reliable;
+    }
+    if (f.one_shot_error_m) {
+      one_shot.push_back(*f.one_shot_error_m / mpp);
+      tracked_paired.push_back(e);
+    }
+  }
+  json j = {{"from_frame", from_frame}, {"frames", counted}, {"tracked", ErrorStats(tracked)},
+            {"converged_share", counted ? double(converged) / counted : 0.0},
+            {"wrong_frames", wrong}, {"wrong_flagged", wrong_flagged}, {"good_frames", good}, {"good_flagged", good_flagged}};
+  if (!one_shot.empty()) {
+    j["one_shot"] = ErrorStats(one_shot);
+    j["tracked_on_one_shot_frames"] = ErrorStats(tracked_paired);
+  }
   return j;
 }
 

@@ -69,6 +69,12 @@ class DriveTracker {
 /// hypotheses, reliable, reasons, error_m, seconds) and the belief (`belief`).
 nlohmann::json FrameJson(const TrackedFrame& frame, const geo::SatelliteMap& map);
 
+/// The errors of a tracked drive with a truth, over the frames from `from_frame` on (the first
+/// frames converge): the track's and, where DriveTrackerOptions::one_shot gave them, the
+/// one-shot's on the same frames, in pixels of the working grid and metres, and how `reliable`
+/// sorted the wrong (> 10 px) from the good frames.
+nlohmann::json TrackSummary(const std::vector<TrackedFrame>& frames, double mpp, std::size_t from_frame = 10);
+
 /// The track as GeoJSON (WGS84 longitude, latitude): a LineString of the estimates of the frames
 /// with a belief, one of the truth when known, and a Point per frame with its error. Throws
 /// ecml::Error when the map is not georeferenced.

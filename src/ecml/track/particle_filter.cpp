@@ -51,6 +51,10 @@ void ValidateTrackerOptions(const TrackerOptions& o) {
     Fail("`agreement_fast` and `agreement_slow` must be within (0, 1]");
   if (!(o.lost_ratio >= 0) || o.lost_frames < 1) Fail("`lost_ratio` must be >= 0 and `lost_frames` >= 1");
   if (!(o.reseed_share > 0 && o.reseed_share <= 1)) Fail("`reseed_share` must be within (0, 1]");
+  if (!(o.reseed_min_confidence >= 0 && o.reseed_min_confidence <= 1))
+    Fail("`reseed_min_confidence` must be within [0, 1]");
+  if (!(o.reseed_tolerance_deg >= 0) || !std::isfinite(o.min_agreement))
+    Fail("`reseed_tolerance_deg` must be >= 0 and `min_agreement` finite");
 }
 
 ParticleFilter::ParticleFilter(const TrackerOptions& options, int map_width, int map_height, int tile_px, double mpp)
@@ -326,28 +330,42 @@ Belief ParticleFilter::Step(const std::optional<Odometry>& odometry, const Score
   for (const Particle& p : particles_) sum2 += p.weight * p.weight;
   const double ess = 1.0 / sum2;
   if (pruned || ess < 0.5 * options_.particles) Resample();
-  low_frames_ = (slow_ > 0 && fast_ < options_.lost_ratio * slow_) ? low_frames_ + 1 : 0;
-  bool reseeded = false;
+  // Lost: the scans agree with the belief far less than they did (the fast average well below the
+  // slow one), or weakly, for some frames in a row.
+  const bool lost = (slow_ > 0 && fast_ < options_.lost_ratio * slow_) || fast_ < options_.min_agreement;
+  low_frames_ = lost ? low_frames_ + 1 : 0;
+  bool reseeded = false, searched = false;
+  double global_confidence = 0;
   std::size_t global_poses = 0;
   if (low_frames_ >= options_.lost_frames && frames_since_reseed_ >= options_.min_frames_between_reseeds) {
-    // Lost: a global search over the map seeds part of the particles again; the next frames'
-    // energies choose between the old belief and the new modes.
+    // A global search over the map; when it finds a confident mode away from the belief, it seeds
+    // part of the particles again, and the next frames' energies choose between the old belief
+    // and the new mode. An uninformative scan (a flat posterior) seeds nothing.
     const Belief before = Summarize();
     search::HeadingRange headings = options_.initial_headings;
-    if (headings.prior_deg) headings = search::HeadingRange{std::round(before.heading_deg), 45.0};
+    if (headings.prior_deg) headings = search::HeadingRange{std::round(before.heading_deg), options_.reseed_tolerance_deg};
     const search::SearchResult r = global(headings);
+    searched = true;
     global_poses = r.pairs_scored;
-    if (!pruned && ess >= 0.5 * options_.particles) Resample();
-    Seed(r, static_cast<std::size_t>(std::lround(options_.reseed_share * options_.particles)));
+    const search::Posterior post = search::ComputePosterior(r, mpp_, options_.temperature);
+    global_confidence = post.confidence;
+    const double away_px = std::hypot(r.best.x_px - before.x_px, r.best.y_px - before.y_px);
+    if (global_confidence >= options_.reseed_min_confidence && away_px * mpp_ > options_.mode_radius_m) {
+      if (!pruned && ess >= 0.5 * options_.particles) Resample();
+      Seed(r, static_cast<std::size_t>(std::lround(options_.reseed_share * options_.particles)));
+      reseeded = true;
+    }
     low_frames_ = 0;
     frames_since_reseed_ = 0;
-    reseeded = true;
   }
   Belief b = Summarize();
   b.measured = true;
   b.agreement = agreement;
   b.effective_particles = ess;
-  b.global_search = b.reseeded = reseeded;
+  b.global_search = searched;
+  b.reseeded = reseeded;
+  b.global_confidence = global_confidence;
+  b.lost = lost;
   b.poses_scored = scored + global_poses;
   return b;
 }

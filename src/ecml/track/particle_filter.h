@@ -65,8 +65,17 @@ struct TrackerOptions {
   double agreement_fast = 0.5;   ///< smoothing of the fast average of the agreement
   double agreement_slow = 0.05;  ///< ... and of the slow one
   double lost_ratio = 0.5;       ///< lost: the fast average below this share of the slow one ...
-  int lost_frames = 3;           ///< ... for this many frames in a row
-  double reseed_share = 0.5;     ///< the share of the particles a global search seeds again
+  /// ... or below this (the scans agree weakly; chosen on the stadium validation fold: the median
+  /// agreement of frames within 10 px was 3.1 there, of the others 1.3) ...
+  double min_agreement = 2.0;
+  int lost_frames = 3;           ///< ... for this many frames in a row: a global search
+  /// The global search reseeds when its posterior's confidence reaches this and its best pose
+  /// lies beyond the mode radius from the belief's ...
+  double reseed_min_confidence = 0.2;
+  double reseed_share = 0.5;     ///< ... this share of the particles
+  /// With a compass at the start, the global searches of a lost belief look within this many
+  /// degrees of its heading (the full circle without one).
+  double reseed_tolerance_deg = 20.0;
   int min_frames_between_reseeds = 5;
   std::uint64_t seed = 1;
 };
@@ -101,8 +110,10 @@ struct Belief {
   /// particles, weighted; higher: the particles sit lower) and its fast and slow averages.
   double agreement = 0, agreement_fast = 0, agreement_slow = 0;
   bool measured = false;     ///< the frame's scan weighed the particles (false: motion only)
-  bool global_search = false;  ///< the frame ran a global search (the cold start or a reseed)
-  bool reseeded = false;     ///< the belief was found lost and seeded again from a global search
+  bool global_search = false;  ///< the frame ran a global search (the cold start, or a lost belief's)
+  bool reseeded = false;     ///< the global search seeded part of the particles again
+  double global_confidence = 0;  ///< the posterior confidence of a lost belief's global search
+  bool lost = false;         ///< the scans agree with the belief far less than before, or weakly
   double effective_particles = 0;  ///< 1 / sum w^2 before resampling
   std::size_t poses_scored = 0;    ///< energies the frame computed
 };
