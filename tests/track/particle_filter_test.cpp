@@ -77,7 +77,7 @@ struct World {
       for (std::size_t i = 0; i < r.scored.size(); ++i)
         if (r.scored[i].energy < r.scored[r.best_index].energy) r.best_index = i;
       const search::ScoredPose& best = r.scored[r.best_index];
-      r.best = {best.x_px, best.y_px, DegToRad(best.heading_deg)};
+      r.best = {double(best.x_px), double(best.y_px), DegToRad(best.heading_deg)};
       r.energy = best.energy;
       return r;
     };
@@ -193,6 +193,7 @@ TEST(ParticleFilter, OdometryFromVelocitiesAveragesTheTwoFrames) {
   EXPECT_DOUBLE_EQ(o.forward_m, 5.5);
   EXPECT_DOUBLE_EQ(o.left_m, 0.25);
   EXPECT_NEAR(o.turn_deg, RadToDeg(0.1), 1e-12);
+  EXPECT_NEAR(o.turn_uncertainty_deg, RadToDeg(0.05), 1e-12);  // the rate changed by 0.2 rad/s over 0.5 s
   EXPECT_EQ(OdometryFromVelocities(10, 0, 0, 10, 0, 0, -1).forward_m, 0.0);  // time went backwards: no motion
 }
 

@@ -75,6 +75,7 @@ Odometry OdometryFromVelocities(double vf0, double vl0, double wz0, double vf1, 
   o.forward_m = 0.5 * (vf0 + vf1) * dt;
   o.left_m = 0.5 * (vl0 + vl1) * dt;
   o.turn_deg = RadToDeg(0.5 * (wz0 + wz1) * dt);
+  o.turn_uncertainty_deg = RadToDeg(0.5 * std::abs(wz1 - wz0) * dt);
   return o;
 }
 
@@ -82,7 +83,8 @@ void ParticleFilter::Predict(const Odometry& odo) {
   const MotionNoise& n = options_.noise;
   const double d = std::hypot(odo.forward_m, odo.left_m);
   const double sigma_m = n.position_m + n.position_fraction * d;
-  const double sigma_deg = n.heading_deg + n.heading_fraction * std::abs(odo.turn_deg) + n.heading_per_m_deg * d;
+  const double sigma_deg = n.heading_deg + n.heading_fraction * std::abs(odo.turn_deg) + n.heading_per_m_deg * d +
+                           odo.turn_uncertainty_deg;
   std::normal_distribution<double> gauss(0.0, 1.0);
   const double x_lo = whole_.x_min(), x_hi = whole_.x_max(), y_lo = whole_.y_min(), y_hi = whole_.y_max();
   for (Particle& p : particles_) {

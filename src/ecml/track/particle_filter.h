@@ -30,6 +30,9 @@ namespace ecml::track {
 /// left (+y), and the heading change, degrees counter-clockwise.
 struct Odometry {
   double forward_m = 0, left_m = 0, turn_deg = 0;
+  /// How uncertain the turn is beyond the motion noise, degrees (one standard deviation): rates
+  /// sampled only at the frames say little about a turn whose rate changed between them.
+  double turn_uncertainty_deg = 0;
 };
 
 /// Noise of the motion model per frame, standard deviations: a floor plus a share of the motion.
@@ -165,7 +168,8 @@ class ParticleFilter {
 };
 
 /// The odometry between two frames from their OXTS-style velocities: forward and left speed
-/// (m/s) and yaw rate (rad/s) averaged over the two frames, times the time between them (s).
+/// (m/s) and yaw rate (rad/s) averaged over the two frames, times the time between them (s); the
+/// turn is uncertain by half the change of the yaw rate over the interval.
 Odometry OdometryFromVelocities(double forward_mps0, double left_mps0, double yaw_rate0, double forward_mps1,
                                 double left_mps1, double yaw_rate1, double dt_s);
 
