@@ -170,4 +170,20 @@ TEST_F(TrackCli, BadInputIsNamed) {
   EXPECT_NE(r.err.find("dense"), std::string::npos) << r.err;
 }
 
+TEST_F(TrackCli, BenchReportsTheColdStartAndTheConvergedFrame) {
+  const std::string out = dir_->file("bench.out");
+  const std::string cmd = Binary() + " bench --track --track-map-px 192 --track-frames 8 --threads 1 --json --drive " +
+                          Drive() + " --map " + Map() + " > " + out + " 2> " + dir_->file("bench.err");
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << Slurp(dir_->file("bench.err"));
+  const json j = json::parse(Slurp(out));
+  ASSERT_EQ(j["track"].size(), 2u);  // the simulated 192-px suburb, and the drive given
+  for (const json& row : j["track"]) {
+    EXPECT_GT(row["cold_start_s"].get<double>(), 0.0) << row.dump();
+    EXPECT_GT(row["converged_frames"].get<int>(), 0) << row.dump();
+    EXPECT_GT(row["converged_s_per_frame"].get<double>(), 0.0) << row.dump();
+    EXPECT_LT(row["median_error_m"].get<double>(), 6.0) << row.dump();
+  }
+  EXPECT_EQ(j["track"][0]["map_px"], 192);
+}
+
 }  // namespace
