@@ -127,9 +127,14 @@ void Setup(CLI::App& root) {
   cmd->add_option("--noise-heading-fraction", t.noise.heading_fraction, "motion noise: share of the turn")->capture_default_str()->check(CLI::NonNegativeNumber);
   cmd->add_option("--global-views", a->tracker.global_views,
                   "the global searches that seed the belief (cold start, relocalisation) use the first N of the models' "
-                  "pooled views (0: all; the frames after weigh every mode with all of them)")
+                  "pooled views (0: all; -1: as many as --global-budget allows, at least one: coarse on a large map, "
+                  "since the frames after weigh every mode with all of them)")
       ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(-1, 1000));
+  cmd->add_option("--global-budget", a->tracker.global_budget,
+                  "poses times views a global search may score with --global-views -1")
+      ->capture_default_str()
+      ->check(Positive());
   cmd->add_option("--max-modes", t.max_modes, "modes of the belief weighed apart at most (the heaviest; the others dropped)")
       ->capture_default_str()
       ->check(CLI::Range(1, 10000));

@@ -62,7 +62,13 @@ TrackedFrame DriveTracker::Step(const io::KittiFrame& k) {
       return energy->ScoreGrid(grid);
     };
     global = [&](const search::HeadingRange& headings) {
-      return localizer_.Search(*cloud, map_, headings, options_.global_views);
+      int views = options_.global_views;
+      if (views < 0) {
+        const search::PoseGrid grid(map_.width(), map_.height(), localizer_.tile_px(), headings);
+        views = std::clamp(static_cast<int>(options_.global_budget / static_cast<double>(grid.size())), 1,
+                           localizer_.views());
+      }
+      return localizer_.Search(*cloud, map_, headings, views);
     };
   }
   try {

@@ -24,10 +24,14 @@ struct DriveTrackerOptions {
   /// compass heading of the start, turned by the odometry), for its error beside the track's.
   bool one_shot = false;
   double heading_tolerance_deg = 10.0;  ///< the one-shot's headings: the dead-reckoned heading +- this
-  /// The global searches that seed the belief (the cold start, a reseed) use the first this many
-  /// of the models' pooled views (0: all): coarse, at a share of the cost, since the frames after
-  /// weigh the seeded modes with every view.
-  int global_views = 1;
+  /// The global searches that seed the belief (the cold start, a lost belief's) use the first
+  /// this many of the models' pooled views (0: all); -1: as many as `global_budget` allows, at
+  /// least one (a coarse search of a large map: the frames after weigh the seeded modes with
+  /// every view).
+  int global_views = -1;
+  /// Poses times views a global search may score with global_views -1: 16 M, a 768-px map at
+  /// 21 headings with one view, a 351-m map with all four views of the default pair.
+  double global_budget = 16e6;
 };
 
 /// One frame of the drive, as tracked.
