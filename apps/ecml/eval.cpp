@@ -27,6 +27,7 @@ struct EvalArgs {
   eval::EvalOptions options;
   bool no_progress = false;
   int proposal_turns = 0;  // --proposal-test-time-turns; 0: the default
+  int tracked_drives = 0;  // --tracked-drives
 };
 
 std::vector<std::string> SplitCommas(const std::string& s) {
@@ -47,6 +48,7 @@ void RunProtocol(EvalArgs& a) {
   p.eval = a.options;
   p.report_dir = a.options.report_dir;
   p.folds = SplitCommas(a.folds);
+  p.tracked_drives = a.tracked_drives;
   for (const auto& m : a.fold_models) {
     const auto colon = m.find(':'), eq = m.find('=');
     if (colon == std::string::npos || eq == std::string::npos || colon == 0 || eq < colon + 2 || eq + 1 == m.size())
@@ -128,6 +130,11 @@ void Setup(CLI::App& root) {
   cmd->add_option("--fold-model", a->fold_models,
                   "--protocol: FOLD:METHOD=FILE, a model trained without that fold's test place (repeatable; a fold's "
                   "own default model is the whole default, no partners)");
+  cmd->add_option("--tracked-drives", a->tracked_drives,
+                  "--protocol: also track the first N drives of each fold's test place with ecml track (the fold's "
+                  "default model), one-shot against tracked on the same frames: table.md's \"Tracked along drives\"")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--report", o.report_dir, "report folder (created)")->required();
   cmd->add_option("--methods", a->methods, "comma-separated methods, in table order")->capture_default_str();
   cmd->add_option("--model", a->models, "NAME=FILE: the model file of a learned method (repeatable)");

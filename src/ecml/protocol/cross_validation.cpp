@@ -10,7 +10,10 @@
 #include "ecml/core/log.h"
 #include "ecml/eval/calibration.h"
 #include "ecml/eval/table_format.h"
+#include "ecml/io/kitti_drive.h"
+#include "ecml/localize/localizer.h"
 #include "ecml/protocol/places.h"
+#include "ecml/track/drive_tracker.h"
 
 namespace ecml::protocol {
 namespace {
@@ -71,6 +74,93 @@ eval::EvalOptions FoldOptions(const ProtocolSpec& spec, const ProtocolRunOptions
       if (method == "default") e.default_ensemble_with.clear();
     }
   return e;
+}
+
+/// The first `drives` drives of a fold's test place tracked with the fold's `default` model (or
+/// the shipped pair), every frame also localized alone.
+TrackedFold TrackFold(const eval::EvalOptions& e, const std::vector<train::DriveSource>& sources, int drives) {
+  const auto start = std::chrono::steady_clock::now();
+  localize::LocalizerOptions lo;
+  const auto model = e.models.find("default");
+  if (model != e.models.end()) lo.model = model->second;
+  lo.ensemble_with = e.default_ensemble_with;
+  lo.threads = e.threads;
+  lo.progress = false;
+  localize::Localizer localizer(lo);
+  TrackedFold t;
+  const double wrong_px = 10.0;
+  for (const train::DriveSource& source : sources) {
+    if (static_cast<int>(t.drives) >= drives) break;
+    const io::KittiDrive drive = io::ReadKittiDrive(source.drive);
+    if (drive.frames.empty()) continue;
+    const geo::SatelliteMap& map = localizer.Map(source.map);
+    track::DriveTrackerOptions options;
+    options.one_shot = true;
+    options.filter.initial_headings.prior_deg = RadToDeg(drive.frames.front().oxts.yaw);
+    track::DriveTracker tracker(localizer, map, options);
+    std::vector<double> tracked, one_shot;
+    for (std::size_t i = 0; i < drive.frames.size(); ++i) {
+      const track::TrackedFrame f = tracker.Step(drive.frames[i]);
+      if (i < 10 || !f.error_m || !f.one_shot_error_m) continue;
+      const double e_px = *f.error_m / map.mpp();
+      tracked.push_back(e_px);
+      one_shot.push_back(*f.one_shot_error_m / map.mpp());
+      if (e_px > wrong_px) {
+        ++t.wrong, t.wrong_flagged += !f.reliable;
+      } else {
+        ++t.good, t.good_flagged += !f.reliable;
+      }
+    }
+    ++t.drives;
+    t.tracked_px.insert(t.tracked_px.end(), tracked.begin(), tracked.end());
+    t.one_shot_px.insert(t.one_shot_px.end(), one_shot.begin(), one_shot.end());
+    std::vector<double> sorted = one_shot;
+    std::sort(sorted.begin(), sorted.end());
+    if (!sorted.empty() && sorted[sorted.size() / 2] <= 5.0)
+      t.tracked_where_one_shot_good_px.insert(t.tracked_where_one_shot_good_px.end(), tracked.begin(), tracked.end());
+    log::Info("protocol: tracked ", source.drive, " (", t.drives, " of ", drives, ")");
+  }
+  t.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return t;
+}
+
+std::string MeanMedian(std::vector<double> v) {
+  if (v.empty()) return "-";
+  std::sort(v.begin(), v.end());
+  double sum = 0;
+  for (double x : v) sum += x;
+  return Num(sum / static_cast<double>(v.size())) + " / " + Num(v[v.size() / 2]);
+}
+
+std::string Within5(const std::vector<double>& v) {
+  if (v.empty()) return "-";
+  return Pct(static_cast<double>(std::count_if(v.begin(), v.end(), [](double x) { return x <= 5.0; })) /
+             static_cast<double>(v.size()));
+}
+
+/// The "Tracked along drives" section of table.md (empty when no fold was tracked).
+std::string TrackedMarkdown(const ProtocolResult& r) {
+  std::string s;
+  for (const auto& f : r.folds) {
+    if (!f.tracked) continue;
+    const TrackedFold& t = *f.tracked;
+    if (s.empty())
+      s = "## Tracked along drives\n\n`ecml track` (the fold's `default` model, compass at the start ±10 deg) on the "
+          "first drives of each fold's test place, the one-shot search of every frame beside it (at the dead-reckoned "
+          "compass ±10 deg, on the whole place map); frames from the tenth of each drive on, errors in pixels.\n\n"
+          "| fold | role | drives | frames | one-shot mean / median px | one-shot within 5 px | tracked mean / median px "
+          "| tracked within 5 px | tracked within 5 px where the drive's one-shot median is within 5 px | wrong (> 10 px) "
+          "flagged | good flagged | seconds |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+    s += "| " + f.fold.name + " | " + FoldRoleName(f.fold.role) + " | " + std::to_string(t.drives) + " | " +
+         std::to_string(t.tracked_px.size()) + " | " + MeanMedian(t.one_shot_px) + " | " + Within5(t.one_shot_px) +
+         " | " + MeanMedian(t.tracked_px) + " | " + Within5(t.tracked_px) + " | " +
+         (t.tracked_where_one_shot_good_px.empty()
+              ? std::string("-")
+              : Within5(t.tracked_where_one_shot_good_px) + " of " + std::to_string(t.tracked_where_one_shot_good_px.size())) +
+         " | " + std::to_string(t.wrong_flagged) + " of " + std::to_string(t.wrong) + " | " +
+         std::to_string(t.good_flagged) + " of " + std::to_string(t.good) + " | " + Num(t.seconds, 0) + " |\n";
+  }
+  return s.empty() ? s : s + "\n";
 }
 
 const std::vector<std::string>& Columns() {
@@ -235,7 +325,7 @@ std::string ProtocolTableMarkdown(const ProtocolSpec& spec, const ProtocolResult
       for (const auto& c : Cells(f, row)) s += " " + c + " |";
       s += "\n";
     }
-  s += "\n" + LostDetectionMarkdown(spec, r, r.reliability) + "## Folds\n\n";
+  s += "\n" + TrackedMarkdown(r) + LostDetectionMarkdown(spec, r, r.reliability) + "## Folds\n\n";
   for (const auto& f : r.folds) {
     s += "- `" + f.fold.name + "` (" + FoldRoleName(f.fold.role) + "): " + f.fold.land_use + ". Test place `" +
          f.fold.test + "`, held out by " + f.held_out + "; trains on";
@@ -260,7 +350,10 @@ ProtocolResult RunProtocol(const ProtocolSpec& spec, const ProtocolRunOptions& o
     f.fold = *fold;
     std::vector<train::DriveSource> sources = PreparePlace(spec, fold->test, options.eval.progress);
     f.held_out = HeldOut(spec, *fold);
-    f.result = eval::RunEvaluation(FoldOptions(spec, options, *fold, std::move(sources)));
+    const eval::EvalOptions fold_options = FoldOptions(spec, options, *fold, sources);
+    f.result = eval::RunEvaluation(fold_options);
+    if (options.tracked_drives > 0 && spec.place(fold->test).kind != PlaceKind::kRoute)
+      f.tracked = TrackFold(fold_options, sources, options.tracked_drives);
     result.folds.push_back(std::move(f));
     WriteProtocolReport(spec, result, options.report_dir);  // a report after every fold
   }

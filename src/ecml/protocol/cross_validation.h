@@ -8,6 +8,7 @@
 ///                         validation folds (eval/calibration.h), replayed on every fold
 ///   report.html           the same, linking each fold's own report
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -25,12 +26,28 @@ struct ProtocolRunOptions {
   /// fold's test place). A fold's own `default` model is the whole default: no partners.
   std::map<std::string, std::map<std::string, std::string>> fold_models;
   std::string report_dir;
+  /// Also track the first this many drives of each fold's test place (`ecml track` with the
+  /// fold's `default` model, the one-shot search of every frame beside it): the "Tracked along
+  /// drives" table. 0: none. Routes are not tracked.
+  int tracked_drives = 0;
+};
+
+/// One fold's drives tracked (ProtocolRunOptions::tracked_drives), over the frames from the tenth
+/// of each drive on: errors in pixels of the working grid.
+struct TrackedFold {
+  std::size_t drives = 0;
+  std::vector<double> tracked_px, one_shot_px;  ///< the same frames, in drive order
+  /// Frames of the drives whose one-shot median is within 5 px, tracked.
+  std::vector<double> tracked_where_one_shot_good_px;
+  std::size_t wrong = 0, wrong_flagged = 0, good = 0, good_flagged = 0;  ///< tracked > 10 px; not `reliable`
+  double seconds = 0;
 };
 
 struct FoldResult {
   Fold fold;
   std::string held_out;  ///< how the test place is kept from training, in words
   eval::EvalResult result;
+  std::optional<TrackedFold> tracked;
 };
 
 struct ProtocolResult {
