@@ -225,5 +225,27 @@ TEST_F(PreparedPlacesTest, RunsEveryFoldIntoOneTableWithTheWorstFold) {
   EXPECT_NE(ErrorOf([&] { RunProtocol(spec_, o); }).find("no fold named nope (folds: n, s)"), std::string::npos);
 }
 
+TEST_F(PreparedPlacesTest, TracksAFoldsDrivesBesideTheOneShot) {
+  ProtocolRunOptions o;
+  o.eval.methods = {"random"};
+  o.eval.progress = false;
+  o.eval.examples = 0;
+  o.eval.threads = 1;
+  o.folds = {"n"};
+  o.tracked_drives = 1;  // the shipped default pair tracks the first drive of the fold's test place
+  o.report_dir = dir_.file("report");
+  const ProtocolResult r = RunProtocol(spec_, o);
+  ASSERT_EQ(r.folds.size(), 1u);
+  ASSERT_TRUE(r.folds[0].tracked.has_value());
+  const TrackedFold& t = *r.folds[0].tracked;
+  EXPECT_EQ(t.drives, 1u);
+  EXPECT_EQ(t.tracked_px.size(), 2u);  // frames 10 and 11 of the 12
+  EXPECT_EQ(t.one_shot_px.size(), 2u);
+  EXPECT_EQ(t.wrong + t.good, 2u);
+  const std::string table = Slurp(dir_.file("report/table.md"));
+  EXPECT_NE(table.find("## Tracked along drives"), std::string::npos) << table;
+  EXPECT_NE(table.find("| n | validation | 1 | 2 | "), std::string::npos) << table;
+}
+
 }  // namespace
 }  // namespace ecml::protocol
