@@ -37,3 +37,6 @@ ecml_test(ecml_torch_free_tests
 add_test(NAME Scripts.KeepCheckpoint
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/keep_checkpoint_test.sh
                  ${PROJECT_SOURCE_DIR}/scripts/keep_checkpoint.sh)
+# Every path the README names resolves.
+add_test(NAME Scripts.ReadmeLinks
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/readme_links_test.sh ${PROJECT_SOURCE_DIR})

@@ -1,6 +1,6 @@
 // `ecml localize` and `ecml bench` end to end: real files (GeoTIFF map, KITTI .bin scan, .ecml
-// model) written by the test, the built CLI run on them, its JSON checked against the README's
-// contract.
+// model) written by the test, the built CLI run on them, its JSON checked against the contract
+// in docs/output-json.md.
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -154,9 +154,9 @@ TEST_F(LocalizeCli, JsonReportHasTheContractFieldsInConsistentFrames) {
   EXPECT_EQ(PngSize(overlay), std::make_pair(48, 48));
 }
 
-/// The backticked names in the first column of the README's `ecml localize --json` table.
-std::set<std::string> ReadmeContractFields() {
-  std::ifstream in(std::string(ECML_SOURCE_DIR) + "/README.md");
+/// The backticked names in the first column of the `ecml localize --json` table of docs/output-json.md.
+std::set<std::string> DocumentedContractFields() {
+  std::ifstream in(std::string(ECML_SOURCE_DIR) + "/docs/output-json.md");
   std::string line;
   bool inside = false;
   std::set<std::string> fields;
@@ -203,9 +203,9 @@ TEST_F(LocalizeCli, TheTruthIsReadInTheMapFilesCrsOrAsLatitudeAndLongitude) {
   EXPECT_EQ(Ecml(dir_, "--map " + map_ + " --scan " + scan_ + common_ + "--truth 1,2 --truth-latlon 3,4").rc == 0, false);
 }
 
-TEST_F(LocalizeCli, JsonFieldsAreExactlyTheReadmesContract) {
-  const std::set<std::string> documented = ReadmeContractFields();
-  ASSERT_GE(documented.size(), 20u) << "the README's contract table was not found";
+TEST_F(LocalizeCli, JsonFieldsAreExactlyTheDocumentedContract) {
+  const std::set<std::string> documented = DocumentedContractFields();
+  ASSERT_GE(documented.size(), 20u) << "the contract table of docs/output-json.md was not found";
   // The default cascade with a truth on a georeferenced map writes every documented field.
   const double te = kEast0 + 24.5 * kMpp, tn = kNorth0 - 20.0 * kMpp;
   const Outcome o = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + common_ + "--json --proposals 2 --truth " +
@@ -214,7 +214,7 @@ TEST_F(LocalizeCli, JsonFieldsAreExactlyTheReadmesContract) {
   const json j = json::parse(o.out);
   for (const std::string& field : documented) EXPECT_TRUE(j.contains(field)) << field << " missing in " << o.out;
   for (const auto& [key, value] : j.items())
-    EXPECT_TRUE(documented.count(key)) << key << " is written but not in the README's contract table";
+    EXPECT_TRUE(documented.count(key)) << key << " is written but not in the contract table of docs/output-json.md";
 }
 
 TEST_F(LocalizeCli, AFixFromAFewPointsIsUnreliableAndRequireReliableMakesItExitThree) {

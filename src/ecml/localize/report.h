@@ -1,6 +1,6 @@
 #pragma once
 /// What `ecml localize` answers for one frame (Localizer::Run), as one typed struct: the JSON
-/// contract (README, "ecml localize --json") and the readable summary are both written from it.
+/// contract (docs/output-json.md) and the readable summary are both written from it.
 #include <cstddef>
 #include <optional>
 #include <string>
@@ -59,7 +59,7 @@ struct LocalizeReport {
 /// A pose's fields of the JSON contract: x_px, y_px (source raster), easting, northing, lat, lon, heading_deg.
 nlohmann::json PoseJson(const search::PlacedPose& pose);
 
-/// The JSON object of the README's contract table.
+/// The JSON object of the contract table (docs/output-json.md).
 nlohmann::json ToJson(const LocalizeReport& report);
 
 /// The readable summary of `scan` on `map`.

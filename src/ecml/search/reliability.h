@@ -19,7 +19,7 @@ namespace ecml::search {
 /// The thresholds; the defaults were chosen on validation drives of the training places (not on
 /// the held-out test places) with the shipped siamese: scripts/calibrate_reliability.sh, where
 /// confidence 0.3 and rival ratio 0.3 flagged 24 of 26 wrong fixes (> 10 px) and 19 of 94 good
-/// ones, against 23 and 25 for 0.5 and 0.5. Figures in the README.
+/// ones, against 23 and 25 for 0.5 and 0.5. Figures in docs/robustness.md.
 struct ReliabilityThresholds {
   double min_confidence = 0.3;    ///< flat-posterior below this confidence
   double max_rival_ratio = 0.3;   ///< multi-modal from this ratio of the second hypothesis' probability to the first's
