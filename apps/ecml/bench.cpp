@@ -408,6 +408,7 @@ void Setup(CLI::App& root) {
     t->map = a->map;
     t->seed = a->seed;
     t->threads = a->threads;
+    t->test_time_turns = a->test_time_turns;
     t->json = a->json;
     t->progress = !a->no_progress;
     RunTrackBench(*t);

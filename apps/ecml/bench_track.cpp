@@ -76,6 +76,7 @@ void RunTrackBench(const TrackBenchArgs& a) {
   if (a.frames < 6) Fail("--track-frames must be >= 6, got ", a.frames);
   localize::LocalizerOptions lo;
   lo.threads = a.threads;
+  lo.test_time_turns = a.test_time_turns;
   lo.progress = false;
   localize::Localizer localizer(lo);
   const fs::path tmp = fs::temp_directory_path() / ("ecml-bench-track-" + std::to_string(::getpid()));
@@ -123,7 +124,7 @@ void RunTrackBench(const TrackBenchArgs& a) {
                   r.median_error_m);
   }
   if (a.json)
-    std::printf("%s\n", json({{"cpu", ThisCpu().Describe()}, {"threads", a.threads}, {"frames", a.frames}, {"track", out}})
+    std::printf("%s\n", json({{"cpu", ThisCpu().Describe()}, {"threads", a.threads}, {"test_time_turns", a.test_time_turns}, {"frames", a.frames}, {"track", out}})
                             .dump()
                             .c_str());
 }

@@ -14,6 +14,7 @@ struct TrackBenchArgs {
   bool heading_unknown = false;     ///< also the cold start without a heading
   std::uint64_t seed = 1;
   int threads = 0;
+  int test_time_turns = 0;          ///< views per model (0: the default's)
   bool json = false, progress = true;
 };
 
