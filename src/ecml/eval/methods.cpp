@@ -215,7 +215,7 @@ class RandomMethod final : public Method {
 namespace {
 
 /// Each method of the table, in the paper's order: whether it learns, and how its model is
-/// trained (empty: `ecml train --model NAME`).
+/// trained (empty: a model of arch NAME).
 struct MethodEntry {
   const char* name;
   bool learned;
@@ -228,9 +228,9 @@ const std::vector<MethodEntry>& MethodTable() {
       {"ecml-ct", true, ""},
       {"ecml-cnn", true, ""},
       {"siamese", true, ""},
-      {"rsl", true, "ecml train --model rsl --loss generator-l1 --config configs/rsl-cpu-budget.yaml"},
+      {"rsl", true, "arch rsl, loss generator-l1, configs/rsl-cpu-budget.yaml"},
       {"canny", false, ""},
-      {"classifier", true, "ecml train --model classifier --loss bce --config configs/classifier-cpu-budget.yaml"},
+      {"classifier", true, "arch classifier, loss bce, configs/classifier-cpu-budget.yaml"},
       {"random", false, ""}};
   return table;
 }
@@ -261,8 +261,8 @@ std::string NoModelReason(const std::string& name) {
   if (name == "default")
     return "no model: `ecml localize`'s default needs the shipped models/siamese.ecml (or give `models` default=FILE)";
   const MethodEntry* e = FindMethod(name);
-  const std::string train = e && *e->train_command ? e->train_command : "ecml train --model " + name;
-  return "no model: give `models` " + name + "=FILE (train one with `" + train + "`)";
+  const std::string train = e && *e->train_command ? e->train_command : "arch " + name;
+  return "no model: give `models` " + name + "=FILE (train one: " + train + ")";
 }
 
 std::unique_ptr<Method> MakeModelMethod(const std::string& name, const std::string& model_path,

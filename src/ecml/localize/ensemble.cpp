@@ -437,7 +437,7 @@ SearchResult LocalizeEnsemble(const std::vector<EnsembleMember>& members, const 
 CascadeResult CascadeEnsemble(EnsemblePoseEnergy& proposals, const PoseEnergyFn& scorer, const PoseGrid& grid,
                               const SearchOptions& options, const CascadeOptions& cascade) {
   if (!proposals.dense())
-    Fail("the cascade's proposals need dense models (ecml train --model siamese): a view that is not would score "
+    Fail("the cascade's proposals need dense models (arch siamese or rsl): a view that is not would score "
          "every pose of the grid one by one");
   const ProposalStageFn stage = [&](const WindowVisitFn& visit) {
     proposals.ScoreWindows(grid, options.window_positions, visit, [&options](std::size_t done, std::size_t total) {

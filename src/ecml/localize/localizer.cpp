@@ -112,7 +112,7 @@ Localizer::Localizer(LocalizerOptions options) : options_(std::move(options)), m
         a.proposal_model.empty()
             ? ShippedModelPath(kDefaultProposalModel,
                                "the cascade search needs a dense proposal model: pass `proposal_model` (a model "
-                               "trained with ecml train --model siamese) or use `search` two-stage")
+                               "of arch siamese or rsl) or use `search` two-stage")
             : a.proposal_model;
     const Pool proposal_pool = ResolvePool(shipped_proposals, a.proposal_ensemble_with, a.proposal_test_time_turns,
                                            /*dense=*/true, "`proposal_ensemble_with`");
@@ -123,7 +123,7 @@ Localizer::Localizer(LocalizerOptions options) : options_(std::move(options)), m
       std::shared_ptr<model::EnergyNet> p = LoadForInference(file, net.precision(), a);
       if (!p->dense())
         Fail(file == proposal_path ? "`proposal_model` " : "`proposal_ensemble_with` ", file, ": a ", p->spec().arch,
-             " model; the cascade's proposals need a dense one (ecml train --model siamese)");
+             " model; the cascade's proposals need a dense one (arch siamese or rsl)");
       m.proposal_ensemble.Add(*p, file);
       m.proposal_nets.push_back(std::move(p));
     }

@@ -31,7 +31,7 @@ nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions
     auto p = model::LoadModelFile(path, device);
     if (!p->dense())
       Fail(field, " ", path, ": a ", p->spec().arch,
-           " model; the cascade's proposals need a dense one (`ecml train --model siamese`)");
+           " model; the cascade's proposals need a dense one (arch siamese or rsl)");
     if (p->tile_px() != net->tile_px() || p->spec().mpp != net->spec().mpp)
       Fail(field, " ", path, ": its tiles (", p->tile_px(), " px at ", p->spec().mpp, " m/px) are not the model's (",
            net->tile_px(), " px at ", net->spec().mpp, " m/px)");
@@ -42,7 +42,7 @@ nlohmann::json EvaluateModel(const TrainConfig& config_in, const EvaluateOptions
   std::vector<std::shared_ptr<model::EnergyNet>> proposal_nets;  // keeps `proposal`'s models alive
   if (config.validation.search == ValidationSearch::kCascade) {
     if (options.proposal_model_path.empty())
-      Fail("`validation.search` cascade needs `proposal_model` (a dense model: `ecml train --model siamese`)");
+      Fail("`validation.search` cascade needs `proposal_model` (a dense model: arch siamese or rsl)");
     proposal_nets.push_back(load_proposal(options.proposal_model_path, "`proposal_model`"));
     proposal.net = proposal_nets.back().get();
     proposal.options = options.cascade;

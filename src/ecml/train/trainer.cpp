@@ -229,7 +229,7 @@ class TrainRun {
     if (group_ && device_name == "cuda") device_name += ":" + std::to_string(options_.dist.local_rank);
     device_ = torch::Device(device_name);
     torch::manual_seed(config_.schedule.seed);
-    config_.optim.bf16 = model::Bf16WhereNative(config_.optim.bf16, device_, "optim.bf16 (--bf16)");
+    config_.optim.bf16 = model::Bf16WhereNative(config_.optim.bf16, device_, "`optim.bf16`");
   }
 
   /// The frames, the validation frames, and the checkpoint to resume from (rank 0).
