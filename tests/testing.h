@@ -51,6 +51,12 @@ class TempDir {
   std::filesystem::path path_;
 };
 
+/// The whole contents of the file at `path` ("" when it cannot be read).
+inline std::string Slurp(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
 /// The message of the ecml::Error that `f` throws, or "" when it throws none.
 inline std::string ErrorOf(const std::function<void()>& f) {
   try {

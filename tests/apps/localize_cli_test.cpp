@@ -35,12 +35,7 @@ struct Outcome {
   std::string out, err;
 };
 
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using ::ecml::testing::Slurp;
 
 std::string Binary() { return std::string(ECML_BINARY_DIR) + "/ecml"; }
 

@@ -20,12 +20,7 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using ::ecml::testing::Slurp;
 
 std::string Binary() { return std::string(ECML_BINARY_DIR) + "/ecml"; }
 

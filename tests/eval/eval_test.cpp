@@ -24,12 +24,7 @@ namespace ecml::eval {
 namespace {
 namespace fs = std::filesystem;
 
-std::string Slurp(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using ::ecml::testing::Slurp;
 
 const MethodRow& Row(const EvalResult& r, const std::string& name) {
   for (const auto& row : r.rows)

@@ -23,12 +23,7 @@ namespace {
 namespace fs = std::filesystem;
 using ::ecml::testing::ErrorOf;
 
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using ::ecml::testing::Slurp;
 
 TEST(BoxGap, MatchesTheNearestPointsOfTwoBoxes) {
   std::mt19937 rng(42);

@@ -247,11 +247,6 @@ search::SearchResult Localizer::Search(const PointCloud& cloud, const geo::Satel
   return LocalizeEnsemble(views, cloud, map, options);
 }
 
-std::vector<float> Localizer::ScoreGrid(const PointCloud& cloud, const geo::SatelliteMap& map,
-                                        const search::PoseGrid& grid) {
-  return Energy(cloud, map)->ScoreGrid(grid);
-}
-
 std::unique_ptr<EnsemblePoseEnergy> Localizer::Energy(const PointCloud& cloud, const geo::SatelliteMap& map) {
   return std::make_unique<EnsemblePoseEnergy>(DenseViews(), cloud, map, options_.options.batch_size);
 }

@@ -114,12 +114,9 @@ class Localizer {
                               int views = 0);
   /// How many views the pooled energy has (models times test-time views).
   int views();
-  /// The pooled energy of every pose of `grid` (indexed by grid.Key), scored over the crop of
-  /// the map its positions need (a small grid costs little, whatever the map's size).
-  std::vector<float> ScoreGrid(const PointCloud& cloud, const geo::SatelliteMap& map, const search::PoseGrid& grid);
-  /// The pooled energy of `cloud` on `map` for several grids (EnsemblePoseEnergy::ScoreGrid each):
-  /// the scan's BEVs and lidar templates are made once for them all. `cloud` and `map` must
-  /// outlive it.
+  /// The pooled energy of `cloud` on `map` for grids of poses (EnsemblePoseEnergy::ScoreGrid each,
+  /// indexed by grid.Key, scored over the crop of the map its positions need): the scan's BEVs
+  /// and lidar templates are made once for them all. `cloud` and `map` must outlive it.
   std::unique_ptr<EnsemblePoseEnergy> Energy(const PointCloud& cloud, const geo::SatelliteMap& map);
   /// The temperature of the pooled posterior (1 for an ensemble, else the model file's).
   double temperature() const;

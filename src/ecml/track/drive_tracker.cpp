@@ -13,16 +13,7 @@
 
 namespace ecml::track {
 
-namespace {
 using nlohmann::json;
-
-double AngleDiffDeg(double a, double b) {
-  double d = std::fmod(a - b + 540.0, 360.0);
-  if (d < 0) d += 360.0;
-  return std::abs(d - 180.0);
-}
-
-}  // namespace
 
 DriveTracker::DriveTracker(localize::Localizer& localizer, const geo::SatelliteMap& map,
                            const DriveTrackerOptions& options)
@@ -86,7 +77,7 @@ TrackedFrame DriveTracker::Step(const io::KittiFrame& k) {
     f.truth_heading_deg = RadToDeg(k.oxts.yaw);
     if (f.belief.initialized) {
       f.error_m = search::PositionErrorM(map_, {f.belief.x_px, f.belief.y_px}, map_.PixelToCrs(*f.truth_px));
-      f.heading_error_deg = AngleDiffDeg(f.belief.heading_deg, *f.truth_heading_deg);
+      f.heading_error_deg = std::abs(WrapDeg(f.belief.heading_deg - *f.truth_heading_deg));
     }
   }
   if (options_.one_shot && cloud) {

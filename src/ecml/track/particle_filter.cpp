@@ -14,7 +14,7 @@ namespace ecml::track {
 namespace {
 
 /// Degrees wrapped to [-180, 180).
-double Wrap180(double deg) {
+double WrapDeg(double deg) {
   double d = std::fmod(deg + 180.0, 360.0);
   if (d < 0) d += 360.0;
   return d - 180.0;
@@ -94,7 +94,7 @@ void ParticleFilter::Predict(const Odometry& odo) {
     const double east = f * std::cos(mid) - l * std::sin(mid), north = f * std::sin(mid) + l * std::cos(mid);
     p.x_px = std::clamp(p.x_px + east / mpp_, x_lo, x_hi);
     p.y_px = std::clamp(p.y_px - north / mpp_, y_lo, y_hi);  // rows grow southward
-    p.heading_deg = Wrap180(p.heading_deg + turn);
+    p.heading_deg = WrapDeg(p.heading_deg + turn);
   }
 }
 
@@ -114,7 +114,7 @@ void ParticleFilter::Seed(const search::SearchResult& global, std::size_t count)
     Particle& q = particles_[slots[k]];
     q.x_px = std::clamp(s.x_px + jitter(rng_), double(whole_.x_min()), double(whole_.x_max()));
     q.y_px = std::clamp(s.y_px + jitter(rng_), double(whole_.y_min()), double(whole_.y_max()));
-    q.heading_deg = Wrap180(s.heading_deg + jitter(rng_));
+    q.heading_deg = WrapDeg(s.heading_deg + jitter(rng_));
   }
   for (Particle& q : particles_) q.weight = 1.0 / static_cast<double>(n);
 }
@@ -190,7 +190,7 @@ search::PoseGrid ParticleFilter::SupportGrid(const std::vector<int>& members) co
       std::min(whole_.y_max(), static_cast<int>(std::ceil(std::max(y1 + m, cy + r))))};
   const double mean = CircularMean(particles_, members).first;
   double spread = 0;
-  for (int i : members) spread = std::max(spread, std::abs(Wrap180(particles_[i].heading_deg - mean)));
+  for (int i : members) spread = std::max(spread, std::abs(WrapDeg(particles_[i].heading_deg - mean)));
   const double tolerance =
       std::max<double>(options_.min_support_deg, std::ceil(spread) + options_.support_margin_deg);
   const search::HeadingRange headings{std::round(mean), tolerance >= 180 ? 180.0 : tolerance};
@@ -246,7 +246,7 @@ double ParticleFilter::Weigh(const ScoreFn& score, std::size_t* poses_scored, bo
       const Particle& p = particles_[i];
       const int x = std::clamp(static_cast<int>(std::lround(p.x_px)), grid.x_min(), grid.x_max());
       const int y = std::clamp(static_cast<int>(std::lround(p.y_px)), grid.y_min(), grid.y_max());
-      int h = static_cast<int>(std::lround(Wrap180(p.heading_deg - grid.HeadingDeg(0))));
+      int h = static_cast<int>(std::lround(WrapDeg(p.heading_deg - grid.HeadingDeg(0))));
       h = grid.circular() ? ((h % 360) + 360) % 360 : std::clamp(h, 0, grid.num_headings() - 1);
       const double energy = e[grid.Key(x, y, h)];
       log_w[i] = std::log(std::max(p.weight, 1e-300)) - energy / options_.temperature;  // dropped: stays -inf

@@ -152,7 +152,6 @@ class ParticleFilter {
   /// the poses scored.
   double Weigh(const ScoreFn& score, std::size_t* poses_scored, bool* pruned);
   void Resample();
-  std::vector<BeliefMode> Modes() const;
   std::vector<std::vector<int>> ModeMembers(std::vector<BeliefMode>* modes) const;
   Belief Summarize() const;
   search::PoseGrid SupportGrid(const std::vector<int>& members) const;
