@@ -10,7 +10,7 @@ data:
 model:
   arch: ecml-cnn
   # No ReLU after the last block: with it, a run on the session-3 data collapsed to a constant
-  # score (validation loss 0.0656 at every check from step 100; models/README.md). The shipped
+  # score (validation loss 0.0656 at every check from step 100; the model notes in CHANGELOG.md). The shipped
   # models/ecml-cnn.ecml is older and was trained with it.
   arch_options: {final_relu: false}
   tile_px: 64
@@ -23,7 +23,7 @@ candidates:
   random_min_distance_px: 24
 optim:
   # Not the paper's 5e-4: without the final ReLU, the held-out protocol's run at 5e-4 still
-  # collapsed to a constant score by step 700; at 1e-4 it kept learning (models/README.md).
+  # collapsed to a constant score by step 700; at 1e-4 it kept learning (the model notes in CHANGELOG.md).
   lr: 0.0001
   loss: l1
   batch_frames: 2

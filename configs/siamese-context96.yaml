@@ -2,7 +2,7 @@
 # steps. That model was trained by commit ee1ad3c, before examples grew their window by the
 # context (below); the current code grows it. models/siamese-context96-v2.ecml (ecml localize's
 # default partner): this file again, by the current code, with both training
-# sensors (TRAIN_SENSOR=both scripts/heldout_protocol.sh; models/README.md). The siamese-context family: the BEV is larger than
+# sensors (TRAIN_SENSOR=both scripts/heldout_protocol.sh; the model notes in CHANGELOG.md). The siamese-context family: the BEV is larger than
 # the tile (here 96 px) while the tile, and so every position searched, stays 64 px. The
 # template's context (16 px here, 32 at 128) on each side is correlated with the map around the tile (zero features
 # past the map's edge, each score the mean over the pixels on the map: model/siamese.h

@@ -1,6 +1,6 @@
 # Fine-tuning a trained siamese (`INIT_FROM=models/siamese.ecml`, or `ecml train --init-from`):
 # configs/siamese-cpu-budget.yaml with a 5x smaller learning rate (1e-4), to test whether smaller
-# steps keep the held-out tail from wandering as it did at 5e-4 (models/README.md).
+# steps keep the held-out tail from wandering as it did at 5e-4 (the model notes in CHANGELOG.md).
 # The dense two-tower energy (`--model siamese`, the paper's Siamese baseline done densely) on a
 # 2-core CPU budget. One pass of each tower scores every position of a 128-px window (a +-32 px
 # dense grid: 4,225 candidates per frame, all negatives but the truth) plus 16 random distant

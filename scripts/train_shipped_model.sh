@@ -3,7 +3,7 @@
 # with one command, in three stages. The shipped models/ecml-ct.ecml is the held-out
 # protocol's run instead (its step 6,000; the run's latest checkpoint is models/ecml-ct-heldout.{ckpt,ecml};
 # continue it with RESUME_CKPT=models/ecml-ct-heldout.ckpt
-# TRAIN=1 MODEL=ecml-ct scripts/heldout_protocol.sh, models/README.md), which generalizes to places no
+# TRAIN=1 MODEL=ecml-ct scripts/heldout_protocol.sh, the model notes in CHANGELOG.md), which generalizes to places no
 # training data touched; this recipe reads all of autzen-west outside its old development region.
 #   1. simulate KITTI raw drives with `ecml simulate`: five procedural worlds (two suburbs, town,
 #      industrial, forest) and the real autzen-west rasters ($ECML_SHARED/data/autzen-west) with the

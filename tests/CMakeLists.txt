@@ -40,3 +40,6 @@ add_test(NAME Scripts.KeepCheckpoint
 # Every path the README names resolves.
 add_test(NAME Scripts.ReadmeLinks
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/readme_links_test.sh ${PROJECT_SOURCE_DIR})
+# No tracked file but CHANGELOG.md speaks of work sessions or issue numbers.
+add_test(NAME Scripts.NoDevelopmentHistory
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/no_history_test.sh ${PROJECT_SOURCE_DIR})

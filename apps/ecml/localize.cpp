@@ -30,10 +30,10 @@ using nlohmann::json;
 
 // The default is dense (localize::kDefaultModel pooled with kDefaultPartner): on the held-out
 // protocol it localizes unseen places, and the shipped ECML-CT's refinement made the cascade worse
-// there (models/README.md). A CCT given with --model refines, in the cascade, the proposals of the
+// there (the model notes in CHANGELOG.md). A CCT given with --model refines, in the cascade, the proposals of the
 // shipped pair at its views (localize::ResolvePool, as the dense search alone pools them); pooled
 // with their energy (--proposal-pool-weight 1) it is even with the pair alone on the held-out
-// protocol (models/README.md).
+// protocol (the model notes in CHANGELOG.md).
 
 /// The exit status of --require-reliable when a fix is unreliable (an answer, not an error: 0 otherwise).
 constexpr int kUnreliableExit = 3;

@@ -1,5 +1,5 @@
 #pragma once
-/// An ensemble of energy models (models/README.md): several models trained apart miss
+/// An ensemble of energy models (the model notes in CHANGELOG.md): several models trained apart miss
 /// different poses, and pooling their energies beats each of them on places no training touched.
 ///   members = {{model, renderer, temperature}, ...}
 ///   energy = EnsemblePoseEnergy(members, scan, map)   E(pose) = (1/K) sum_k E_k(pose) / T_k

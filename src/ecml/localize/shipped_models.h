@@ -13,7 +13,7 @@ namespace ecml::localize {
 /// dense model pooled with the shipped model that reads a 96-px BEV (176 m of scan) around each
 /// 64-px tile, each seen at two views (as given and turned half way round). On the held-out
 /// protocol 1.52 / 1.24 / 0.67 px against 4.15 / 6.73 / 1.60 for the dense model alone at four
-/// quarter turns (models/README.md). Without the partner in models/, the dense
+/// quarter turns (the model notes in CHANGELOG.md). Without the partner in models/, the dense
 /// model is searched alone.
 inline constexpr const char* kDefaultModel = "siamese.ecml";
 inline constexpr const char* kDefaultPartner = "siamese-context96-v2.ecml";
@@ -25,11 +25,11 @@ inline constexpr int kDefaultPairTestTimeTurns = 2;
 /// Dense models score each heading from the BEV at the nearest multiple of 4 degrees, the lidar
 /// template turned by at most 2 degrees (template_turn_deg): the default pair on the held-out
 /// protocol 1.08 / 1.26 / 0.73 px against 1.52 / 1.24 / 0.67 exact, with 6 lidar-tower passes per
-/// view instead of 21 (models/README.md).
+/// view instead of 21 (the model notes in CHANGELOG.md).
 inline constexpr double kDefaultTemplateTurnDeg = 2.0;
 /// A dense model searched alone is seen at four quarter turns by default (test-time views): on
 /// the held-out protocol 4.15 / 6.73 / 1.60 px against 5.01 / 10.68 / 3.62 px for one view, at
-/// about four times the cost of one view (models/README.md).
+/// about four times the cost of one view (the model notes in CHANGELOG.md).
 inline constexpr int kDenseTestTimeTurns = 4;
 
 /// Where a shipped model `name` (e.g. "siamese.ecml") is looked for, in order.

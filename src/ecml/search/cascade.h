@@ -33,7 +33,7 @@ struct CascadeOptions {
   /// Pooling (log-linear, as an ensemble's): with a weight w > 0 each refined pose's energy is
   /// E_scorer / scorer_temperature + w E_proposal / proposal_temperature, and its posterior is at
   /// temperature 1; 0: the scorer's energy alone (its posterior at its own temperature).
-  /// The defaults (w = 1, CascadePose::kProposal) are the held-out protocol's best (models/README.md):
+  /// The defaults (w = 1, CascadePose::kProposal) are the held-out protocol's best (the model notes in CHANGELOG.md):
   /// no worse than the proposal energy alone on any held-out place.
   double proposal_weight = 1.0;
   double scorer_temperature = 1.0;  ///< the scorer's temperature, for proposal_weight > 0
