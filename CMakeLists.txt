@@ -31,6 +31,23 @@ find_package(benchmark REQUIRED)
 find_package(Threads REQUIRED)
 include(GoogleTest)
 
+# The Python module `ecml` (python/): on when Debian's pybind11-dev and the Python headers are
+# installed. Its libraries then compile as position-independent code, to link into the module.
+find_package(Python3 COMPONENTS Interpreter Development.Module)
+find_package(pybind11 CONFIG QUIET)
+if(Python3_FOUND AND pybind11_FOUND)
+  set(ecml_python_default ON)
+else()
+  set(ecml_python_default OFF)
+endif()
+option(ECML_PYTHON "build the Python module ecml (pybind11)" ${ecml_python_default})
+if(ECML_PYTHON)
+  if(NOT pybind11_FOUND)
+    message(FATAL_ERROR "ECML_PYTHON needs pybind11 (Debian: apt install pybind11-dev python3-dev)")
+  endif()
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+endif()
+
 # LibTorch's flags (ABI) go only to the targets that use tensors.
 add_library(ecml_torch INTERFACE)
 target_link_libraries(ecml_torch INTERFACE ${TORCH_LIBRARIES})
@@ -39,6 +56,9 @@ target_compile_options(ecml_torch INTERFACE -Wno-unused-parameter)
 
 add_subdirectory(src/ecml)
 add_subdirectory(apps/ecml)
+if(ECML_PYTHON)
+  add_subdirectory(python)
+endif()
 
 enable_testing()
 add_subdirectory(tests)

@@ -9,7 +9,7 @@ CMAKE_FLAGS ?= -DCMAKE_BUILD_TYPE=Release
 SANITIZE_DIR ?= build-sanitize
 SANITIZE_FLAGS ?= -DCMAKE_BUILD_TYPE=RelWithDebInfo -DECML_SANITIZE=ON
 
-.PHONY: all setup build demo test test-sanitize test-sanitize-core fuzz bench clean
+.PHONY: all setup build install demo test test-sanitize test-sanitize-core fuzz bench clean
 
 all: build
 
@@ -21,6 +21,10 @@ $(BUILD_DIR)/CMakeCache.txt:
 
 build: setup $(BUILD_DIR)/CMakeCache.txt
 	cmake --build $(BUILD_DIR) -j $(JOBS)
+
+# The CLI, the shipped models and the Python module under PREFIX (CMAKE_INSTALL_PREFIX, /usr/local).
+install: build
+	cmake --install $(BUILD_DIR)
 
 demo: build
 	@scripts/demo.sh $(BUILD_DIR)

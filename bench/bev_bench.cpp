@@ -1,6 +1,7 @@
 /// BEV rendering throughput: one HDL-64E-sized scan (120k points) per iteration.
 #include <benchmark/benchmark.h>
 
+#include <cmath>
 #include <random>
 
 #include "bench_main.h"
@@ -39,6 +40,21 @@ void BM_RenderFourChannelsGroundPlane(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 BENCHMARK(BM_RenderFourChannelsGroundPlane)->Unit(benchmark::kMillisecond);
+
+/// The ground plane alone, on a scan whose returns are mostly ground near the sensor, as a
+/// spinning lidar's are (100k points, 70% of them on a slightly tilted road within 30 m).
+void BM_EstimateGroundPlane(benchmark::State& state) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> r(2.f, 30.f), a(-3.1416f, 3.1416f), noise(-0.03f, 0.03f);
+  ecml::PointCloud scan = RandomScan(30000);
+  for (int i = 0; i < 70000; ++i) {
+    const float d = r(rng), t = a(rng), x = d * std::cos(t), y = d * std::sin(t);
+    scan.points.push_back({x, y, -1.73f + 0.02f * x + noise(rng), 0.5f});
+  }
+  for (auto _ : state) benchmark::DoNotOptimize(ecml::bev::EstimateGroundPlane(scan));
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_EstimateGroundPlane)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -9,6 +9,7 @@ packages=(
   nlohmann-json3-dev libcli11-dev libspdlog-dev libfmt-dev libyaml-cpp-dev libeigen3-dev
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   python3 python3-pandas python3-numpy
+  python3-dev pybind11-dev python3-pytest  # the Python module ecml and its tests
   chromium  # the report test renders report.html headless
   clang libclang-rt-14-dev  # libFuzzer and the sanitizers (scripts/fuzz.sh)
 )

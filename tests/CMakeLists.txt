@@ -43,3 +43,16 @@ add_test(NAME Scripts.ReadmeLinks
 # No tracked file but CHANGELOG.md speaks of work sessions or issue numbers.
 add_test(NAME Scripts.NoDevelopmentHistory
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/no_history_test.sh ${PROJECT_SOURCE_DIR})
+
+# The Python module (python/) under pytest: the demo scene against the CLI, hostile input.
+if(ECML_PYTHON)
+  execute_process(COMMAND ${Python3_EXECUTABLE} -c "import pytest, numpy" RESULT_VARIABLE ecml_no_pytest OUTPUT_QUIET ERROR_QUIET)
+  if(ecml_no_pytest)
+    message(WARNING "python3-pytest or python3-numpy missing: the Python module's tests are not registered")
+  else()
+    add_test(NAME Python.Bindings
+             COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+    set_tests_properties(Python.Bindings PROPERTIES TIMEOUT 900
+                         ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;ECML_BIN=${PROJECT_BINARY_DIR}/ecml")
+  endif()
+endif()

@@ -7,3 +7,11 @@ ecml_strict_warnings(ecml)
 set_target_properties(ecml PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 # localize finds the shipped model in the source tree too (models/ecml-ct.ecml).
 target_compile_definitions(ecml PRIVATE ECML_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# make install: the CLI and the shipped models (found there by shipped_models.h).
+install(TARGETS ecml RUNTIME DESTINATION bin)
+install(FILES ${PROJECT_SOURCE_DIR}/models/siamese.ecml ${PROJECT_SOURCE_DIR}/models/siamese-context96-v2.ecml
+              ${PROJECT_SOURCE_DIR}/models/ecml-ct.ecml ${PROJECT_SOURCE_DIR}/models/ecml-cnn.ecml
+              ${PROJECT_SOURCE_DIR}/models/rsl.ecml ${PROJECT_SOURCE_DIR}/models/classifier.ecml
+        DESTINATION share/ecml/models)
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/models/siamese-ensemble DESTINATION share/ecml/models FILES_MATCHING PATTERN "*.ecml")

@@ -147,6 +147,11 @@ void Setup(CLI::App& root) {
                   "... and the headings within this many degrees of the mode's (at least)")
       ->capture_default_str()
       ->check(CLI::Range(0, 180));
+  cmd->add_option("--support-heading-quantile", t.support_heading_quantile,
+                  "a mode's headings span this weighted quantile of its particles' distance from its heading "
+                  "(1: all of them)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.5, 1.0));
   cmd->add_option("--seed", t.seed, "seed of the filter's noise and resampling")->capture_default_str();
   cmd->add_flag("--one-shot", a->tracker.one_shot,
                 "also localize each frame on its own (at the dead-reckoned compass ± --heading-tolerance) and report "

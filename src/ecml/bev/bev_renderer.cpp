@@ -52,7 +52,7 @@ Image BevRenderer::Render(const PointCloud& cloud, double heading_rad, const Gro
   const double half = 0.5 * d;
   std::vector<Cell> cells(static_cast<std::size_t>(d) * static_cast<std::size_t>(d));
   std::size_t kept = 0;
-  for (const Point& p : cloud.points) {
+  for (const Point& p : cloud) {
     const double h = height(p);
     if (!(h > options_.min_height_m) || h > options_.max_height_m) continue;
     const double east = c * p.x - s * p.y;

@@ -49,6 +49,13 @@ GroundPlane EstimateGroundPlane(const PointCloud& cloud) {
   if (low.size() < 3) return best;
   std::mt19937 rng(42);  // deterministic: the same scan always gets the same plane
   std::uniform_int_distribution<std::size_t> pick(0, low.size() - 1);
+  // The candidates' coordinates side by side (the counts below vectorize), and each candidate's
+  // count given up once it can no longer beat the best: the same plane as counting every point,
+  // over ten times faster (BM_EstimateGroundPlane).
+  const std::size_t n = low.size();
+  std::vector<double> xs(n), ys(n), zs(n);
+  for (std::size_t i = 0; i < n; ++i) xs[i] = low[i]->x, ys[i] = low[i]->y, zs[i] = low[i]->z;
+  constexpr std::size_t kBlock = 1024;
   std::size_t best_inliers = 0;
   for (int it = 0; it < kIterations; ++it) {
     const Point &p0 = *low[pick(rng)], &p1 = *low[pick(rng)], &p2 = *low[pick(rng)];
@@ -59,7 +66,12 @@ GroundPlane EstimateGroundPlane(const PointCloud& cloud) {
     if (norm < 1e-6 || std::abs(nz) / norm < kMinNormalZ) continue;
     const GroundPlane cand{-nx / nz, -ny / nz, p0.z + (nx * p0.x + ny * p0.y) / nz};
     std::size_t inliers = 0;
-    for (const Point* p : low) inliers += std::abs(cand.HeightAbove(p->x, p->y, p->z)) < kInlierM;
+    for (std::size_t b = 0; b < n && inliers + (n - b) > best_inliers; b += kBlock) {
+      const std::size_t e = std::min(n, b + kBlock);
+      std::size_t count = 0;
+      for (std::size_t i = b; i < e; ++i) count += std::abs(zs[i] - (cand.a * xs[i] + cand.b * ys[i] + cand.c)) < kInlierM;
+      inliers += count;
+    }
     if (inliers > best_inliers) {
       best_inliers = inliers;
       best = cand;

@@ -2,9 +2,12 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <mutex>
 #include <utility>
+
+#include <cpl_vsi.h>
 
 #include "ecml/core/error.h"
 #include "ecml/geo/gdal_handles.h"
@@ -151,6 +154,60 @@ SatelliteMap SatelliteMap::Load(const std::string& path, const MapLoadOptions& o
   map.transform_ = grid.transform();
   if (map.georeferenced())
     map.proj_ = std::make_shared<Projections>(map.crs_wkt_, warp_crs.empty() ? "" : map.source_crs_wkt_, what);
+  return map;
+}
+
+SatelliteMap SatelliteMap::FromRaster(const Image& rgb, const std::optional<GeoTransform>& transform,
+                                      const std::string& crs, const MapLoadOptions& options, const std::string& name) {
+  const std::string what = "map " + name;
+  if (rgb.channels != 3 || rgb.width < 1 || rgb.height < 1 ||
+      rgb.data.size() != static_cast<std::size_t>(rgb.channels) * rgb.width * rgb.height)
+    Fail(what, ": 3 x H x W colours expected, got ", rgb.channels, " x ", rgb.height, " x ", rgb.width);
+  std::size_t bad = 0;
+  for (float v : rgb.data) bad += !(v >= 0.0f && v <= 1.0f);
+  if (bad > 0) Fail(what, ": ", bad, " of ", rgb.data.size(), " values are not numbers within [0, 1]");
+  if (!crs.empty() && !transform) Fail(what, ": a CRS without a geotransform");
+  if (transform && crs.empty()) Fail(what, ": a geotransform without a CRS (pass both, or neither and the resolution)");
+  // Through GDAL's in-memory file system, so that an array is placed and warped as a file is.
+  EnsureGdalRegistered();
+  static std::atomic<unsigned long> counter{0};
+  const std::string file = "/vsimem/ecml-raster-" + std::to_string(++counter) + ".tif";
+  {
+    QuietGdalErrors quiet;
+    GDALDriverH driver = GDALGetDriverByName("GTiff");
+    if (!driver) Fail(what, ": GDAL has no GTiff driver");
+    DatasetPtr ds(GDALCreate(driver, file.c_str(), rgb.width, rgb.height, 3, GDT_Float32, nullptr));
+    if (!ds) Fail(what, ": cannot hold it in memory (", LastGdalError(), ")");
+    if (transform) {
+      std::array<double, 6> gt = transform->gt;
+      OGRSpatialReference srs = ParseSrs(crs, what);
+      if (GDALSetGeoTransform(ds.get(), gt.data()) != CE_None ||
+          GDALSetSpatialRef(ds.get(), OGRSpatialReference::ToHandle(&srs)) != CE_None)
+        Fail(what, ": cannot store its georeference (", LastGdalError(), ")");
+    }
+    for (int c = 0; c < 3; ++c)
+      if (GDALRasterIO(GDALGetRasterBand(ds.get(), c + 1), GF_Write, 0, 0, rgb.width, rgb.height,
+                       const_cast<float*>(rgb.plane(c)), rgb.width, rgb.height, GDT_Float32, 0, 0) != CE_None)
+        Fail(what, ": cannot hold it in memory (", LastGdalError(), ")");
+  }
+  struct Unlink {
+    std::string file;
+    ~Unlink() {
+      VSIUnlink(file.c_str());
+      VSIUnlink((file + ".aux.xml").c_str());
+    }
+  } unlink{file};
+  MapLoadOptions o = options;
+  if (transform) o.source_mpp.reset();
+  SatelliteMap map;
+  try {
+    map = Load(file, o);
+  } catch (const Error& e) {  // named as the caller knows it
+    std::string message = e.what();
+    for (std::size_t at; (at = message.find(file)) != std::string::npos;) message.replace(at, file.size(), name);
+    Fail(message);
+  }
+  map.source_path_ = name;
   return map;
 }
 

@@ -44,6 +44,15 @@ class SatelliteMap {
   static SatelliteMap FromImage(Image rgb, double mpp, const GeoTransform& transform,
                                 const std::string& crs_wkt);
 
+  /// A raster in memory loaded as Load loads a file (warped onto the working grid at
+  /// options.mpp): `rgb` 3 x H x W with values in [0, 1], georeferenced by `transform` and `crs`
+  /// (WKT or "EPSG:NNNN"), or a plain image of options.source_mpp metres per pixel (no
+  /// transform, `crs` empty). `name` stands for the file in messages. Throws ecml::Error for a
+  /// wrong shape, values that are not finite or outside [0, 1], or what Load refuses.
+  static SatelliteMap FromRaster(const Image& rgb, const std::optional<GeoTransform>& transform,
+                                 const std::string& crs, const MapLoadOptions& options,
+                                 const std::string& name = "(array)");
+
   SatelliteMap();
   ~SatelliteMap();
   SatelliteMap(SatelliteMap&&) noexcept;

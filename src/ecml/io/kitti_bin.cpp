@@ -31,7 +31,7 @@ PointCloud ReadKittiBin(const std::string& path, const ReadLimits& limits) {
 void WriteKittiBin(const std::string& path, const PointCloud& cloud) {
   std::vector<float> data;
   data.reserve(cloud.size() * 4);
-  for (const Point& p : cloud.points) {
+  for (const Point& p : cloud) {
     data.push_back(p.x);
     data.push_back(p.y);
     data.push_back(p.z);

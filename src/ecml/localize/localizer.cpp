@@ -134,16 +134,28 @@ Localizer::Localizer(LocalizerOptions options) : options_(std::move(options)), m
 Localizer::~Localizer() = default;
 
 Localization Localizer::Run(const LocalizeQuery& q) {
+  const geo::SatelliteMap& map = Map(q.map);
+  return Run(io::ReadPointCloud(q.scan, options_.read_limits), map, q);
+}
+
+Localization Localizer::Run(const PointCloud& cloud, const geo::SatelliteMap& map, const LocalizeQuery& q) {
   Models& m = *models_;
   model::EnergyNet& net = *m.net;
-  const geo::SatelliteMap& map = Map(q.map);
-  const PointCloud cloud = io::ReadPointCloud(q.scan, options_.read_limits);
+  const double mpp = net.spec().mpp;
+  if (std::abs(map.mpp() - mpp) > 1e-6 * mpp)
+    Fail("map ", map.source_path().empty() ? std::string("(in memory)") : map.source_path(), ": ", map.mpp(),
+         " m/px, but the models work at ", mpp, " m/px");
+  if (q.heading_deg && !(std::isfinite(*q.heading_deg) && std::abs(*q.heading_deg) <= 360))
+    Fail("`heading_deg` must be a finite number of degrees within -360..360, got ", *q.heading_deg);
+  if (q.heading_tolerance_deg && !(*q.heading_tolerance_deg >= 0 && *q.heading_tolerance_deg <= 360))
+    Fail("`heading_tolerance_deg` must be within 0..360 degrees, got ", *q.heading_tolerance_deg);
+  const double map_texture = &map == &map_ ? map_texture_ : search::MapTexture(map.rgb());
   search::SearchOptions options = options_.options;
   // A dense scorer alone is searched exhaustively: one pass per heading scores every pose.
   const bool cascade = options_.search == "cascade" && !m.proposal_views.empty();
   options.method =
       options_.search == "cascade" ? search::SearchMethod::kExhaustive : search::ParseSearchMethod(options_.search);
-  options.headings = search::HeadingRange{q.heading_deg, options_.heading_tolerance_deg};
+  options.headings = search::HeadingRange{q.heading_deg, q.heading_tolerance_deg.value_or(options_.heading_tolerance_deg)};
   options.progress = q.progress;
   if (!options_.roi.empty()) options.roi = Roi(map);
   options.posterior_temperature = m.temperature;  // a large map's search sums its posterior as it goes
@@ -208,7 +220,7 @@ Localization Localizer::Run(const LocalizeQuery& q) {
   const search::HeadingRange& range = options.headings;
   const double best_deg = RadToDeg(r.best.heading_rad);
   const Image tile_bev = m.tile_renderer->Render(cloud, r.best.heading_rad);
-  report.evidence = search::GatherReliabilityEvidence(post, report.confidence, tile_bev, map_texture_, best_deg,
+  report.evidence = search::GatherReliabilityEvidence(post, report.confidence, tile_bev, map_texture, best_deg,
                                                       range.prior_deg.value_or(best_deg),
                                                       range.prior_deg ? range.tolerance_deg : 180.0);
   report.reliability = search::AssessReliability(report.evidence, options_.reliability);

@@ -73,6 +73,7 @@ void ValidateLocalizerOptions(const LocalizerOptions& options);
 struct LocalizeQuery {
   std::string map, scan;
   std::optional<double> heading_deg;     ///< the compass prior; none: the full circle
+  std::optional<double> heading_tolerance_deg;  ///< the prior's +-; none: the options'
   std::optional<EastNorth> truth_crs;    ///< a known position in the CRS of the map's file: adds error_m
   std::optional<LatLon> truth_lat_lon;   ///< the same as latitude and longitude (never used to search)
   search::SearchProgressFn progress;     ///< the search's stages, as they go
@@ -100,6 +101,9 @@ class Localizer {
   /// Localizes one scan; the map stays loaded for the next query on it. Throws ecml::Error for a
   /// bad scan or map (naming the file and the problem).
   Localization Run(const LocalizeQuery& query);
+  /// The same for a scan and a map already in memory (the query's `map` and `scan` are not read);
+  /// `map` must be on the models' working grid (Map, or geo::SatelliteMap::FromRaster at mpp()).
+  Localization Run(const PointCloud& cloud, const geo::SatelliteMap& map, const LocalizeQuery& query);
 
   // For filters that fuse the scans of a drive (ecml track): the same models' pooled energy,
   // without a report. Dense models only (a dense `model`, or the default pair); throws

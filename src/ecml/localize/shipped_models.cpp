@@ -17,6 +17,9 @@ std::vector<fs::path> ShippedModelCandidates(const std::string& name) {
     candidates.push_back(exe.parent_path() / ".." / "models" / name);
     candidates.push_back(exe.parent_path() / "models" / name);
   }
+#ifdef ECML_INSTALLED_MODELS_DIR
+  candidates.push_back(fs::path(ECML_INSTALLED_MODELS_DIR) / name);
+#endif
 #ifdef ECML_SOURCE_DIR
   candidates.push_back(fs::path(ECML_SOURCE_DIR) / "models" / name);
 #endif

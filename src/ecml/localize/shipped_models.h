@@ -1,6 +1,7 @@
 #pragma once
 /// The models shipped in the repository's models/ folder, found beside the executable
-/// (build/ecml -> ../models) or in the source tree, and the defaults of `ecml localize` built on
+/// (build/ecml -> ../models), where `make install` puts them (PREFIX/share/ecml/models) or in
+/// the source tree, and the defaults of `ecml localize` built on
 /// them: which models it pools and at how many views.
 #include <filesystem>
 #include <optional>

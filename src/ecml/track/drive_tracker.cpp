@@ -27,23 +27,52 @@ DriveTracker::DriveTracker(localize::Localizer& localizer, const geo::SatelliteM
 
 TrackedFrame DriveTracker::Step(const io::KittiFrame& k) {
   const auto start = std::chrono::steady_clock::now();
-  TrackedFrame f;
-  f.scan = k.scan_path;
-  f.timestamp_ns = k.timestamp_ns;
   std::optional<Odometry> odometry;
   if (previous_) {
     const double dt = 1e-9 * static_cast<double>(k.timestamp_ns - previous_->timestamp_ns);
     const io::OxtsRecord& a = previous_->oxts;
     odometry = OdometryFromVelocities(a.vf, a.vl, a.wz, k.oxts.vf, k.oxts.vl, k.oxts.wz, dt);
-    dead_reckoned_heading_deg_ += odometry->turn_deg;
   }
   previous_ = k;
   std::optional<PointCloud> cloud;
+  std::string unreadable;
   try {
     cloud = io::ReadPointCloud(k.scan_path);
   } catch (const Error& e) {
-    f.skipped = e.what();
+    unreadable = e.what();
   }
+  TrackedFrame f = Step(cloud ? &*cloud : nullptr, odometry, unreadable, k.scan_path);
+  f.scan = k.scan_path;
+  f.timestamp_ns = k.timestamp_ns;
+  if (map_.georeferenced()) {
+    f.truth_px = map_.LatLonToPixel({k.oxts.lat, k.oxts.lon});
+    f.truth_heading_deg = RadToDeg(k.oxts.yaw);
+    if (f.belief.initialized) {
+      f.error_m = search::PositionErrorM(map_, {f.belief.x_px, f.belief.y_px}, map_.PixelToCrs(*f.truth_px));
+      f.heading_error_deg = std::abs(WrapDeg(f.belief.heading_deg - *f.truth_heading_deg));
+    }
+  }
+  if (options_.one_shot && cloud) {
+    try {
+      const search::SearchResult r = localizer_.Search(
+          *cloud, map_, search::HeadingRange{dead_reckoned_heading_deg_, options_.heading_tolerance_deg});
+      if (f.truth_px)
+        f.one_shot_error_m = search::PositionErrorM(map_, {double(r.best.x_px), double(r.best.y_px)},
+                                                    map_.PixelToCrs(*f.truth_px));
+    } catch (const Error&) {
+      // the one-shot is only a comparison; its failure is the scan's, reported above
+    }
+  }
+  f.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return f;
+}
+
+TrackedFrame DriveTracker::Step(const PointCloud* cloud, const std::optional<Odometry>& odometry,
+                                const std::string& unreadable, const std::string& name) {
+  const auto start = std::chrono::steady_clock::now();
+  TrackedFrame f;
+  f.skipped = unreadable;
+  if (odometry) dead_reckoned_heading_deg_ += odometry->turn_deg;
   ParticleFilter::ScoreFn score;
   ParticleFilter::GlobalSearchFn global;
   std::unique_ptr<localize::EnsemblePoseEnergy> energy;  // the frame's: its templates serve every support
@@ -69,28 +98,9 @@ TrackedFrame DriveTracker::Step(const io::KittiFrame& k) {
     f.skipped = e.what();
     f.belief = filter_.Step(std::nullopt, {}, {});
   }
-  if (!f.skipped.empty()) log::Warn("track: frame ", k.scan_path, " skipped: ", f.skipped);
+  if (!f.skipped.empty()) log::Warn("track: frame ", name, " skipped: ", f.skipped);
   if (f.belief.initialized)
     f.estimate = search::PlacePose(map_, f.belief.x_px, f.belief.y_px, f.belief.heading_deg);
-  if (map_.georeferenced()) {
-    f.truth_px = map_.LatLonToPixel({k.oxts.lat, k.oxts.lon});
-    f.truth_heading_deg = RadToDeg(k.oxts.yaw);
-    if (f.belief.initialized) {
-      f.error_m = search::PositionErrorM(map_, {f.belief.x_px, f.belief.y_px}, map_.PixelToCrs(*f.truth_px));
-      f.heading_error_deg = std::abs(WrapDeg(f.belief.heading_deg - *f.truth_heading_deg));
-    }
-  }
-  if (options_.one_shot && cloud) {
-    try {
-      const search::SearchResult r = localizer_.Search(
-          *cloud, map_, search::HeadingRange{dead_reckoned_heading_deg_, options_.heading_tolerance_deg});
-      if (f.truth_px)
-        f.one_shot_error_m = search::PositionErrorM(map_, {double(r.best.x_px), double(r.best.y_px)},
-                                                    map_.PixelToCrs(*f.truth_px));
-    } catch (const Error&) {
-      // the one-shot is only a comparison; its failure is the scan's, reported above
-    }
-  }
   // Reliable: the belief has one tight mode, and this frame's scan agreed with it.
   const Belief& b = f.belief;
   if (!b.initialized) f.reasons.push_back("no-belief");

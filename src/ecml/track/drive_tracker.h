@@ -58,6 +58,11 @@ class DriveTracker {
   /// Predicts from the previous frame's odometry to `frame`'s and weighs by its scan; a scan that
   /// cannot be read is skipped with a warning (the frame is dead-reckoned).
   TrackedFrame Step(const io::KittiFrame& frame);
+  /// The same for a scan in memory (null: none this frame, `unreadable` saying why, if known) and
+  /// the motion since the previous frame (none at the first); `name` names the frame in warnings.
+  /// No truth: the frame's error fields stay empty.
+  TrackedFrame Step(const PointCloud* cloud, const std::optional<Odometry>& odometry,
+                    const std::string& unreadable = "", const std::string& name = "(in memory)");
 
  private:
   localize::Localizer& localizer_;

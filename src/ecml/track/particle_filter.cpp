@@ -43,6 +43,8 @@ void ValidateTrackerOptions(const TrackerOptions& o) {
   if (o.support_margin_px < 0 || o.min_support_px < 1 || o.support_margin_deg < 0 || o.min_support_deg < 0)
     Fail("`support_margin_px`, `support_margin_deg` and `min_support_deg` must be >= 0, `min_support_px` >= 1");
   if (!(o.max_support_share > 0 && o.max_support_share <= 1)) Fail("`max_support_share` must be within (0, 1]");
+  if (!(o.support_heading_quantile > 0 && o.support_heading_quantile <= 1))
+    Fail("`support_heading_quantile` must be within (0, 1]");
   if (!(o.mode_radius_m > 0)) Fail("`mode_radius_m` must be > 0");
   if (o.max_modes < 1) Fail("`max_modes` must be >= 1");
   if (!(o.converged_std_m > 0) || !(o.converged_mass > 0 && o.converged_mass <= 1))
@@ -189,8 +191,23 @@ search::PoseGrid ParticleFilter::SupportGrid(const std::vector<int>& members) co
       std::min(whole_.x_max(), static_cast<int>(std::ceil(std::max(x1 + m, cx + r)))),
       std::min(whole_.y_max(), static_cast<int>(std::ceil(std::max(y1 + m, cy + r))))};
   const double mean = CircularMean(particles_, members).first;
-  double spread = 0;
-  for (int i : members) spread = std::max(spread, std::abs(WrapDeg(particles_[i].heading_deg - mean)));
+  // The headings' extent: the weighted quantile of the particles' distance from the mean heading,
+  // not their maximum, which a few stray particles set (each heading costs a tower pass per view);
+  // the strays are scored at the support's nearest heading.
+  std::vector<std::pair<double, double>> off;  // (|heading - mean|, weight)
+  off.reserve(members.size());
+  double total = 0;
+  for (int i : members) {
+    off.emplace_back(std::abs(WrapDeg(particles_[i].heading_deg - mean)), particles_[i].weight);
+    total += particles_[i].weight;
+  }
+  std::sort(off.begin(), off.end());
+  double spread = off.empty() ? 0.0 : off.back().first, cum = 0;
+  for (const auto& [d, w] : off)
+    if ((cum += w) >= options_.support_heading_quantile * total) {
+      spread = d;
+      break;
+    }
   const double tolerance =
       std::max<double>(options_.min_support_deg, std::ceil(spread) + options_.support_margin_deg);
   const search::HeadingRange headings{std::round(mean), tolerance >= 180 ? 180.0 : tolerance};

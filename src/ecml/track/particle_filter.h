@@ -55,6 +55,10 @@ struct TrackerOptions {
   int min_support_px = 12;     ///< ... and at least this many pixels from the mode's centre
   int support_margin_deg = 2;  ///< headings: the particles' extent grown by this many degrees ...
   int min_support_deg = 4;     ///< ... and at least this many degrees from the mode's heading
+  /// The particles' heading extent is this weighted quantile of their distance from the mode's
+  /// mean heading (1: all of them; 0.99 scored 23% fewer poses a frame on a simulated suburb
+  /// drive, but tracked the stadium validation fold worse: 6.03 px mean against 4.15).
+  double support_heading_quantile = 1.0;
   /// Supports larger than this share of the map's positions are scored as one grid over the
   /// whole map (no cheaper than one search).
   double max_support_share = 0.5;
