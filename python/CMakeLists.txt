@@ -6,7 +6,8 @@ target_link_libraries(ecml_python PRIVATE ecml_localize ecml_track ecml_io ecml_
 ecml_strict_warnings(ecml_python)
 configure_file(ecml.pyi ${PROJECT_BINARY_DIR}/python/ecml.pyi COPYONLY)
 
-set(ECML_PYTHON_INSTALL_DIR "${CMAKE_INSTALL_PREFIX}/lib/python3/dist-packages"
-    CACHE PATH "where make install puts the Python module")
+# Relative to the install prefix: /usr/local/lib/python3.X/dist-packages is on Debian's sys.path.
+set(ECML_PYTHON_INSTALL_DIR "lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/dist-packages"
+    CACHE STRING "where make install puts the Python module (relative: under the install prefix)")
 install(TARGETS ecml_python LIBRARY DESTINATION ${ECML_PYTHON_INSTALL_DIR})
 install(FILES ecml.pyi DESTINATION ${ECML_PYTHON_INSTALL_DIR})
