@@ -9,9 +9,9 @@ data:
   heading_noise_deg: 2
 model:
   arch: ecml-cnn
-  # No ReLU after the last block: with it, a run on the session-3 data collapsed to a constant
+  # No ReLU after the last block: with it, a run on the development-region data collapsed to a constant
   # score (validation loss 0.0656 at every check from step 100; the model notes in CHANGELOG.md). The shipped
-  # models/ecml-cnn.ecml is older and was trained with it.
+  # models/baselines/ecml-cnn.ecml is older and was trained with it.
   arch_options: {final_relu: false}
   tile_px: 64
   mpp: 1.83

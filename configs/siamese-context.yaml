@@ -3,7 +3,7 @@
 # template's 32-px context on each side is correlated with the map around the tile (zero features
 # past the map's edge, each score the mean over the pixels on the map: model/siamese.h
 # ScoreWithContext). Why: on industrial-test the 64-px BEV holds 107 occupied cells on average and
-# the misses 47-82 (models/bev-context-industrial-misses-s12.txt); a 128-px BEV of the same scans
+# the misses 47-82 (experiments/older-heldout-protocol/bev-context-industrial-misses-s12.txt); a 128-px BEV of the same scans
 # holds 265. Continued from the shipped weights (INIT_FROM=models/siamese.ecml: the towers are
 # convolutions, the same weights make a template of any size) on the protocol's training places,
 # fixed training sensor, with a low learning rate and a weight average as configs/siamese-rsensor-mix.yaml.

@@ -1,4 +1,4 @@
-# models/siamese-context96.ecml: configs/siamese-context.yaml with a 96-px BEV (176 m) and 1,500
+# experiments/superseded-models/siamese-context96.ecml: configs/siamese-context.yaml with a 96-px BEV (176 m) and 1,500
 # steps. That model was trained by commit ee1ad3c, before examples grew their window by the
 # context (below); the current code grows it. models/siamese-context96-v2.ecml (ecml localize's
 # default partner): this file again, by the current code, with both training
@@ -7,7 +7,7 @@
 # template's context (16 px here, 32 at 128) on each side is correlated with the map around the tile (zero features
 # past the map's edge, each score the mean over the pixels on the map: model/siamese.h
 # ScoreWithContext). Why: on industrial-test the 64-px BEV holds 107 occupied cells on average and
-# the misses 47-82 (models/bev-context-industrial-misses-s12.txt); a 128-px BEV of the same scans
+# the misses 47-82 (experiments/older-heldout-protocol/bev-context-industrial-misses-s12.txt); a 128-px BEV of the same scans
 # holds 265 (96 px: 207). Continued from the shipped weights (INIT_FROM=models/siamese.ecml: the towers are
 # convolutions, the same weights make a template of any size) on the protocol's training places,
 # fixed training sensor, with a low learning rate and a weight average as configs/siamese-rsensor-mix.yaml.

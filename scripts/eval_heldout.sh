@@ -16,7 +16,7 @@
 # default ecml eval's 10), BF16 (true/false: bf16 inference of the learned methods), TURNS (test-time quarter turns of the learned methods outside the cascade: 1, 2 or
 # 4, default 1; ecml localize's default for a dense model is 4), THREADS (default 2), RESUME (1:
 # continue an interrupted run).
-# The shipped ECML-CNN (and models/ecml-ct-session3.ecml) were trained on autzen-west outside its old
+# The shipped ECML-CNN (and experiments/superseded-models/ecml-ct-dev-recipe.ecml) were trained on autzen-west outside its old
 # development region, which overlaps autzen-test: their autzen-test rows are not held out in the
 # strict sense. The shipped ECML-CT and siamese were trained on the protocol's
 # training places only.

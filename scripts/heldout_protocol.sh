@@ -31,13 +31,13 @@
 # /tmp/ecml-heldout-data), MODEL (ecml-ct | ecml-cnn | siamese | rsl | classifier; default ecml-ct), CONFIG (default
 # configs/MODEL-cpu-budget.yaml when it exists), TRAIN (0/1, default 0), TIME_LIMIT_MIN (default 45),
 # RUN (default out/heldout-run-MODEL), MODEL_FILE (evaluated model: RUN/model.ecml after training,
-# else models/MODEL.ecml), VAL_SEARCH (two-stage; exhaustive for siamese; cascade with PROPOSAL_MODEL, a
+# else models/MODEL.ecml or models/baselines/MODEL.ecml), VAL_SEARCH (two-stage; exhaustive for siamese; cascade with PROPOSAL_MODEL, a
 # dense .ecml that proposes for MODEL_FILE, pooled with PROPOSAL_WITH's dense models, space-separated, each at
 # PROPOSAL_TURNS views, default 1; the default pair: PROPOSAL_MODEL=models/siamese.ecml
 # PROPOSAL_WITH=models/siamese-context96-v2.ecml PROPOSAL_TURNS=2; POOL_WEIGHT: the refined energies pooled with
 # the proposals', `--proposal-pool-weight`, default 0; CASCADE_POSE: refined | proposal, `--cascade-pose`, default refined; POOL_WEIGHT 0 and refined are the
 # learning curve's settings, ecml's own defaults are 1 and proposal), RESUME_CKPT (TRAIN=1: continue from this checkpoint when RUN has
-# none, e.g. models/siamese.ckpt), INIT_FROM (TRAIN=1: else start from this model file's weights with a fresh
+# none, e.g. models/checkpoints/siamese.ckpt), INIT_FROM (TRAIN=1: else start from this model file's weights with a fresh
 # optimiser, e.g. models/siamese.ecml when its checkpoint is of an earlier step), DATA_ONLY (1: only write the data), TRAIN_SENSOR (fixed | random | both, default fixed), WAYPOINTS (default 30), BF16 (bf16 search, default true), THREADS
 # (default 2), OUT (default out/heldout-MODEL), PLACES (default "autzen-test industrial-test
 # suburb-test"), EXTRA_SEEDS (TRAIN=1: N more procedural training worlds of each training kind, suburb,
@@ -55,16 +55,16 @@
 # `ecml train` flags, space-separated, e.g. "--steps 6000 --lr-schedule cosine --lr-min 0.00005").
 # Cost on the 2-core CPU: test data about 2 min, training data about 2 min (TRAIN=1 only);
 # ECML-CNN bf16 about 15 s per waypoint; ECML-CT's two-stage search about 50 s per waypoint in bf16
-# on one thread of an AMD EPYC Zen 5 (models/ecml-ct-heldout-s15.heldout), about 4 min in fp32 on
+# on one thread of an AMD EPYC Zen 5 (experiments/older-heldout-protocol/ecml-ct-heldout-s15.heldout), about 4 min in fp32 on
 # two threads of an AVX2-only EPYC (`ecml bench`: BF16=true runs fp32 with a warning
 # where bf16 is not native). 30 waypoints on three places: 75 min to 6 hours; use a smaller
 # WAYPOINTS for a quick check, not for a result.
-# models/ecml-cnn.ecml and models/ecml-ct-session3.ecml were trained by scripts/train_shipped_model.sh
+# models/baselines/ecml-cnn.ecml and experiments/superseded-models/ecml-ct-dev-recipe.ecml were trained by scripts/train_shipped_model.sh
 # on all of autzen-west outside its development region (which overlaps the test part here, but not
 # all of it) and on industrial and suburb worlds of other seeds: their numbers here are not held out
 # in the strict sense. Only a model trained with TRAIN=1 gives the strict protocol: the shipped
 # models/siamese.ecml and models/ecml-ct.ecml (step 6,000 of the run whose latest
-# checkpoint is models/ecml-ct-heldout.{ckpt,ecml}).
+# checkpoint is models/checkpoints/ecml-ct-heldout.ckpt, its model experiments/superseded-models/ecml-ct-heldout.ecml).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -225,7 +225,7 @@ if [ "$TRAIN" = 1 ]; then
   RESUME=()
   mkdir -p "$RUN"
   # Training accumulates across sessions: a fresh RUN starts from the kept checkpoint when asked
-  # (RESUME_CKPT=models/MODEL.ckpt), the data being regenerated deterministically above.
+  # (RESUME_CKPT=models/checkpoints/MODEL.ckpt), the data being regenerated deterministically above.
   if [ -n "${RESUME_CKPT:-}" ] && ! ls "$RUN"/ckpt_*.ckpt >/dev/null 2>&1; then
     [ -f "$RESUME_CKPT" ] || { echo "error: RESUME_CKPT=$RESUME_CKPT not found"; exit 1; }
     cp "$RESUME_CKPT" "$RUN/ckpt_00000000.ckpt"
@@ -243,7 +243,8 @@ if [ "$TRAIN" = 1 ]; then
   DEFAULT_MODEL_FILE="$RUN/model.ecml"
   [ -f "$DEFAULT_MODEL_FILE" ] || DEFAULT_MODEL_FILE="$RUN/best.ecml"
 else
-  DEFAULT_MODEL_FILE="models/$MODEL.ecml"
+  DEFAULT_MODEL_FILE="models/$MODEL.ecml"  # a baseline's is in models/baselines/
+  [ -f "$DEFAULT_MODEL_FILE" ] || DEFAULT_MODEL_FILE="models/baselines/$MODEL.ecml"
 fi
 MODEL_FILE=${MODEL_FILE:-$DEFAULT_MODEL_FILE}
 [ -f "$MODEL_FILE" ] || { echo "error: model file $MODEL_FILE not found"; exit 1; }

@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
-# Keeps a training run's latest checkpoint in the repository, as the generalization issue asks:
-# models/NAME.ckpt (weights, Adam and sampler state), models/NAME.ecml (the model with its fitted
-# temperature) and the run's log lines after the kept log's last step appended to
-# models/NAME.train_log.jsonl (every KEEP_EVERY-th step line and all lines of other types). It stages the
+# Keeps a training run's latest checkpoint in the repository:
+# models/checkpoints/NAME.ckpt (weights, Adam and sampler state), models/NAME.ecml (the model with
+# its fitted temperature) and the run's log lines after the kept log's last step appended to
+# models/checkpoints/NAME.train_log.jsonl (every KEEP_EVERY-th step line and all lines of other types). It stages the
 # files and prints the commit command; it never commits.
 #
 # The repository takes at most one checkpoint a working day, so that its history stays small: the
-# script refuses when a commit of today (`date +%F`) already touched models/NAME.ckpt, and when
+# script refuses when a commit of today (`date +%F`) already touched models/checkpoints/NAME.ckpt, and when
 # the run's model.ecml is not of its latest checkpoint's step (a run cut before its end; finish it
 # with `ecml train --resume` first).
 #
@@ -31,11 +31,11 @@ ckpt=$(ls "$RUN"/ckpt_*.ckpt 2>/dev/null | sort | tail -1) || true
 [ -f "$RUN/train_log.jsonl" ] || fail "$RUN/train_log.jsonl: missing"
 step=$(basename "$ckpt" .ckpt); step=$((10#${step#ckpt_}))
 
-last_day=$(git log -1 --format=%cd --date=format-local:%F -- "models/$NAME.ckpt" 2>/dev/null || true)
+last_day=$(git log -1 --format=%cd --date=format-local:%F -- "models/checkpoints/$NAME.ckpt" 2>/dev/null || true)
 [ "$last_day" != "$TODAY" ] ||
-  fail "models/$NAME.ckpt was already committed today ($TODAY); the repository takes at most one checkpoint a working day"
+  fail "models/checkpoints/$NAME.ckpt was already committed today ($TODAY); the repository takes at most one checkpoint a working day"
 
-python3 - "$RUN/train_log.jsonl" "models/$NAME.train_log.jsonl" "$step" "$KEEP_EVERY" <<'PY'
+python3 - "$RUN/train_log.jsonl" "models/checkpoints/$NAME.train_log.jsonl" "$step" "$KEEP_EVERY" <<'PY'
 import json, os, sys
 run_log, kept_log, step, every = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
 
@@ -78,9 +78,9 @@ print(f"{kept_log}: {len(new)} lines appended (steps {kept_step + 1}..{step}); "
       f"cumulative {hours:.2f} h at step {step}")
 PY
 
-cp "$ckpt" "models/$NAME.ckpt"
+cp "$ckpt" "models/checkpoints/$NAME.ckpt"
 cp "$RUN/model.ecml" "models/$NAME.ecml"
-files=("models/$NAME.ckpt" "models/$NAME.ecml" "models/$NAME.train_log.jsonl")
+files=("models/checkpoints/$NAME.ckpt" "models/$NAME.ecml" "models/checkpoints/$NAME.train_log.jsonl")
 for also in ${ALSO:-}; do
   cp "$RUN/model.ecml" "$also"
   files+=("$also")

@@ -33,6 +33,6 @@ shipped model alone, four turns|--model models/siamese.ecml
 shipped, four turns + mirror|--model models/siamese.ecml --test-time-mirror
 ensemble of four, one view|--model models/siamese.ecml --ensemble-with models/siamese-ensemble --test-time-turns 1
 ensemble of four, four turns|--model models/siamese.ecml --ensemble-with models/siamese-ensemble
-shipped + session-13 96-px, four turns|--model models/siamese.ecml --ensemble-with models/siamese-context96.ecml
+shipped + the first 96-px model, four turns|--model models/siamese.ecml --ensemble-with experiments/superseded-models/siamese-context96.ecml
 the 96-px v2 model alone, four turns|--model models/siamese-context96-v2.ecml
 CONFIGS

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# Trains the session-3 recipe of ECML-CNN and ECML-CT (models/ecml-cnn.ecml, models/ecml-ct-session3.ecml)
+# Trains the development-region recipe of ECML-CNN and ECML-CT (models/baselines/ecml-cnn.ecml, experiments/superseded-models/ecml-ct-dev-recipe.ecml)
 # with one command, in three stages. The shipped models/ecml-ct.ecml is the held-out
-# protocol's run instead (its step 6,000; the run's latest checkpoint is models/ecml-ct-heldout.{ckpt,ecml};
-# continue it with RESUME_CKPT=models/ecml-ct-heldout.ckpt
+# protocol's run instead (its step 6,000; the run's latest checkpoint is models/checkpoints/ecml-ct-heldout.ckpt and experiments/superseded-models/ecml-ct-heldout.ecml;
+# continue it with RESUME_CKPT=models/checkpoints/ecml-ct-heldout.ckpt
 # TRAIN=1 MODEL=ecml-ct scripts/heldout_protocol.sh, the model notes in CHANGELOG.md), which generalizes to places no
 # training data touched; this recipe reads all of autzen-west outside its old development region.
 #   1. simulate KITTI raw drives with `ecml simulate`: five procedural worlds (two suburbs, town,
@@ -12,7 +12,7 @@
 #      TIME_LIMIT_MIN minutes (re-running the script continues each run with --resume);
 #   3. evaluate on drives simulated inside the development region under the paper protocol
 #      (100 waypoints, 192-px map around each at a random offset, heading noise ±10 deg,
-#      two-stage search) and write models/MODEL.dev-eval.json.
+#      two-stage search) and write experiments/training-logs/MODEL.dev-eval.json.
 #
 # The development test region (EPSG:26910, metres): E 493962..494342, N 4878364..4878744
 # (380 x 380 m, the north-west of autzen-west: the buildings, parking lots and trees west of the
@@ -21,7 +21,7 @@
 # Usage: scripts/train_shipped_model.sh            (from the repository root, after `make build`)
 # Environment: ECML (binary, default build/ecml), ECML_SHARED (default ../shared), DATA (simulated
 # drives, default /tmp/ecml-shipped-data-v2: large, kept out of the repository), MODELS (default
-# "ecml-cnn ecml-ct"; ecml-ct is installed as models/ecml-ct-session3.*), RUN_ROOT (training outputs RUN_ROOT/run-MODEL, default models),
+# "ecml-cnn ecml-ct"; ecml-ct is installed as experiments/superseded-models/ecml-ct-dev-recipe.ecml), RUN_ROOT (training outputs RUN_ROOT/run-MODEL, default models),
 # TIME_LIMIT_MIN (default 50; TIME_LIMIT_MIN_ecml_cnn / TIME_LIMIT_MIN_ecml_ct per model), THREADS (default 2), EVAL_WAYPOINTS
 # (default 100; EVAL_WAYPOINTS_ecml_cnn / _ecml_ct per model) and EVAL_MAP_PX (default 192): the paper protocol; smaller values give a quicker,
 # weaker check (a 192-px map is ~21,000 pose evaluations per waypoint: hours for 100 on 2 cores).
@@ -83,16 +83,18 @@ for model in $MODELS; do
   MODEL="$run/model.ecml"
   [ -f "$MODEL" ] || MODEL="$run/best.ecml"
   name=$model
-  [ "$model" = ecml-ct ] && name=ecml-ct-session3
-  cp "$MODEL" "models/$name.ecml"
-  cp "$run/train_log.jsonl" "models/$name.train_log.jsonl"
+  [ "$model" = ecml-ct ] && name=ecml-ct-dev-recipe
+  out=models/baselines  # ECML-CT's is an earlier recipe, kept with the superseded models
+  [ "$model" = ecml-ct ] && out=experiments/superseded-models
+  cp "$MODEL" "$out/$name.ecml"
+  cp "$run/train_log.jsonl" "experiments/training-logs/$name.train_log.jsonl"
 
   # 3. Development-region evaluation, paper protocol.
-  echo "== evaluate models/$name.ecml on the development region"
+  echo "== evaluate $out/$name.ecml on the development region"
   waypoints_var="EVAL_WAYPOINTS_${model//-/_}"
   waypoints=${!waypoints_var:-$EVAL_WAYPOINTS}
-  "$ECML" train --evaluate-only "models/$name.ecml" --data "$DATA/autzen-dev" --waypoints "$waypoints" \
+  "$ECML" train --evaluate-only "$out/$name.ecml" --data "$DATA/autzen-dev" --waypoints "$waypoints" \
     --val-map-px "$EVAL_MAP_PX" --val-heading-noise-deg 10 --val-search two-stage --threads "$THREADS" --bf16 true --no-progress \
-    --evaluate-json "models/$name.dev-eval.json"
+    --evaluate-json "experiments/training-logs/$name.dev-eval.json"
 done
-echo "== done: $MODELS in models/ (ecml-ct as ecml-ct-session3), with their .dev-eval.json"
+echo "== done: $MODELS (ecml-cnn in models/baselines, ecml-ct as experiments/superseded-models/ecml-ct-dev-recipe), their logs and .dev-eval.json in experiments/training-logs"

@@ -11,7 +11,7 @@ target_compile_definitions(ecml PRIVATE ECML_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # make install: the CLI and the shipped models (found there by shipped_models.h).
 install(TARGETS ecml RUNTIME DESTINATION bin)
 install(FILES ${PROJECT_SOURCE_DIR}/models/siamese.ecml ${PROJECT_SOURCE_DIR}/models/siamese-context96-v2.ecml
-              ${PROJECT_SOURCE_DIR}/models/ecml-ct.ecml ${PROJECT_SOURCE_DIR}/models/ecml-cnn.ecml
-              ${PROJECT_SOURCE_DIR}/models/rsl.ecml ${PROJECT_SOURCE_DIR}/models/classifier.ecml
+              ${PROJECT_SOURCE_DIR}/models/ecml-ct.ecml
         DESTINATION share/ecml/models)
-install(DIRECTORY ${PROJECT_SOURCE_DIR}/models/siamese-ensemble DESTINATION share/ecml/models FILES_MATCHING PATTERN "*.ecml")
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/models/siamese-ensemble ${PROJECT_SOURCE_DIR}/models/baselines
+        DESTINATION share/ecml/models FILES_MATCHING PATTERN "*.ecml")

@@ -333,10 +333,10 @@ TEST_F(EvalTest, CliUsesTheShippedModelAndPrintsTheTable) {
                          " (siamese, exhaustive search, 2 test-time views per model)"),
               std::string::npos) << table;
   }
-  if (fs::exists(shipped.parent_path() / "rsl.ecml")) {
+  if (fs::exists(shipped.parent_path() / "baselines" / "rsl.ecml")) {
     EXPECT_NE(out.find("| rsl | 3 |"), std::string::npos) << out;
   }
-  if (fs::exists(shipped.parent_path() / "classifier.ecml"))
+  if (fs::exists(shipped.parent_path() / "baselines" / "classifier.ecml"))
     EXPECT_NE(out.find("| classifier | 3 |"), std::string::npos) << out;
   else
     EXPECT_NE(out.find("| classifier | 0 | no model"), std::string::npos) << out;

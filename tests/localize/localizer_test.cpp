@@ -64,9 +64,9 @@ TEST(Localizer, OptionsThatCannotSearchAreRefusedByTheirFieldsNotByFlags) {
   // The cascade's proposer must be dense.
   LocalizerOptions cct_proposer;
   cct_proposer.model = Shipped("ecml-ct.ecml");
-  cct_proposer.proposal_model = Shipped("ecml-cnn.ecml");
+  cct_proposer.proposal_model = Shipped("baselines/ecml-cnn.ecml");
   message = ErrorOf([&] { Localizer localizer(cct_proposer); });
-  EXPECT_NE(message.find("`proposal_model` " + Shipped("ecml-cnn.ecml")), std::string::npos) << message;
+  EXPECT_NE(message.find("`proposal_model` " + Shipped("baselines/ecml-cnn.ecml")), std::string::npos) << message;
   EXPECT_NE(message.find("need a dense one"), std::string::npos) << message;
   // The same CCT pooled in a two-stage search loads.
   pooled_cct.search = "two-stage";

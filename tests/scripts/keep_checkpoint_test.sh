@@ -17,16 +17,16 @@ check() {  # check DESCRIPTION COMMAND...: the command must succeed
 }
 
 repo=$work/repo run=$work/run
-mkdir -p "$repo/models" "$repo/scripts" "$run"
+mkdir -p "$repo/models/checkpoints" "$repo/scripts" "$run"
 cp "$script" "$repo/scripts/"
 # The kept history: steps 1..4, one session.
 printf '%s\n' '{"type":"start","step":0,"config":{}}' '{"type":"step","step":2,"elapsed_s":20}' \
-  '{"type":"step","step":4,"elapsed_s":40}' '{"type":"end","step":4}' > "$repo/models/m.train_log.jsonl"
-echo ckpt4 > "$repo/models/m.ckpt"; echo model4 > "$repo/models/m.ecml"
+  '{"type":"step","step":4,"elapsed_s":40}' '{"type":"end","step":4}' > "$repo/models/checkpoints/m.train_log.jsonl"
+echo ckpt4 > "$repo/models/checkpoints/m.ckpt"; echo model4 > "$repo/models/m.ecml"
 git -C "$repo" init -q && git -C "$repo" add -A && git -C "$repo" commit -qm kept
 # The run: the kept session again, then two sessions to step 10.
 {
-  cat "$repo/models/m.train_log.jsonl"
+  cat "$repo/models/checkpoints/m.train_log.jsonl"
   printf '%s\n' '{"type":"start","step":4,"resumed_from":"run/ckpt_00000004.ckpt"}'
   for s in 5 6 7; do echo "{\"type\":\"step\",\"step\":$s,\"elapsed_s\":$((s * 10))}"; done
   printf '%s\n' '{"type":"val","step":6}' '{"type":"end","step":7}' '{"type":"start","step":7}'
@@ -43,14 +43,14 @@ check "nothing staged after the refusal" test -z "$(git -C "$repo" status --porc
 out=$(cd "$repo" && TODAY=2999-01-01 KEEP_EVERY=2 ALSO=models/shipped.ecml scripts/keep_checkpoint.sh "$run" m 2>&1); rc=$?
 echo "$out"
 check "kept on another day" test "$rc" -eq 0
-check "the latest checkpoint is kept" grep -qx ckpt10 "$repo/models/m.ckpt"
+check "the latest checkpoint is kept" grep -qx ckpt10 "$repo/models/checkpoints/m.ckpt"
 check "its model is kept" grep -qx model10 "$repo/models/m.ecml"
 check "and copied to ALSO" grep -qx model10 "$repo/models/shipped.ecml"
-steps=$(python3 -c "import json,sys; print(' '.join(f\"{r['type']}:{r['step']}\" for r in map(json.loads, open(sys.argv[1]))))" "$repo/models/m.train_log.jsonl")
+steps=$(python3 -c "import json,sys; print(' '.join(f\"{r['type']}:{r['step']}\" for r in map(json.loads, open(sys.argv[1]))))" "$repo/models/checkpoints/m.train_log.jsonl")
 check "the log gets the lines after step 4, every 2nd step line, each session's start" \
   test "$steps" = "start:0 step:2 step:4 end:4 start:4 step:6 val:6 end:7 start:7 step:8 step:10 temperature:10 end:10"
 check "the four files are staged" test "$(git -C "$repo" diff --cached --name-only | sort | tr '\n' ' ')" = \
-  "models/m.ckpt models/m.ecml models/m.train_log.jsonl models/shipped.ecml "
+  "models/checkpoints/m.ckpt models/checkpoints/m.train_log.jsonl models/m.ecml models/shipped.ecml "
 check "it does not commit" test "$(git -C "$repo" rev-list --count HEAD)" -eq 1
 git -C "$repo" commit -qm "m: checkpoint step 10"
 

@@ -8,7 +8,7 @@ if ! git -C "$root" rev-parse --is-inside-work-tree > /dev/null 2>&1; then
   echo "not a git checkout: nothing to check"
   exit 0
 fi
-hits=$(git -C "$root" grep -n -i -E '(session|issue) #?[0-9]+' -- ':!CHANGELOG.md')
+hits=$(git -C "$root" grep -n -i -E '(session|issue)[ -]?#?[0-9]+' -- ':!CHANGELOG.md')
 if [ -n "$hits" ]; then
   echo "$hits" | head -20 >&2
   echo "$(echo "$hits" | wc -l) lines of tracked files name a work session or an issue number; history goes in CHANGELOG.md" >&2

@@ -10,19 +10,22 @@ namespace ecml::localize {
 namespace fs = std::filesystem;
 
 std::vector<fs::path> ShippedModelCandidates(const std::string& name) {
-  std::vector<fs::path> candidates;
+  std::vector<fs::path> folders;
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
   if (!ec) {
-    candidates.push_back(exe.parent_path() / ".." / "models" / name);
-    candidates.push_back(exe.parent_path() / "models" / name);
+    folders.push_back(exe.parent_path() / ".." / "models");
+    folders.push_back(exe.parent_path() / "models");
   }
 #ifdef ECML_INSTALLED_MODELS_DIR
-  candidates.push_back(fs::path(ECML_INSTALLED_MODELS_DIR) / name);
+  folders.push_back(ECML_INSTALLED_MODELS_DIR);
 #endif
 #ifdef ECML_SOURCE_DIR
-  candidates.push_back(fs::path(ECML_SOURCE_DIR) / "models" / name);
+  folders.push_back(fs::path(ECML_SOURCE_DIR) / "models");
 #endif
+  std::vector<fs::path> candidates;
+  for (const fs::path& f : folders) candidates.push_back(f / name);
+  for (const fs::path& f : folders) candidates.push_back(f / "baselines" / name);  // Table I's baselines
   return candidates;
 }
 

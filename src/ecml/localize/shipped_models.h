@@ -33,7 +33,8 @@ inline constexpr double kDefaultTemplateTurnDeg = 2.0;
 /// about four times the cost of one view (the model notes in CHANGELOG.md).
 inline constexpr int kDenseTestTimeTurns = 4;
 
-/// Where a shipped model `name` (e.g. "siamese.ecml") is looked for, in order.
+/// Where a shipped model `name` (e.g. "siamese.ecml") is looked for, in order: each models folder,
+/// then its baselines/ sub-folder (ecml-cnn, rsl, classifier).
 std::vector<std::filesystem::path> ShippedModelCandidates(const std::string& name);
 
 /// The shipped model `name`, or none when it is nowhere.
