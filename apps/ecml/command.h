@@ -79,6 +79,12 @@ inline std::map<const CLI::App*, std::map<std::string, std::string>>& FieldFlags
 }
 
 /// Within `command`, the field `field` is set by `flag` ("--lr").
+/// Puts `flags` (registered already) under the heading `group` of `command`'s --help; throws
+/// CLI11's OptionNotFound at start-up for a flag that does not exist.
+inline void Group(CLI::App* command, const std::string& group, std::initializer_list<const char*> flags) {
+  for (const char* flag : flags) command->get_option(flag)->group(group);
+}
+
 inline void NameField(const CLI::App* command, const std::string& field, const std::string& flag) {
   FieldFlags()[command][field] = flag;
 }

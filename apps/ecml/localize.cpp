@@ -192,7 +192,12 @@ void Run(const LocalizeArgs& a) {
 void Setup(CLI::App& root) {
   auto a = std::make_shared<LocalizeArgs>();
   CLI::App* cmd = root.add_subcommand(
-      "localize", "Find the vehicle's pose on a satellite map from one lidar scan (no GPS), with a posterior");
+      "localize",
+      "Find the vehicle's pose on a satellite map from one lidar scan (no GPS), with a posterior.\n\n"
+      "Examples:\n"
+      "  ecml localize --map my_area.tif --scan scan.bin --heading 87 --json\n"
+      "  ecml localize --batch frames.csv > fixes.jsonl      (map,scan,heading_deg per line)\n\n"
+      "The options most runs need come first; the groups after them tune the models and the search.");
   localize::LocalizerOptions& l = a->localizer;
   search::SearchOptions& o = l.options;
   cmd->add_option("--map", a->map, "satellite map: GeoTIFF, MBTiles, PNG/JPEG + world file, ... or a plain image with --map-mpp");
@@ -364,6 +369,17 @@ void Setup(CLI::App& root) {
     cmd->get_option(single)->excludes(batch)->excludes(drive);
   cmd->get_option("--heading")->excludes("--oxts");
   a->command = cmd;
+  Group(cmd, "Many scans", {"--batch", "--drive", "--heading-noise", "--seed", "--max-frames"});
+  Group(cmd, "Models", {"--model", "--ensemble-with", "--test-time-turns", "--test-time-mirror", "--precision",
+                        "--threads", "--mount-height-m", "--map-standardize", "--template-turn-deg", "--temperature"});
+  Group(cmd, "Search", {"--search", "--stride-px", "--stride-deg", "--top-k", "--refine-px", "--refine-deg",
+                        "--batch-size", "--max-kept-poses", "--window-positions", "--roi"});
+  Group(cmd, "Cascade (a CCT --model refining dense proposals)",
+        {"--proposal-model", "--proposal-ensemble-with", "--proposal-test-time-turns", "--proposal-pool-weight",
+         "--cascade-pose", "--proposals", "--proposal-radius-px", "--proposal-radius-deg", "--proposal-nms-px"});
+  Group(cmd, "Inputs", {"--map-mpp", "--max-points", "--max-map-pixels"});
+  Group(cmd, "Reliability", {"--require-reliable", "--reliable-min-confidence", "--reliable-max-rival",
+                             "--reliable-min-bev-pixels", "--reliable-min-texture"});
   NameFields(cmd, {{"source_mpp", "--map-mpp"},
                    {"max_pixels", "--max-map-pixels"},
                    {"model", "--model"},

@@ -181,6 +181,12 @@ void Setup(CLI::App& root) {
                    {"ensemble_with", "--ensemble-with"},
                    {"particles", "--particles"},
                    {"temperature", "--temperature"}});
+  Group(cmd, "Filter", {"--particles", "--temperature", "--noise-position-m", "--noise-position-fraction",
+                        "--noise-heading-deg", "--noise-heading-fraction", "--global-views", "--global-budget",
+                        "--max-modes", "--min-support-px", "--min-support-deg", "--support-heading-quantile", "--seed"});
+  Group(cmd, "Models", {"--model", "--ensemble-with", "--test-time-turns", "--threads", "--precision",
+                        "--mount-height-m", "--map-standardize"});
+  Group(cmd, "Inputs", {"--map-mpp", "--max-map-pixels"});
   cmd->callback([a] { Run(*a); });
 }
 
