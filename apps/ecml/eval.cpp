@@ -207,6 +207,14 @@ void Setup(CLI::App& root) {
            {"proposal_model", "--proposal-model"}, {"proposal_ensemble_with", "--proposal-ensemble-with"},
            {"resume", "--resume"}, {"report_dir", "--report"},
            {"methods", "--methods"}, {"sweeps", "--sweep"}, {"models", "--model"}});
+  Group(cmd, "Protocol", {"--protocol", "--protocol-data", "--shared", "--folds", "--fold-model", "--tracked-drives"});
+  Group(cmd, "The paper's waypoints", {"--waypoints", "--seed", "--map-px", "--heading-noise-deg", "--tile-px"});
+  Group(cmd, "Search", {"--search", "--stride-px", "--stride-deg", "--top-k", "--batch", "--test-time-turns",
+                        "--test-time-mirror", "--bf16", "--template-turn-deg", "--mount-height-m", "--map-standardize",
+                        "--threads"});
+  Group(cmd, "Cascade", {"--proposal-model", "--proposal-ensemble-with", "--proposal-test-time-turns",
+                         "--proposal-pool-weight", "--proposals"});
+  Group(cmd, "Sweeps", {"--sweep", "--sweep-method", "--sweep-waypoints", "--sweep-two-stage-live"});
   cmd->callback([a, cmd] {
     a->waypoints_given = cmd->count("--waypoints") > 0;
     std::ostringstream line;

@@ -419,6 +419,13 @@ void Setup(CLI::App& root) {
            {"proposal_model", "--proposal-model"}, {"proposal_ensemble_paths", "--proposal-ensemble-with"}, {"ensemble_paths", "--ensemble-with"}, {"rank", "--rank"},
            {"world_size", "--world-size"}, {"master_addr", "--master-addr"}, {"master_port", "--master-port"},
            {"timeout_s", "--dist-timeout-s"}, {"source_mpp", "--map-mpp"}});
+  Group(cmd, "Protocol", {"--protocol", "--protocol-data", "--shared", "--fold", "--adapt"});
+  Group(cmd, "Several processes (c10d/Gloo)",
+        {"--nproc", "--rank", "--world-size", "--local-rank", "--master-addr", "--master-port", "--dist-timeout-s"});
+  Group(cmd, "Evaluate a model file only",
+        {"--evaluate-only", "--waypoints", "--ensemble-with", "--evaluate-json", "--proposal-model",
+         "--proposal-ensemble-with", "--proposal-test-time-turns", "--proposal-pool-weight", "--proposals",
+         "--proposal-radius-px", "--proposal-radius-deg", "--proposal-nms-px"});
   cmd->callback([a, cmd] {
     std::ostringstream line;
     line << "ecml train";
