@@ -20,7 +20,7 @@ ecml_module_tests(protocol DEPS ecml_sim ecml_geo)
 # the library tests that start it as a process: train's group and fault tests, eval's CLI test)
 # depend on the ecml target and never meet a stale or missing binary.
 file(GLOB app_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/*_test.cpp)
-ecml_test(ecml_apps_tests SOURCES ${app_test_sources} DEPS ecml_model ecml_geo ecml_testing)
+ecml_test(ecml_apps_tests SOURCES ${app_test_sources} DEPS ecml_model ecml_geo ecml_io ecml_testing)
 target_precompile_headers(ecml_apps_tests PRIVATE <torch/torch.h>)
 add_dependencies(ecml_apps_tests ecml)
 add_dependencies(ecml_train_tests ecml)

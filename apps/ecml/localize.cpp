@@ -52,6 +52,7 @@ struct LocalizeArgs {
   bool json = false, no_progress = false, require_reliable = false;
   std::string heatmap, overlay;
   std::vector<double> truth, truth_latlon;
+  std::string truth_oxts;
 };
 
 /// One scan to localize, and the fields echoed into its JSON line.
@@ -175,6 +176,10 @@ void Run(const LocalizeArgs& a) {
     }
     if (!a.truth.empty()) f.query.truth_crs = EastNorth{a.truth[0], a.truth[1]};
     if (!a.truth_latlon.empty()) f.query.truth_lat_lon = LatLon{a.truth_latlon[0], a.truth_latlon[1]};
+    if (!a.truth_oxts.empty()) {
+      const io::OxtsRecord r = io::ReadOxts(a.truth_oxts);
+      f.query.truth_lat_lon = LatLon{r.lat, r.lon};
+    }
     frames.push_back(f);
   }
   localize::LocalizerOptions options = a.localizer;
@@ -337,6 +342,11 @@ void Setup(CLI::App& root) {
       ->delimiter(',')
       ->expected(2)
       ->excludes("--truth");
+  cmd->add_option("--truth-from-oxts", a->truth_oxts,
+                  "ground-truth position from this OXTS record's latitude and longitude (a KITTI drive's GPS, read "
+                  "for the comparison only): adds error_m")
+      ->excludes("--truth")
+      ->excludes("--truth-latlon");
   cmd->add_flag("--no-progress", a->no_progress, "no progress bars on stderr");
   search::ReliabilityThresholds& t = l.reliability;
   cmd->add_flag("--require-reliable", a->require_reliable,
@@ -365,7 +375,8 @@ void Setup(CLI::App& root) {
   CLI::Option* drive = cmd->get_option("--drive");
   batch->excludes(drive);
   // --batch and --drive carry their own scans and headings; images and a truth are for one scan.
-  for (const char* single : {"--scan", "--heading", "--oxts", "--heatmap", "--overlay", "--truth", "--truth-latlon"})
+  for (const char* single : {"--scan", "--heading", "--oxts", "--heatmap", "--overlay", "--truth", "--truth-latlon",
+                             "--truth-from-oxts"})
     cmd->get_option(single)->excludes(batch)->excludes(drive);
   cmd->get_option("--heading")->excludes("--oxts");
   a->command = cmd;

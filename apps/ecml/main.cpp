@@ -8,6 +8,7 @@
 #include "command.h"
 #include "ecml/core/cpu.h"
 #include "ecml/core/error.h"
+#include "ecml/core/log.h"
 
 int main(int argc, char** argv) {
   ecml::KeepFreedMemoryForReuse();  // before the first large tensor (core/cpu.h)
@@ -20,6 +21,14 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "ecml 0.1.0");
   for (auto setup : ecml::app::CommandRegistry()) setup(app);
   ecml::app::RawArguments().assign(argv, argv + argc);
+  // Library messages name fields; the command that runs names its flags instead (warnings too).
+  ecml::log::SetRewrite([&app](const std::string& message) {
+    const auto ran = app.get_subcommands();
+    return ran.empty() ? message : ecml::app::UserMessage(ran.front(), message);
+  });
+  struct Unset {
+    ~Unset() { ecml::log::SetRewrite({}); }  // before `app` goes
+  } unset;
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

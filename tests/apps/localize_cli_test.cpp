@@ -19,6 +19,7 @@
 
 #include "ecml/geo/geotiff_writer.h"
 #include "ecml/geo/satellite_map.h"
+#include "ecml/io/oxts.h"
 #include "ecml/model/model_file.h"
 #include "testing.h"
 
@@ -186,6 +187,16 @@ TEST_F(LocalizeCli, TheTruthIsReadInTheMapFilesCrsOrAsLatitudeAndLongitude) {
   std::snprintf(buf, sizeof buf, "--truth-latlon %.9f,%.9f", ll.lat, ll.lon);
   const double by_latlon = error_with(map_, buf);
   EXPECT_NEAR(by_crs, by_latlon, 0.01);
+  // A KITTI OXTS record's latitude and longitude (its yaw may give the heading prior too).
+  io::OxtsRecord record;
+  record.lat = ll.lat, record.lon = ll.lon, record.yaw = DegToRad(12.0);
+  const std::string oxts = dir_.file("truth.txt");
+  io::WriteOxts(oxts, record);
+  EXPECT_NEAR(error_with(map_, "--truth-from-oxts " + oxts), by_latlon, 0.01);
+  EXPECT_NE(Ecml(dir_, "--map " + map_ + " --scan " + scan_ + common_ + "--truth 1,2 --truth-from-oxts " + oxts).rc, 0);
+  const Outcome missing = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + common_ + "--truth-from-oxts /nonexistent/o.txt");
+  EXPECT_EQ(missing.rc, 1);
+  EXPECT_NE(missing.err.find("/nonexistent/o.txt"), std::string::npos) << missing.err;
   // The same image georeferenced in degrees: its working grid is UTM, its truth in degrees.
   const std::string degrees = dir_.file("degrees.tif");
   const double dlat = kMpp / 111200.0, dlon = kMpp / (111320.0 * std::cos(DegToRad(ll.lat)));
@@ -196,6 +207,16 @@ TEST_F(LocalizeCli, TheTruthIsReadInTheMapFilesCrsOrAsLatitudeAndLongitude) {
   EXPECT_GE(in_degrees, 0.0);
   EXPECT_LT(in_degrees, 100.0);  // metres: a truth taken as UTM metres would be thousands of km away
   EXPECT_EQ(Ecml(dir_, "--map " + map_ + " --scan " + scan_ + common_ + "--truth 1,2 --truth-latlon 3,4").rc == 0, false);
+}
+
+// A resolution for plain images given with a georeferenced map is ignored, and the warning names
+// the flag (the library's warnings name fields, as its errors do; the command rewrites both).
+TEST_F(LocalizeCli, AResolutionGivenForAGeoreferencedMapIsIgnoredWithAWarningNamingTheFlag) {
+  const Outcome o = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + common_ + "--search exhaustive --json --map-mpp 0.5");
+  ASSERT_EQ(o.rc, 0) << o.err;
+  EXPECT_NE(o.err.find("is georeferenced: its own resolution is used"), std::string::npos) << o.err;
+  EXPECT_NE(o.err.find("--map-mpp 0.5 m/px"), std::string::npos) << o.err;
+  EXPECT_EQ(o.err.find("source_mpp"), std::string::npos) << o.err;
 }
 
 TEST_F(LocalizeCli, JsonFieldsAreExactlyTheDocumentedContract) {

@@ -90,6 +90,31 @@ TEST(TrainConfig, UnknownKeyAndBadValueAreNamed) {
   }
 }
 
+TEST(TrainConfig, TextThatIsNotUtf8IsAnErrorNamingTheByte) {
+  // Found by fuzz_train_config: a stray Latin-1 byte inside a list given for arch_options made the
+  // error message's JSON dump throw past every handler.
+  for (const std::string& bad : {std::string("model:\n  arch_options: [occo, two-towe \x8b opt]\n"),
+                                std::string("out_dir: /tmp/caf\xe9\n"), std::string("out_dir: /tmp/\xed\xa0\x80\n"),
+                                std::string("out_dir: /tmp/\xe2\x82\n")}) {
+    try {
+      ParseTrainConfig(bad, "c.yaml");
+      ADD_FAILURE() << "no error for " << bad;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("c.yaml: not UTF-8 text (byte "), std::string::npos) << e.what();
+    }
+  }
+  // Well-formed multi-byte text is fine.
+  EXPECT_EQ(ParseTrainConfig("out_dir: /tmp/caf\xc3\xa9/\xe2\x82\xac/\xf0\x9f\x9a\x97\n", "c.yaml").out_dir,
+            "/tmp/caf\xc3\xa9/\xe2\x82\xac/\xf0\x9f\x9a\x97");
+  // A list where a mapping belongs is named, with its content, whatever it holds.
+  try {
+    ParseTrainConfig("model:\n  arch_options: [occo, two]\n", "c.yaml");
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("must be a mapping of names to values"), std::string::npos) << e.what();
+  }
+}
+
 TEST(TrainConfig, ArchOptionsAreAMappingOrAJsonObjectString) {
   // A YAML mapping, with YAML's own scalar types.
   const TrainConfig m =

@@ -1,6 +1,7 @@
 #include "ecml/core/log.h"
 
 #include <memory>
+#include <mutex>
 
 #include <spdlog/sinks/stdout_sinks.h>
 #include <spdlog/spdlog.h>
@@ -20,7 +21,25 @@ spdlog::logger& Logger() {
   return *logger;
 }
 
+std::mutex& RewriteMutex() {
+  static std::mutex m;
+  return m;
+}
+std::function<std::string(const std::string&)>& Rewrite() {
+  static std::function<std::string(const std::string&)> rewrite;
+  return rewrite;
+}
+std::string Rewritten(const std::string& message) {
+  std::lock_guard<std::mutex> lock(RewriteMutex());
+  return Rewrite() ? Rewrite()(message) : message;
+}
+
 }  // namespace
+
+void SetRewrite(std::function<std::string(const std::string&)> rewrite) {
+  std::lock_guard<std::mutex> lock(RewriteMutex());
+  Rewrite() = std::move(rewrite);
+}
 
 void SetLevel(Level level) {
   Logger().set_level(level == Level::kInfo      ? spdlog::level::info
@@ -28,7 +47,7 @@ void SetLevel(Level level) {
                                                 : spdlog::level::off);
 }
 
-void WriteWarning(const std::string& message) { Logger().warn("{}", message); }
-void WriteInfo(const std::string& message) { Logger().info("{}", message); }
+void WriteWarning(const std::string& message) { Logger().warn("{}", Rewritten(message)); }
+void WriteInfo(const std::string& message) { Logger().info("{}", Rewritten(message)); }
 
 }  // namespace ecml::log

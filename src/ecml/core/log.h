@@ -2,6 +2,7 @@
 /// The library's messages to the user that are not errors (a skipped frame, an assumption made
 /// about a file): one spdlog logger on stderr, printed as "warning: ..." and "info: ...", so the
 /// library never writes to stderr by hand and an app can quiet it in one place.
+#include <functional>
 #include <string>
 
 #include "ecml/core/error.h"
@@ -12,6 +13,10 @@ enum class Level { kInfo, kWarning, kOff };
 
 /// The lowest level printed (default kInfo).
 void SetLevel(Level level);
+
+/// Rewrites every message before it is printed (an app naming its flags where the library names
+/// fields, as it does for errors); empty: printed as given.
+void SetRewrite(std::function<std::string(const std::string&)> rewrite);
 
 void WriteWarning(const std::string& message);
 void WriteInfo(const std::string& message);

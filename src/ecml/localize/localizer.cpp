@@ -282,8 +282,8 @@ const geo::SatelliteMap& Localizer::Map(const std::string& path) {
     o.progress = options_.progress;
     map_ = geo::SatelliteMap::Load(path, o);
     if (options_.map_mpp && map_.georeferenced())
-      log::Warn("map ", path, " is georeferenced: its own resolution is used, and the metres per pixel given for plain "
-                "images (", *options_.map_mpp, ") are ignored");
+      log::Warn("map ", path, " is georeferenced: its own resolution is used, and the resolution given for a plain "
+                "image (`source_mpp` ", *options_.map_mpp, " m/px) is ignored");
     map_path_ = path;
     map_texture_ = search::MapTexture(map_.rgb());
   }

@@ -12,6 +12,38 @@
 namespace ecml::train {
 namespace {
 
+/// The offset of the first byte that is not part of a well-formed UTF-8 sequence, or npos.
+std::size_t FirstInvalidUtf8(const std::string& text) {
+  const auto* s = reinterpret_cast<const unsigned char*>(text.data());
+  const std::size_t n = text.size();
+  for (std::size_t i = 0; i < n;) {
+    const unsigned char c = s[i];
+    std::size_t len = 1;
+    unsigned int lo = 0x80, hi = 0xBF;  // the allowed range of the second byte
+    if (c < 0x80) {
+      ++i;
+      continue;
+    } else if (c >= 0xC2 && c <= 0xDF) {
+      len = 2;
+    } else if (c >= 0xE0 && c <= 0xEF) {
+      len = 3;
+      if (c == 0xE0) lo = 0xA0;  // no overlong forms
+      if (c == 0xED) hi = 0x9F;  // no surrogates
+    } else if (c >= 0xF0 && c <= 0xF4) {
+      len = 4;
+      if (c == 0xF0) lo = 0x90;
+      if (c == 0xF4) hi = 0x8F;  // at most U+10FFFF
+    } else {
+      return i;
+    }
+    if (i + len > n || s[i + 1] < lo || s[i + 1] > hi) return i;
+    for (std::size_t k = 2; k < len; ++k)
+      if (s[i + k] < 0x80 || s[i + k] > 0xBF) return i;
+    i += len;
+  }
+  return std::string::npos;
+}
+
 /// Calls visit(group, key, field) for every scalar or list field of the config: one list of
 /// fields serves the YAML reader, the YAML writer and the JSON writer.
 template <typename Config, typename Visitor>
@@ -123,7 +155,9 @@ nlohmann::json JsonObjectFromYaml(const YAML::Node& n, const std::string& what) 
   } else {
     j = JsonFromYaml(n);
   }
-  if (!j.is_object()) Fail(what, ": must be a mapping of names to values, got ", j.dump());
+  if (!j.is_object())
+    Fail(what, ": must be a mapping of names to values, got ",
+         j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
   return j;
 }
 
@@ -242,10 +276,15 @@ TrainConfig ParseYamlTree(const std::string& yaml, const std::string& source, co
 }  // namespace
 
 TrainConfig ParseTrainConfig(const std::string& yaml, const std::string& source, const TrainConfig& base) {
+  // Settings are copied into JSON (the run's record, checkpoints), which holds UTF-8 only.
+  if (const std::size_t bad = FirstInvalidUtf8(yaml); bad != std::string::npos)
+    Fail("config ", source, ": not UTF-8 text (byte ", bad, ")");
   try {
     return ParseYamlTree(yaml, source, base);
   } catch (const YAML::Exception& e) {
     // A node of the wrong kind (a scalar where a group belongs, a list for a number, ...).
+    Fail("config ", source, ": ", e.what());
+  } catch (const nlohmann::json::exception& e) {
     Fail("config ", source, ": ", e.what());
   }
 }
