@@ -105,6 +105,38 @@ TEST(Posterior, TwoEqualWellsGiveTwoHypothesesOfAboutHalf) {
   EXPECT_DOUBLE_EQ(xs, 70.0);
 }
 
+// The lowest energy is a narrow well; a wide basin a little higher holds most of the mass. The
+// fix goes to the posterior's mode, hypotheses[0], and its confidence is the mass about it.
+TEST(Posterior, TheBestPoseMovesToTheMostProbableMode) {
+  SyntheticEnergy e;
+  e.wells = std::vector<Well>{Well{20, 20, 0, 7.0, 0.4, 0.4}, Well{50, 44, 0, 6.0, 6.0, 6.0}};
+  const PoseGrid grid(72, 64, 16, HeadingRange{0.0, 10.0});
+  SearchResult r = Exhaustive(&e, grid);
+  ASSERT_EQ(r.best.x_px, 20);
+  const Posterior lowest = ComputePosterior(r, kMpp, 1.0);
+  ASSERT_GE(lowest.hypotheses.size(), 2u);
+  ASSERT_EQ(lowest.hypotheses[0].x_px, 50);  // the basin is the most probable mode
+  ASSERT_GT(lowest.hypotheses[0].probability, 0.5);
+  const Posterior post = MoveBestToPosteriorMode(r, kMpp, 1.0);
+  EXPECT_EQ(r.best.x_px, 50);
+  EXPECT_EQ(r.best.y_px, 44);
+  EXPECT_NEAR(r.best.heading_rad, 0.0, 1e-12);
+  EXPECT_EQ(r.scored[r.best_index].x_px, 50);
+  EXPECT_FLOAT_EQ(r.energy, r.scored[r.best_index].energy);
+  EXPECT_NEAR(r.energy, -6.0, 1e-3);
+  EXPECT_GT(post.confidence, lowest.confidence);
+  EXPECT_NEAR(post.confidence, MassNear(r.scored, r.sums, 50, 44, 0.0, kMpp, 1.0), 1e-12);
+  EXPECT_EQ(post.hypotheses.size(), lowest.hypotheses.size());
+  // Where the lowest energy holds the most mass, nothing moves.
+  SyntheticEnergy sharp;
+  sharp.wells = std::vector<Well>{Well{25, 22, 3, 200.0, 2.0, 2.0}};
+  SearchResult s = Exhaustive(&sharp, PoseGrid(48, 48, 16, HeadingRange{0.0, 10.0}));
+  const SearchResult before = s;
+  const Posterior same = MoveBestToPosteriorMode(s, kMpp, 1.0);
+  EXPECT_EQ(s.best_index, before.best_index);
+  EXPECT_DOUBLE_EQ(same.confidence, ComputePosterior(before, kMpp, 1.0).confidence);
+}
+
 TEST(Posterior, GaussianEnergyGivesItsVariance) {
   // E = r^2 / (2 sigma^2) at T = 1 is a Gaussian posterior of standard deviation sigma.
   const double sigma_px = 3.0, sigma_deg = 4.0;

@@ -126,7 +126,7 @@ class ModelMethod final : public Method {
       a.result = search::SearchEnergies(energy_fn, q.grid, BaseSearch(options_, q, Chosen()));
       a.temperature = net_->spec().temperature;
     }
-    a.confidence = search::ComputePosterior(a.result, mpp, a.temperature).confidence;
+    a.confidence = search::MoveBestToPosteriorMode(a.result, mpp, a.temperature).confidence;  // as ecml localize
     return a;
   }
 

@@ -185,7 +185,9 @@ Localization Localizer::Run(const PointCloud& cloud, const geo::SatelliteMap& ma
     }
     report.stages.push_back({all_dense ? "dense" : search::SearchMethodName(options.method), r.pairs_scored, r.seconds});
   }
-  const search::Posterior post = search::ComputePosterior(r, map.mpp(), posterior_temperature);
+  // The pose reported is the posterior's mode (the cascade picks its own, search::CascadePose).
+  const search::Posterior post = cascade ? search::ComputePosterior(r, map.mpp(), posterior_temperature)
+                                         : search::MoveBestToPosteriorMode(r, map.mpp(), posterior_temperature);
 
   std::optional<PixelXY> truth_px;
   if (q.truth_crs) {

@@ -43,7 +43,8 @@ std::vector<Hypothesis> FindModes(const std::vector<ScoredPose>& scored, const s
       if (!holder[i] && (lowest == scored.size() || scored[i].energy < scored[lowest].energy)) lowest = i;
     if (lowest == scored.size()) break;  // every pose is in a mode
     const ScoredPose& s = scored[lowest];
-    modes.push_back(Hypothesis{static_cast<double>(s.x_px), static_cast<double>(s.y_px), s.heading_deg, s.energy, 0.0});
+    modes.push_back(
+        Hypothesis{static_cast<double>(s.x_px), static_cast<double>(s.y_px), s.heading_deg, s.energy, 0.0, lowest});
     for (std::size_t i = 0; i < scored.size(); ++i)
       if (!holder[i] && holds(modes.back(), scored[i])) holder[i] = static_cast<std::uint16_t>(modes.size());
   }
@@ -187,6 +188,19 @@ Posterior ComputePosterior(const std::vector<ScoredPose>& scored, std::size_t be
   const double r = std::clamp(std::hypot(cos_sum, sin_sum), 1e-300, 1.0);
   post.heading_std_deg = RadToDeg(std::sqrt(-2.0 * std::log(r)));
   post.hypotheses = FindModes(scored, p, mpp, options);
+  return post;
+}
+
+Posterior MoveBestToPosteriorMode(SearchResult& result, double mpp, double temperature,
+                                  const PosteriorOptions& options) {
+  Posterior post = ComputePosterior(result, mpp, temperature, options);
+  if (post.hypotheses.empty() || post.hypotheses.front().index == result.best_index) return post;
+  const std::size_t i = post.hypotheses.front().index;
+  const ScoredPose& s = result.scored.at(i);
+  result.best = MapPose{static_cast<double>(s.x_px), static_cast<double>(s.y_px), DegToRad(s.heading_deg)};
+  result.energy = s.energy;
+  result.best_index = i;
+  post.confidence = MassNear(result.scored, result.sums, s.x_px, s.y_px, s.heading_deg, mpp, temperature, options);
   return post;
 }
 

@@ -31,6 +31,7 @@ struct Hypothesis {
   double heading_deg = 0;
   float energy = 0;
   double probability = 0;  ///< mass of the poses assigned to the mode
+  std::size_t index = 0;   ///< its pose's index in the scored poses
 };
 
 struct Posterior {
@@ -60,6 +61,13 @@ Posterior ComputePosterior(const SearchResult& result, double mpp, double temper
 /// such as the cascade's proposal stage, without a copy of them).
 Posterior ComputePosterior(const std::vector<ScoredPose>& scored, std::size_t best_index, double mpp,
                            double temperature, const PosteriorOptions& options = {});
+
+/// The posterior of `result` with its pose at the posterior's mode: `result.best` (energy, index)
+/// becomes the lowest-energy pose of the most probable hypothesis where that is another pose than
+/// the lowest energy of all (a narrow well beside a wider basin that holds more mass), and the
+/// confidence is then the mass about it. What a fix reports: the answer most likely right.
+Posterior MoveBestToPosteriorMode(SearchResult& result, double mpp, double temperature,
+                                  const PosteriorOptions& options = {});
 
 /// Gathers a search over a grid too large to keep every pose in memory: PosteriorSums over every
 /// pose added, and the `keep` lowest energies (ties: the lower PoseGrid::Key) as ScoredPose.
