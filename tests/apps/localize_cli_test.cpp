@@ -146,6 +146,7 @@ TEST_F(LocalizeCli, JsonReportHasTheContractFieldsInConsistentFrames) {
   double mass = 0;
   for (const auto& hyp : j["hypotheses"]) mass += hyp["probability"].get<double>();
   EXPECT_LE(mass, 1.0 + 1e-6);
+  EXPECT_EQ(j["searched_px"], json::array({16.0, 16.0, 32.0, 32.0}));  // half a 32-px tile in from the border
   EXPECT_EQ(PngSize(heat), std::make_pair(48, 48));
   EXPECT_EQ(PngSize(overlay), std::make_pair(48, 48));
 }
@@ -217,6 +218,26 @@ TEST_F(LocalizeCli, AResolutionGivenForAGeoreferencedMapIsIgnoredWithAWarningNam
   EXPECT_NE(o.err.find("is georeferenced: its own resolution is used"), std::string::npos) << o.err;
   EXPECT_NE(o.err.find("--map-mpp 0.5 m/px"), std::string::npos) << o.err;
   EXPECT_EQ(o.err.find("source_mpp"), std::string::npos) << o.err;
+}
+
+// Half a tile at each border is never searched: an estimate on the searched area's edge, or a
+// truth outside it, is said on stderr, naming the area; the answer still comes (exit 0).
+TEST_F(LocalizeCli, AnEstimateOnTheSearchedAreasEdgeOrATruthOutsideItIsWarnedAbout) {
+  // A 2 x 2 region of interest: every pose lies on its edge.
+  const std::string corner = std::to_string(kEast0 + 4 * kMpp) + "," + std::to_string(kNorth0 - 4 * kMpp);
+  const Outcome o = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + common_ +
+                                   "--search exhaustive --json --roi 20,20,21,21 --truth " + corner);
+  ASSERT_EQ(o.rc, 0) << o.err;
+  EXPECT_EQ(json::parse(o.out)["searched_px"], json::array({20.0, 20.0, 21.0, 21.0}));
+  EXPECT_NE(o.err.find("the estimate lies on the edge of the searched area (tile centres x 20 .. 21, y 20 .. 21 px"),
+            std::string::npos) << o.err;
+  EXPECT_NE(o.err.find("the truth lies outside the searched area"), std::string::npos) << o.err;
+  // The whole map's area, with the truth inside it: no truth warning.
+  const std::string inside = std::to_string(kEast0 + 24 * kMpp) + "," + std::to_string(kNorth0 - 24 * kMpp);
+  const Outcome whole = Ecml(dir_, "--map " + map_ + " --scan " + scan_ + common_ + "--search exhaustive --truth " + inside);
+  ASSERT_EQ(whole.rc, 0) << whole.err;
+  EXPECT_EQ(whole.err.find("the truth lies outside"), std::string::npos) << whole.err;
+  EXPECT_NE(whole.out.find("searched   tile centres x 16.00 .. 32.00, y 16.00 .. 32.00 px"), std::string::npos) << whole.out;
 }
 
 TEST_F(LocalizeCli, JsonFieldsAreExactlyTheDocumentedContract) {
@@ -318,15 +339,17 @@ TEST_F(LocalizeCli, ADenseModelWithALargerBevSearchesTheTilesPositionsAsACascade
   torch::manual_seed(5);
   const std::string context = dir_.file("tiny-siamese-context.ecml");
   model::SaveModelFile(context, *model::CreateEnergyNet(spec, torch::kCPU));
-  // Exact scores (no template turns): both untrained models then pick the same heading, whose BEV
-  // the evidence counts.
-  const std::string args = "--map " + map_ + " --scan " + scan_ +
-                           " --heading 20 --heading-tolerance 1 --threads 1 --no-progress --json --template-turn-deg 0";
-  const Outcome plain = Ecml(dir_, args + " --model " + proposal_);
-  const Outcome wide = Ecml(dir_, args + " --model " + context + " --overlay " + dir_.file("context-overlay.png"));
-  ASSERT_EQ(plain.rc, 0) << plain.err;
+  // The evidence counts the BEV at the answer's heading: the tile-sized model held to that heading
+  // counts the same.
+  const std::string args = "--map " + map_ + " --scan " + scan_ + " --threads 1 --no-progress --json --template-turn-deg 0";
+  const Outcome wide = Ecml(dir_, args + " --heading 20 --heading-tolerance 1 --model " + context + " --overlay " +
+                                      dir_.file("context-overlay.png"));
   ASSERT_EQ(wide.rc, 0) << wide.err;
-  const json p = json::parse(plain.out), w = json::parse(wide.out);
+  const json w = json::parse(wide.out);
+  const Outcome plain = Ecml(dir_, args + " --heading " + std::to_string(w["heading_deg"].get<double>()) +
+                                       " --heading-tolerance 0 --model " + proposal_);
+  ASSERT_EQ(plain.rc, 0) << plain.err;
+  const json p = json::parse(plain.out);
   EXPECT_EQ(w["pairs_scored"].get<int>(), 17 * 17 * 3);
   EXPECT_EQ(w["test_time_turns"], 4);
   EXPECT_EQ(w["reliability"]["bev_pixels"], p["reliability"]["bev_pixels"]);

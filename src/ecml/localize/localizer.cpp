@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 #include <utility>
 
 #include <torch/torch.h>
@@ -133,6 +134,40 @@ Localizer::Localizer(LocalizerOptions options) : options_(std::move(options)), m
 
 Localizer::~Localizer() = default;
 
+namespace {
+
+/// The searched area into the report (MAP's own pixels), with a warning when the estimate lies on
+/// its edge (the vehicle may be beyond it) or the truth outside it (no fix could reach it).
+void ReportSearchedArea(const geo::SatelliteMap& map, const search::PoseGrid& area, const MapPose& best,
+                        const std::optional<PixelXY>& truth_px, LocalizeReport* report) {
+  const PixelXY a = map.PixelToSource({double(area.x_min()), double(area.y_min())});
+  const PixelXY b = map.PixelToSource({double(area.x_max()), double(area.y_max())});
+  const auto round = [](double v) { return std::round(v * 1e6) / 1e6; };  // no 31.99999999978 for 32
+  report->searched_px = {round(std::min(a.x, b.x)), round(std::min(a.y, b.y)), round(std::max(a.x, b.x)),
+                         round(std::max(a.y, b.y))};
+  const auto box = [&] {
+    std::ostringstream s;
+    s.precision(6);
+    s << "tile centres x " << report->searched_px[0] << " .. " << report->searched_px[2] << ", y "
+      << report->searched_px[1] << " .. " << report->searched_px[3] << " px of the map " << map.source_path();
+    return s.str();
+  };
+  const double half_tile_m = 0.5 * area.tile_px() * map.mpp();
+  const bool on_edge = area.num_x() > 1 && area.num_y() > 1 &&
+                       (best.x_px <= area.x_min() || best.x_px >= area.x_max() || best.y_px <= area.y_min() ||
+                        best.y_px >= area.y_max());
+  if (on_edge)
+    log::Warn("the estimate lies on the edge of the searched area (", box(), "): the vehicle may be beyond it, nearer ",
+              "the map's border than half a tile (", std::lround(half_tile_m), " m) or off the map; a map reaching ",
+              "past the vehicle on every side can tell");
+  if (truth_px && (truth_px->x < area.x_min() - 0.5 || truth_px->x > area.x_max() + 0.5 ||
+                   truth_px->y < area.y_min() - 0.5 || truth_px->y > area.y_max() + 0.5))
+    log::Warn("the truth lies outside the searched area (", box(), "): no fix can reach it; the map must reach at ",
+              "least half a tile (", std::lround(half_tile_m), " m) past the vehicle");
+}
+
+}  // namespace
+
 Localization Localizer::Run(const LocalizeQuery& q) {
   const geo::SatelliteMap& map = Map(q.map);
   return Run(io::ReadPointCloud(q.scan, options_.read_limits), map, q);
@@ -199,6 +234,8 @@ Localization Localizer::Run(const PointCloud& cloud, const geo::SatelliteMap& ma
     report.error_m = search::PositionErrorM(map, PixelXY{r.best.x_px, r.best.y_px}, map.PixelToCrs(*truth_px));
   }
   report.best = search::PlacePose(map, r.best.x_px, r.best.y_px, RadToDeg(r.best.heading_rad));
+  ReportSearchedArea(map, search::PoseGrid(map.width(), map.height(), net.tile_px(), options.headings, options.roi),
+                     r.best, truth_px, &report);
   if (map.georeferenced()) report.crs = map.crs_name();
   report.energy = r.energy;
   // The cascade's confidence: the proposal posterior's mass near the best pose (the scorer's own
@@ -296,9 +333,11 @@ search::RegionPx Localizer::Roi(const geo::SatelliteMap& map) const {
   const std::vector<int>& roi = options_.roi;
   const PixelXY a = map.SourceToPixel(PixelXY{static_cast<double>(roi[0]), static_cast<double>(roi[1])});
   const PixelXY b = map.SourceToPixel(PixelXY{static_cast<double>(roi[2]), static_cast<double>(roi[3])});
-  return search::RegionPx{static_cast<int>(std::ceil(std::min(a.x, b.x))), static_cast<int>(std::ceil(std::min(a.y, b.y))),
-                          static_cast<int>(std::floor(std::max(a.x, b.x))),
-                          static_cast<int>(std::floor(std::max(a.y, b.y)))};
+  // Inclusive, and robust to the transforms' rounding (21.9999999998 is pixel 22).
+  const auto up = [](double v) { return static_cast<int>(std::ceil(v - 1e-6)); };
+  const auto down = [](double v) { return static_cast<int>(std::floor(v + 1e-6)); };
+  return search::RegionPx{up(std::min(a.x, b.x)), up(std::min(a.y, b.y)), down(std::max(a.x, b.x)),
+                          down(std::max(a.y, b.y))};
 }
 
 }  // namespace ecml::localize

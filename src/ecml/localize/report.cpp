@@ -62,6 +62,7 @@ json ToJson(const LocalizeReport& r) {
   j["ensemble_with"] = r.ensemble_with;
   j["test_time_turns"] = r.test_time_turns;
   j["test_time_mirror"] = r.test_time_mirror;
+  j["searched_px"] = r.searched_px;
   j["reliable"] = r.reliability.reliable;
   j["reasons"] = r.reliability.reasons;
   const search::ReliabilityEvidence& e = r.evidence;
@@ -95,6 +96,8 @@ std::string Summary(const std::string& scan, const std::string& map, const Local
   for (const PlacedHypothesis& h : r.hypotheses)
     s << (n++ ? ";" : "") << " " << h.probability << " at (" << h.pose.source_px.x << ", " << h.pose.source_px.y
       << ") px " << h.pose.heading_deg << " deg";
+  s << "\n  searched   tile centres x " << r.searched_px[0] << " .. " << r.searched_px[2] << ", y " << r.searched_px[1]
+    << " .. " << r.searched_px[3] << " px (the vehicle must lie within)";
   s << "\n  search     " << r.search << ", " << r.pairs_scored << " poses scored in " << r.seconds << " s, energy "
     << r.energy;
   if (r.stages.size() > 1) {

@@ -2,6 +2,7 @@
 /// What `ecml localize` answers for one frame (Localizer::Run), as one typed struct: the JSON
 /// contract (docs/output-json.md) and the readable summary are both written from it.
 #include <cstddef>
+#include <array>
 #include <optional>
 #include <string>
 #include <vector>
@@ -54,6 +55,9 @@ struct LocalizeReport {
   search::Reliability reliability;
   search::ReliabilityEvidence evidence;
   std::optional<double> error_m;  ///< with a truth
+  /// The box of the tile centres searched, MAP's own pixels: x0, y0, x1, y1 (half a tile in from
+  /// the map's border, or the region of interest); a vehicle outside it cannot be found.
+  std::array<double, 4> searched_px{0, 0, 0, 0};
 };
 
 /// A pose's fields of the JSON contract: x_px, y_px (source raster), easting, northing, lat, lon, heading_deg.
