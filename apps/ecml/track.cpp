@@ -152,6 +152,9 @@ void Setup(CLI::App& root) {
                   "(1: all of them)")
       ->capture_default_str()
       ->check(CLI::Range(0.5, 1.0));
+  cmd->add_option("--support-heading-step", a->tracker.support_heading_step,
+                  "once converged, score every N-th heading of a support, those between interpolated (1: all)")
+      ->capture_default_str()->check(CLI::Range(1, 10));
   cmd->add_option("--seed", t.seed, "seed of the filter's noise and resampling")->capture_default_str();
   cmd->add_flag("--one-shot", a->tracker.one_shot,
                 "also localize each frame on its own (at the dead-reckoned compass ± --heading-tolerance) and report "
@@ -183,7 +186,7 @@ void Setup(CLI::App& root) {
                    {"temperature", "--temperature"}});
   Group(cmd, "Filter", {"--particles", "--temperature", "--noise-position-m", "--noise-position-fraction",
                         "--noise-heading-deg", "--noise-heading-fraction", "--global-views", "--global-budget",
-                        "--max-modes", "--min-support-px", "--min-support-deg", "--support-heading-quantile", "--seed"});
+                        "--max-modes", "--min-support-px", "--min-support-deg", "--support-heading-quantile", "--support-heading-step", "--seed"});
   Group(cmd, "Models", {"--model", "--ensemble-with", "--test-time-turns", "--threads", "--precision",
                         "--mount-height-m", "--map-standardize"});
   Group(cmd, "Inputs", {"--map-mpp", "--max-map-pixels"});

@@ -623,6 +623,43 @@ TEST(Ensemble, ViewByViewGivesTheEnergiesOfHeadingByHeading) {
   EXPECT_EQ(r.pairs_scored, grid.size());
 }
 
+// A heading step of 3 scores every third heading (and a range's last) as step 1 does, and the
+// headings between are interpolated linearly between their scored neighbours; around the whole
+// circle, 358 and 359 lie between 357 and 0.
+TEST(Ensemble, AHeadingStepInterpolatesTheHeadingsBetweenTheScoredOnes) {
+  const TwoNetViews nets(5, true);
+  const Scene scene = MakeScene(16);
+  torch::set_num_threads(2);
+  const auto check = [&](const std::vector<EnsembleMember>& members, const PoseGrid& grid) {
+    EnsemblePoseEnergy every(members, scene.scan, scene.map, 64), stepped(members, scene.scan, scene.map, 64);
+    const std::vector<float> exact = every.ScoreGrid(grid);
+    const std::vector<float> three = stepped.ScoreGrid(grid, {}, 3);
+    ASSERT_EQ(three.size(), exact.size());
+    const std::size_t positions = static_cast<std::size_t>(grid.num_x()) * grid.num_y();
+    const int nh = grid.num_headings();
+    const int last = grid.circular() ? nh - nh % 3 : nh - 1;  // the scored heading after the final third
+    const auto at = [&](const std::vector<float>& e, int h, std::size_t i) {
+      return e[static_cast<std::size_t>(h % nh) * positions + i];
+    };
+    for (int h = 0; h < nh; ++h) {
+      const int a = h - h % 3, b = std::min(a + 3, last);
+      for (std::size_t i = 0; i < positions; ++i) {
+        if (h == a || (h == nh - 1 && !grid.circular())) {
+          ASSERT_FLOAT_EQ(at(three, h, i), at(exact, h, i)) << "heading " << h;
+        } else {
+          const float t = static_cast<float>(h - a) / static_cast<float>(b - a);
+          const float want = at(exact, a, i) + t * (at(exact, b, i) - at(exact, a, i));
+          ASSERT_NEAR(at(three, h, i), want, 1e-5f * (1.0f + std::abs(want))) << "heading " << h;
+        }
+      }
+    }
+  };
+  // 9 headings: 0, 3, 6 and the last, 8, scored; 7 between 6 and 8.
+  check(nets.members, PoseGrid(scene.map.width(), scene.map.height(), kTile, HeadingRange{scene.heading_deg, 4.0}));
+  // The whole circle, one view: 360 = 3 x 120, so 358 and 359 lie between 357 and 0.
+  check({nets.members.front()}, PoseGrid(scene.map.width(), scene.map.height(), kTile, HeadingRange{std::nullopt, 180.0}));
+}
+
 /// A scene on a map large enough for windows whose crops end inside it (the towers see 15 px).
 Scene MakeLargeScene(std::uint32_t seed) {
   std::mt19937 rng(seed);

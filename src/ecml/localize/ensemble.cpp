@@ -276,8 +276,43 @@ std::vector<float> EnsemblePoseEnergy::operator()(const std::vector<GridPose>& p
   return pooled;
 }
 
+namespace {
+
+/// The heading indices a grid scores at `step`: every step-th from the first, and the last of a
+/// grid that is not circular (its edge is measured, not extrapolated).
+std::vector<int> SampledHeadings(const PoseGrid& grid, int step) {
+  std::vector<int> sampled;
+  for (int h = 0; h < grid.num_headings(); h += step) sampled.push_back(h);
+  if (!grid.circular() && sampled.back() != grid.num_headings() - 1) sampled.push_back(grid.num_headings() - 1);
+  return sampled;
+}
+
+/// Fills the headings between sampled ones (pooled energies, heading-major, `positions` a heading)
+/// by linear interpolation between their sampled neighbours (around the circle when circular).
+void InterpolateHeadings(const PoseGrid& grid, const std::vector<int>& sampled, std::size_t positions,
+                         std::vector<float>* energies) {
+  const int nh = grid.num_headings();
+  for (std::size_t s = 0; s < sampled.size(); ++s) {
+    const int a = sampled[s];
+    const bool last = s + 1 == sampled.size();
+    if (last && !grid.circular()) break;
+    const int b = last ? sampled[0] + nh : sampled[s + 1];  // b >= nh wraps to the first
+    const float* ea = energies->data() + static_cast<std::size_t>(a) * positions;
+    const float* eb = energies->data() + static_cast<std::size_t>(b % nh) * positions;
+    for (int h = a + 1; h < b; ++h) {
+      const float t = static_cast<float>(h - a) / static_cast<float>(b - a);
+      float* e = energies->data() + static_cast<std::size_t>(h % nh) * positions;
+      for (std::size_t i = 0; i < positions; ++i) e[i] = ea[i] + t * (eb[i] - ea[i]);
+    }
+  }
+}
+
+}  // namespace
+
 std::vector<float> EnsemblePoseEnergy::ScoreGrid(const PoseGrid& grid,
-                                                 const std::function<void(std::size_t, std::size_t)>& progress) {
+                                                 const std::function<void(std::size_t, std::size_t)>& progress,
+                                                 int heading_step) {
+  ECML_CHECK(heading_step >= 1, "heading step ", heading_step);
   // A grid over part of the map (a region of interest, a window): scored over its crop alone, with
   // the margin the views' features see, which gives the same energies (the towers are convolutions).
   const int margin = WindowMargin();
@@ -294,26 +329,33 @@ std::vector<float> EnsemblePoseEnergy::ScoreGrid(const PoseGrid& grid,
       ECML_CHECK(part_grid.num_x() == grid.num_x() && part_grid.num_y() == grid.num_y() &&
                      part_grid.num_headings() == grid.num_headings(),
                  "the crop of the grid's positions does not hold them");
-      return part.ScoreGrid(part_grid, progress);  // the same keys: Key counts from the grid's first position
+      return part.ScoreGrid(part_grid, progress, heading_step);  // the same keys: Key counts from the grid's first position
     }
   }
   const std::size_t n = grid.size(), views = energies_.size();
+  const std::size_t positions = static_cast<std::size_t>(grid.num_x()) * grid.num_y();
+  const std::vector<int> sampled = SampledHeadings(grid, heading_step);
+  const std::size_t scored = sampled.size() * positions;  // per view
   std::vector<std::vector<float>> energies(views);
   std::mutex progress_mutex;
   std::size_t view_poses_done = 0;  // over every view; progress counts poses of the grid
   const auto score_view = [&](std::size_t k) {
     std::vector<float>& out = energies[k];
+    out.resize(heading_step > 1 ? n : 0);
     out.reserve(n);
     std::vector<GridPose> poses;
-    for (int h = 0; h < grid.num_headings(); ++h) {
+    for (int h : sampled) {
       grid.HeadingPoses(h, &poses);
       for (GridPose& p : poses) p = ViewPose(k, p);
       const std::vector<float> e = View(k)(poses);
-      out.insert(out.end(), e.begin(), e.end());
+      if (heading_step > 1)
+        std::copy(e.begin(), e.end(), out.begin() + static_cast<std::ptrdiff_t>(static_cast<std::size_t>(h) * positions));
+      else
+        out.insert(out.end(), e.begin(), e.end());
       if (progress) {
         std::lock_guard<std::mutex> lock(progress_mutex);
         view_poses_done += poses.size();
-        progress(view_poses_done / views, n);
+        progress(view_poses_done * n / (views * scored), n);
       }
     }
     energies_[k].reset();  // this view's map features and spectrum go now
@@ -330,6 +372,7 @@ std::vector<float> EnsemblePoseEnergy::ScoreGrid(const PoseGrid& grid,
     for (std::size_t i = 0; i < n; ++i) pooled[i] += energies[k][i] * scale_[k];
     std::vector<float>().swap(energies[k]);
   }
+  if (heading_step > 1) InterpolateHeadings(grid, sampled, positions, &pooled);
   return pooled;
 }
 

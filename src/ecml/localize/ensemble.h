@@ -132,7 +132,11 @@ class EnsemblePoseEnergy {
   /// searches of dense members; `progress(done, total)` counts poses of the grid (from the
   /// workers, one call at a time). A grid over part of the map (a region of interest) is scored
   /// over its crop alone when every view's features see a bounded margin (ScoreWindows).
-  std::vector<float> ScoreGrid(const search::PoseGrid& grid, const std::function<void(std::size_t, std::size_t)>& progress = {});
+  /// `heading_step` > 1 scores every heading_step-th heading of the grid (and a non-circular
+  /// grid's last), the headings between them linearly interpolated (a tracker's support, where the
+  /// headings are many and the positions few: fewer tower passes and correlations).
+  std::vector<float> ScoreGrid(const search::PoseGrid& grid, const std::function<void(std::size_t, std::size_t)>& progress = {},
+                               int heading_step = 1);
 
   /// The energies of one heading over a window of the grid's positions: x0 .. x0 + w - 1,
   /// y0 .. y0 + h - 1 (map pixel corners), row by row.

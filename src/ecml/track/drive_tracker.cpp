@@ -22,6 +22,8 @@ DriveTracker::DriveTracker(localize::Localizer& localizer, const geo::SatelliteM
       options_(options),
       filter_(options.filter, map.width(), map.height(), localizer.tile_px(), map.mpp()) {
   localizer.CheckDense();
+  if (options.support_heading_step < 1 || options.support_heading_step > 10)
+    Fail("`support_heading_step` must be within 1..10 degrees, got ", options.support_heading_step);
   dead_reckoned_heading_deg_ = options.filter.initial_headings.prior_deg.value_or(0.0);
 }
 
@@ -79,7 +81,7 @@ TrackedFrame DriveTracker::Step(const PointCloud* cloud, const std::optional<Odo
   if (cloud) {
     score = [&](const search::PoseGrid& grid) {
       if (!energy) energy = localizer_.Energy(*cloud, map_);
-      return energy->ScoreGrid(grid);
+      return energy->ScoreGrid(grid, {}, converged_ ? options_.support_heading_step : 1);
     };
     global = [&](const search::HeadingRange& headings) {
       int views = options_.global_views;
@@ -98,6 +100,7 @@ TrackedFrame DriveTracker::Step(const PointCloud* cloud, const std::optional<Odo
     f.skipped = e.what();
     f.belief = filter_.Step(std::nullopt, {}, {});
   }
+  converged_ = f.belief.converged;
   if (!f.skipped.empty()) log::Warn("track: frame ", name, " skipped: ", f.skipped);
   if (f.belief.initialized)
     f.estimate = search::PlacePose(map_, f.belief.x_px, f.belief.y_px, f.belief.heading_deg);

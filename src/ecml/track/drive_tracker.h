@@ -32,6 +32,9 @@ struct DriveTrackerOptions {
   /// Poses times views a global search may score with global_views -1: 16 M, a 768-px map at
   /// 21 headings with one view, a 351-m map with all four views of the default pair.
   double global_budget = 16e6;
+  /// The supports of a converged belief are scored at every this-many-th heading, the headings
+  /// between linearly interpolated (EnsemblePoseEnergy::ScoreGrid): 1 scores every heading.
+  int support_heading_step = 2;
 };
 
 /// One frame of the drive, as tracked.
@@ -71,6 +74,7 @@ class DriveTracker {
   ParticleFilter filter_;
   std::optional<io::KittiFrame> previous_;
   double dead_reckoned_heading_deg_ = 0;  // the one-shot's compass: the start's prior, turned by odometry
+  bool converged_ = false;  // the last frame's belief: its supports may skip headings
 };
 
 /// The frame's JSON line: the estimate with the fields of `ecml localize --json` (x_px, y_px,
