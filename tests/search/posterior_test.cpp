@@ -28,18 +28,30 @@ SearchResult Exhaustive(SyntheticEnergy* e, const PoseGrid& grid) {
   return SearchEnergies(e->Fn(), grid, o);
 }
 
-TEST(Posterior, ProbabilitiesSumToOne) {
+// Paper Eq. 3 with the candidates each score stands for: p_i = w_i exp(-E_i / T) / sum_j w_j exp(-E_j / T),
+// against the formula evaluated by hand, and shift-invariant (energies near -1e4 do not underflow).
+TEST(Posterior, ProbabilitiesAreTheWeightedBoltzmannDistribution) {
+  std::vector<ScoredPose> scored{{0, 0, 0.0, 1.0f, 1.0f}, {1, 0, 0.0, 2.0f, 1.0f}, {2, 0, 0.0, 1.5f, 4.0f}};
+  const double t = 0.5;
+  const double w0 = std::exp(-1.0 / t), w1 = std::exp(-2.0 / t), w2 = 4.0 * std::exp(-1.5 / t), z = w0 + w1 + w2;
+  const std::vector<double> p = BoltzmannProbabilities(scored, t);
+  ASSERT_EQ(p.size(), 3u);
+  EXPECT_NEAR(p[0], w0 / z, 1e-12);
+  EXPECT_NEAR(p[1], w1 / z, 1e-12);
+  EXPECT_NEAR(p[2], w2 / z, 1e-12);
+  for (ScoredPose& s : scored) s.energy -= 10000.0f;
+  const std::vector<double> shifted = BoltzmannProbabilities(scored, t);
+  for (std::size_t i = 0; i < p.size(); ++i) EXPECT_NEAR(shifted[i], p[i], 1e-9);
+  // A two-stage search's coarse poses carry the weight of their cells: the grid's candidates in all.
   SyntheticEnergy e;
   e.wells = std::vector<Well>{Well{20, 20, 5}};
-  e.noise = 0.2;
   const PoseGrid grid(48, 48, 16, HeadingRange{0.0, 10.0});
-  for (SearchMethod method : {SearchMethod::kExhaustive, SearchMethod::kTwoStage}) {
-    SearchOptions o;
-    o.method = method;
-    const SearchResult r = SearchEnergies(e.Fn(), grid, o);
-    const std::vector<double> p = BoltzmannProbabilities(r.scored, 0.3);
-    EXPECT_NEAR(std::accumulate(p.begin(), p.end(), 0.0), 1.0, 1e-9);
-  }
+  SearchOptions o;
+  o.method = SearchMethod::kTwoStage;
+  const SearchResult r = SearchEnergies(e.Fn(), grid, o);
+  double candidates = 0;
+  for (const ScoredPose& s : r.scored) candidates += s.weight;
+  EXPECT_NEAR(candidates, static_cast<double>(grid.size()), 1e-6);
 }
 
 TEST(Posterior, SharpPeakIsConfident) {
