@@ -154,13 +154,12 @@ ecml::localize::LocalizerOptions Options(const py::object& models, const std::st
     o.model = files.front();
     o.ensemble_with.assign(files.begin() + 1, files.end());
   }
-  if (search != "default") o.search = search;
-  if (search != "default" && search != "cascade" && search != "two-stage" && search != "exhaustive")
-    throw py::value_error("search: default, cascade, two-stage or exhaustive, got " + search);
-  if (precision != "auto" && precision != "fp32" && precision != "bf16")
-    throw py::value_error("precision: auto, fp32 or bf16, got " + precision);
+  // The names of the library's one table (search/search_kind.h); "default" is the Localizer's own.
+  Checked(false, [&] {
+    if (search != "default") o.search = ecml::ParseName<ecml::search::SearchKind>(search, "search");
+    o.precision = ecml::ParseName<ecml::search::PrecisionChoice>(precision, "precision");
+  });
   if (threads < 0) throw py::value_error("threads: 0 (LibTorch's default) or more");
-  o.precision = precision;
   o.threads = threads;
   o.progress = false;
   return o;

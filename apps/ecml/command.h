@@ -13,6 +13,8 @@
 #include <utility>
 #include <vector>
 
+#include "ecml/core/enum_names.h"
+
 namespace ecml::app {
 
 /// Adds one subcommand (its options and its callback) to the root app.
@@ -67,6 +69,27 @@ inline CLI::Validator Positive() {
         return {};
       },
       "[> 0]");
+}
+
+/// `o` (bound to a field of enum type T) reads the names of T's one name table (core/enum_names.h)
+/// and shows them as its type, with `value` as its default by name (CLI11 itself reads numbers).
+template <typename T>
+CLI::Option* EnumNamesOf(CLI::Option* o, const T& value) {
+  std::string names;
+  for (const auto& [v, n] : EnumNames<T>::Table()) names += (names.empty() ? "" : "|") + n;
+  o->transform(CLI::Validator(
+      [](std::string& input) -> std::string {
+        for (const auto& [v, n] : EnumNames<T>::Table())
+          if (n == input) {
+            input = std::to_string(static_cast<int>(v));
+            return {};
+          }
+        return "must be " + NameList<T>() + ", got '" + input + "'";
+      },
+      ""));
+  o->type_name(names);
+  o->default_str(NameOf(value));
+  return o;
 }
 
 /// Library messages name an option by its field, in backticks (`optim.lr`, `source_mpp`); they

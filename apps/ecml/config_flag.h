@@ -9,8 +9,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "command.h"
 #include "train_args.h"
-#include "ecml/core/enum_names.h"
 
 namespace ecml::app {
 
@@ -45,21 +45,7 @@ inline CLI::Option* Flag(CLI::App& cmd, TrainArgs& a, const std::string& name, G
     if constexpr (std::is_same_v<T, bool>) {
       o->default_str(holder ? "true" : "false");  // as the flag is written (CLI11 would show 0/1)
     } else if constexpr (std::is_enum_v<T>) {
-      // Names only, from the enum's one name table (CLI11 then reads the value's number).
-      std::string names;
-      for (const auto& [value, n] : EnumNames<T>::Table()) names += (names.empty() ? "" : "|") + n;
-      o->transform(CLI::Validator(
-          [](std::string& input) -> std::string {
-            for (const auto& [value, n] : EnumNames<T>::Table())
-              if (n == input) {
-                input = std::to_string(static_cast<int>(value));
-                return {};
-              }
-            return "must be " + NameList<T>() + ", got '" + input + "'";
-          },
-          ""));
-      o->type_name(names);
-      o->default_str(NameOf(holder));
+      EnumNamesOf(o, holder);  // names only, from the enum's one name table
     } else {
       o->capture_default_str();
     }

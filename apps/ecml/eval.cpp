@@ -76,7 +76,7 @@ void Run(EvalArgs& a) {
     for (const auto& name : SplitCommas(s)) o.sweeps.push_back(name);
   const bool cascade_swept = std::find(o.sweeps.begin(), o.sweeps.end(), "cascade") != o.sweeps.end();
   // The cascade's default proposals are `ecml localize`'s: the shipped pair at its views.
-  if ((o.method.search == "cascade" || cascade_swept) && o.method.proposal_model.empty()) {
+  if ((o.method.search == search::SearchKind::kCascade || cascade_swept) && o.method.proposal_model.empty()) {
     o.method.proposal_model =
         localize::ShippedModelPath(localize::kDefaultModel, "--search cascade needs --proposal-model");
     if (o.method.proposal_ensemble_with.empty()) {

@@ -40,10 +40,17 @@ void AddEvalFlags(CLI::App* cmd, EvalArgs* a) {
   cmd->add_option("--heading-noise-deg", o.protocol.heading_noise_deg,
                   "compass prior error, uniform in ±this; searched ±this at 1 deg")->capture_default_str();
   cmd->add_option("--tile-px", o.protocol.tile_px, "tile and BEV side, pixels (models must match)")->capture_default_str();
-  cmd->add_option("--search", o.method.search,
-                  "search of the learned methods: default (dense models exhaustive, others two-stage as the paper), "
-                  "exhaustive, two-stage, cascade (a dense --proposal-model proposes, the method refines)")
-      ->check(CLI::IsMember({"default", "exhaustive", "two-stage", "cascade"}))->capture_default_str();
+  cmd->add_option_function<std::string>(
+         "--search",
+         [&o](const std::string& name) {
+           o.method.search.reset();
+           if (name != "default") o.method.search = ParseName<search::SearchKind>(name, "--search");
+         },
+         "search of the learned methods: default (dense models exhaustive, others two-stage as the paper), "
+         "exhaustive, two-stage, cascade (a dense --proposal-model proposes, the method refines)")
+      ->check(CLI::IsMember({"default", "exhaustive", "two-stage", "cascade"}))
+      ->type_name("default|exhaustive|two-stage|cascade")
+      ->default_str("default");
   cmd->add_option("--stride-px", o.method.stride_px, "two-stage: coarse stride m, pixels")->capture_default_str();
   cmd->add_option("--stride-deg", o.method.stride_deg, "two-stage: coarse stride n, degrees")->capture_default_str();
   cmd->add_option("--top-k", o.method.top_k, "two-stage: coarse poses refined")->capture_default_str();

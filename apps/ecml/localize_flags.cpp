@@ -25,11 +25,11 @@ void AddLocalizeFlags(CLI::App* cmd, LocalizeArgs* a) {
                   "twice, as given and turned half way, see --test-time-turns; --model FILE searches FILE alone, "
                   "a dense one at four quarter turns). "
                   "A CCT (e.g. models/ecml-ct.ecml) refines the dense model's proposals under --search cascade");
-  cmd->add_option("--search", l.search,
-                  "search method: cascade (a dense model proposes over every pose, --model refines the best "
-                  "--proposals neighbourhoods), two-stage (paper Sec. III-D) or exhaustive; a dense --model "
-                  "(siamese) alone is searched exhaustively under cascade")
-      ->capture_default_str();
+  EnumNamesOf(cmd->add_option("--search", l.search,
+                              "search method: cascade (a dense model proposes over every pose, --model refines the "
+                              "best --proposals neighbourhoods), two-stage (paper Sec. III-D) or exhaustive; a dense "
+                              "--model (siamese) alone is searched exhaustively under cascade"),
+              l.search);
   cmd->add_option("--ensemble-with", l.ensemble_with,
                   "pool these models' energies with --model's (an ensemble: the mean of each model's energy over "
                   "its temperature, posterior at temperature 1; repeatable; a folder stands for its .ecml files, "
@@ -117,9 +117,9 @@ void AddLocalizeFlags(CLI::App* cmd, LocalizeArgs* a) {
   cmd->add_option("--roi", l.roi, "search only tile centres inside X0,Y0,X1,Y1 (MAP's own pixels)")->delimiter(',');
   cmd->add_option("--temperature", l.temperature, "Boltzmann temperature of the posterior (default: the model file's)");
   cmd->add_option("--threads", l.threads, "CPU threads for the model (0: LibTorch's default)")->capture_default_str();
-  cmd->add_option("--precision", l.precision,
-                  "model arithmetic: auto (bf16 where the CPU has AMX or AVX512-BF16, else fp32), fp32 or bf16")
-      ->capture_default_str();
+  EnumNamesOf(cmd->add_option("--precision", l.precision,
+                              "model arithmetic: auto (bf16 where the CPU has AMX or AVX512-BF16, else fp32), fp32 or bf16"),
+              l.precision);
   cmd->add_option("--mount-height-m", l.mount_height_m,
                   "every model's BEV keeps the points higher than this above the scan's fitted ground plane: what the "
                   "paper's z > 0 keeps for a sensor mounted this high (the training sensor's height), from a sensor at "
@@ -162,8 +162,6 @@ void AddLocalizeFlags(CLI::App* cmd, LocalizeArgs* a) {
   cmd->get_option("--heading-tolerance")->check(Within(0, 360));
   cmd->get_option("--heading-noise")->check(Within(0, 180));
   cmd->get_option("--temperature")->check(Positive());
-  cmd->get_option("--precision")->check(CLI::IsMember({"auto", "fp32", "bf16"}));
-  cmd->get_option("--search")->check(CLI::IsMember({"cascade", "two-stage", "exhaustive"}));
   cmd->get_option("--roi")->expected(4);
   cmd->get_option("--truth")->expected(2);
   CLI::Option* batch = cmd->get_option("--batch");

@@ -168,7 +168,7 @@ void Setup(CLI::App& root) {
       ->capture_default_str()
       ->check(CLI::IsMember({0, 1, 2, 4}));
   cmd->add_option("--threads", l.threads, "CPU threads for the models (0: LibTorch's default)")->capture_default_str();
-  cmd->add_option("--precision", l.precision, "auto, fp32 or bf16")->capture_default_str()->check(CLI::IsMember({"auto", "fp32", "bf16"}));
+  EnumNamesOf(cmd->add_option("--precision", l.precision, "auto, fp32 or bf16"), l.precision);
   cmd->add_option("--mount-height-m", l.mount_height_m, "BEV: points this high above the scan's fitted ground plane (default: each model's)")
       ->check(CLI::Range(0.0, 10.0));
   cmd->add_flag("--map-standardize", l.map_standardize, "dense models normalise the map by its own colour statistics");

@@ -167,7 +167,7 @@ TEST_F(EvalTest, EveryMethodHasARowAndTheTrainedModelBeatsRandom) {
   cascade.models = o.models;
   cascade.methods = {"ecml-ct"};
   cascade.protocol.waypoints = 4;
-  cascade.method.search = "cascade";
+  cascade.method.search = search::SearchKind::kCascade;
   cascade.method.proposal_model = first;
   cascade.method.proposal_ensemble_with = {second};
   cascade.method.proposal_test_time_turns = 2;

@@ -69,7 +69,7 @@ TEST(Localizer, OptionsThatCannotSearchAreRefusedByTheirFieldsNotByFlags) {
   EXPECT_NE(message.find("`proposal_model` " + Shipped("baselines/ecml-cnn.ecml")), std::string::npos) << message;
   EXPECT_NE(message.find("need a dense one"), std::string::npos) << message;
   // The same CCT pooled in a two-stage search loads.
-  pooled_cct.search = "two-stage";
+  pooled_cct.search = search::SearchKind::kTwoStage;
   EXPECT_NO_THROW(Localizer localizer(pooled_cct));
 }
 

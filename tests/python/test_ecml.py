@@ -144,8 +144,10 @@ def test_hostile_maps_and_arguments_raise(localizer, demo_map, tmp_path):
         localizer.localize(points, demo_map, heading_deg=float("nan"))
     with pytest.raises(ValueError):
         localizer.localize(points, demo_map, heading_tolerance_deg=-1.0)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="sideways"):
         ecml.Localizer(search="sideways")
+    with pytest.raises(ValueError, match="fp64"):
+        ecml.Localizer(precision="fp64")
     with pytest.raises(OSError, match="no_such.ecml"):
         ecml.Localizer(models=str(tmp_path / "no_such.ecml"))
     with pytest.raises(OSError, match="missing.bin"):

@@ -9,6 +9,7 @@
 #include <tuple>
 
 #include "ecml/core/error.h"
+#include "ecml/search/search_kind.h"
 #include "synthetic_energy.h"
 
 namespace ecml::search {
@@ -236,15 +237,19 @@ TEST(SearchEnergies, InvalidOptionsAreErrors) {
   EXPECT_EQ(e.calls, 0);
 }
 
-TEST(SearchMethod, ParsesItsNames) {
-  EXPECT_EQ(ParseSearchMethod("exhaustive"), SearchMethod::kExhaustive);
-  EXPECT_EQ(ParseSearchMethod("two-stage"), SearchMethod::kTwoStage);
-  EXPECT_EQ(SearchMethodName(ParseSearchMethod("two-stage")), "two-stage");
+// The searches a user names: one table for localize, validation, eval and Python.
+TEST(SearchKind, ParsesItsNames) {
+  EXPECT_EQ(SearchMethodName(SearchMethod::kTwoStage), "two-stage");
+  EXPECT_EQ(SearchMethodName(SearchMethod::kExhaustive), "exhaustive");
+  EXPECT_EQ(ParseName<SearchKind>("two-stage", "search"), SearchKind::kTwoStage);
+  EXPECT_EQ(ParseName<SearchKind>("cascade", "search"), SearchKind::kCascade);
+  EXPECT_EQ(NameOf(SearchKind::kExhaustive), "exhaustive");
+  EXPECT_EQ(ParseName<PrecisionChoice>("bf16", "precision"), PrecisionChoice::kBf16);
   try {
-    ParseSearchMethod("greedy");
+    ParseName<SearchKind>("greedy", "`search`");
     FAIL() << "no error";
   } catch (const Error& err) {
-    EXPECT_STREQ(err.what(), "unknown search method 'greedy': use exhaustive or two-stage");
+    EXPECT_STREQ(err.what(), "`search`: 'greedy' is not 'two-stage', 'exhaustive' or 'cascade'");
   }
 }
 

@@ -54,7 +54,7 @@ class ModelMethod final : public Method {
   ModelMethod(std::string name, std::string path, const MethodOptions& options)
       : name_(std::move(name)), path_(std::move(path)), options_(options),
         net_(LoadChecked(name_, path_, options)), renderer_(model::BevOptionsFor(net_->spec())) {
-    if (options_.search == "cascade") {
+    if (options_.search == search::SearchKind::kCascade) {
       if (options_.proposal_model.empty()) Fail(name_, ": `search` cascade needs `proposal_model` (a dense model)");
       proposal_ = LoadChecked(name_ + " proposal", options_.proposal_model, options_);
       if (!proposal_->dense()) Fail("`proposal_model` ", options_.proposal_model, ": not a dense model");
@@ -68,8 +68,6 @@ class ModelMethod final : public Method {
     } else if (!options_.proposal_ensemble_with.empty()) {
       Fail(name_, ": `proposal_ensemble_with` ", options_.proposal_ensemble_with.front(),
            " is for `search` cascade");
-    } else if (options_.search != "default") {
-      search::ParseSearchMethod(options_.search);  // throws for an unknown name
     }
     for (const std::string& file : options_.ensemble_with) {
       if (Cascade()) Fail(name_, ": the cascade's scorer cannot be pooled with other models (", file, ")");
@@ -131,14 +129,14 @@ class ModelMethod final : public Method {
   }
 
  private:
-  bool Cascade() const { return options_.search == "cascade" && !net_->dense(); }
+  bool Cascade() const { return options_.search == search::SearchKind::kCascade && !net_->dense(); }
   search::SearchMethod Chosen() const {
-    if (options_.search == "default" || options_.search == "cascade")
+    if (!options_.search || options_.search == search::SearchKind::kCascade)
       return net_->dense() ? search::SearchMethod::kExhaustive : search::SearchMethod::kTwoStage;
-    return search::ParseSearchMethod(options_.search);
+    return options_.search == search::SearchKind::kTwoStage ? search::SearchMethod::kTwoStage : search::SearchMethod::kExhaustive;
   }
   std::string SearchName() const {
-    return options_.search == "cascade" && !net_->dense() ? "cascade" : search::SearchMethodName(Chosen());
+    return Cascade() ? "cascade" : search::SearchMethodName(Chosen());
   }
 
   const std::string name_, path_;
@@ -158,13 +156,13 @@ class CannyMethod final : public Method {
   const std::string& name() const override { return name_; }
   std::string description() const override {
     return std::string("nothing learned (Canny edges, normalised correlation, ") +
-           (options_.search == "two-stage" ? "two-stage" : "exhaustive") + " search)";
+           (options_.search == search::SearchKind::kTwoStage ? "two-stage" : "exhaustive") + " search)";
   }
   Answer Localize(const Query& q) override {
     localize::ModelPoseEnergy energy(energy_, renderer_, q.cloud, model::ImageToTensor(q.map_rgb), options_.batch);
     // Dense, so exhaustive by default; the two-stage search when asked (its speed/accuracy sweep).
     const search::SearchMethod method =
-        options_.search == "two-stage" ? search::SearchMethod::kTwoStage : search::SearchMethod::kExhaustive;
+        options_.search == search::SearchKind::kTwoStage ? search::SearchMethod::kTwoStage : search::SearchMethod::kExhaustive;
     Answer a;
     a.search = search::SearchMethodName(method);
     a.result = search::SearchEnergies([&energy](const std::vector<search::GridPose>& p) { return energy(p); }, q.grid,

@@ -12,6 +12,7 @@
 #include "ecml/core/point_cloud.h"
 #include "ecml/search/cascade.h"
 #include "ecml/search/search.h"
+#include "ecml/search/search_kind.h"
 
 namespace ecml::eval {
 
@@ -52,7 +53,8 @@ bool IsLearned(const std::string& name);
 std::string NoModelReason(const std::string& name);
 
 struct MethodOptions {
-  std::string search = "default";  ///< default (dense: exhaustive; others: two-stage) | exhaustive | two-stage | cascade
+  /// The search of learned methods; none: each model's own (dense: exhaustive; others: two-stage).
+  std::optional<search::SearchKind> search;
   int stride_px = 3, stride_deg = 2, top_k = 10;  ///< two-stage (paper: m = 3, n = 2, k = 10)
   int batch = 64;                  ///< poses per model batch
   bool bf16 = false;               ///< bf16 inference of model methods

@@ -177,7 +177,7 @@ std::vector<Sweep> RunSweeps(const EvalOptions& o, const EvalResult& result) {
       for (int n = 1; n <= 4; ++n)
         for (int m = 1; m <= 8; ++m) {
           MethodOptions mo = WithoutCascade(o.method);
-          mo.search = "two-stage";
+          mo.search = search::SearchKind::kTwoStage;
           mo.stride_px = m, mo.stride_deg = n;
           add(o.protocol, mo, "m=" + Int(m) + " n=" + Int(n), m, n);
         }
@@ -185,7 +185,7 @@ std::vector<Sweep> RunSweeps(const EvalOptions& o, const EvalResult& result) {
       sweep.x_label = "seconds per query";
       for (int proposals : {1, 3, 6, 12, 24}) {
         MethodOptions mo = o.method;
-        mo.search = "cascade";
+        mo.search = search::SearchKind::kCascade;
         mo.cascade.proposals = proposals;
         add(o.protocol, mo, "N=" + Int(proposals), proposals, 0);
       }
@@ -206,7 +206,7 @@ std::vector<Sweep> RunSweeps(const EvalOptions& o, const EvalResult& result) {
     std::map<std::uint64_t, EnergyVolume> volumes;
     if (replay) {
       MethodOptions m = WithoutCascade(o.method);
-      m.search = "exhaustive";
+      m.search = search::SearchKind::kExhaustive;
       exhaustive = make(m);
       sweep.note = "each waypoint's poses scored once by an exhaustive search and every setting replayed from those "
                    "energies; a setting's time is its pairs times the exhaustive search's seconds per pair";

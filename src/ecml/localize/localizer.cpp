@@ -71,7 +71,8 @@ Localizer::Localizer(LocalizerOptions options) : options_(std::move(options)), m
   if (a.threads > 0) model::SetComputeThreads(a.threads);
   m.path = a.model.empty() ? ShippedModelPath(kDefaultModel, "pass `model` or train one with ecml train") : a.model;
   // auto: bf16 where the CPU has bf16 matrix instructions (AVX512-BF16, AMX), else fp32.
-  const bool bf16 = a.precision == "bf16" || (a.precision == "auto" && ThisCpu().bf16);
+  const bool bf16 = a.precision == search::PrecisionChoice::kBf16 ||
+                    (a.precision == search::PrecisionChoice::kAuto && ThisCpu().bf16);
   m.net = LoadForInference(m.path, bf16 ? model::Precision::kBFloat16 : model::Precision::kFloat32, a);
   model::EnergyNet& net = *m.net;
   m.renderer = std::make_unique<bev::BevRenderer>(model::BevOptionsFor(net.spec()));
@@ -86,7 +87,7 @@ Localizer::Localizer(LocalizerOptions options) : options_(std::move(options)), m
   m.ensemble_files = pool.files;
   m.turns = pool.test_time_turns;
   if (!m.ensemble_files.empty() || m.turns > 1 || a.test_time_mirror) {
-    if (a.search == "cascade" && !net.dense())
+    if (a.search == search::SearchKind::kCascade && !net.dense())
       Fail(m.ensemble_files.empty() ? "`test_time_turns` and `test_time_mirror`" : "`ensemble_with`",
            " pools energies searched exhaustively or in two stages, not the cascade's scorer: "
            "pass `search` two-stage or exhaustive, or a dense `model` (", m.path, " is a ", net.spec().arch, ")");
@@ -94,7 +95,7 @@ Localizer::Localizer(LocalizerOptions options) : options_(std::move(options)), m
     for (const std::string& file : m.ensemble_files) {
       std::shared_ptr<model::EnergyNet> other = LoadForInference(file, net.precision(), a);
       // A dense scorer's pooled energy is searched exhaustively: a CCT member would score every pose.
-      if (net.dense() && !other->dense() && a.search == "cascade")
+      if (net.dense() && !other->dense() && a.search == search::SearchKind::kCascade)
         Fail("`ensemble_with` ", file, ": a ", other->spec().arch, " model pooled with the dense ", m.path,
              " would be searched over every pose; pass `search` two-stage, or dense members only");
       m.ensemble.Add(*other, file);
@@ -107,7 +108,7 @@ Localizer::Localizer(LocalizerOptions options) : options_(std::move(options)), m
   // The cascade: dense models propose, the scorer refines. A dense scorer alone needs no proposals.
   // The proposals are pooled as the dense search alone pools them: by default the shipped pair
   // at its views, else `proposal_model` with `proposal_ensemble_with` (ResolvePool).
-  if (a.search == "cascade" && !net.dense()) {
+  if (a.search == search::SearchKind::kCascade && !net.dense()) {
     const bool shipped_proposals = a.proposal_model.empty() && a.proposal_ensemble_with.empty();
     const std::string proposal_path =
         a.proposal_model.empty()
@@ -187,9 +188,9 @@ Localization Localizer::Run(const PointCloud& cloud, const geo::SatelliteMap& ma
   const double map_texture = &map == &map_ ? map_texture_ : search::MapTexture(map.rgb());
   search::SearchOptions options = options_.options;
   // A dense scorer alone is searched exhaustively: one pass per heading scores every pose.
-  const bool cascade = options_.search == "cascade" && !m.proposal_views.empty();
+  const bool cascade = options_.search == search::SearchKind::kCascade && !m.proposal_views.empty();
   options.method =
-      options_.search == "cascade" ? search::SearchMethod::kExhaustive : search::ParseSearchMethod(options_.search);
+      options_.search == search::SearchKind::kTwoStage ? search::SearchMethod::kTwoStage : search::SearchMethod::kExhaustive;
   options.headings = search::HeadingRange{q.heading_deg, q.heading_tolerance_deg.value_or(options_.heading_tolerance_deg)};
   options.progress = q.progress;
   if (!options_.roi.empty()) options.roi = Roi(map);
@@ -248,7 +249,7 @@ Localization Localizer::Run(const PointCloud& cloud, const geo::SatelliteMap& ma
   report.pairs_scored = r.pairs_scored;
   report.seconds = r.seconds;
   report.search = cascade                                         ? "cascade"
-                  : net.dense() && options_.search == "cascade" ? "exhaustive"
+                  : net.dense() && options_.search == search::SearchKind::kCascade ? "exhaustive"
                                                                   : search::SearchMethodName(options.method);
   report.precision = net.precision() == model::Precision::kBFloat16 ? "bf16" : "fp32";
   report.template_turn_deg = options_.template_turn_deg;

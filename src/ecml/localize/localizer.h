@@ -18,6 +18,7 @@
 #include "ecml/search/cascade.h"
 #include "ecml/search/reliability.h"
 #include "ecml/search/search.h"
+#include "ecml/search/search_kind.h"
 
 namespace ecml::model {
 class EnergyNet;
@@ -42,7 +43,7 @@ struct LocalizerOptions {
   std::string proposal_model;              ///< cascade: the dense proposer; empty: the shipped pair
   std::vector<std::string> proposal_ensemble_with;  ///< cascade: dense models pooled with `proposal_model`
   int proposal_test_time_turns = 0;                  ///< cascade: views of each proposer; 0: ResolvePool's default
-  std::string precision = "auto";  ///< auto (bf16 where the CPU has AVX512-BF16 or AMX), fp32 or bf16
+  search::PrecisionChoice precision = search::PrecisionChoice::kAuto;  ///< auto: bf16 where the CPU has AVX512-BF16 or AMX
   double template_turn_deg = kDefaultTemplateTurnDeg;  ///< dense models: turn a heading's lidar template up to this far
   int threads = 0;                                     ///< CPU threads of the models (0: LibTorch's default)
   /// Every model's BEV for a sensor at any mount (model::ModelSpec::mount_height_m); negative:
@@ -52,7 +53,7 @@ struct LocalizerOptions {
   /// (model::EnergyNet::set_map_standardize).
   bool map_standardize = false;
   // Search.
-  std::string search = "cascade";  ///< cascade | two-stage | exhaustive (a dense model alone: exhaustive)
+  search::SearchKind search = search::SearchKind::kCascade;  ///< a dense model alone: exhaustive under cascade
   search::SearchOptions options;   ///< strides, batch size, memory; headings and roi come from the query
   search::CascadeOptions cascade;
   double heading_tolerance_deg = 10.0;  ///< a query's heading prior +- this many degrees, at 1 degree

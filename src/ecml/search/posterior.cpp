@@ -195,11 +195,8 @@ Posterior MoveBestToPosteriorMode(SearchResult& result, double mpp, double tempe
                                   const PosteriorOptions& options) {
   Posterior post = ComputePosterior(result, mpp, temperature, options);
   if (post.hypotheses.empty() || post.hypotheses.front().index == result.best_index) return post;
-  const std::size_t i = post.hypotheses.front().index;
-  const ScoredPose& s = result.scored.at(i);
-  result.best = MapPose{static_cast<double>(s.x_px), static_cast<double>(s.y_px), DegToRad(s.heading_deg)};
-  result.energy = s.energy;
-  result.best_index = i;
+  SetBestAt(&result, post.hypotheses.front().index);
+  const ScoredPose& s = result.scored[result.best_index];
   post.confidence = MassNear(result.scored, result.sums, s.x_px, s.y_px, s.heading_deg, mpp, temperature, options);
   return post;
 }

@@ -214,12 +214,6 @@ void SetBestAt(SearchResult* result, std::size_t index) {
   result->best_index = index;
 }
 
-SearchMethod ParseSearchMethod(const std::string& name) {
-  if (name == "exhaustive") return SearchMethod::kExhaustive;
-  if (name == "two-stage") return SearchMethod::kTwoStage;
-  Fail("unknown search method '", name, "': use exhaustive or two-stage");
-}
-
 std::string SearchMethodName(SearchMethod method) {
   return method == SearchMethod::kExhaustive ? "exhaustive" : "two-stage";
 }

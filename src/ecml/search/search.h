@@ -17,8 +17,8 @@ namespace ecml::search {
 
 enum class SearchMethod { kExhaustive, kTwoStage };
 
-/// "exhaustive" | "two-stage" -> SearchMethod; throws ecml::Error for anything else.
-SearchMethod ParseSearchMethod(const std::string& name);
+/// How the grid is searched (the user's choices, cascade included, are SearchKind, search_kind.h).
+/// "exhaustive" | "two-stage".
 std::string SearchMethodName(SearchMethod method);
 
 /// Progress of a search, for the caller to show (the library draws nothing): the stage

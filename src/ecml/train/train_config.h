@@ -11,6 +11,7 @@
 #include "ecml/core/defaults.h"
 #include "ecml/core/enum_names.h"
 #include "ecml/model/model_spec.h"
+#include "ecml/search/search_kind.h"
 
 namespace ecml::train {
 
@@ -23,8 +24,9 @@ enum class LrSchedule { kConstant, kCosine };
 enum class Loss { kL1, kSmoothL1, kCe, kBce, kGeneratorL1 };
 
 /// The search of validation and of `--evaluate-only`: the paper's two stages, every pose, or the
-/// cascade (a dense proposal model's poses refined by the evaluated model; evaluation only).
-enum class ValidationSearch { kTwoStage, kExhaustive, kCascade };
+/// cascade (a dense proposal model's poses refined by the evaluated model; evaluation only): the
+/// searches `ecml localize` offers, by the same names.
+using ValidationSearch = search::SearchKind;
 
 /// One source of frames: a KITTI raw drive and the georeferenced map it drives on, or a route in
 /// the ECML authors' layout (io/ecml_route.h) and the map it carries.
@@ -179,17 +181,6 @@ struct EnumNames<train::Loss> {
     static const std::vector<std::pair<train::Loss, std::string>> table{
         {train::Loss::kL1, "l1"}, {train::Loss::kSmoothL1, "smoothl1"}, {train::Loss::kCe, "ce"},
         {train::Loss::kBce, "bce"}, {train::Loss::kGeneratorL1, "generator-l1"}};
-    return table;
-  }
-};
-
-template <>
-struct EnumNames<train::ValidationSearch> {
-  static const std::vector<std::pair<train::ValidationSearch, std::string>>& Table() {
-    static const std::vector<std::pair<train::ValidationSearch, std::string>> table{
-        {train::ValidationSearch::kTwoStage, "two-stage"},
-        {train::ValidationSearch::kExhaustive, "exhaustive"},
-        {train::ValidationSearch::kCascade, "cascade"}};
     return table;
   }
 };
