@@ -2,6 +2,8 @@
 #include <array>
 #include <cmath>
 #include <random>
+#include <thread>
+#include <vector>
 
 #include "ecml/bev/bev_renderer.h"
 
@@ -38,25 +40,31 @@ bool FitPlane(const std::vector<const Point*>& pts, GroundPlane& plane) {
   return true;
 }
 
+/// Points of `n` within the inlier band of `plane`. Compiled for AVX2 too where the CPU has it
+/// (four doubles a lane, no FMA: the same roundings, so the same counts, as the baseline build).
+__attribute__((target_clones("avx2", "default"))) std::size_t CountInliers(const double* xs, const double* ys,
+                                                                           const double* zs, std::size_t n,
+                                                                           const GroundPlane& plane) {
+  const double a = plane.a, b = plane.b, c = plane.c;
+  std::size_t count = 0;
+  for (std::size_t i = 0; i < n; ++i) count += std::abs(zs[i] - (a * xs[i] + b * ys[i] + c)) < kInlierM;
+  return count;
+}
+
 }  // namespace
 
 GroundPlane EstimateGroundPlane(const PointCloud& cloud) {
   // Candidates: nearby points below the sensor (the ground of a ground vehicle is below it).
   std::vector<const Point*> low;
-  for (const Point& p : cloud.points)
+  for (const Point& p : cloud)
     if (p.z < 0 && p.x * p.x + p.y * p.y < kRadiusM * kRadiusM) low.push_back(&p);
   GroundPlane best;  // default: flat ground 1.73 m below the sensor (KITTI)
   if (low.size() < 3) return best;
   std::mt19937 rng(42);  // deterministic: the same scan always gets the same plane
   std::uniform_int_distribution<std::size_t> pick(0, low.size() - 1);
-  // The candidates' coordinates side by side (the counts below vectorize), and each candidate's
-  // count given up once it can no longer beat the best: the same plane as counting every point,
-  // over ten times faster (BM_EstimateGroundPlane).
-  const std::size_t n = low.size();
-  std::vector<double> xs(n), ys(n), zs(n);
-  for (std::size_t i = 0; i < n; ++i) xs[i] = low[i]->x, ys[i] = low[i]->y, zs[i] = low[i]->z;
-  constexpr std::size_t kBlock = 1024;
-  std::size_t best_inliers = 0;
+  // The candidate planes, drawn in order before any is counted.
+  std::vector<GroundPlane> candidates;
+  candidates.reserve(kIterations);
   for (int it = 0; it < kIterations; ++it) {
     const Point &p0 = *low[pick(rng)], &p1 = *low[pick(rng)], &p2 = *low[pick(rng)];
     const double ux = p1.x - p0.x, uy = p1.y - p0.y, uz = p1.z - p0.z;
@@ -64,20 +72,43 @@ GroundPlane EstimateGroundPlane(const PointCloud& cloud) {
     const double nx = uy * vz - uz * vy, ny = uz * vx - ux * vz, nz = ux * vy - uy * vx;
     const double norm = std::sqrt(nx * nx + ny * ny + nz * nz);
     if (norm < 1e-6 || std::abs(nz) / norm < kMinNormalZ) continue;
-    const GroundPlane cand{-nx / nz, -ny / nz, p0.z + (nx * p0.x + ny * p0.y) / nz};
-    std::size_t inliers = 0;
-    for (std::size_t b = 0; b < n && inliers + (n - b) > best_inliers; b += kBlock) {
-      const std::size_t e = std::min(n, b + kBlock);
-      std::size_t count = 0;
-      for (std::size_t i = b; i < e; ++i) count += std::abs(zs[i] - (cand.a * xs[i] + cand.b * ys[i] + cand.c)) < kInlierM;
-      inliers += count;
-    }
-    if (inliers > best_inliers) {
-      best_inliers = inliers;
-      best = cand;
-    }
+    candidates.push_back({-nx / nz, -ny / nz, p0.z + (nx * p0.x + ny * p0.y) / nz});
   }
-  if (best_inliers < 3) return best;
+  // The points' coordinates side by side (the counts below vectorize), and each candidate's count
+  // given up once it can no longer beat the best so far: the same plane as counting every point.
+  const std::size_t n = low.size();
+  std::vector<double> xs(n), ys(n), zs(n);
+  for (std::size_t i = 0; i < n; ++i) xs[i] = low[i]->x, ys[i] = low[i]->y, zs[i] = low[i]->z;
+  // The first candidate of [begin, end) with the most inliers (a later one must have more).
+  struct Winner {
+    std::size_t index = 0, inliers = 0;
+  };
+  const auto search = [&](std::size_t begin, std::size_t end) {
+    constexpr std::size_t kBlock = 1024;
+    Winner w{end, 0};
+    for (std::size_t k = begin; k < end; ++k) {
+      const GroundPlane& cand = candidates[k];
+      std::size_t inliers = 0;
+      for (std::size_t b = 0; b < n && inliers + (n - b) > w.inliers; b += kBlock) {
+        const std::size_t e = std::min(n, b + kBlock);
+        inliers += CountInliers(xs.data() + b, ys.data() + b, zs.data() + b, e - b, cand);
+      }
+      if (inliers > w.inliers) w = {k, inliers};
+    }
+    return w;
+  };
+  // Two halves side by side (a scan mostly of ground keeps most candidates counting to the end):
+  // the second half's winner wins only with more inliers than the first's, as in one pass.
+  const std::size_t half = candidates.size() / 2;
+  Winner second;
+  std::thread worker;
+  const bool split = n * candidates.size() >= (std::size_t{1} << 20) && std::thread::hardware_concurrency() > 1;
+  if (split) worker = std::thread([&] { second = search(half, candidates.size()); });
+  const Winner first = search(0, split ? half : candidates.size());
+  if (split) worker.join();
+  const Winner w = split && second.inliers > first.inliers ? second : first;
+  if (w.inliers < 3) return w.index < candidates.size() ? candidates[w.index] : best;
+  best = candidates[w.index];
   std::vector<const Point*> inlier_pts;
   for (const Point* p : low)
     if (std::abs(best.HeightAbove(p->x, p->y, p->z)) < kInlierM) inlier_pts.push_back(p);
