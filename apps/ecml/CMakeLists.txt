@@ -1,7 +1,7 @@
 # The ecml CLI: main.cpp plus one small file per subcommand (each registers itself).
 file(GLOB command_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(ecml ${command_sources})
-target_link_libraries(ecml PRIVATE ecml_io ecml_geo ecml_bev ecml_sim ecml_model ecml_search ecml_localize ecml_track ecml_train ecml_eval ecml_protocol
+target_link_libraries(ecml PRIVATE ecml_io ecml_geo ecml_bev ecml_sim ecml_model ecml_search ecml_localize ecml_track ecml_train ecml_eval ecml_protocol ecml_report
                       CLI11::CLI11 spdlog::spdlog nlohmann_json::nlohmann_json)
 ecml_strict_warnings(ecml)
 set_target_properties(ecml PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

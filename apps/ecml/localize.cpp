@@ -14,6 +14,7 @@
 
 #include "command.h"
 #include "localize_args.h"
+#include "map_figures.h"
 #include "search_bars.h"
 #include "ecml/core/error.h"
 #include "ecml/core/log.h"
@@ -129,8 +130,9 @@ bool RunOne(localize::Localizer& localizer, const LocalizeArgs& a, localize::Loc
   query.overlay = !a.overlay.empty();
   const localize::Localization fix = localizer.Run(query);
   // Nothing is written unless the whole fix succeeded; io::WriteImage writes each image atomically.
-  if (fix.heatmap) io::WriteImage(a.heatmap, *fix.heatmap);
-  if (fix.overlay) io::WriteImage(a.overlay, *fix.overlay);
+  const bool truth = query.truth_crs || query.truth_lat_lon;
+  if (fix.heatmap) io::WriteImage(a.heatmap, HeatmapFigure(*fix.heatmap, fix.report, localizer.mpp()));
+  if (fix.overlay) io::WriteImage(a.overlay, OverlayFigure(*fix.overlay, truth, localizer.mpp()));
   if (a.json)
     std::printf("%s\n", localize::ToJson(fix.report).dump().c_str());
   else

@@ -147,8 +147,12 @@ TEST_F(LocalizeCli, JsonReportHasTheContractFieldsInConsistentFrames) {
   for (const auto& hyp : j["hypotheses"]) mass += hyp["probability"].get<double>();
   EXPECT_LE(mass, 1.0 + 1e-6);
   EXPECT_EQ(j["searched_px"], json::array({16.0, 16.0, 32.0, 32.0}));  // half a 32-px tile in from the border
-  EXPECT_EQ(PngSize(heat), std::make_pair(48, 48));
-  EXPECT_EQ(PngSize(overlay), std::make_pair(48, 48));
+  // The 48-px working grid scaled up 11 times (to at least 512 px), a key beneath: the scale bar and
+  // swatches, and the heatmap's colour bar too.
+  EXPECT_EQ(PngSize(heat).first, 48 * 11);
+  EXPECT_GT(PngSize(heat).second, PngSize(overlay).second);
+  EXPECT_EQ(PngSize(overlay).first, 48 * 11);
+  EXPECT_GT(PngSize(overlay).second, 48 * 11 + 40);
 }
 
 /// The backticked names in the first column of the `ecml localize --json` table of docs/output-json.md.

@@ -345,5 +345,37 @@ TEST(PlotMontage, RejectsBadInput) {
   EXPECT_THROW(Montage({ok}, {}, 3, 8), Error);
 }
 
+// A 48-px map figure is scaled up 11 times (to 528 px, at least 512) by whole pixels, and the key
+// strip beneath holds the scale bar (ink), the swatches (their colour) and the colour bar.
+TEST(MapFigure, IsScaledUpByWholePixelsWithItsKeyBeneath) {
+  Image map(3, 40, 48, 0.5f);
+  map.at(0, 0, 0) = 1.0f;  // a red-ish corner pixel
+  MapFigureKey key;
+  key.mpp = 1.83;
+  key.entries = {{{0.0f, 0.0f, 1.0f}, "blue"}};
+  key.colour_bar = {{0.0f, 0.0f, 0.0f}, {1.0f, 1.0f, 1.0f}};
+  key.colour_bar_left = "dark";
+  key.colour_bar_right = "bright";
+  const Image out = MapFigureWithKey(map, key);
+  ASSERT_EQ(out.width, 48 * 11);
+  ASSERT_GT(out.height, 40 * 11 + 60);
+  // The corner pixel became an 11 x 11 block, its neighbour stayed grey.
+  EXPECT_NEAR(out.at(0, 10, 10), 1.0f, 1.0f / 255);
+  EXPECT_NEAR(out.at(1, 10, 10), 0.5f, 1.0f / 255);
+  EXPECT_NEAR(out.at(0, 11, 11), 0.5f, 1.0f / 255);
+  // The strip: white but for the key's marks; a blue swatch and black ink somewhere in it.
+  bool blue = false, ink = false;
+  for (int y = 40 * 11; y < out.height; ++y)
+    for (int x = 0; x < out.width; ++x) {
+      blue |= out.at(2, y, x) > 0.9f && out.at(0, y, x) < 0.1f && out.at(1, y, x) < 0.1f;
+      ink |= out.at(0, y, x) < 0.15f && out.at(1, y, x) < 0.15f && out.at(2, y, x) < 0.15f;
+    }
+  EXPECT_TRUE(blue);
+  EXPECT_TRUE(ink);
+  // A large figure keeps its pixels; a figure that is not RGB is an error.
+  EXPECT_EQ(MapFigureWithKey(Image(3, 600, 700, 0.2f), MapFigureKey{}).width, 700);
+  EXPECT_THROW(MapFigureWithKey(Image(1, 10, 10), key), Error);
+}
+
 }  // namespace
 }  // namespace ecml::report

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <sstream>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -539,6 +540,58 @@ Image Montage(const std::vector<Image>& images, const std::vector<std::string>& 
            kLabelFont, kInk, cell_px);
   }
   return ToImage(canvas);
+}
+
+Image MapFigureWithKey(const Image& figure, const MapFigureKey& key) {
+  if (figure.channels != 3 || figure.width < 1 || figure.height < 1) Fail("map figure: 3 x H x W expected");
+  const int scale = std::max(1, (std::max(1, key.min_side_px) + std::max(figure.width, figure.height) - 1) /
+                                    std::max(figure.width, figure.height));
+  const int w = figure.width * scale, h = figure.height * scale;
+  const int width = std::max(w, 360);
+  const int strip = 28 + (key.entries.empty() ? 0 : 24) + (key.colour_bar.empty() ? 0 : 34);
+  cv::Mat m(h + strip, width, CV_8UC3, kWhite);
+  const cv::Mat map = ToBgr(figure, 0);
+  cv::Mat big;
+  cv::resize(map, big, cv::Size(w, h), 0, 0, cv::INTER_NEAREST);
+  big.copyTo(m(cv::Rect(0, 0, w, h)));
+  int y = h + 8;
+  // Scale bar: a nice length near a quarter of the figure's width.
+  if (key.mpp > 0) {
+    const double quarter = figure.width * key.mpp / 4.0;  // the bar: 1, 2 or 5 x 10^k m, at most this
+    const double mag = std::pow(10.0, std::floor(std::log10(quarter)));
+    double bar = mag;
+    for (double f : {2.0, 5.0})
+      if (f * mag <= quarter * (1.0 + 1e-9)) bar = f * mag;
+    const int px = std::max(1, static_cast<int>(std::lround(bar / key.mpp * scale)));
+    cv::rectangle(m, cv::Rect(8, y + 4, px, 6), kInk, cv::FILLED);
+    std::ostringstream label;
+    label << (bar >= 1000 ? bar / 1000 : bar) << (bar >= 1000 ? " km" : " m");
+    Text(m, label.str(), 8 + px + 8, y + 7, 0, 0.5, kLegendFont, kInk);
+    Text(m, "north up", width - 8, y + 7, 1, 0.5, kLegendFont, kAxisInk);
+    y += 20;
+  }
+  if (!key.entries.empty()) {
+    int x = 8;
+    for (const auto& [colour, label] : key.entries) {
+      cv::rectangle(m, cv::Rect(x, y + 2, 14, 14), Bgr(colour), cv::FILLED);
+      cv::rectangle(m, cv::Rect(x, y + 2, 14, 14), kLegendEdge, 1);
+      const int tw = cv::getTextSize(label, kFont, kLegendFont, 1, nullptr).width;
+      Text(m, label, x + 20, y + 9, 0, 0.5, kLegendFont, kInk);
+      x += 20 + tw + 16;
+    }
+    y += 24;
+  }
+  if (!key.colour_bar.empty()) {
+    const int x0 = 8, x1 = width - 8, n = static_cast<int>(key.colour_bar.size());
+    for (int x = x0; x < x1; ++x) {
+      const int k = std::min(n - 1, (x - x0) * n / std::max(1, x1 - x0));
+      cv::line(m, cv::Point(x, y), cv::Point(x, y + 10), Bgr(key.colour_bar[static_cast<std::size_t>(k)]));
+    }
+    cv::rectangle(m, cv::Rect(x0, y, x1 - x0, 11), kLegendEdge, 1);
+    Text(m, key.colour_bar_left, x0, y + 14, 0, 0, kTickFont, kInk);
+    Text(m, key.colour_bar_right, x1, y + 14, 1, 0, kTickFont, kInk);
+  }
+  return ToImage(m);
 }
 
 }  // namespace ecml::report

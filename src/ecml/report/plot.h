@@ -5,6 +5,7 @@
 #include <cstddef>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "ecml/core/image.h"
@@ -72,5 +73,19 @@ Image HistogramChart(const std::vector<Series>& series, double bin_width, const 
 /// W = c * (cell_px + 8) + 8 and H = rows * (cell_px + strip + 8) + 8 with c = min(columns, images).
 Image Montage(const std::vector<Image>& images, const std::vector<std::string>& captions, int columns,
               int cell_px = 192);
+
+/// What a map figure's key shows beneath it (MapFigureWithKey).
+struct MapFigureKey {
+  double mpp = 0;  ///< metres per pixel of the figure as given; 0: no scale bar
+  /// Swatches and their labels, in order ("estimate", "truth", ...).
+  std::vector<std::pair<std::array<float, 3>, std::string>> entries;
+  std::vector<std::array<float, 3>> colour_bar;   ///< its colours left to right; empty: no colour bar
+  std::string colour_bar_left, colour_bar_right;  ///< what its ends mean
+  int min_side_px = 512;  ///< the figure is scaled up by a whole factor to at least this wide or high
+};
+
+/// `figure` (3 x H x W) scaled up by a whole factor (nearest pixel) to at least min_side_px on its
+/// longer side, with a key strip beneath: a scale bar in metres, the swatches and the colour bar.
+Image MapFigureWithKey(const Image& figure, const MapFigureKey& key);
 
 }  // namespace ecml::report

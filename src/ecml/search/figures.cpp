@@ -92,6 +92,19 @@ Image EnergyHeatmap(const SearchResult& result, const Image& map_rgb, int fill_r
   return out;
 }
 
+std::array<float, 3> EnergyColour(float t) { return Ramp(t); }
+
+void MarkPose(Image* img, const MapPose& pose, const std::array<float, 3>& colour) {
+  const int x = static_cast<int>(std::lround(pose.x_px)), y = static_cast<int>(std::lround(pose.y_px));
+  for (int i = -4; i <= 4; ++i) {
+    SetPixel(img, x + i, y, colour);
+    SetPixel(img, x, y + i, colour);
+  }
+  for (int i = 5; i <= 10; ++i)  // image y grows south
+    SetPixel(img, x + static_cast<int>(std::lround(i * std::cos(pose.heading_rad))),
+             y - static_cast<int>(std::lround(i * std::sin(pose.heading_rad))), colour);
+}
+
 Image PoseOverlay(const Image& map_rgb, const Image& bev, const MapPose& estimate,
                   const std::optional<PixelXY>& truth) {
   Image out = RgbOf(map_rgb);
