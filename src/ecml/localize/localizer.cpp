@@ -208,9 +208,18 @@ Localization Localizer::Run(const PointCloud& cloud, const geo::SatelliteMap& ma
     r = std::move(cr.result);
     proposal_surface.scored = std::move(cr.proposed);
     report.stages = cr.stages;
-    report.cascade = CascadeReport{c.proposals, c.radius_px,      c.radius_deg,      c.nms_px,           cr.coverage,
-                                   0.0,         m.proposal_files, m.proposal_turns,  c.proposal_weight,
-                                   search::CascadePoseName(c.pose), cr.proposal_mass, cr.chosen_proposal};
+    CascadeReport& cascade_report = report.cascade.emplace();
+    cascade_report.proposals = c.proposals;
+    cascade_report.radius_px = c.radius_px;
+    cascade_report.radius_deg = c.radius_deg;
+    cascade_report.nms_px = c.nms_px;
+    cascade_report.coverage = cr.coverage;
+    cascade_report.proposal_models = m.proposal_files;
+    cascade_report.proposal_test_time_turns = m.proposal_turns;
+    cascade_report.proposal_pool_weight = c.proposal_weight;
+    cascade_report.pose = search::CascadePoseName(c.pose);
+    cascade_report.proposal_mass = cr.proposal_mass;
+    cascade_report.chosen_proposal = cr.chosen_proposal;  // refine_confidence: once the posterior is known
   } else {
     bool all_dense = net.dense();
     if (m.members.empty()) {
