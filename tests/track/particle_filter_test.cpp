@@ -186,6 +186,11 @@ TEST(ParticleFilter, BadOptionsNameTheirField) {
   o = TrackerOptions{};
   o.reseed_share = 2;
   EXPECT_NE(testing::ErrorOf([&] { ValidateTrackerOptions(o); }).find("`reseed_share`"), std::string::npos);
+  // The quantile a drive tracker narrows the supports to once converged.
+  ParticleFilter filter(Options(35.0), 128, 128, kTile, kMpp);
+  EXPECT_NE(testing::ErrorOf([&] { filter.set_support_heading_quantile(0.0); }).find("`support_heading_quantile`"),
+            std::string::npos);
+  filter.set_support_heading_quantile(0.99);
 }
 
 TEST(ParticleFilter, OdometryFromVelocitiesAveragesTheTwoFrames) {

@@ -22,6 +22,8 @@ DriveTracker::DriveTracker(localize::Localizer& localizer, const geo::SatelliteM
       options_(options),
       filter_(options.filter, map.width(), map.height(), localizer.tile_px(), map.mpp()) {
   localizer.CheckDense();
+  if (!(options.converged_support_heading_quantile > 0 && options.converged_support_heading_quantile <= 1))
+    Fail("`converged_support_heading_quantile` must be within (0, 1], got ", options.converged_support_heading_quantile);
   if (options.support_heading_step < 1 || options.support_heading_step > 10)
     Fail("`support_heading_step` must be within 1..10 degrees, got ", options.support_heading_step);
   dead_reckoned_heading_deg_ = options.filter.initial_headings.prior_deg.value_or(0.0);
@@ -93,6 +95,8 @@ TrackedFrame DriveTracker::Step(const PointCloud* cloud, const std::optional<Odo
       return localizer_.Search(*cloud, map_, headings, views);
     };
   }
+  filter_.set_support_heading_quantile(converged_ ? options_.converged_support_heading_quantile
+                                                 : options_.filter.support_heading_quantile);
   try {
     f.belief = filter_.Step(odometry, score, global);
   } catch (const Error& e) {

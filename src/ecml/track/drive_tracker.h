@@ -35,6 +35,9 @@ struct DriveTrackerOptions {
   /// The supports of a converged belief are scored at every this-many-th heading, the headings
   /// between linearly interpolated (EnsemblePoseEnergy::ScoreGrid): 1 scores every heading.
   int support_heading_step = 2;
+  /// ... and its supports' headings span this weighted quantile of the particles' distance from
+  /// each mode's heading (TrackerOptions::support_heading_quantile before; 1: all of them).
+  double converged_support_heading_quantile = 1.0;
 };
 
 /// One frame of the drive, as tracked.

@@ -321,6 +321,11 @@ Belief ParticleFilter::Summarize() const {
   return b;
 }
 
+void ParticleFilter::set_support_heading_quantile(double quantile) {
+  if (!(quantile > 0 && quantile <= 1)) Fail("`support_heading_quantile` must be within (0, 1], got ", quantile);
+  options_.support_heading_quantile = quantile;
+}
+
 Belief ParticleFilter::Step(const std::optional<Odometry>& odometry, const ScoreFn& score,
                             const GlobalSearchFn& global) {
   if (!initialized()) {

@@ -142,6 +142,10 @@ class ParticleFilter {
   /// motion only). Throws ecml::Error for a non-finite energy.
   Belief Step(const std::optional<Odometry>& odometry, const ScoreFn& score, const GlobalSearchFn& global);
 
+  /// The supports' heading quantile from the next step on (TrackerOptions::support_heading_quantile;
+  /// the drive tracker narrows it once the belief has converged). Throws outside (0, 1].
+  void set_support_heading_quantile(double quantile);
+
   /// The particles as they are after the last Step.
   const std::vector<Particle>& particles() const { return particles_; }
   bool initialized() const { return !particles_.empty(); }
