@@ -56,15 +56,12 @@ class ModelMethod final : public Method {
         net_(LoadChecked(name_, path_, options)), renderer_(model::BevOptionsFor(net_->spec())) {
     if (options_.search == search::SearchKind::kCascade) {
       if (options_.proposal_model.empty()) Fail(name_, ": `search` cascade needs `proposal_model` (a dense model)");
-      proposal_ = LoadChecked(name_ + " proposal", options_.proposal_model, options_);
-      if (!proposal_->dense()) Fail("`proposal_model` ", options_.proposal_model, ": not a dense model");
-      proposals_.Add(*proposal_, options_.proposal_model);
-      for (const std::string& file : options_.proposal_ensemble_with) {
-        proposal_partners_.push_back(LoadChecked(name_ + " proposal ensemble member", file, options_));
-        if (!proposal_partners_.back()->dense()) Fail("`proposal_ensemble_with` ", file, ": not a dense model");
-        proposals_.Add(*proposal_partners_.back(), file);
-      }
-      proposal_views_ = proposals_.Views(options_.proposal_test_time_turns, false);
+      std::vector<std::string> files{options_.proposal_model};
+      files.insert(files.end(), options_.proposal_ensemble_with.begin(), options_.proposal_ensemble_with.end());
+      proposals_ = localize::LoadDensePool(
+          files, options_.proposal_test_time_turns,
+          [this](const std::string& file) { return LoadChecked(name_ + " proposal", file, options_); },
+          "`proposal_model`", "`proposal_ensemble_with`");
     } else if (!options_.proposal_ensemble_with.empty()) {
       Fail(name_, ": `proposal_ensemble_with` ", options_.proposal_ensemble_with.front(),
            " is for `search` cascade");
@@ -103,7 +100,7 @@ class ModelMethod final : public Method {
     const double mpp = net_->spec().mpp;
     // A dense model is the cascade's first stage already: it refines nothing, it scores everything.
     if (Cascade()) {
-      localize::EnsemblePoseEnergy proposal(proposal_views_, q.cloud, rgb, options_.batch);
+      localize::EnsemblePoseEnergy proposal(proposals_.views, q.cloud, rgb, options_.batch);
       const search::CascadeOptions c = search::WithPooledProposals(options_.cascade, net_->spec().temperature);
       search::CascadeResult cr = localize::CascadeEnsemble(
           proposal, energy_fn, q.grid, BaseSearch(options_, q, search::SearchMethod::kExhaustive), c);
@@ -141,12 +138,10 @@ class ModelMethod final : public Method {
 
   const std::string name_, path_;
   const MethodOptions options_;
-  std::shared_ptr<model::EnergyNet> net_, proposal_;
+  std::shared_ptr<model::EnergyNet> net_;
   std::vector<std::shared_ptr<model::EnergyNet>> partners_;  // options_.ensemble_with
   const bev::BevRenderer renderer_;
-  std::vector<std::shared_ptr<model::EnergyNet>> proposal_partners_;  // options_.proposal_ensemble_with
-  localize::Ensemble proposals_;  // owns the renderers proposal_views_ read through
-  std::vector<localize::EnsembleMember> proposal_views_;
+  localize::DensePool proposals_;  // the cascade's: proposal_model, then proposal_ensemble_with
 };
 
 class CannyMethod final : public Method {

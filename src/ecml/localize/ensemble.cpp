@@ -72,6 +72,22 @@ void Ensemble::Add(model::EnergyNet& net, std::string name) {
   members_.push_back({&net, renderers_.back().get(), net.spec().temperature, std::move(name)});
 }
 
+DensePool LoadDensePool(const std::vector<std::string>& files, int turns, const ModelLoader& load,
+                        const std::string& first_field, const std::string& other_field) {
+  DensePool pool;
+  pool.files = files;
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    std::shared_ptr<model::EnergyNet> net = load(files[i]);
+    if (!net->dense())
+      Fail(i == 0 ? first_field : other_field, " ", files[i], ": a ", net->spec().arch,
+           " model; the cascade's proposals need a dense one (arch siamese or rsl)");
+    pool.ensemble.Add(*net, files[i]);
+    pool.nets.push_back(std::move(net));
+  }
+  pool.views = pool.ensemble.Views(turns, false);
+  return pool;
+}
+
 std::vector<EnsembleMember> Ensemble::Views(int turns, bool mirror) const {
   CheckEnsembleMembers(members_);
   return WithQuarterTurns(mirror ? WithMirror(members_) : members_, turns);

@@ -67,6 +67,24 @@ class Ensemble {
   std::vector<EnsembleMember> members_;
 };
 
+/// Dense models loaded once and pooled at some views: the cascade's proposals, as `ecml localize`
+/// and `ecml eval` make them. The pool owns its models and renderers (moving it keeps the views'
+/// pointers valid).
+struct DensePool {
+  std::vector<std::string> files;
+  std::vector<std::shared_ptr<model::EnergyNet>> nets;
+  Ensemble ensemble;
+  std::vector<EnsembleMember> views;  ///< every model at `turns` quarter turns
+};
+
+/// Reads a model file as its caller needs it (device, precision, checks against its protocol).
+using ModelLoader = std::function<std::shared_ptr<model::EnergyNet>(const std::string& file)>;
+
+/// `files` through `load`, pooled at `turns` views (1, 2 or 4). A model that is not dense is an
+/// ecml::Error naming the file and `first_field` for files[0], `other_field` for the others.
+DensePool LoadDensePool(const std::vector<std::string>& files, int turns, const ModelLoader& load,
+                        const std::string& first_field, const std::string& other_field);
+
 /// The pose of a W x H map's grid in the mirrored map: (x, y) -> (W - x, y), heading 180 - h.
 search::GridPose MirrorPose(const search::GridPose& pose, int width);
 

@@ -57,11 +57,8 @@ struct Localizer::Models {
   std::vector<EnsembleMember> members;  // the scorer first, then the files; empty: no ensemble
   int turns = 1;                        // test-time quarter turns in effect
   double temperature = 1.0;
-  std::vector<std::shared_ptr<model::EnergyNet>> proposal_nets;
-  std::vector<std::string> proposal_files;
+  DensePool proposals;  // the cascade's; no views: no cascade
   int proposal_turns = 1;
-  Ensemble proposal_ensemble;
-  std::vector<EnsembleMember> proposal_views;  // empty: no cascade
 };
 
 Localizer::Localizer(LocalizerOptions options) : options_(std::move(options)), models_(std::make_unique<Models>()) {
@@ -118,18 +115,12 @@ Localizer::Localizer(LocalizerOptions options) : options_(std::move(options)), m
             : a.proposal_model;
     const Pool proposal_pool = ResolvePool(shipped_proposals, a.proposal_ensemble_with, a.proposal_test_time_turns,
                                            /*dense=*/true, "`proposal_ensemble_with`");
-    m.proposal_files = {proposal_path};
-    m.proposal_files.insert(m.proposal_files.end(), proposal_pool.files.begin(), proposal_pool.files.end());
+    std::vector<std::string> files{proposal_path};
+    files.insert(files.end(), proposal_pool.files.begin(), proposal_pool.files.end());
     m.proposal_turns = proposal_pool.test_time_turns;
-    for (const std::string& file : m.proposal_files) {
-      std::shared_ptr<model::EnergyNet> p = LoadForInference(file, net.precision(), a);
-      if (!p->dense())
-        Fail(file == proposal_path ? "`proposal_model` " : "`proposal_ensemble_with` ", file, ": a ", p->spec().arch,
-             " model; the cascade's proposals need a dense one (arch siamese or rsl)");
-      m.proposal_ensemble.Add(*p, file);
-      m.proposal_nets.push_back(std::move(p));
-    }
-    m.proposal_views = m.proposal_ensemble.Views(m.proposal_turns, false);
+    m.proposals = LoadDensePool(
+        files, m.proposal_turns, [&](const std::string& file) { return LoadForInference(file, net.precision(), a); },
+        "`proposal_model`", "`proposal_ensemble_with`");
   }
 }
 
@@ -188,7 +179,7 @@ Localization Localizer::Run(const PointCloud& cloud, const geo::SatelliteMap& ma
   const double map_texture = &map == &map_ ? map_texture_ : search::MapTexture(map.rgb());
   search::SearchOptions options = options_.options;
   // A dense scorer alone is searched exhaustively: one pass per heading scores every pose.
-  const bool cascade = options_.search == search::SearchKind::kCascade && !m.proposal_views.empty();
+  const bool cascade = options_.search == search::SearchKind::kCascade && !m.proposals.views.empty();
   options.method =
       options_.search == search::SearchKind::kTwoStage ? search::SearchMethod::kTwoStage : search::SearchMethod::kExhaustive;
   options.headings = search::HeadingRange{q.heading_deg, q.heading_tolerance_deg.value_or(options_.heading_tolerance_deg)};
@@ -203,7 +194,7 @@ Localization Localizer::Run(const PointCloud& cloud, const geo::SatelliteMap& ma
   if (cascade) {
     const search::CascadeOptions c = search::WithPooledProposals(options_.cascade, m.temperature);
     posterior_temperature = search::RefinedPosteriorTemperature(c);
-    search::CascadeResult cr = LocalizeCascade(m.proposal_views, net, *m.renderer, cloud, map, options, c);
+    search::CascadeResult cr = LocalizeCascade(m.proposals.views, net, *m.renderer, cloud, map, options, c);
     cascade_confidence = search::CascadeConfidence(cr, map.mpp(), c.proposal_temperature);
     r = std::move(cr.result);
     proposal_surface.scored = std::move(cr.proposed);
@@ -214,7 +205,7 @@ Localization Localizer::Run(const PointCloud& cloud, const geo::SatelliteMap& ma
     cascade_report.radius_deg = c.radius_deg;
     cascade_report.nms_px = c.nms_px;
     cascade_report.coverage = cr.coverage;
-    cascade_report.proposal_models = m.proposal_files;
+    cascade_report.proposal_models = m.proposals.files;
     cascade_report.proposal_test_time_turns = m.proposal_turns;
     cascade_report.proposal_pool_weight = c.proposal_weight;
     cascade_report.pose = search::CascadePoseName(c.pose);
