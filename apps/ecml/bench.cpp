@@ -37,9 +37,6 @@ void CheckArgs(const BenchArgs& a) {
     Fail("--exhaustive-queries must be within 0..--queries, got ", a.exhaustive_queries);
   if (a.map_px < 64) Fail("--map-px must be >= 64, got ", a.map_px);
   search::ValidateCascadeOptions(a.cascade);
-  for (const std::string& s : a.searches)
-    if (s != "default" && s != "cascade" && s != "dense" && s != "two-stage")
-      Fail("--searches: unknown search '", s, "' (default, cascade, dense, two-stage)");
 }
 
 void Run(const BenchArgs& a) {
@@ -92,11 +89,24 @@ void Setup(CLI::App& root) {
   cmd->add_option("--exhaustive-queries", a->exhaustive_queries,
                   "of them, run the exhaustive CCT on this many (slow: grid size / pairs per s each); 0: estimate it")
       ->capture_default_str();
-  cmd->add_option("--searches", a->searches,
-                  "searches timed: default (ecml localize's: the dense pair pooled over its views), cascade (dense "
-                  "proposals refined by the CCT), dense (the proposal model alone, one view), two-stage (the paper's)")
+  cmd->add_option_function<std::vector<std::string>>(
+         "--searches",
+         [a](const std::vector<std::string>& names) {
+           a->searches.clear();
+           for (const std::string& n : names) a->searches.push_back(ParseName<BenchSearch>(n, "--searches"));
+         },
+         "searches timed: default (ecml localize's: the dense pair pooled over its views), cascade (dense "
+         "proposals refined by the CCT), dense (the proposal model alone, one view), two-stage (the paper's)")
       ->delimiter(',')
-      ->capture_default_str();
+      ->check(CLI::Validator(
+          [](std::string& name) -> std::string {
+            for (const auto& [value, n] : EnumNames<BenchSearch>::Table())
+              if (n == name) return {};
+            return "must be " + NameList<BenchSearch>() + ", got '" + name + "'";
+          },
+          ""))
+      ->type_name("default|cascade|dense|two-stage")
+      ->default_str("default,cascade,dense,two-stage");
   cmd->add_option("--map-px", a->map_px, "side of each procedural query map, pixels")->capture_default_str();
   cmd->add_option("--heading-tolerance", a->heading_tolerance_deg, "prior +- this many degrees at 1 degree")
       ->capture_default_str();

@@ -11,6 +11,7 @@
 
 #include <torch/torch.h>
 
+#include "ecml/core/enum_names.h"
 #include "ecml/core/point_cloud.h"
 #include "ecml/core/pose.h"
 #include "ecml/geo/satellite_map.h"
@@ -23,6 +24,11 @@ namespace ecml::app {
 
 using Clock = std::chrono::steady_clock;
 
+/// The searches `ecml bench` times: ecml localize's default (the dense pair pooled over its views),
+/// the cascade (dense proposals refined by the CCT), the dense proposal model alone at one view,
+/// the paper's two stages with the CCT.
+enum class BenchSearch { kDefault, kCascade, kDense, kTwoStage };
+
 struct BenchArgs {
   std::string model, proposal_model, map, scan;
   std::vector<std::string> ensemble_with;  // dense models pooled with --proposal-model ("ensemble")
@@ -34,7 +40,8 @@ struct BenchArgs {
   double template_turn_deg = localize::kDefaultTemplateTurnDeg;  // as ecml localize --template-turn-deg, for every dense model
   std::uint64_t seed = 1;
   bool json = false, no_progress = false;
-  std::vector<std::string> searches{"default", "cascade", "dense", "two-stage"};
+  std::vector<BenchSearch> searches{BenchSearch::kDefault, BenchSearch::kCascade, BenchSearch::kDense,
+                                    BenchSearch::kTwoStage};
   search::CascadeOptions cascade;
 };
 
@@ -65,3 +72,18 @@ std::shared_ptr<model::EnergyNet> LoadOrCreate(const std::string& path, const st
 bool Agree(const search::SearchResult& a, const search::SearchResult& b);
 
 }  // namespace ecml::app
+
+namespace ecml {
+
+template <>
+struct EnumNames<app::BenchSearch> {
+  static const std::vector<std::pair<app::BenchSearch, std::string>>& Table() {
+    static const std::vector<std::pair<app::BenchSearch, std::string>> table{{app::BenchSearch::kDefault, "default"},
+                                                                            {app::BenchSearch::kCascade, "cascade"},
+                                                                            {app::BenchSearch::kDense, "dense"},
+                                                                            {app::BenchSearch::kTwoStage, "two-stage"}};
+    return table;
+  }
+};
+
+}  // namespace ecml

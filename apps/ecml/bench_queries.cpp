@@ -66,7 +66,7 @@ json MachineRates(BenchModels& m, const BenchArgs& a, int threads) {
 
 
 QueryTimes TimeQueries(const BenchArgs& a, BenchModels& m, const std::vector<Query>& queries) {
-  const auto wants = [&a](const std::string& s) { return std::find(a.searches.begin(), a.searches.end(), s) != a.searches.end(); };
+  const auto wants = [&a](BenchSearch s) { return std::find(a.searches.begin(), a.searches.end(), s) != a.searches.end(); };
   QueryTimes t;
   ProgressBar bar("bench queries", queries.size(), "queries", !a.no_progress);
   for (std::size_t i = 0; i < queries.size(); ++i) {
@@ -79,26 +79,26 @@ QueryTimes TimeQueries(const BenchArgs& a, BenchModels& m, const std::vector<Que
       return std::hypot(r.best.x_px - q.truth->x, r.best.y_px - q.truth->y);
     };
     search::SearchResult pooled;
-    if (wants("default") || static_cast<int>(i) < a.exhaustive_queries) {
+    if (wants(BenchSearch::kDefault) || static_cast<int>(i) < a.exhaustive_queries) {
       options.method = search::SearchMethod::kExhaustive;
       pooled = localize::LocalizeEnsemble(m.members, q.cloud, q.map, options);
       t.t_default.push_back(pooled.seconds);
       if (q.truth) t.default_error.push_back(error_px(pooled));
     }
-    if (wants("cascade")) {
+    if (wants(BenchSearch::kCascade)) {
       const search::CascadeResult cascade = localize::LocalizeCascade(*m.proposal, m.proposal_renderer, *m.scorer,
                                                                       m.scorer_renderer, q.cloud, q.map, options, c);
       t.t_cascade.push_back(cascade.result.seconds);
       t.refine_pairs.push_back(static_cast<double>(cascade.stages.back().pairs));
       if (q.truth) t.cascade_error.push_back(error_px(cascade.result));
     }
-    if (wants("dense")) {
+    if (wants(BenchSearch::kDense)) {
       options.method = search::SearchMethod::kExhaustive;
       const search::SearchResult dense = localize::Localize(*m.proposal, m.proposal_renderer, q.cloud, q.map, options);
       t.t_dense.push_back(dense.seconds);
       if (q.truth) t.dense_error.push_back(error_px(dense));
     }
-    if (wants("two-stage")) {
+    if (wants(BenchSearch::kTwoStage)) {
       options.method = search::SearchMethod::kTwoStage;  // the paper's m = 3, n = 2 deg, k = 10
       t.t_two_stage.push_back(localize::Localize(*m.scorer, m.scorer_renderer, q.cloud, q.map, options).seconds);
     }

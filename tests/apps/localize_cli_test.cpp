@@ -770,7 +770,9 @@ TEST(BenchCli, JsonHasTheContractFieldsOnItsOwnScene) {
   EXPECT_EQ(je["models"]["test_time_turns"], 2);
   const Outcome bad = EcmlCommand(dir, "bench", "--searches nonsense --no-progress");
   EXPECT_NE(bad.rc, 0);
-  EXPECT_NE(bad.err.find("unknown search 'nonsense'"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("--searches: must be 'default', 'cascade', 'dense' or 'two-stage', got 'nonsense'"),
+            std::string::npos)
+      << bad.err;
 }
 
 }  // namespace
