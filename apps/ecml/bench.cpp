@@ -98,13 +98,7 @@ void Setup(CLI::App& root) {
          "searches timed: default (ecml localize's: the dense pair pooled over its views), cascade (dense "
          "proposals refined by the CCT), dense (the proposal model alone, one view), two-stage (the paper's)")
       ->delimiter(',')
-      ->check(CLI::Validator(
-          [](std::string& name) -> std::string {
-            for (const auto& [value, n] : EnumNames<BenchSearch>::Table())
-              if (n == name) return {};
-            return "must be " + NameList<BenchSearch>() + ", got '" + name + "'";
-          },
-          ""))
+      ->check(EnumNameCheck<BenchSearch>())
       ->type_name("default|cascade|dense|two-stage")
       ->default_str("default,cascade,dense,two-stage");
   cmd->add_option("--map-px", a->map_px, "side of each procedural query map, pixels")->capture_default_str();

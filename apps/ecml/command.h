@@ -71,20 +71,31 @@ inline CLI::Validator Positive() {
       "[> 0]");
 }
 
-/// `o` (bound to a field of enum type T) reads the names of T's one name table (core/enum_names.h)
-/// and shows them as its type, with `value` as its default by name (CLI11 itself reads numbers).
+/// Why `input` is none of the names of T's one name table (core/enum_names.h); empty when it is one.
+template <typename T>
+std::string EnumNameError(const std::string& input) {
+  for (const auto& [v, n] : EnumNames<T>::Table())
+    if (n == input) return {};
+  return "must be " + NameList<T>() + ", got '" + input + "'";
+}
+
+/// A check that a value is one of the names of T's table (options of several names).
+template <typename T>
+CLI::Validator EnumNameCheck() {
+  return CLI::Validator([](std::string& input) { return EnumNameError<T>(input); }, "");
+}
+
+/// `o` (bound to a field of enum type T) reads the names of T's one name table and shows them
+/// as its type, with `value` as its default by name (CLI11 itself reads numbers).
 template <typename T>
 CLI::Option* EnumNamesOf(CLI::Option* o, const T& value) {
   std::string names;
   for (const auto& [v, n] : EnumNames<T>::Table()) names += (names.empty() ? "" : "|") + n;
   o->transform(CLI::Validator(
       [](std::string& input) -> std::string {
-        for (const auto& [v, n] : EnumNames<T>::Table())
-          if (n == input) {
-            input = std::to_string(static_cast<int>(v));
-            return {};
-          }
-        return "must be " + NameList<T>() + ", got '" + input + "'";
+        std::string error = EnumNameError<T>(input);
+        if (error.empty()) input = std::to_string(static_cast<int>(ParseName<T>(input, "")));
+        return error;
       },
       ""));
   o->type_name(names);
